@@ -1,0 +1,806 @@
+/* FMI 2.0 Co-Simulation interface of the trms FMU.
+ *
+ * Generic glue: a state machine that checks every call, value-reference dispatch through the
+ * table generated from modelDescription.xml, logging, FMU states. It holds no physics; that is
+ * trms_core.c, integrated by trms_solver.c. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "trms_solver.h"
+
+/* ---- instance ---------------------------------------------------------------------------- */
+
+typedef enum {
+    StartAndEnd = 1 << 0,
+    Instantiated = 1 << 1,
+    InitializationMode = 1 << 2,
+    StepComplete = 1 << 3,
+    StepInProgress = 1 << 4,
+    StepFailed = 1 << 5,
+    StepCanceled = 1 << 6,
+    Terminated = 1 << 7,
+    Error = 1 << 8,
+    Fatal = 1 << 9
+} machine_state;
+
+enum { LOG_EVENTS, LOG_WARNING, LOG_ERROR, LOG_SOLVER, N_CATEGORIES };
+static const char *const CATEGORIES[N_CATEGORIES] = {
+    "logEvents", "logStatusWarning", "logStatusError", "logSolver"};
+
+/* Everything an FMU state must restore to continue bit-identically. */
+typedef struct {
+    uint32_t magic;
+    machine_state state;
+    double time;
+    double x[TRMS_NX];
+    double u[TRMS_NU];
+    trms_params p;
+    trms_solver solver;
+} snapshot;
+
+typedef struct {
+    snapshot s;
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment env;
+    char *name;
+    int log_on[N_CATEGORIES];
+    double master_tolerance; /* from fmi2SetupExperiment, 0 when not given */
+    int rel_tol_set;         /* rel_tol was set explicitly: it wins over the master's tolerance */
+    char msg[512];
+} instance;
+
+#define SNAPSHOT_MAGIC 0x54524d53u /* "TRMS" */
+
+/* ---- state masks (FMI 2.0 section 4.2.4, co-simulation state machine) ----------------- */
+
+#define ANY_STATE (Instantiated | InitializationMode | StepComplete | StepFailed | StepCanceled | \
+                   Terminated | Error)
+#define MASK_SetDebugLogging ANY_STATE
+#define MASK_SetupExperiment Instantiated
+#define MASK_EnterInitializationMode Instantiated
+#define MASK_ExitInitializationMode InitializationMode
+#define MASK_Terminate (StepComplete | StepFailed | StepCanceled)
+#define MASK_Reset ANY_STATE
+#define MASK_GetValue (InitializationMode | StepComplete | StepFailed | StepCanceled | Terminated | Error)
+#define MASK_SetValue (Instantiated | InitializationMode | StepComplete)
+#define MASK_FMUstate ANY_STATE
+#define MASK_DoStep StepComplete
+#define MASK_GetStatus (StepComplete | StepFailed | StepCanceled | Terminated)
+#define MASK_InputDerivatives (Instantiated | InitializationMode | StepComplete)
+#define MASK_OutputDerivatives (StepComplete | StepFailed | StepCanceled | Terminated | Error)
+
+/* ---- logging ------------------------------------------------------------------------------ */
+
+static void log_message(instance *in, int category, fmi2Status status, const char *fmt, ...)
+{
+    if (!in->logger || !in->log_on[category]) {
+        return;
+    }
+    char text[sizeof in->msg + 256], escaped[2 * sizeof text];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(text, sizeof text, fmt, ap);
+    va_end(ap);
+    /* the logger treats the message as a printf format: escape every '%' */
+    size_t j = 0;
+    for (size_t i = 0; text[i] && j + 2 < sizeof escaped; ++i) {
+        if (text[i] == '%') {
+            escaped[j++] = '%';
+        }
+        escaped[j++] = text[i];
+    }
+    escaped[j] = '\0';
+    in->logger(in->env, in->name, status, CATEGORIES[category], escaped);
+}
+
+/* Every fmi2Error puts the instance into the Error state: FMI 2.0 allows only getters,
+ * fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance after it. Values are left as they were. */
+static fmi2Status error(instance *in, const char *function, const char *fmt, ...)
+{
+    char text[sizeof in->msg];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(text, sizeof text, fmt, ap);
+    va_end(ap);
+    log_message(in, LOG_ERROR, fmi2Error, "%s: %s", function, text);
+    in->s.state = Error;
+    return fmi2Error;
+}
+
+static int allowed(instance *in, int mask, const char *function)
+{
+    if (!in) {
+        return 0;
+    }
+    if (!(in->s.state & mask)) {
+        error(in, function, "Illegal call sequence.");
+        return 0;
+    }
+    return 1;
+}
+
+#define CHECK(c, mask, function)                 \
+    instance *in = (instance *)(c);              \
+    if (!allowed(in, mask, function)) {          \
+        return fmi2Error;                        \
+    }
+
+#define CHECK_ARRAYS(function, vr, nvr, value)                                            \
+    if ((nvr) > 0 && (!(vr) || !(value))) {                                               \
+        return error(in, function, "vr[] or value[] is NULL for nvr = %zu", (size_t)(nvr)); \
+    }
+
+/* ---- values ------------------------------------------------------------------------------- */
+
+static void outputs(instance *in, double y[TRMS_NY])
+{
+    trms_outputs(&in->s.p, in->s.x, in->s.u, y);
+}
+
+static char *param_address(instance *in, const trms_var_info *v)
+{
+    return (char *)&in->s.p + v->index;
+}
+
+static const trms_var_info *lookup(instance *in, const char *function, fmi2ValueReference vr,
+                                   trms_kind kind)
+{
+    static const char *const KIND[] = {"Real", "Integer", "Boolean"};
+    if (vr >= TRMS_N_VARS) {
+        error(in, function, "unknown value reference %u", (unsigned)vr);
+        return NULL;
+    }
+    const trms_var_info *v = &trms_vars[vr];
+    if (v->kind != kind) {
+        error(in, function, "variable %s (vr %u) is of type %s, not %s", v->name, (unsigned)vr,
+              KIND[v->kind], KIND[kind]);
+        return NULL;
+    }
+    return v;
+}
+
+/* Inputs are settable in any set-state; fixed parameters only before initialization ends. */
+static int settable(instance *in, const char *function, const trms_var_info *v)
+{
+    if (v->causality == TRMS_OUTPUT) {
+        error(in, function, "output %s cannot be set", v->name);
+        return 0;
+    }
+    if (v->causality == TRMS_PARAMETER && !(in->s.state & (Instantiated | InitializationMode))) {
+        error(in, function, "parameter %s is fixed: set it before fmi2ExitInitializationMode", v->name);
+        return 0;
+    }
+    return 1;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    CHECK(c, MASK_GetValue, "fmi2GetReal")
+    CHECK_ARRAYS("fmi2GetReal", vr, nvr, value)
+    double y[TRMS_NY];
+    outputs(in, y);
+    for (size_t k = 0; k < nvr; ++k) {
+        const trms_var_info *v = lookup(in, "fmi2GetReal", vr[k], TRMS_REAL);
+        if (!v) {
+            return fmi2Error;
+        }
+        switch (v->causality) {
+        case TRMS_INPUT: value[k] = in->s.u[v->index]; break;
+        case TRMS_OUTPUT: value[k] = y[v->index]; break;
+        default: memcpy(&value[k], param_address(in, v), sizeof(double)); break;
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
+    CHECK(c, MASK_SetValue, "fmi2SetReal")
+    CHECK_ARRAYS("fmi2SetReal", vr, nvr, value)
+    /* validate the whole call first so that a rejected call changes nothing */
+    for (size_t k = 0; k < nvr; ++k) {
+        const trms_var_info *v = lookup(in, "fmi2SetReal", vr[k], TRMS_REAL);
+        if (!v || !settable(in, "fmi2SetReal", v)) {
+            return fmi2Error;
+        }
+        if (!isfinite(value[k])) {
+            return error(in, "fmi2SetReal", "value %g for %s is not finite; nothing was set", value[k], v->name);
+        }
+    }
+    for (size_t k = 0; k < nvr; ++k) {
+        const trms_var_info *v = &trms_vars[vr[k]];
+        if (v->causality == TRMS_INPUT) {
+            in->s.u[v->index] = value[k];
+        } else {
+            in->rel_tol_set |= (vr[k] == TRMS_VR_rel_tol);
+            memcpy(param_address(in, v), &value[k], sizeof(double));
+        }
+    }
+    return fmi2OK;
+}
+
+/* Integer and Boolean variables are all parameters stored as int in trms_params. */
+static fmi2Status get_ints(fmi2Component c, const char *function, trms_kind kind,
+                           const fmi2ValueReference vr[], size_t nvr, int value[])
+{
+    CHECK(c, MASK_GetValue, function)
+    CHECK_ARRAYS(function, vr, nvr, value)
+    for (size_t k = 0; k < nvr; ++k) {
+        const trms_var_info *v = lookup(in, function, vr[k], kind);
+        if (!v) {
+            return fmi2Error;
+        }
+        memcpy(&value[k], param_address(in, v), sizeof(int));
+    }
+    return fmi2OK;
+}
+
+static fmi2Status set_ints(fmi2Component c, const char *function, trms_kind kind,
+                           const fmi2ValueReference vr[], size_t nvr, const int value[])
+{
+    CHECK(c, MASK_SetValue, function)
+    CHECK_ARRAYS(function, vr, nvr, value)
+    for (size_t k = 0; k < nvr; ++k) {
+        const trms_var_info *v = lookup(in, function, vr[k], kind);
+        if (!v || !settable(in, function, v)) {
+            return fmi2Error;
+        }
+    }
+    for (size_t k = 0; k < nvr; ++k) {
+        const int stored = kind == TRMS_BOOLEAN ? (value[k] != fmi2False) : value[k];
+        memcpy(param_address(in, &trms_vars[vr[k]]), &stored, sizeof(int));
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
+{
+    return get_ints(c, "fmi2GetInteger", TRMS_INTEGER, vr, nvr, value);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+{
+    return set_ints(c, "fmi2SetInteger", TRMS_INTEGER, vr, nvr, value);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+{
+    return get_ints(c, "fmi2GetBoolean", TRMS_BOOLEAN, vr, nvr, value);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+{
+    return set_ints(c, "fmi2SetBoolean", TRMS_BOOLEAN, vr, nvr, value);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{
+    CHECK(c, MASK_GetValue, "fmi2GetString")
+    CHECK_ARRAYS("fmi2GetString", vr, nvr, value)
+    return nvr == 0 ? fmi2OK : error(in, "fmi2GetString", "unknown value reference %u: the FMU has no String variables", (unsigned)vr[0]);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{
+    CHECK(c, MASK_SetValue, "fmi2SetString")
+    CHECK_ARRAYS("fmi2SetString", vr, nvr, value)
+    return nvr == 0 ? fmi2OK : error(in, "fmi2SetString", "unknown value reference %u: the FMU has no String variables", (unsigned)vr[0]);
+}
+
+/* ---- lifecycle ---------------------------------------------------------------------------- */
+
+const char *fmi2GetTypesPlatform(void)
+{
+    return fmi2TypesPlatform;
+}
+
+const char *fmi2GetVersion(void)
+{
+    return fmi2Version;
+}
+
+static void set_start_values(instance *in)
+{
+    trms_default_params(&in->s.p);
+    memset(in->s.u, 0, sizeof in->s.u);
+    trms_initial_state(&in->s.p, in->s.x);
+    trms_solver_reset(&in->s.solver);
+    in->s.time = 0.0;
+    in->master_tolerance = 0.0;
+    in->rel_tol_set = 0;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    (void)fmuResourceLocation;
+    (void)visible;
+    fmi2CallbackLogger logger = functions ? functions->logger : NULL;
+    fmi2ComponentEnvironment env = functions ? functions->componentEnvironment : NULL;
+    const char *name = instanceName ? instanceName : "?";
+    const char *problem = NULL;
+    if (!instanceName || !instanceName[0]) {
+        problem = "fmi2Instantiate: instanceName is missing";
+    } else if (fmuType != fmi2CoSimulation) {
+        problem = "fmi2Instantiate: this FMU implements Co-Simulation only (fmuType must be fmi2CoSimulation)";
+    } else if (!fmuGUID || strcmp(fmuGUID, trms_guid) != 0) {
+        problem = "fmi2Instantiate: GUID does not match modelDescription.xml of this binary";
+    }
+    if (problem) {
+        if (logger) {
+            logger(env, name, fmi2Error, "logStatusError", problem);
+        }
+        return NULL;
+    }
+    instance *in = calloc(1, sizeof *in);
+    if (!in || !(in->name = malloc(strlen(instanceName) + 1))) {
+        free(in);
+        if (logger) {
+            logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: out of memory");
+        }
+        return NULL;
+    }
+    strcpy(in->name, instanceName);
+    in->logger = logger;
+    in->env = env;
+    for (int k = 0; k < N_CATEGORIES; ++k) {
+        in->log_on[k] = loggingOn || k == LOG_ERROR || k == LOG_WARNING;
+    }
+    in->s.magic = SNAPSHOT_MAGIC;
+    set_start_values(in);
+    in->s.state = Instantiated;
+    log_message(in, LOG_EVENTS, fmi2OK, "fmi2Instantiate: GUID %s", fmuGUID);
+    return in;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    instance *in = (instance *)c;
+    if (in) {
+        free(in->name);
+        free(in);
+    }
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[])
+{
+    CHECK(c, MASK_SetDebugLogging, "fmi2SetDebugLogging")
+    if (nCategories > 0 && !categories) {
+        return error(in, "fmi2SetDebugLogging", "categories[] is NULL for nCategories = %zu", nCategories);
+    }
+    int next[N_CATEGORIES];
+    memcpy(next, in->log_on, sizeof next);
+    for (size_t k = 0; k < nCategories; ++k) {
+        int found = -1;
+        for (int j = 0; j < N_CATEGORIES; ++j) {
+            if (categories[k] && strcmp(categories[k], CATEGORIES[j]) == 0) {
+                found = j;
+            }
+        }
+        if (found < 0) {
+            return error(in, "fmi2SetDebugLogging", "unknown log category \"%s\"",
+                         categories[k] ? categories[k] : "(null)");
+        }
+        next[found] = loggingOn != fmi2False;
+    }
+    if (nCategories == 0) {
+        for (int j = 0; j < N_CATEGORIES; ++j) {
+            next[j] = loggingOn != fmi2False;
+        }
+    }
+    memcpy(in->log_on, next, sizeof next);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    CHECK(c, MASK_SetupExperiment, "fmi2SetupExperiment")
+    if (!isfinite(startTime)) {
+        return error(in, "fmi2SetupExperiment", "startTime %g is not finite", startTime);
+    }
+    if (stopTimeDefined && !(stopTime >= startTime)) {
+        return error(in, "fmi2SetupExperiment", "stopTime %g is before startTime %g", stopTime, startTime);
+    }
+    if (toleranceDefined && !(tolerance > 0.0 && tolerance < 1.0)) {
+        return error(in, "fmi2SetupExperiment", "tolerance %g must lie in (0, 1)", tolerance);
+    }
+    /* the master's tolerance, when given, becomes rel_tol unless rel_tol is set explicitly */
+    in->master_tolerance = toleranceDefined ? tolerance : 0.0;
+    in->s.time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    CHECK(c, MASK_EnterInitializationMode, "fmi2EnterInitializationMode")
+    in->s.state = InitializationMode;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    CHECK(c, MASK_ExitInitializationMode, "fmi2ExitInitializationMode")
+    if (in->master_tolerance > 0.0 && !in->rel_tol_set) {
+        in->s.p.rel_tol = in->master_tolerance;
+    }
+    if (trms_check_params(&in->s.p, in->msg, sizeof in->msg) != TRMS_OK) {
+        return error(in, "fmi2ExitInitializationMode", "%s", in->msg);
+    }
+    trms_initial_state(&in->s.p, in->s.x);
+    double dx[TRMS_NX];
+    if (trms_rhs(&in->s.p, in->s.x, in->s.u, dx) != TRMS_OK) {
+        return error(in, "fmi2ExitInitializationMode", "the start state gives a non-finite derivative");
+    }
+    trms_solver_reset(&in->s.solver);
+    in->s.state = StepComplete;
+    log_message(in, LOG_EVENTS, fmi2OK, "fmi2ExitInitializationMode: t = %g", in->s.time);
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c)
+{
+    CHECK(c, MASK_Terminate, "fmi2Terminate")
+    in->s.state = Terminated;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    CHECK(c, MASK_Reset, "fmi2Reset")
+    set_start_values(in);
+    in->s.state = Instantiated;
+    log_message(in, LOG_EVENTS, fmi2OK, "fmi2Reset");
+    return fmi2OK;
+}
+
+/* ---- co-simulation -------------------------------------------------------------------------- */
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    CHECK(c, MASK_DoStep, "fmi2DoStep")
+    const double t0 = in->s.time, h = communicationStepSize;
+    if (!(h > 0.0) || !isfinite(h)) {
+        return error(in, "fmi2DoStep", "communicationStepSize %g must be positive and finite", h);
+    }
+    if (!(fabs(currentCommunicationPoint - t0) <= 1e-9 * fmax(1.0, fabs(t0)))) {
+        return error(in, "fmi2DoStep", "currentCommunicationPoint %.17g does not match the FMU time %.17g",
+                     currentCommunicationPoint, t0);
+    }
+    const double t1 = currentCommunicationPoint + h;
+    if (!isfinite(t1) || !(t1 > t0)) {
+        return error(in, "fmi2DoStep", "step end %g is not a finite time after %g", t1, t0);
+    }
+    const long rhs_before = in->s.solver.n_rhs;
+    if (trms_advance(&in->s.p, in->s.x, in->s.u, t0, t1, &in->s.solver, in->msg, sizeof in->msg) != TRMS_OK) {
+        return error(in, "fmi2DoStep", "solver failed: %s; state kept at t = %.17g", in->msg, t0);
+    }
+    in->s.time = t1;
+    log_message(in, LOG_SOLVER, fmi2OK, "fmi2DoStep: t = %g, %ld right-hand-side evaluations, next h = %g",
+                t1, in->s.solver.n_rhs - rhs_before, in->s.solver.h);
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    CHECK(c, StepInProgress, "fmi2CancelStep")
+    return fmi2Error; /* unreachable: fmi2DoStep never returns fmi2Pending */
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{
+    (void)vr; (void)order; (void)value;
+    CHECK(c, MASK_InputDerivatives, "fmi2SetRealInputDerivatives")
+    return nvr == 0 ? fmi2OK : error(in, "fmi2SetRealInputDerivatives", "inputs are held constant (canInterpolateInputs=false)");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr; (void)order; (void)value;
+    CHECK(c, MASK_OutputDerivatives, "fmi2GetRealOutputDerivatives")
+    return nvr == 0 ? fmi2OK : error(in, "fmi2GetRealOutputDerivatives", "output derivatives are not provided (maxOutputDerivativeOrder=0)");
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)s; (void)value;
+    CHECK(c, MASK_GetStatus, "fmi2GetStatus")
+    return error(in, "fmi2GetStatus", "no asynchronous step is ever pending");
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    CHECK(c, MASK_GetStatus, "fmi2GetRealStatus")
+    if (s != fmi2LastSuccessfulTime || !value) {
+        return error(in, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is available");
+    }
+    *value = in->s.time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)s; (void)value;
+    CHECK(c, MASK_GetStatus, "fmi2GetIntegerStatus")
+    return error(in, "fmi2GetIntegerStatus", "no integer status is defined");
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    CHECK(c, MASK_GetStatus, "fmi2GetBooleanStatus")
+    if (s != fmi2Terminated || !value) {
+        return error(in, "fmi2GetBooleanStatus", "only fmi2Terminated is available");
+    }
+    *value = fmi2False; /* the model never asks to stop the simulation */
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)s; (void)value;
+    CHECK(c, MASK_GetStatus, "fmi2GetStringStatus")
+    return error(in, "fmi2GetStringStatus", "no string status is defined");
+}
+
+/* ---- FMU states ------------------------------------------------------------------------------ */
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    CHECK(c, MASK_FMUstate, "fmi2GetFMUstate")
+    if (!FMUstate) {
+        return error(in, "fmi2GetFMUstate", "FMUstate pointer is NULL");
+    }
+    snapshot *s = *FMUstate ? (snapshot *)*FMUstate : malloc(sizeof *s);
+    if (!s) {
+        return error(in, "fmi2GetFMUstate", "out of memory");
+    }
+    *s = in->s;
+    *FMUstate = s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    CHECK(c, MASK_FMUstate, "fmi2SetFMUstate")
+    const snapshot *s = (const snapshot *)FMUstate;
+    if (!s || s->magic != SNAPSHOT_MAGIC) {
+        return error(in, "fmi2SetFMUstate", "FMUstate is NULL or was not made by this FMU");
+    }
+    in->s = *s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    CHECK(c, MASK_FMUstate, "fmi2FreeFMUstate")
+    if (FMUstate) {
+        free(*FMUstate);
+        *FMUstate = NULL;
+    }
+    return fmi2OK;
+}
+
+/* Serialized form, little-endian regardless of the host, no pointers:
+ *   u32 magic "TRMS" | u32 format version | u64 total size | u64 words... | u64 FNV-1a checksum
+ * where the words are the machine state, the time, x, u, every parameter (doubles as IEEE-754
+ * bit patterns, integers widened) and the solver's step proposal and counters. */
+enum { FORMAT_VERSION = 1 };
+enum { N_WORDS = 2 + TRMS_NX + TRMS_NU + TRMS_N_VARS + 4 };
+enum { SERIAL_SIZE = 4 + 4 + 8 + 8 * N_WORDS + 8 };
+
+static void put_u64(fmi2Byte *b, uint64_t v)
+{
+    for (int k = 0; k < 8; ++k) b[k] = (fmi2Byte)(v >> (8 * k));
+}
+
+static uint64_t get_u64(const fmi2Byte *b)
+{
+    uint64_t v = 0;
+    for (int k = 0; k < 8; ++k) v |= (uint64_t)(unsigned char)b[k] << (8 * k);
+    return v;
+}
+
+static uint64_t from_double(double d)
+{
+    uint64_t v;
+    memcpy(&v, &d, sizeof v);
+    return v;
+}
+
+static double to_double(uint64_t v)
+{
+    double d;
+    memcpy(&d, &v, sizeof d);
+    return d;
+}
+
+static uint64_t fnv1a(const fmi2Byte *b, size_t n)
+{
+    uint64_t h = 1469598103934665603ull;
+    for (size_t k = 0; k < n; ++k) {
+        h = (h ^ (unsigned char)b[k]) * 1099511628211ull;
+    }
+    return h;
+}
+
+/* One list of the snapshot's fields drives both directions, so they cannot disagree. */
+static void words(snapshot *s, uint64_t w[N_WORDS], int store)
+{
+    size_t n = 0;
+#define WORD_D(field) if (store) w[n++] = from_double(field); else field = to_double(w[n++]);
+#define WORD_I(field) if (store) w[n++] = (uint64_t)(int64_t)(field); else field = (int)(int64_t)w[n++];
+    uint64_t state = (uint64_t)s->state;
+    if (store) w[n++] = state; else s->state = (machine_state)w[n++];
+    WORD_D(s->time)
+    for (int k = 0; k < TRMS_NX; ++k) { WORD_D(s->x[k]) }
+    for (int k = 0; k < TRMS_NU; ++k) { WORD_D(s->u[k]) }
+    for (int k = 0; k < TRMS_N_VARS; ++k) {
+        const trms_var_info *v = &trms_vars[k];
+        if (v->causality != TRMS_PARAMETER) {
+            if (store) w[n++] = 0; else n++;
+            continue;
+        }
+        char *addr = (char *)&s->p + v->index;
+        if (v->kind == TRMS_REAL) {
+            double d;
+            memcpy(&d, addr, sizeof d);
+            WORD_D(d)
+            memcpy(addr, &d, sizeof d);
+        } else {
+            int i;
+            memcpy(&i, addr, sizeof i);
+            WORD_I(i)
+            memcpy(addr, &i, sizeof i);
+        }
+    }
+    WORD_D(s->solver.h)
+    double steps = (double)s->solver.n_steps, rejected = (double)s->solver.n_rejected, rhs = (double)s->solver.n_rhs;
+    WORD_D(steps)
+    WORD_D(rejected)
+    WORD_D(rhs)
+    s->solver.n_steps = (long)steps;
+    s->solver.n_rejected = (long)rejected;
+    s->solver.n_rhs = (long)rhs;
+#undef WORD_D
+#undef WORD_I
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+{
+    CHECK(c, MASK_FMUstate, "fmi2SerializedFMUstateSize")
+    if (!FMUstate || !size) {
+        return error(in, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL");
+    }
+    *size = SERIAL_SIZE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
+{
+    CHECK(c, MASK_FMUstate, "fmi2SerializeFMUstate")
+    snapshot *s = (snapshot *)FMUstate;
+    if (!s || s->magic != SNAPSHOT_MAGIC || !serializedState) {
+        return error(in, "fmi2SerializeFMUstate", "FMUstate or buffer is NULL, or FMUstate was not made by this FMU");
+    }
+    if (size < SERIAL_SIZE) {
+        return error(in, "fmi2SerializeFMUstate", "buffer of %zu bytes is smaller than %d", size, (int)SERIAL_SIZE);
+    }
+    uint64_t w[N_WORDS];
+    snapshot copy = *s;
+    words(&copy, w, 1);
+    put_u64(serializedState, (uint64_t)SNAPSHOT_MAGIC | ((uint64_t)FORMAT_VERSION << 32));
+    put_u64(serializedState + 8, SERIAL_SIZE);
+    for (int k = 0; k < N_WORDS; ++k) {
+        put_u64(serializedState + 16 + 8 * k, w[k]);
+    }
+    put_u64(serializedState + SERIAL_SIZE - 8, fnv1a(serializedState, SERIAL_SIZE - 8));
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate)
+{
+    CHECK(c, MASK_FMUstate, "fmi2DeSerializeFMUstate")
+    if (!serializedState || !FMUstate) {
+        return error(in, "fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
+    }
+    if (size != SERIAL_SIZE) {
+        return error(in, "fmi2DeSerializeFMUstate", "expected %d bytes, got %zu", (int)SERIAL_SIZE, size);
+    }
+    const uint64_t head = get_u64(serializedState);
+    if ((uint32_t)head != SNAPSHOT_MAGIC || (head >> 32) != FORMAT_VERSION || get_u64(serializedState + 8) != SERIAL_SIZE) {
+        return error(in, "fmi2DeSerializeFMUstate", "not a trms FMU state of format version %d", FORMAT_VERSION);
+    }
+    if (get_u64(serializedState + SERIAL_SIZE - 8) != fnv1a(serializedState, SERIAL_SIZE - 8)) {
+        return error(in, "fmi2DeSerializeFMUstate", "checksum mismatch: the serialized state is corrupted");
+    }
+    uint64_t w[N_WORDS];
+    for (int k = 0; k < N_WORDS; ++k) {
+        w[k] = get_u64(serializedState + 16 + 8 * k);
+    }
+    snapshot s = in->s;
+    words(&s, w, 0);
+    const int known = s.state == Instantiated || s.state == InitializationMode || s.state == StepComplete ||
+                      s.state == StepFailed || s.state == StepCanceled || s.state == Terminated || s.state == Error;
+    if (!known) {
+        return error(in, "fmi2DeSerializeFMUstate", "machine state %d is not valid", (int)s.state);
+    }
+    snapshot *out = *FMUstate ? (snapshot *)*FMUstate : malloc(sizeof *out);
+    if (!out) {
+        return error(in, "fmi2DeSerializeFMUstate", "out of memory");
+    }
+    s.magic = SNAPSHOT_MAGIC;
+    *out = s;
+    *FMUstate = out;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    CHECK(c, MASK_GetValue, "fmi2GetDirectionalDerivative")
+    return error(in, "fmi2GetDirectionalDerivative", "directional derivatives are not provided");
+}
+
+/* ---- Model Exchange: declared by fmi2Functions.h, not offered by this FMU ------------------- */
+
+#define NO_MODEL_EXCHANGE(function)                                              \
+    instance *in = (instance *)(c);                                              \
+    return in ? error(in, function, "this FMU implements Co-Simulation only") : fmi2Error;
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) { NO_MODEL_EXCHANGE("fmi2EnterEventMode") }
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
+{
+    (void)info;
+    NO_MODEL_EXCHANGE("fmi2NewDiscreteStates")
+}
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { NO_MODEL_EXCHANGE("fmi2EnterContinuousTimeMode") }
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation;
+    NO_MODEL_EXCHANGE("fmi2CompletedIntegratorStep")
+}
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
+{
+    (void)time;
+    NO_MODEL_EXCHANGE("fmi2SetTime")
+}
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    (void)x; (void)nx;
+    NO_MODEL_EXCHANGE("fmi2SetContinuousStates")
+}
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{
+    (void)derivatives; (void)nx;
+    NO_MODEL_EXCHANGE("fmi2GetDerivatives")
+}
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+{
+    (void)eventIndicators; (void)ni;
+    NO_MODEL_EXCHANGE("fmi2GetEventIndicators")
+}
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    (void)x; (void)nx;
+    NO_MODEL_EXCHANGE("fmi2GetContinuousStates")
+}
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+{
+    (void)x_nominal; (void)nx;
+    NO_MODEL_EXCHANGE("fmi2GetNominalsOfContinuousStates")
+}

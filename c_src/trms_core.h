@@ -1,0 +1,45 @@
+/* Physics core of the TRMS model: pure functions of (parameters, state, input).
+ * No FMI types, no globals, no allocation. */
+#ifndef TRMS_CORE_H
+#define TRMS_CORE_H
+
+#include "trms_vars.h"
+
+enum { TRMS_NX = 6 };
+
+/* Positions in the state vector x[]. */
+enum {
+    TRMS_X_psi = 0,
+    TRMS_X_phi = 1,
+    TRMS_X_psi_dot = 2,
+    TRMS_X_phi_dot = 3,
+    TRMS_X_omega_m = 4,
+    TRMS_X_omega_t = 5
+};
+
+typedef enum trms_status {
+    TRMS_OK = 0,
+    TRMS_ERR_PARAMETER = 1,  /* a parameter is non-physical */
+    TRMS_ERR_SINGULAR = 2,   /* the mass matrix of eqs. (26)-(27) is singular */
+    TRMS_ERR_NONFINITE = 3,  /* a state or derivative is NaN or Inf */
+    TRMS_ERR_TOLERANCE = 4,  /* the adaptive solver cannot meet the tolerance */
+    TRMS_ERR_MAX_STEPS = 5,  /* more than max_steps solver steps in one call */
+    TRMS_ERR_ARGUMENT = 6    /* bad time interval or array argument */
+} trms_status;
+
+/* Checks every parameter, including positive definiteness of the mass matrix for all psi.
+ * On failure writes a message naming the parameter into msg. */
+trms_status trms_check_params(const trms_params *p, char *msg, size_t len);
+
+/* dx = f(x, u): eqs. (3), (26)-(27) and (30)-(31), or (28)-(29) with full_rotor_dynamics. */
+trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
+                     double dx[TRMS_NX]);
+
+/* y = g(x, u): the FMU outputs (states and motor currents, eq. (3)). */
+void trms_outputs(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
+                  double y[TRMS_NY]);
+
+/* Initial state from the *_start parameters. */
+void trms_initial_state(const trms_params *p, double x[TRMS_NX]);
+
+#endif

@@ -1,0 +1,15 @@
+/* Batch simulation over a sample grid, for fast work from Python (cffi) without the FMI layer. */
+#ifndef TRMS_SIM_H
+#define TRMS_SIM_H
+
+#include "trms_solver.h"
+
+/* Simulates from the *_start state at t[0] over the grid t[0..n-1] (strictly increasing).
+ * u is n x TRMS_NU row-major, u[k] held on [t[k], t[k+1]) exactly as an FMI master holds its
+ * inputs over a communication step. y is n x TRMS_NY row-major, the outputs at t[k] with u[k].
+ * Returns TRMS_OK, or the failing status with msg; rows after the failure are left unwritten
+ * and *n_done says how many rows are valid. */
+trms_status trms_simulate(const trms_params *p, size_t n, const double *t, const double *u,
+                          double *y, size_t *n_done, trms_solver *s, char *msg, size_t len);
+
+#endif

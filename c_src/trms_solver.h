@@ -1,0 +1,22 @@
+/* Integrators for the TRMS core: adaptive Dormand-Prince 5(4) and fixed-step RK4.
+ * Inputs are held constant over [t0, t1]; the solver lands exactly on t1. */
+#ifndef TRMS_SOLVER_H
+#define TRMS_SOLVER_H
+
+#include "trms_core.h"
+
+typedef struct trms_solver {
+    double h;        /* step size proposed for the next call; 0 lets the solver choose */
+    long n_steps;    /* accepted steps since the last reset */
+    long n_rejected; /* rejected steps since the last reset */
+    long n_rhs;      /* right-hand-side evaluations since the last reset */
+} trms_solver;
+
+void trms_solver_reset(trms_solver *s);
+
+/* Advances x from t0 to t1 > t0 with p->solver. On failure x is left as it was at t0 and msg
+ * says why; the returned status is then TRMS_ERR_*. */
+trms_status trms_advance(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU],
+                         double t0, double t1, trms_solver *s, char *msg, size_t len);
+
+#endif

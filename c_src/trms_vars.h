@@ -1,0 +1,158 @@
+/* Generated from modelDescription.xml by `python -m trms codegen`. Do not edit. */
+
+#ifndef TRMS_VARS_H
+#define TRMS_VARS_H
+
+#include <stddef.h>
+
+enum { TRMS_N_VARS = 61, TRMS_NU = 2, TRMS_NY = 8 };
+
+/* Value references: the index of the variable in modelDescription.xml. */
+typedef enum trms_vr {
+    TRMS_VR_u_m = 0,
+    TRMS_VR_u_t = 1,
+    TRMS_VR_psi = 2,
+    TRMS_VR_phi = 3,
+    TRMS_VR_psi_dot = 4,
+    TRMS_VR_phi_dot = 5,
+    TRMS_VR_omega_m = 6,
+    TRMS_VR_omega_t = 7,
+    TRMS_VR_i_m = 8,
+    TRMS_VR_i_t = 9,
+    TRMS_VR_psi_start = 10,
+    TRMS_VR_phi_start = 11,
+    TRMS_VR_psi_dot_start = 12,
+    TRMS_VR_phi_dot_start = 13,
+    TRMS_VR_omega_m_start = 14,
+    TRMS_VR_omega_t_start = 15,
+    TRMS_VR_I_m1 = 16,
+    TRMS_VR_I_t1 = 17,
+    TRMS_VR_I_psi = 18,
+    TRMS_VR_I_phi = 19,
+    TRMS_VR_I_c = 20,
+    TRMS_VR_f_vpsi = 21,
+    TRMS_VR_f_cpsi = 22,
+    TRMS_VR_f_vphi = 23,
+    TRMS_VR_f_cphi = 24,
+    TRMS_VR_f_vm = 25,
+    TRMS_VR_f_vt = 26,
+    TRMS_VR_C_Tm_pos = 27,
+    TRMS_VR_C_Tm_neg = 28,
+    TRMS_VR_C_Rm_pos = 29,
+    TRMS_VR_C_Rm_neg = 30,
+    TRMS_VR_C_Qm_pos = 31,
+    TRMS_VR_C_Qm_neg = 32,
+    TRMS_VR_C_Tt_pos = 33,
+    TRMS_VR_C_Tt_neg = 34,
+    TRMS_VR_C_Rt = 35,
+    TRMS_VR_C_Qt = 36,
+    TRMS_VR_C_c = 37,
+    TRMS_VR_phi_0 = 38,
+    TRMS_VR_G_c = 39,
+    TRMS_VR_G_s = 40,
+    TRMS_VR_H_c = 41,
+    TRMS_VR_H_s = 42,
+    TRMS_VR_l_m = 43,
+    TRMS_VR_l_t = 44,
+    TRMS_VR_R_m = 45,
+    TRMS_VR_R_t = 46,
+    TRMS_VR_k_vm = 47,
+    TRMS_VR_k_vt = 48,
+    TRMS_VR_k_tm = 49,
+    TRMS_VR_k_tt = 50,
+    TRMS_VR_k_um = 51,
+    TRMS_VR_k_ut = 52,
+    TRMS_VR_u_max = 53,
+    TRMS_VR_v_c = 54,
+    TRMS_VR_rel_tol = 55,
+    TRMS_VR_abs_tol = 56,
+    TRMS_VR_h_fixed = 57,
+    TRMS_VR_solver = 58,
+    TRMS_VR_max_steps = 59,
+    TRMS_VR_full_rotor_dynamics = 60,
+} trms_vr;
+
+/* Positions in the input vector u[] and the output vector y[]. */
+enum {
+    TRMS_U_u_m = 0,
+    TRMS_U_u_t = 1,
+    TRMS_Y_psi = 0,
+    TRMS_Y_phi = 1,
+    TRMS_Y_psi_dot = 2,
+    TRMS_Y_phi_dot = 3,
+    TRMS_Y_omega_m = 4,
+    TRMS_Y_omega_t = 5,
+    TRMS_Y_i_m = 6,
+    TRMS_Y_i_t = 7,
+};
+
+/* Every parameter of the FMU; defaults in trms_default_params(). */
+typedef struct trms_params {
+    double psi_start; /* Initial pitch angle [rad] (design choice: horizontal) */
+    double phi_start; /* Initial yaw angle [rad] (design choice) */
+    double psi_dot_start; /* Initial pitch rate [rad/s] (design choice) */
+    double phi_dot_start; /* Initial yaw rate [rad/s] (design choice) */
+    double omega_m_start; /* Initial main rotor speed [rad/s] (design choice) */
+    double omega_t_start; /* Initial tail rotor speed [rad/s] (design choice) */
+    double I_m1; /* Main rotor moment of inertia about its spin axis [kg.m2] (Table 2 tuned) */
+    double I_t1; /* Tail rotor moment of inertia about its spin axis [kg.m2] (Table 2 tuned) */
+    double I_psi; /* Pitch moment of inertia, eq. (21h) [kg.m2] (Table 2 tuned) */
+    double I_phi; /* Yaw moment of inertia, constant part, eq. (21f) [kg.m2] (Table 2 tuned) */
+    double I_c; /* Yaw moment of inertia, cos^2(psi) part, eq. (21g) [kg.m2] (Table 2 estimated) */
+    double f_vpsi; /* Pitch viscous friction coefficient [N.m.s/rad] (Table 2 tuned) */
+    double f_cpsi; /* Pitch Coulomb friction torque [N.m] (Table 2 tuned) */
+    double f_vphi; /* Yaw viscous friction coefficient [N.m.s/rad] (Table 2 tuned) */
+    double f_cphi; /* Yaw Coulomb friction torque [N.m] (Table 2 tuned) */
+    double f_vm; /* Main rotor viscous friction coefficient [N.m.s/rad] (Table 2 tuned) */
+    double f_vt; /* Tail rotor viscous friction coefficient [N.m.s/rad] (Table 2 tuned) */
+    double C_Tm_pos; /* Main rotor thrust coefficient, omega_m >= 0 [N.s2/rad2] (Table 2 estimated) */
+    double C_Tm_neg; /* Main rotor thrust coefficient, omega_m < 0 [N.s2/rad2] (Table 2 estimated) */
+    double C_Rm_pos; /* Main rotor reaction torque coefficient on yaw, omega_m >= 0 [N.m.s2/rad2] (Table 2 estimated) */
+    double C_Rm_neg; /* Main rotor reaction torque coefficient on yaw, omega_m < 0 [N.m.s2/rad2] (Table 2 estimated) */
+    double C_Qm_pos; /* Main rotor aerodynamic drag torque coefficient, omega_m >= 0 [N.m.s2/rad2] (Table 2 estimated) */
+    double C_Qm_neg; /* Main rotor aerodynamic drag torque coefficient, omega_m < 0 [N.m.s2/rad2] (Table 2 estimated) */
+    double C_Tt_pos; /* Tail rotor thrust coefficient, omega_t >= 0 [N.s2/rad2] (Table 2 estimated) */
+    double C_Tt_neg; /* Tail rotor thrust coefficient, omega_t < 0 [N.s2/rad2] (Table 2 estimated) */
+    double C_Rt; /* Tail rotor reaction torque coefficient on pitch [N.m.s2/rad2] (Table 2 estimated) */
+    double C_Qt; /* Tail rotor aerodynamic drag torque coefficient [N.m.s2/rad2] (Table 2 estimated) */
+    double C_c; /* Flat-cable spring constant on yaw [N.m/rad] (Table 2 estimated (section 3.3 cable experiment)) */
+    double phi_0; /* Cable rest yaw angle [rad] (Table 2 estimated (section 3.3)) */
+    double G_c; /* Gravity torque coefficient M_a*g*z_Ga, eq. (21b) [N.m] (Table 2 tuned (section 3.5, from psi_0 = -0.5093 rad)) */
+    double G_s; /* Gravity torque coefficient M_a*g*y_Ga, eq. (21c) [N.m] (Table 2 estimated) */
+    double H_c; /* Pitch-yaw coupling inertia M_b*h*z_Gb, eq. (21d) [kg.m2] (Table 2 estimated) */
+    double H_s; /* Pitch-yaw coupling inertia M_b*h*y_Gb, eq. (21e) [kg.m2] (Table 2 estimated) */
+    double l_m; /* Main beam length (pivot to main rotor) [m] (Table 1) */
+    double l_t; /* Tail beam length (pivot to tail rotor) [m] (Table 1) */
+    double R_m; /* Main motor armature resistance [Ohm] (Table 1) */
+    double R_t; /* Tail motor armature resistance [Ohm] (Table 1) */
+    double k_vm; /* Main motor back-EMF constant [V.s/rad] (Table 1) */
+    double k_vt; /* Tail motor back-EMF constant [V.s/rad] (Table 1) */
+    double k_tm; /* Main motor torque constant [N.m/A] (Table 1) */
+    double k_tt; /* Tail motor torque constant [N.m/A] (Table 1) */
+    double k_um; /* Main drive gain from control signal to motor voltage [1] (Table 1) */
+    double k_ut; /* Tail drive gain from control signal to motor voltage [1] (Table 1) */
+    double u_max; /* Control signal limit; inputs are clipped to [-u_max, u_max] [V] (rig control range) */
+    double v_c; /* Velocity scale of the smoothed Coulomb friction f_c*tanh(q_dot/v_c) [rad/s] (design choice (friction treatment)) */
+    double rel_tol; /* Relative tolerance of the adaptive Dormand-Prince 5(4) solver [1] (design choice (solver)) */
+    double abs_tol; /* Absolute tolerance of the adaptive Dormand-Prince 5(4) solver [1] (design choice (solver)) */
+    double h_fixed; /* Largest sub-step of the fixed-step RK4 solver (solver = 1) [s] (design choice (solver)) */
+    int solver; /* 0 = adaptive Dormand-Prince 5(4), 1 = fixed-step RK4 (design choice (solver)) */
+    int max_steps; /* Most solver steps allowed in one communication step (design choice (solver)) */
+    int full_rotor_dynamics; /* Use the full rotor equations (28)-(29) instead of (30)-(31) (design choice (paper default: off)) */
+} trms_params;
+
+typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;
+typedef enum trms_causality { TRMS_INPUT = 0, TRMS_OUTPUT = 1, TRMS_PARAMETER = 2 } trms_causality;
+
+typedef struct trms_var_info {
+    const char *name;
+    trms_kind kind;
+    trms_causality causality;
+    size_t index; /* byte offset in trms_params, or position in u[] / y[] */
+} trms_var_info;
+
+extern const trms_var_info trms_vars[TRMS_N_VARS];
+extern const char trms_guid[];
+void trms_default_params(trms_params *p);
+
+#endif

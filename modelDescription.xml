@@ -1,0 +1,453 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="trms" guid="{3f6b2c0e-7a51-4d8e-9b6f-1c2d3e4f5a60}"
+  description="Twin Rotor MIMO System: Euler-Lagrange model, eqs. (3), (26)-(31), with Tables 1 and 2"
+  version="0.1.0" generationTool="trms" variableNamingConvention="flat" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="trms" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true">
+    <SourceFiles>
+      <File name="trms_vars.c"/>
+      <File name="trms_core.c"/>
+      <File name="trms_solver.c"/>
+      <File name="fmi2Functions.c"/>
+    </SourceFiles>
+  </CoSimulation>
+  <UnitDefinitions>
+    <Unit name="1">
+      <BaseUnit />
+    </Unit>
+    <Unit name="A">
+      <BaseUnit A="1"/>
+    </Unit>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="N.m.s/rad">
+      <BaseUnit kg="1" m="2" s="-1" rad="-1"/>
+    </Unit>
+    <Unit name="N.m.s2/rad2">
+      <BaseUnit kg="1" m="2" rad="-2"/>
+    </Unit>
+    <Unit name="N.m/A">
+      <BaseUnit kg="1" m="2" s="-2" A="-1"/>
+    </Unit>
+    <Unit name="N.m/rad">
+      <BaseUnit kg="1" m="2" s="-2" rad="-1"/>
+    </Unit>
+    <Unit name="N.s2/rad2">
+      <BaseUnit kg="1" m="1" rad="-2"/>
+    </Unit>
+    <Unit name="Ohm">
+      <BaseUnit kg="1" m="2" s="-3" A="-2"/>
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="V.s/rad">
+      <BaseUnit kg="1" m="2" s="-2" A="-1" rad="-1"/>
+    </Unit>
+    <Unit name="kg.m2">
+      <BaseUnit kg="1" m="2"/>
+    </Unit>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+      <DisplayUnit name="deg" factor="57.29577951308232"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="deg/s" factor="57.29577951308232"/>
+      <DisplayUnit name="rpm" factor="9.549296585513721"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="Lifecycle and state-machine events"/>
+    <Category name="logStatusWarning" description="Warnings"/>
+    <Category name="logStatusError" description="Errors: illegal calls, rejected values, solver failures"/>
+    <Category name="logSolver" description="Solver statistics per communication step"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="120" stepSize="0.01"/>
+  <ModelVariables>
+    <!-- index 1 -->
+    <ScalarVariable name="u_m" valueReference="0" causality="input" variability="continuous"
+      description="Main motor control signal u_m (motor voltage v = k_um*u), clipped to [-u_max, u_max]">
+      <Real unit="V" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 2 -->
+    <ScalarVariable name="u_t" valueReference="1" causality="input" variability="continuous"
+      description="Tail motor control signal u_t (motor voltage v = k_ut*u), clipped to [-u_max, u_max]">
+      <Real unit="V" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 3 -->
+    <ScalarVariable name="psi" valueReference="2" causality="output" variability="continuous"
+      description="Pitch angle psi, positive nose up, 0 = horizontal">
+      <Real unit="rad" displayUnit="deg"/>
+    </ScalarVariable>
+    <!-- index 4 -->
+    <ScalarVariable name="phi" valueReference="3" causality="output" variability="continuous"
+      description="Yaw angle phi (model sign convention)">
+      <Real unit="rad" displayUnit="deg"/>
+    </ScalarVariable>
+    <!-- index 5 -->
+    <ScalarVariable name="psi_dot" valueReference="4" causality="output" variability="continuous"
+      description="Pitch rate">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 6 -->
+    <ScalarVariable name="phi_dot" valueReference="5" causality="output" variability="continuous"
+      description="Yaw rate">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 7 -->
+    <ScalarVariable name="omega_m" valueReference="6" causality="output" variability="continuous"
+      description="Main rotor speed omega_m = d(rho_m)/dt">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 8 -->
+    <ScalarVariable name="omega_t" valueReference="7" causality="output" variability="continuous"
+      description="Tail rotor speed omega_t = d(rho_t)/dt">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 9 -->
+    <ScalarVariable name="i_m" valueReference="8" causality="output" variability="continuous"
+      description="Main motor current, eq. (3)">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <!-- index 10 -->
+    <ScalarVariable name="i_t" valueReference="9" causality="output" variability="continuous"
+      description="Tail motor current, eq. (3)">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <!-- index 11 -->
+    <ScalarVariable name="psi_start" valueReference="10" causality="parameter" variability="fixed" initial="exact"
+      description="Initial pitch angle">
+      <Real unit="rad" displayUnit="deg" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice: horizontal"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 12 -->
+    <ScalarVariable name="phi_start" valueReference="11" causality="parameter" variability="fixed" initial="exact"
+      description="Initial yaw angle">
+      <Real unit="rad" displayUnit="deg" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 13 -->
+    <ScalarVariable name="psi_dot_start" valueReference="12" causality="parameter" variability="fixed" initial="exact"
+      description="Initial pitch rate">
+      <Real unit="rad/s" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 14 -->
+    <ScalarVariable name="phi_dot_start" valueReference="13" causality="parameter" variability="fixed" initial="exact"
+      description="Initial yaw rate">
+      <Real unit="rad/s" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 15 -->
+    <ScalarVariable name="omega_m_start" valueReference="14" causality="parameter" variability="fixed" initial="exact"
+      description="Initial main rotor speed">
+      <Real unit="rad/s" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 16 -->
+    <ScalarVariable name="omega_t_start" valueReference="15" causality="parameter" variability="fixed" initial="exact"
+      description="Initial tail rotor speed">
+      <Real unit="rad/s" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 17 -->
+    <ScalarVariable name="I_m1" valueReference="16" causality="parameter" variability="fixed" initial="exact"
+      description="Main rotor moment of inertia about its spin axis">
+      <Real unit="kg.m2" start="0.000172"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 18 -->
+    <ScalarVariable name="I_t1" valueReference="17" causality="parameter" variability="fixed" initial="exact"
+      description="Tail rotor moment of inertia about its spin axis">
+      <Real unit="kg.m2" start="3.24e-05"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 19 -->
+    <ScalarVariable name="I_psi" valueReference="18" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch moment of inertia, eq. (21h)">
+      <Real unit="kg.m2" start="0.0656"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 20 -->
+    <ScalarVariable name="I_phi" valueReference="19" causality="parameter" variability="fixed" initial="exact"
+      description="Yaw moment of inertia, constant part, eq. (21f)">
+      <Real unit="kg.m2" start="0.0113"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 21 -->
+    <ScalarVariable name="I_c" valueReference="20" causality="parameter" variability="fixed" initial="exact"
+      description="Yaw moment of inertia, cos^2(psi) part, eq. (21g)">
+      <Real unit="kg.m2" start="0.0537"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 22 -->
+    <ScalarVariable name="f_vpsi" valueReference="21" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch viscous friction coefficient">
+      <Real unit="N.m.s/rad" start="0.0024"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 23 -->
+    <ScalarVariable name="f_cpsi" valueReference="22" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch Coulomb friction torque">
+      <Real unit="N.m" start="0.000569"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 24 -->
+    <ScalarVariable name="f_vphi" valueReference="23" causality="parameter" variability="fixed" initial="exact"
+      description="Yaw viscous friction coefficient">
+      <Real unit="N.m.s/rad" start="0.03"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 25 -->
+    <ScalarVariable name="f_cphi" valueReference="24" causality="parameter" variability="fixed" initial="exact"
+      description="Yaw Coulomb friction torque">
+      <Real unit="N.m" start="0.0003"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 26 -->
+    <ScalarVariable name="f_vm" valueReference="25" causality="parameter" variability="fixed" initial="exact"
+      description="Main rotor viscous friction coefficient">
+      <Real unit="N.m.s/rad" start="3.89e-06"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 27 -->
+    <ScalarVariable name="f_vt" valueReference="26" causality="parameter" variability="fixed" initial="exact"
+      description="Tail rotor viscous friction coefficient">
+      <Real unit="N.m.s/rad" start="3.43e-06"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 28 -->
+    <ScalarVariable name="C_Tm_pos" valueReference="27" causality="parameter" variability="fixed" initial="exact"
+      description="Main rotor thrust coefficient, omega_m &gt;= 0">
+      <Real unit="N.s2/rad2" start="1.53e-05"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 29 -->
+    <ScalarVariable name="C_Tm_neg" valueReference="28" causality="parameter" variability="fixed" initial="exact"
+      description="Main rotor thrust coefficient, omega_m &lt; 0">
+      <Real unit="N.s2/rad2" start="8.8e-06"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 30 -->
+    <ScalarVariable name="C_Rm_pos" valueReference="29" causality="parameter" variability="fixed" initial="exact"
+      description="Main rotor reaction torque coefficient on yaw, omega_m &gt;= 0">
+      <Real unit="N.m.s2/rad2" start="4.9e-07"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 31 -->
+    <ScalarVariable name="C_Rm_neg" valueReference="30" causality="parameter" variability="fixed" initial="exact"
+      description="Main rotor reaction torque coefficient on yaw, omega_m &lt; 0">
+      <Real unit="N.m.s2/rad2" start="4.1e-07"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 32 -->
+    <ScalarVariable name="C_Qm_pos" valueReference="31" causality="parameter" variability="fixed" initial="exact"
+      description="Main rotor aerodynamic drag torque coefficient, omega_m &gt;= 0">
+      <Real unit="N.m.s2/rad2" start="4.9e-07"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 33 -->
+    <ScalarVariable name="C_Qm_neg" valueReference="32" causality="parameter" variability="fixed" initial="exact"
+      description="Main rotor aerodynamic drag torque coefficient, omega_m &lt; 0">
+      <Real unit="N.m.s2/rad2" start="4.1e-07"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 34 -->
+    <ScalarVariable name="C_Tt_pos" valueReference="33" causality="parameter" variability="fixed" initial="exact"
+      description="Tail rotor thrust coefficient, omega_t &gt;= 0">
+      <Real unit="N.s2/rad2" start="3.25e-06"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 35 -->
+    <ScalarVariable name="C_Tt_neg" valueReference="34" causality="parameter" variability="fixed" initial="exact"
+      description="Tail rotor thrust coefficient, omega_t &lt; 0">
+      <Real unit="N.s2/rad2" start="1.72e-06"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 36 -->
+    <ScalarVariable name="C_Rt" valueReference="35" causality="parameter" variability="fixed" initial="exact"
+      description="Tail rotor reaction torque coefficient on pitch">
+      <Real unit="N.m.s2/rad2" start="9.7e-08"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 37 -->
+    <ScalarVariable name="C_Qt" valueReference="36" causality="parameter" variability="fixed" initial="exact"
+      description="Tail rotor aerodynamic drag torque coefficient">
+      <Real unit="N.m.s2/rad2" start="9.7e-08"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 38 -->
+    <ScalarVariable name="C_c" valueReference="37" causality="parameter" variability="fixed" initial="exact"
+      description="Flat-cable spring constant on yaw">
+      <Real unit="N.m/rad" start="0.016"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated (section 3.3 cable experiment)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 39 -->
+    <ScalarVariable name="phi_0" valueReference="38" causality="parameter" variability="fixed" initial="exact"
+      description="Cable rest yaw angle">
+      <Real unit="rad" displayUnit="deg" start="-0.4602"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated (section 3.3)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 40 -->
+    <ScalarVariable name="G_c" valueReference="39" causality="parameter" variability="fixed" initial="exact"
+      description="Gravity torque coefficient M_a*g*z_Ga, eq. (21b)">
+      <Real unit="N.m" start="-0.275"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 tuned (section 3.5, from psi_0 = -0.5093 rad)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 41 -->
+    <ScalarVariable name="G_s" valueReference="40" causality="parameter" variability="fixed" initial="exact"
+      description="Gravity torque coefficient M_a*g*y_Ga, eq. (21c)">
+      <Real unit="N.m" start="0.1536"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 42 -->
+    <ScalarVariable name="H_c" valueReference="41" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch-yaw coupling inertia M_b*h*z_Gb, eq. (21d)">
+      <Real unit="kg.m2" start="-0.0012"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 43 -->
+    <ScalarVariable name="H_s" valueReference="42" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch-yaw coupling inertia M_b*h*y_Gb, eq. (21e)">
+      <Real unit="kg.m2" start="0.0012"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 44 -->
+    <ScalarVariable name="l_m" valueReference="43" causality="parameter" variability="fixed" initial="exact"
+      description="Main beam length (pivot to main rotor)">
+      <Real unit="m" start="0.246"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 45 -->
+    <ScalarVariable name="l_t" valueReference="44" causality="parameter" variability="fixed" initial="exact"
+      description="Tail beam length (pivot to tail rotor)">
+      <Real unit="m" start="0.282"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 46 -->
+    <ScalarVariable name="R_m" valueReference="45" causality="parameter" variability="fixed" initial="exact"
+      description="Main motor armature resistance">
+      <Real unit="Ohm" start="8.0"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 47 -->
+    <ScalarVariable name="R_t" valueReference="46" causality="parameter" variability="fixed" initial="exact"
+      description="Tail motor armature resistance">
+      <Real unit="Ohm" start="8.0"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 48 -->
+    <ScalarVariable name="k_vm" valueReference="47" causality="parameter" variability="fixed" initial="exact"
+      description="Main motor back-EMF constant">
+      <Real unit="V.s/rad" start="0.0202"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 49 -->
+    <ScalarVariable name="k_vt" valueReference="48" causality="parameter" variability="fixed" initial="exact"
+      description="Tail motor back-EMF constant">
+      <Real unit="V.s/rad" start="0.0202"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 50 -->
+    <ScalarVariable name="k_tm" valueReference="49" causality="parameter" variability="fixed" initial="exact"
+      description="Main motor torque constant">
+      <Real unit="N.m/A" start="0.0202"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 51 -->
+    <ScalarVariable name="k_tt" valueReference="50" causality="parameter" variability="fixed" initial="exact"
+      description="Tail motor torque constant">
+      <Real unit="N.m/A" start="0.0202"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 52 -->
+    <ScalarVariable name="k_um" valueReference="51" causality="parameter" variability="fixed" initial="exact"
+      description="Main drive gain from control signal to motor voltage">
+      <Real unit="1" start="8.5"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 53 -->
+    <ScalarVariable name="k_ut" valueReference="52" causality="parameter" variability="fixed" initial="exact"
+      description="Tail drive gain from control signal to motor voltage">
+      <Real unit="1" start="6.5"/>
+      <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 54 -->
+    <ScalarVariable name="u_max" valueReference="53" causality="parameter" variability="fixed" initial="exact"
+      description="Control signal limit; inputs are clipped to [-u_max, u_max]">
+      <Real unit="V" start="2.5"/>
+      <Annotations><Tool name="trms"><Provenance source="rig control range"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 55 -->
+    <ScalarVariable name="v_c" valueReference="54" causality="parameter" variability="fixed" initial="exact"
+      description="Velocity scale of the smoothed Coulomb friction f_c*tanh(q_dot/v_c)">
+      <Real unit="rad/s" start="0.001"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (friction treatment)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 56 -->
+    <ScalarVariable name="rel_tol" valueReference="55" causality="parameter" variability="fixed" initial="exact"
+      description="Relative tolerance of the adaptive Dormand-Prince 5(4) solver">
+      <Real unit="1" start="1e-08"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (solver)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 57 -->
+    <ScalarVariable name="abs_tol" valueReference="56" causality="parameter" variability="fixed" initial="exact"
+      description="Absolute tolerance of the adaptive Dormand-Prince 5(4) solver">
+      <Real unit="1" start="1e-10"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (solver)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 58 -->
+    <ScalarVariable name="h_fixed" valueReference="57" causality="parameter" variability="fixed" initial="exact"
+      description="Largest sub-step of the fixed-step RK4 solver (solver = 1)">
+      <Real unit="s" start="0.001"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (solver)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 59 -->
+    <ScalarVariable name="solver" valueReference="58" causality="parameter" variability="fixed" initial="exact"
+      description="0 = adaptive Dormand-Prince 5(4), 1 = fixed-step RK4">
+      <Integer min="0" max="1" start="0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (solver)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 60 -->
+    <ScalarVariable name="max_steps" valueReference="59" causality="parameter" variability="fixed" initial="exact"
+      description="Most solver steps allowed in one communication step">
+      <Integer min="1" start="100000"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (solver)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 61 -->
+    <ScalarVariable name="full_rotor_dynamics" valueReference="60" causality="parameter" variability="fixed" initial="exact"
+      description="Use the full rotor equations (28)-(29) instead of (30)-(31)">
+      <Boolean start="false"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (paper default: off)"/></Tool></Annotations>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="3"/>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="3"/>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
