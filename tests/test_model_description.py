@@ -80,3 +80,13 @@ def test_documentation_lists_every_variable(name: str) -> None:
     for v in variables():
         assert f"<td>{v.name}</td>" in doc
     assert "(26)" in doc and "(27)" in doc and "(30)" in doc
+
+
+def test_params_from_geometry_cli_prints_json(capsys) -> None:
+    import json
+
+    from trms.cli import main
+
+    assert main(["params", "--from-geometry"]) == 0
+    derived = json.loads(capsys.readouterr().out)
+    assert set(derived) == {"I_m1", "I_t1", "I_psi", "I_phi", "I_c", "G_c", "G_s", "H_c", "H_s", "psi_eq"}

@@ -3,7 +3,7 @@
     python -m trms build                 build and validate build/trms.fmu
     python -m trms demo [--out DIR]      the paper's four open-loop tests through fmpy
     python -m trms params --from-geometry  parameters derived from Table 1, eqs. (33)-(44)
-    python -m trms codegen               regenerate c_src/trms_vars.[ch] from modelDescription.xml
+    python -m trms codegen               regenerate c_src/trms_vars.[ch] and the README parameter table
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def _cmd_params(args: argparse.Namespace) -> int:
         return 0
     from .geometry import from_geometry
 
-    print(json.dumps(from_geometry(), indent=2))
+    print(json.dumps(from_geometry(as_published=not args.as_printed), indent=2))
     return 0
 
 
@@ -67,6 +67,8 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("params", help="print parameters as JSON")
     p.add_argument("--from-geometry", action="store_true",
                    help="derive I_m1, I_t1, I_psi, I_phi, I_c, G_c, G_s, H_c, H_s, psi_eq from Table 1")
+    p.add_argument("--as-printed", action="store_true",
+                   help="with --from-geometry: evaluate the equations exactly as printed, not as the authors computed")
     p.set_defaults(func=_cmd_params)
     c = sub.add_parser("codegen", help="regenerate the C variable table from modelDescription.xml")
     c.set_defaults(func=_cmd_codegen)

@@ -1,4 +1,5 @@
-"""Generate the C variable table and the FMU documentation from ``modelDescription.xml``.
+"""Generate the C variable table, the README parameter table and the FMU documentation from
+``modelDescription.xml``.
 
 The C side never spells a value reference, a default or a variable name by hand: it includes
 ``c_src/trms_vars.h`` / ``trms_vars.c`` written here. The generated files are committed so that
@@ -147,19 +148,46 @@ def render_documentation(vs: tuple[Variable, ...]) -> str:
     )
 
 
+def render_parameter_table(vs: tuple[Variable, ...]) -> str:
+    """The README's parameter table (a test checks the README carries exactly this)."""
+    rows = ["| parameter | default | unit | description | provenance |", "|---|---|---|---|---|"]
+    for v in vs:
+        if v.causality == "parameter":
+            rows.append(f"| `{v.name}` | {v.start} | {v.unit or ''} | {v.description} | {v.provenance} |")
+    return "\n".join(rows) + "\n"
+
+
+README = REPO_ROOT / "README.md"
+_TABLE_BEGIN, _TABLE_END = "<!-- parameter-table:begin -->\n", "<!-- parameter-table:end -->"
+
+
+def _readme_with_table(table: str) -> str:
+    text = README.read_text()
+    head, sep, rest = text.partition(_TABLE_BEGIN)
+    _, sep2, tail = rest.partition(_TABLE_END)
+    if not sep or not sep2:
+        raise ValueError(f"{README} lacks the {_TABLE_BEGIN.strip()} / {_TABLE_END} markers")
+    return head + _TABLE_BEGIN + table + _TABLE_END + tail
+
+
 def generated_files(path: Path = MODEL_DESCRIPTION) -> dict[Path, str]:
     """Every generated file with its content; the source of both `write` and the drift test."""
     vs = variables(path)
     return {
         C_SRC / "trms_vars.h": render_header(vs),
         C_SRC / "trms_vars.c": render_source(vs, guid(path)),
+        README: _readme_with_table(render_parameter_table(vs)),
     }
 
 
+def stale_files(path: Path = MODEL_DESCRIPTION) -> list[Path]:
+    return [target for target, text in generated_files(path).items()
+            if not target.exists() or target.read_text() != text]
+
+
 def write(path: Path = MODEL_DESCRIPTION) -> list[Path]:
-    written = []
-    for target, text in generated_files(path).items():
-        if not target.exists() or target.read_text() != text:
-            target.write_text(text)
-            written.append(target)
-    return written
+    files = generated_files(path)
+    stale = stale_files(path)
+    for target in stale:
+        target.write_text(files[target])
+    return stale

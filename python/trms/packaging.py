@@ -62,7 +62,10 @@ def compile_libraries(build_dir: Path = BUILD_DIR, sanitize: bool = False, build
     """CMake configure + build of trms.so and libtrms_core.so with the system gcc."""
     cmake = _require("cmake", "install it with `apt-get install cmake`")
     gcc = _require("gcc", "install it with `apt-get install gcc`")
-    codegen.write()
+    stale = codegen.stale_files()
+    if stale:
+        names = ", ".join(p.name for p in stale)
+        raise BuildError(f"{names} out of date with modelDescription.xml: run `python -m trms codegen`")
     build_dir.mkdir(parents=True, exist_ok=True)
     _run([cmake, "-S", str(REPO_ROOT), "-B", str(build_dir), f"-DCMAKE_C_COMPILER={gcc}",
           f"-DCMAKE_BUILD_TYPE={build_type}", f"-DTRMS_SANITIZE={'ON' if sanitize else 'OFF'}"],
