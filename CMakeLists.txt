@@ -17,7 +17,8 @@ option(TRMS_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 set(TRMS_MODEL_SOURCES
   c_src/trms_vars.c
   c_src/trms_core.c
-  c_src/trms_solver.c)
+  c_src/trms_solver.c
+  c_src/trms_model.c)
 
 set(TRMS_WARNINGS -Wall -Wextra -Wpedantic -Werror -Wshadow -Wconversion -Wno-sign-conversion)
 

@@ -7,6 +7,7 @@
       <File name="trms_vars.c"/>
       <File name="trms_core.c"/>
       <File name="trms_solver.c"/>
+      <File name="trms_model.c"/>
       <File name="fmi2Functions.c"/>
     </SourceFiles>
   </CoSimulation>
@@ -26,11 +27,20 @@
     <Unit name="N.m.s2/rad2">
       <BaseUnit kg="1" m="2" rad="-2"/>
     </Unit>
+    <Unit name="N.m.s3/rad3">
+      <BaseUnit kg="1" m="2" s="1" rad="-3"/>
+    </Unit>
     <Unit name="N.m/A">
       <BaseUnit kg="1" m="2" s="-2" A="-1"/>
     </Unit>
     <Unit name="N.m/rad">
       <BaseUnit kg="1" m="2" s="-2" rad="-1"/>
+    </Unit>
+    <Unit name="N.m/rad3">
+      <BaseUnit kg="1" m="2" s="-2" rad="-3"/>
+    </Unit>
+    <Unit name="N.s2/(m.rad)">
+      <BaseUnit kg="1" rad="-1"/>
     </Unit>
     <Unit name="N.s2/rad2">
       <BaseUnit kg="1" m="1" rad="-2"/>
@@ -426,6 +436,192 @@
       description="Use the full rotor equations (28)-(29) instead of (30)-(31)">
       <Boolean start="false"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (paper default: off)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 62 -->
+    <ScalarVariable name="T_d" valueReference="61" causality="parameter" variability="fixed" initial="exact"
+      description="Input delay (effect input_delay): transport delay of both motor commands u_m, u_t; 0 = off">
+      <Real unit="s" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 63 -->
+    <ScalarVariable name="n_delay_max" valueReference="62" causality="parameter" variability="fixed" initial="exact"
+      description="Input delay: capacity of the input history, the most held input samples within T_d (needs T_d/communication step + 2)">
+      <Integer min="1" start="1000"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 64 -->
+    <ScalarVariable name="u_dz_m" valueReference="63" causality="parameter" variability="fixed" initial="exact"
+      description="Input dead zone (effect input_deadzone) of the main motor command, applied after the clip to u_max; 0 = off">
+      <Real unit="V" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 65 -->
+    <ScalarVariable name="u_dz_t" valueReference="64" causality="parameter" variability="fixed" initial="exact"
+      description="Input dead zone (effect input_deadzone) of the tail motor command, applied after the clip to u_max; 0 = off">
+      <Real unit="V" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 66 -->
+    <ScalarVariable name="u_sat_m" valueReference="65" causality="parameter" variability="fixed" initial="exact"
+      description="Input saturation (effect input_saturation) of the main motor command after the dead zone, abs(u) &lt;= u_sat_m; 0 = off">
+      <Real unit="V" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 67 -->
+    <ScalarVariable name="u_sat_t" valueReference="66" causality="parameter" variability="fixed" initial="exact"
+      description="Input saturation (effect input_saturation) of the tail motor command after the dead zone, abs(u) &lt;= u_sat_t; 0 = off">
+      <Real unit="V" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 68 -->
+    <ScalarVariable name="psi_offset" valueReference="67" causality="parameter" variability="fixed" initial="exact"
+      description="Sensor offset (effect sensor_offset): output psi = pitch state + psi_offset">
+      <Real unit="rad" displayUnit="deg" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 69 -->
+    <ScalarVariable name="phi_offset" valueReference="68" causality="parameter" variability="fixed" initial="exact"
+      description="Sensor offset (effect sensor_offset): output phi = yaw state + phi_offset">
+      <Real unit="rad" displayUnit="deg" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 70 -->
+    <ScalarVariable name="c_dpsi" valueReference="69" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch quadratic drag (effect pitch_quadratic_drag): torque -c_dpsi*psi_dot*abs(psi_dot)">
+      <Real unit="N.m.s2/rad2" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 71 -->
+    <ScalarVariable name="c_dphi" valueReference="70" causality="parameter" variability="fixed" initial="exact"
+      description="Yaw quadratic drag (effect yaw_quadratic_drag): torque -c_dphi*phi_dot*abs(phi_dot)">
+      <Real unit="N.m.s2/rad2" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 72 -->
+    <ScalarVariable name="C_c3" valueReference="71" causality="parameter" variability="fixed" initial="exact"
+      description="Cable cubic stiffness (effect cable_cubic_stiffness): yaw torque -C_c3*(phi - phi_0)^3">
+      <Real unit="N.m/rad3" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 73 -->
+    <ScalarVariable name="k_inm" valueReference="72" causality="parameter" variability="fixed" initial="exact"
+      description="Main rotor inflow thrust loss (effect rotor_inflow_thrust_loss): T_m = C_Tm*omega_m*abs(omega_m) - k_inm*abs(omega_m)*l_m*psi_dot">
+      <Real unit="N.s2/(m.rad)" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 74 -->
+    <ScalarVariable name="k_int" valueReference="73" causality="parameter" variability="fixed" initial="exact"
+      description="Tail rotor inflow thrust loss (effect rotor_inflow_thrust_loss): T_t = C_Tt*omega_t*abs(omega_t) - k_int*abs(omega_t)*l_t*phi_dot*cos(psi)">
+      <Real unit="N.s2/(m.rad)" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 75 -->
+    <ScalarVariable name="f_cm" valueReference="74" causality="parameter" variability="fixed" initial="exact"
+      description="Main rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_cm*tanh(omega_m/v_c)">
+      <Real unit="N.m" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 76 -->
+    <ScalarVariable name="f_ct" valueReference="75" causality="parameter" variability="fixed" initial="exact"
+      description="Tail rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_ct*tanh(omega_t/v_c)">
+      <Real unit="N.m" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 77 -->
+    <ScalarVariable name="f_spsi" valueReference="76" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch static friction (effect stribeck_friction): peak (f_spsi - f_cpsi)*exp(-(psi_dot/v_spsi)^2) over the Coulomb level; 0 = off, else &gt;= f_cpsi">
+      <Real unit="N.m" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 78 -->
+    <ScalarVariable name="v_spsi" valueReference="77" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch Stribeck velocity (effect stribeck_friction): the static peak fades over |psi_dot| ~ v_spsi">
+      <Real unit="rad/s" start="0.05"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 79 -->
+    <ScalarVariable name="f_sphi" valueReference="78" causality="parameter" variability="fixed" initial="exact"
+      description="Yaw static friction (effect stribeck_friction): peak (f_sphi - f_cphi)*exp(-(phi_dot/v_sphi)^2) over the Coulomb level; 0 = off, else &gt;= f_cphi">
+      <Real unit="N.m" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 80 -->
+    <ScalarVariable name="v_sphi" valueReference="79" causality="parameter" variability="fixed" initial="exact"
+      description="Yaw Stribeck velocity (effect stribeck_friction): the static peak fades over |phi_dot| ~ v_sphi">
+      <Real unit="rad/s" start="0.05"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 81 -->
+    <ScalarVariable name="g_psi_psi" valueReference="80" causality="parameter" variability="fixed" initial="exact"
+      description="Generic pitch torque (effect generic_term): coefficient of psi (linear stiffness)">
+      <Real unit="N.m/rad" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 82 -->
+    <ScalarVariable name="g_psi_sinpsi" valueReference="81" causality="parameter" variability="fixed" initial="exact"
+      description="Generic pitch torque (effect generic_term): coefficient of sin(psi) (gravity, centre-of-mass height)">
+      <Real unit="N.m" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 83 -->
+    <ScalarVariable name="g_psi_cospsi" valueReference="82" causality="parameter" variability="fixed" initial="exact"
+      description="Generic pitch torque (effect generic_term): coefficient of cos(psi) (gravity, centre-of-mass offset along the beam)">
+      <Real unit="N.m" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 84 -->
+    <ScalarVariable name="g_psi_psidot" valueReference="83" causality="parameter" variability="fixed" initial="exact"
+      description="Generic pitch torque (effect generic_term): coefficient of psi_dot (viscous)">
+      <Real unit="N.m.s/rad" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 85 -->
+    <ScalarVariable name="g_psi_psidot3" valueReference="84" causality="parameter" variability="fixed" initial="exact"
+      description="Generic pitch torque (effect generic_term): coefficient of psi_dot^3 (cubic damping)">
+      <Real unit="N.m.s3/rad3" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 86 -->
+    <ScalarVariable name="g_psi_phi" valueReference="85" causality="parameter" variability="fixed" initial="exact"
+      description="Generic pitch torque (effect generic_term): coefficient of phi (cable twist coupling into pitch)">
+      <Real unit="N.m/rad" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 87 -->
+    <ScalarVariable name="g_phi_phi" valueReference="86" causality="parameter" variability="fixed" initial="exact"
+      description="Generic yaw torque (effect generic_term): coefficient of phi (linear stiffness)">
+      <Real unit="N.m/rad" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 88 -->
+    <ScalarVariable name="g_phi_sinphi" valueReference="87" causality="parameter" variability="fixed" initial="exact"
+      description="Generic yaw torque (effect generic_term): coefficient of sin(phi) (gravity of a tilted base)">
+      <Real unit="N.m" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 89 -->
+    <ScalarVariable name="g_phi_cosphi" valueReference="88" causality="parameter" variability="fixed" initial="exact"
+      description="Generic yaw torque (effect generic_term): coefficient of cos(phi) (gravity of a tilted base)">
+      <Real unit="N.m" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 90 -->
+    <ScalarVariable name="g_phi_phidot" valueReference="89" causality="parameter" variability="fixed" initial="exact"
+      description="Generic yaw torque (effect generic_term): coefficient of phi_dot (viscous)">
+      <Real unit="N.m.s/rad" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 91 -->
+    <ScalarVariable name="g_phi_phidot3" valueReference="90" causality="parameter" variability="fixed" initial="exact"
+      description="Generic yaw torque (effect generic_term): coefficient of phi_dot^3 (cubic damping)">
+      <Real unit="N.m.s3/rad3" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 92 -->
+    <ScalarVariable name="g_phi_psi" valueReference="91" causality="parameter" variability="fixed" initial="exact"
+      description="Generic yaw torque (effect generic_term): coefficient of psi (cable coupling of pitch into yaw)">
+      <Real unit="N.m/rad" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -2,7 +2,7 @@
  *
  * Generic glue: a state machine that checks every call, value-reference dispatch through the
  * table generated from modelDescription.xml, logging, FMU states. It holds no physics; that is
- * trms_core.c, integrated by trms_solver.c. */
+ * trms_core.c, integrated by trms_solver.c and stepped by the model instance of trms_model.c. */
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -11,7 +11,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "trms_solver.h"
+#include "trms_model.h"
 
 /* ---- instance ---------------------------------------------------------------------------- */
 
@@ -32,15 +32,12 @@ enum { LOG_EVENTS, LOG_WARNING, LOG_ERROR, LOG_SOLVER, N_CATEGORIES };
 static const char *const CATEGORIES[N_CATEGORIES] = {
     "logEvents", "logStatusWarning", "logStatusError", "logSolver"};
 
-/* Everything an FMU state must restore to continue bit-identically. */
+/* Everything an FMU state must restore to continue bit-identically. The model owns its input
+ * history (input delay), so snapshots are copied with copy_snapshot, never by assignment. */
 typedef struct {
     uint32_t magic;
     machine_state state;
-    double time;
-    double x[TRMS_NX];
-    double u[TRMS_NU];
-    trms_params p;
-    trms_solver solver;
+    trms_model m;
 } snapshot;
 
 typedef struct {
@@ -139,12 +136,12 @@ static int allowed(instance *in, int mask, const char *function)
 
 static void outputs(instance *in, double y[TRMS_NY])
 {
-    trms_outputs(&in->s.p, in->s.x, in->s.u, y);
+    trms_model_outputs(&in->s.m, y);
 }
 
 static char *param_address(instance *in, const trms_var_info *v)
 {
-    return (char *)&in->s.p + v->index;
+    return (char *)&in->s.m.p + v->index;
 }
 
 static const trms_var_info *lookup(instance *in, const char *function, fmi2ValueReference vr,
@@ -190,7 +187,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             return fmi2Error;
         }
         switch (v->causality) {
-        case TRMS_INPUT: value[k] = in->s.u[v->index]; break;
+        case TRMS_INPUT: value[k] = in->s.m.u[v->index]; break;
         case TRMS_OUTPUT: value[k] = y[v->index]; break;
         default: memcpy(&value[k], param_address(in, v), sizeof(double)); break;
         }
@@ -215,7 +212,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (size_t k = 0; k < nvr; ++k) {
         const trms_var_info *v = &trms_vars[vr[k]];
         if (v->causality == TRMS_INPUT) {
-            in->s.u[v->index] = value[k];
+            in->s.m.u[v->index] = value[k];
         } else {
             in->rel_tol_set |= (vr[k] == TRMS_VR_rel_tol);
             memcpy(param_address(in, v), &value[k], sizeof(double));
@@ -306,11 +303,7 @@ const char *fmi2GetVersion(void)
 
 static void set_start_values(instance *in)
 {
-    trms_default_params(&in->s.p);
-    memset(in->s.u, 0, sizeof in->s.u);
-    trms_initial_state(&in->s.p, in->s.x);
-    trms_solver_reset(&in->s.solver);
-    in->s.time = 0.0;
+    trms_model_reset(&in->s.m);
     in->master_tolerance = 0.0;
     in->rel_tol_set = 0;
 }
@@ -363,6 +356,7 @@ void fmi2FreeInstance(fmi2Component c)
 {
     instance *in = (instance *)c;
     if (in) {
+        trms_model_free(&in->s.m);
         free(in->name);
         free(in);
     }
@@ -414,7 +408,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     }
     /* the master's tolerance, when given, becomes rel_tol unless rel_tol is set explicitly */
     in->master_tolerance = toleranceDefined ? tolerance : 0.0;
-    in->s.time = startTime;
+    in->s.m.time = startTime;
     return fmi2OK;
 }
 
@@ -429,19 +423,13 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     CHECK(c, MASK_ExitInitializationMode, "fmi2ExitInitializationMode")
     if (in->master_tolerance > 0.0 && !in->rel_tol_set) {
-        in->s.p.rel_tol = in->master_tolerance;
+        in->s.m.p.rel_tol = in->master_tolerance;
     }
-    if (trms_check_params(&in->s.p, in->msg, sizeof in->msg) != TRMS_OK) {
+    if (trms_model_initialize(&in->s.m, in->msg, sizeof in->msg) != TRMS_OK) {
         return error(in, "fmi2ExitInitializationMode", "%s", in->msg);
     }
-    trms_initial_state(&in->s.p, in->s.x);
-    double dx[TRMS_NX];
-    if (trms_rhs(&in->s.p, in->s.x, in->s.u, dx) != TRMS_OK) {
-        return error(in, "fmi2ExitInitializationMode", "the start state gives a non-finite derivative");
-    }
-    trms_solver_reset(&in->s.solver);
     in->s.state = StepComplete;
-    log_message(in, LOG_EVENTS, fmi2OK, "fmi2ExitInitializationMode: t = %g", in->s.time);
+    log_message(in, LOG_EVENTS, fmi2OK, "fmi2ExitInitializationMode: t = %g", in->s.m.time);
     return fmi2OK;
 }
 
@@ -468,7 +456,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     CHECK(c, MASK_DoStep, "fmi2DoStep")
-    const double t0 = in->s.time, h = communicationStepSize;
+    const double t0 = in->s.m.time, h = communicationStepSize;
     if (!(h > 0.0) || !isfinite(h)) {
         return error(in, "fmi2DoStep", "communicationStepSize %g must be positive and finite", h);
     }
@@ -480,13 +468,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (!isfinite(t1) || !(t1 > t0)) {
         return error(in, "fmi2DoStep", "step end %g is not a finite time after %g", t1, t0);
     }
-    const long rhs_before = in->s.solver.n_rhs;
-    if (trms_advance(&in->s.p, in->s.x, in->s.u, t0, t1, &in->s.solver, in->msg, sizeof in->msg) != TRMS_OK) {
+    const long rhs_before = in->s.m.solver.n_rhs;
+    if (trms_model_step(&in->s.m, t1, in->msg, sizeof in->msg) != TRMS_OK) {
         return error(in, "fmi2DoStep", "solver failed: %s; state kept at t = %.17g", in->msg, t0);
     }
-    in->s.time = t1;
     log_message(in, LOG_SOLVER, fmi2OK, "fmi2DoStep: t = %g, %ld right-hand-side evaluations, next h = %g",
-                t1, in->s.solver.n_rhs - rhs_before, in->s.solver.h);
+                t1, in->s.m.solver.n_rhs - rhs_before, in->s.m.solver.h);
     return fmi2OK;
 }
 
@@ -525,7 +512,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     if (s != fmi2LastSuccessfulTime || !value) {
         return error(in, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is available");
     }
-    *value = in->s.time;
+    *value = in->s.m.time;
     return fmi2OK;
 }
 
@@ -555,17 +542,35 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 
 /* ---- FMU states ------------------------------------------------------------------------------ */
 
+/* Deep copy into an existing (or zeroed) snapshot; fails only when out of memory. */
+static int copy_snapshot(snapshot *dst, const snapshot *src)
+{
+    dst->magic = src->magic;
+    dst->state = src->state;
+    return trms_model_copy(&dst->m, &src->m) == TRMS_OK;
+}
+
+static void free_snapshot(snapshot *s)
+{
+    if (s) {
+        trms_model_free(&s->m);
+        free(s);
+    }
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     CHECK(c, MASK_FMUstate, "fmi2GetFMUstate")
     if (!FMUstate) {
         return error(in, "fmi2GetFMUstate", "FMUstate pointer is NULL");
     }
-    snapshot *s = *FMUstate ? (snapshot *)*FMUstate : malloc(sizeof *s);
-    if (!s) {
+    snapshot *s = *FMUstate ? (snapshot *)*FMUstate : calloc(1, sizeof *s);
+    if (!s || !copy_snapshot(s, &in->s)) {
+        if (s != *FMUstate) {
+            free_snapshot(s);
+        }
         return error(in, "fmi2GetFMUstate", "out of memory");
     }
-    *s = in->s;
     *FMUstate = s;
     return fmi2OK;
 }
@@ -577,7 +582,9 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
     if (!s || s->magic != SNAPSHOT_MAGIC) {
         return error(in, "fmi2SetFMUstate", "FMUstate is NULL or was not made by this FMU");
     }
-    in->s = *s;
+    if (!copy_snapshot(&in->s, s)) {
+        return error(in, "fmi2SetFMUstate", "out of memory");
+    }
     return fmi2OK;
 }
 
@@ -585,19 +592,26 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     CHECK(c, MASK_FMUstate, "fmi2FreeFMUstate")
     if (FMUstate) {
-        free(*FMUstate);
+        free_snapshot((snapshot *)*FMUstate);
         *FMUstate = NULL;
     }
     return fmi2OK;
 }
 
 /* Serialized form, little-endian regardless of the host, no pointers:
- *   u32 magic "TRMS" | u32 format version | u64 total size | u64 words... | u64 FNV-1a checksum
+ *   u32 magic "TRMS" | u32 format version | u64 total size | u64 words... |
+ *   u64 history capacity | u64 history count | (count x (1 + NU)) u64 | u64 FNV-1a checksum
  * where the words are the machine state, the time, x, u, every parameter (doubles as IEEE-754
- * bit patterns, integers widened) and the solver's step proposal and counters. */
-enum { FORMAT_VERSION = 1 };
+ * bit patterns, integers widened) and the solver's step proposal and counters, and the history
+ * is the input delay's held samples (t, u), oldest first. */
+enum { FORMAT_VERSION = 2 };
 enum { N_WORDS = 2 + TRMS_NX + TRMS_NU + TRMS_N_VARS + 4 };
-enum { SERIAL_SIZE = 4 + 4 + 8 + 8 * N_WORDS + 8 };
+enum { FIXED_SIZE = 4 + 4 + 8 + 8 * (N_WORDS + 2) + 8, SAMPLE_WORDS = 1 + TRMS_NU };
+
+static size_t serial_size(size_t count)
+{
+    return FIXED_SIZE + 8 * SAMPLE_WORDS * count;
+}
 
 static void put_u64(fmi2Byte *b, uint64_t v)
 {
@@ -642,16 +656,16 @@ static void words(snapshot *s, uint64_t w[N_WORDS], int store)
 #define WORD_I(field) if (store) w[n++] = (uint64_t)(int64_t)(field); else field = (int)(int64_t)w[n++];
     uint64_t state = (uint64_t)s->state;
     if (store) w[n++] = state; else s->state = (machine_state)w[n++];
-    WORD_D(s->time)
-    for (int k = 0; k < TRMS_NX; ++k) { WORD_D(s->x[k]) }
-    for (int k = 0; k < TRMS_NU; ++k) { WORD_D(s->u[k]) }
+    WORD_D(s->m.time)
+    for (int k = 0; k < TRMS_NX; ++k) { WORD_D(s->m.x[k]) }
+    for (int k = 0; k < TRMS_NU; ++k) { WORD_D(s->m.u[k]) }
     for (int k = 0; k < TRMS_N_VARS; ++k) {
         const trms_var_info *v = &trms_vars[k];
         if (v->causality != TRMS_PARAMETER) {
             if (store) w[n++] = 0; else n++;
             continue;
         }
-        char *addr = (char *)&s->p + v->index;
+        char *addr = (char *)&s->m.p + v->index;
         if (v->kind == TRMS_REAL) {
             double d;
             memcpy(&d, addr, sizeof d);
@@ -664,14 +678,14 @@ static void words(snapshot *s, uint64_t w[N_WORDS], int store)
             memcpy(addr, &i, sizeof i);
         }
     }
-    WORD_D(s->solver.h)
-    double steps = (double)s->solver.n_steps, rejected = (double)s->solver.n_rejected, rhs = (double)s->solver.n_rhs;
+    WORD_D(s->m.solver.h)
+    double steps = (double)s->m.solver.n_steps, rejected = (double)s->m.solver.n_rejected, rhs = (double)s->m.solver.n_rhs;
     WORD_D(steps)
     WORD_D(rejected)
     WORD_D(rhs)
-    s->solver.n_steps = (long)steps;
-    s->solver.n_rejected = (long)rejected;
-    s->solver.n_rhs = (long)rhs;
+    s->m.solver.n_steps = (long)steps;
+    s->m.solver.n_rejected = (long)rejected;
+    s->m.solver.n_rhs = (long)rhs;
 #undef WORD_D
 #undef WORD_I
 }
@@ -682,7 +696,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     if (!FMUstate || !size) {
         return error(in, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL");
     }
-    *size = SERIAL_SIZE;
+    *size = serial_size(((const snapshot *)FMUstate)->m.count);
     return fmi2OK;
 }
 
@@ -693,18 +707,31 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     if (!s || s->magic != SNAPSHOT_MAGIC || !serializedState) {
         return error(in, "fmi2SerializeFMUstate", "FMUstate or buffer is NULL, or FMUstate was not made by this FMU");
     }
-    if (size < SERIAL_SIZE) {
-        return error(in, "fmi2SerializeFMUstate", "buffer of %zu bytes is smaller than %d", size, (int)SERIAL_SIZE);
+    const size_t total = serial_size(s->m.count);
+    if (size < total) {
+        return error(in, "fmi2SerializeFMUstate", "buffer of %zu bytes is smaller than %zu", size, total);
     }
     uint64_t w[N_WORDS];
-    snapshot copy = *s;
+    snapshot copy = *s; /* shallow: words() only reads it when storing */
     words(&copy, w, 1);
     put_u64(serializedState, (uint64_t)SNAPSHOT_MAGIC | ((uint64_t)FORMAT_VERSION << 32));
-    put_u64(serializedState + 8, SERIAL_SIZE);
-    for (int k = 0; k < N_WORDS; ++k) {
-        put_u64(serializedState + 16 + 8 * k, w[k]);
+    put_u64(serializedState + 8, total);
+    fmi2Byte *b = serializedState + 16;
+    for (int k = 0; k < N_WORDS; ++k, b += 8) {
+        put_u64(b, w[k]);
     }
-    put_u64(serializedState + SERIAL_SIZE - 8, fnv1a(serializedState, SERIAL_SIZE - 8));
+    put_u64(b, s->m.capacity);
+    put_u64(b + 8, s->m.count);
+    b += 16;
+    for (size_t k = 0; k < s->m.count; ++k) {
+        const trms_input_sample *sample = trms_model_sample(&s->m, k);
+        put_u64(b, from_double(sample->t));
+        for (int j = 0; j < TRMS_NU; ++j) {
+            put_u64(b + 8 * (1 + j), from_double(sample->u[j]));
+        }
+        b += 8 * SAMPLE_WORDS;
+    }
+    put_u64(b, fnv1a(serializedState, total - 8));
     return fmi2OK;
 }
 
@@ -715,33 +742,55 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (!serializedState || !FMUstate) {
         return error(in, "fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
     }
-    if (size != SERIAL_SIZE) {
-        return error(in, "fmi2DeSerializeFMUstate", "expected %d bytes, got %zu", (int)SERIAL_SIZE, size);
+    if (size < FIXED_SIZE) {
+        return error(in, "fmi2DeSerializeFMUstate", "expected at least %d bytes, got %zu", (int)FIXED_SIZE, size);
     }
     const uint64_t head = get_u64(serializedState);
-    if ((uint32_t)head != SNAPSHOT_MAGIC || (head >> 32) != FORMAT_VERSION || get_u64(serializedState + 8) != SERIAL_SIZE) {
-        return error(in, "fmi2DeSerializeFMUstate", "not a trms FMU state of format version %d", FORMAT_VERSION);
+    if ((uint32_t)head != SNAPSHOT_MAGIC || (head >> 32) != FORMAT_VERSION || get_u64(serializedState + 8) != size) {
+        return error(in, "fmi2DeSerializeFMUstate", "not a trms FMU state of format version %d and %zu bytes",
+                     FORMAT_VERSION, size);
     }
-    if (get_u64(serializedState + SERIAL_SIZE - 8) != fnv1a(serializedState, SERIAL_SIZE - 8)) {
+    if (get_u64(serializedState + size - 8) != fnv1a(serializedState, size - 8)) {
         return error(in, "fmi2DeSerializeFMUstate", "checksum mismatch: the serialized state is corrupted");
     }
     uint64_t w[N_WORDS];
-    for (int k = 0; k < N_WORDS; ++k) {
-        w[k] = get_u64(serializedState + 16 + 8 * k);
+    const fmi2Byte *b = serializedState + 16;
+    for (int k = 0; k < N_WORDS; ++k, b += 8) {
+        w[k] = get_u64(b);
     }
-    snapshot s = in->s;
+    snapshot s;
+    memset(&s, 0, sizeof s);
     words(&s, w, 0);
     const int known = s.state == Instantiated || s.state == InitializationMode || s.state == StepComplete ||
                       s.state == StepFailed || s.state == StepCanceled || s.state == Terminated || s.state == Error;
     if (!known) {
         return error(in, "fmi2DeSerializeFMUstate", "machine state %d is not valid", (int)s.state);
     }
-    snapshot *out = *FMUstate ? (snapshot *)*FMUstate : malloc(sizeof *out);
-    if (!out) {
+    const uint64_t capacity = get_u64(b), count = get_u64(b + 8);
+    b += 16;
+    if ((capacity != 0 && capacity != (uint64_t)s.m.p.n_delay_max) || count > capacity ||
+        size != serial_size((size_t)count)) {
+        return error(in, "fmi2DeSerializeFMUstate", "input history of %llu samples in %llu entries is not valid",
+                     (unsigned long long)count, (unsigned long long)capacity);
+    }
+    if (trms_model_reserve(&s.m, (size_t)capacity) != TRMS_OK) {
         return error(in, "fmi2DeSerializeFMUstate", "out of memory");
     }
+    for (uint64_t k = 0; k < count; ++k, b += 8 * SAMPLE_WORDS) {
+        double u[TRMS_NU];
+        for (int j = 0; j < TRMS_NU; ++j) {
+            u[j] = to_double(get_u64(b + 8 * (1 + j)));
+        }
+        trms_model_push(&s.m, to_double(get_u64(b)), u);
+    }
+    snapshot *out = *FMUstate ? (snapshot *)*FMUstate : calloc(1, sizeof *out);
+    if (!out) {
+        trms_model_free(&s.m);
+        return error(in, "fmi2DeSerializeFMUstate", "out of memory");
+    }
+    trms_model_free(&out->m);
     s.magic = SNAPSHOT_MAGIC;
-    *out = s;
+    *out = s; /* hands the history over to out */
     *FMUstate = out;
     return fmi2OK;
 }

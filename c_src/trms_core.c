@@ -22,12 +22,63 @@ static double coulomb(double f_c, double q_dot, double v_c)
     return f_c * tanh(q_dot / v_c);
 }
 
+/* Effect input_deadzone: sign(u)*max(|u| - u_dz, 0), the drive does not respond to commands below
+ * its breakaway level. Exactly the identity for u_dz = 0. */
+static double dead_zone(double u, double u_dz)
+{
+    return copysign(fmax(fabs(u) - u_dz, 0.0), u);
+}
+
+/* Command reaching the motor of eq. (3): the rig's clip to +-u_max, then the effects
+ * input_deadzone (amplifier breakaway) and input_saturation (amplifier rail, 0 = off), in the
+ * order of the signal chain from the DAQ output to the motor terminals. */
+static double drive_command(double u, double u_max, double u_dz, double u_sat)
+{
+    const double v = dead_zone(clip(u, u_max), u_dz);
+    return u_sat > 0.0 ? clip(v, u_sat) : v;
+}
+
 /* eq. (3): L_m di/dt is dropped because c_e = L/R is 1e-4 s against c_m of seconds (eq. (2)). */
 static void motor_currents(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
                            double *i_m, double *i_t)
 {
-    *i_m = (p->k_um * clip(u[TRMS_U_u_m], p->u_max) - p->k_vm * x[TRMS_X_omega_m]) / p->R_m;
-    *i_t = (p->k_ut * clip(u[TRMS_U_u_t], p->u_max) - p->k_vt * x[TRMS_X_omega_t]) / p->R_t;
+    const double u_m = drive_command(u[TRMS_U_u_m], p->u_max, p->u_dz_m, p->u_sat_m);
+    const double u_t = drive_command(u[TRMS_U_u_t], p->u_max, p->u_dz_t, p->u_sat_t);
+    *i_m = (p->k_um * u_m - p->k_vm * x[TRMS_X_omega_m]) / p->R_m;
+    *i_t = (p->k_ut * u_t - p->k_vt * x[TRMS_X_omega_t]) / p->R_t;
+}
+
+/* Effects pitch_quadratic_drag / yaw_quadratic_drag: aerodynamic drag of the beams and shields,
+ * a force ~ v^2 at a lever arm, hence a torque c*q_dot*|q_dot| against the motion. */
+static double quadratic_drag(double c, double q_dot)
+{
+    return c * q_dot * fabs(q_dot);
+}
+
+/* Effect stribeck_friction: static friction f_s above the Coulomb level f_c of eqs. (22)-(23),
+ * fading over the Stribeck velocity v_s, with the same tanh(q_dot/v_c) smoothing of sgn.
+ * Absent for f_s = 0 (trms_check_params asks f_s >= f_c otherwise). */
+static double stribeck(double f_s, double f_c, double v_s, double q_dot, double v_c)
+{
+    if (!(f_s > 0.0)) {
+        return 0.0;
+    }
+    const double r = q_dot / v_s;
+    return (f_s - f_c) * exp(-r * r) * tanh(q_dot / v_c);
+}
+
+/* Effect generic_term: a small library of bases in the states, for structure outside the
+ * catalog; each coefficient names what its basis usually stands for (modelDescription.xml). */
+static double generic_pitch(const trms_params *p, double psi, double s, double c, double phi, double psi_dot)
+{
+    return p->g_psi_psi * psi + p->g_psi_sinpsi * s + p->g_psi_cospsi * c
+           + p->g_psi_psidot * psi_dot + p->g_psi_psidot3 * psi_dot * psi_dot * psi_dot + p->g_psi_phi * phi;
+}
+
+static double generic_yaw(const trms_params *p, double psi, double phi, double phi_dot)
+{
+    return p->g_phi_phi * phi + p->g_phi_sinphi * sin(phi) + p->g_phi_cosphi * cos(phi)
+           + p->g_phi_phidot * phi_dot + p->g_phi_phidot3 * phi_dot * phi_dot * phi_dot + p->g_phi_psi * psi;
 }
 
 void trms_initial_state(const trms_params *p, double x[TRMS_NX])
@@ -72,17 +123,34 @@ trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double
     motor_currents(p, x, u, &i_m, &i_t);
     reduced_inertias(p, &i_psi, &i_c);
 
-    /* Rotor shaft torques: right-hand sides of eqs. (30)-(31), generalised forces (24)-(25). */
-    const double Q_m = p->k_tm * i_m - p->f_vm * w_m - by_sign(w_m, p->C_Qm_pos, p->C_Qm_neg) * w_m2;
-    const double Q_t = p->k_tt * i_t - p->f_vt * w_t - p->C_Qt * w_t2;
+    /* Rotor shaft torques: right-hand sides of eqs. (30)-(31), generalised forces (24)-(25), with
+     * the brush/bearing friction the paper neglects at high speed (effect rotor_coulomb_friction). */
+    const double Q_m = p->k_tm * i_m - p->f_vm * w_m - by_sign(w_m, p->C_Qm_pos, p->C_Qm_neg) * w_m2
+                       - coulomb(p->f_cm, w_m, p->v_c);
+    const double Q_t = p->k_tt * i_t - p->f_vt * w_t - p->C_Qt * w_t2 - coulomb(p->f_ct, w_t, p->v_c);
 
-    /* eq. (22), and eq. (23) whose C_phi, C_phi0 are the f_vphi, f_cphi of eq. (27). */
-    const double F_psi = by_sign(w_m, p->C_Tm_pos, p->C_Tm_neg) * w_m2 * p->l_m - p->C_Rt * w_t2
-                         - p->f_vpsi * psi_dot - coulomb(p->f_cpsi, psi_dot, p->v_c);
-    const double F_phi = by_sign(w_t, p->C_Tt_pos, p->C_Tt_neg) * w_t2 * p->l_t * c
+    /* Thrusts C_T*w|w| of section 2.2.4, less the blade-element loss k_in*|w|*v of the axial
+     * velocity v of each rotor disc, the first components of eqs. (7) and (10) (effect
+     * rotor_inflow_thrust_loss): a climbing disc sees a smaller angle of attack. */
+    const double T_m = by_sign(w_m, p->C_Tm_pos, p->C_Tm_neg) * w_m2 - p->k_inm * fabs(w_m) * (p->l_m * psi_dot);
+    const double T_t = by_sign(w_t, p->C_Tt_pos, p->C_Tt_neg) * w_t2 - p->k_int * fabs(w_t) * (p->l_t * phi_dot * c);
+
+    /* eq. (22), and eq. (23) whose C_phi, C_phi0 are the f_vphi, f_cphi of eq. (27); then the
+     * beam torques of the effect catalog, each zero with its default parameters. */
+    const double d_phi = phi - p->phi_0;
+    const double F_psi = T_m * p->l_m - p->C_Rt * w_t2
+                         - p->f_vpsi * psi_dot - coulomb(p->f_cpsi, psi_dot, p->v_c)
+                         - quadratic_drag(p->c_dpsi, psi_dot)
+                         - stribeck(p->f_spsi, p->f_cpsi, p->v_spsi, psi_dot, p->v_c)
+                         + generic_pitch(p, psi, s, c, phi, psi_dot);
+    const double F_phi = T_t * p->l_t * c
                          - by_sign(w_m, p->C_Rm_pos, p->C_Rm_neg) * w_m2 * c
                          - p->f_vphi * phi_dot - coulomb(p->f_cphi, phi_dot, p->v_c)
-                         - p->C_c * (phi - p->phi_0);
+                         - p->C_c * d_phi
+                         - quadratic_drag(p->c_dphi, phi_dot)
+                         - stribeck(p->f_sphi, p->f_cphi, p->v_sphi, phi_dot, p->v_c)
+                         - p->C_c3 * d_phi * d_phi * d_phi /* effect cable_cubic_stiffness */
+                         + generic_yaw(p, psi, phi, phi_dot);
 
     /* Terms of eqs. (26) and (27) that hold no acceleration. */
     const double g_psi = p->G_c * s - p->G_s * c - 0.5 * p->I_c * phi_dot * phi_dot * s2
@@ -176,18 +244,26 @@ trms_status trms_check_params(const trms_params *p, char *msg, size_t len)
     const named positive[] = {
         NAMED(I_m1), NAMED(I_t1), NAMED(I_psi), NAMED(I_phi), NAMED(l_m), NAMED(l_t),
         NAMED(R_m), NAMED(R_t), NAMED(u_max), NAMED(v_c), NAMED(rel_tol), NAMED(abs_tol),
-        NAMED(h_fixed),
+        NAMED(h_fixed), NAMED(v_spsi), NAMED(v_sphi),
     };
+    /* friction, drag and stiffness only take energy out or store it; delay and dead zone are
+     * magnitudes; a saturation limit of 0 means off */
     const named non_negative[] = {
         NAMED(f_vpsi), NAMED(f_cpsi), NAMED(f_vphi), NAMED(f_cphi), NAMED(f_vm), NAMED(f_vt),
         NAMED(C_Qm_pos), NAMED(C_Qm_neg), NAMED(C_Qt), NAMED(C_c), NAMED(k_vm), NAMED(k_vt),
-        NAMED(k_tm), NAMED(k_tt),
+        NAMED(k_tm), NAMED(k_tt), NAMED(T_d), NAMED(u_dz_m), NAMED(u_dz_t), NAMED(u_sat_m),
+        NAMED(u_sat_t), NAMED(c_dpsi), NAMED(c_dphi), NAMED(C_c3), NAMED(k_inm), NAMED(k_int),
+        NAMED(f_cm), NAMED(f_ct), NAMED(f_spsi), NAMED(f_sphi),
     };
     const named finite[] = {
         NAMED(psi_start), NAMED(phi_start), NAMED(psi_dot_start), NAMED(phi_dot_start),
         NAMED(omega_m_start), NAMED(omega_t_start), NAMED(I_c), NAMED(C_Tm_pos), NAMED(C_Tm_neg),
         NAMED(C_Rm_pos), NAMED(C_Rm_neg), NAMED(C_Tt_pos), NAMED(C_Tt_neg), NAMED(C_Rt),
         NAMED(phi_0), NAMED(G_c), NAMED(G_s), NAMED(H_c), NAMED(H_s), NAMED(k_um), NAMED(k_ut),
+        NAMED(psi_offset), NAMED(phi_offset), NAMED(g_psi_psi), NAMED(g_psi_sinpsi),
+        NAMED(g_psi_cospsi), NAMED(g_psi_psidot), NAMED(g_psi_psidot3), NAMED(g_psi_phi),
+        NAMED(g_phi_phi), NAMED(g_phi_sinphi), NAMED(g_phi_cosphi), NAMED(g_phi_phidot),
+        NAMED(g_phi_phidot3), NAMED(g_phi_psi),
     };
     trms_status st;
     if ((st = check_all(positive, sizeof positive / sizeof *positive, 1, msg, len)) != TRMS_OK ||
@@ -203,6 +279,15 @@ trms_status trms_check_params(const trms_params *p, char *msg, size_t len)
     }
     if (p->max_steps < 1) {
         return fail(msg, len, "must be at least 1", "max_steps", p->max_steps);
+    }
+    if (p->n_delay_max < 1) {
+        return fail(msg, len, "must be at least 1", "n_delay_max", p->n_delay_max);
+    }
+    if (p->f_spsi > 0.0 && p->f_spsi < p->f_cpsi) {
+        return fail(msg, len, "must be 0 (off) or at least the Coulomb level f_cpsi", "f_spsi", p->f_spsi);
+    }
+    if (p->f_sphi > 0.0 && p->f_sphi < p->f_cphi) {
+        return fail(msg, len, "must be 0 (off) or at least the Coulomb level f_cphi", "f_sphi", p->f_sphi);
     }
     double i_psi, i_c;
     reduced_inertias(p, &i_psi, &i_c);

@@ -24,18 +24,24 @@ typedef enum trms_status {
     TRMS_ERR_NONFINITE = 3,  /* a state or derivative is NaN or Inf */
     TRMS_ERR_TOLERANCE = 4,  /* the adaptive solver cannot meet the tolerance */
     TRMS_ERR_MAX_STEPS = 5,  /* more than max_steps solver steps in one call */
-    TRMS_ERR_ARGUMENT = 6    /* bad time interval or array argument */
+    TRMS_ERR_ARGUMENT = 6,   /* bad time interval or array argument */
+    TRMS_ERR_MEMORY = 7,     /* the input-delay history could not be allocated */
+    TRMS_ERR_DELAY_BUFFER = 8 /* more held inputs within T_d than n_delay_max */
 } trms_status;
 
 /* Checks every parameter, including positive definiteness of the mass matrix for all psi.
  * On failure writes a message naming the parameter into msg. */
 trms_status trms_check_params(const trms_params *p, char *msg, size_t len);
 
-/* dx = f(x, u): eqs. (3), (26)-(27) and (30)-(31), or (28)-(29) with full_rotor_dynamics. */
+/* dx = f(x, u): eqs. (3), (26)-(27) and (30)-(31), or (28)-(29) with full_rotor_dynamics, plus
+ * the torques and the input map of the effect catalog (all absent with their default parameters).
+ * u is the command reaching the drives at this instant: the input delay is applied by the caller
+ * (trms_model.c), the clip to u_max, dead zone and saturation here. */
 trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
                      double dx[TRMS_NX]);
 
-/* y = g(x, u): the FMU outputs (states and motor currents, eq. (3)). */
+/* y = g(x, u): states and motor currents, eq. (3), for the command u reaching the drives. The
+ * sensor offsets of the FMU outputs psi, phi are added by trms_model_outputs. */
 void trms_outputs(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
                   double y[TRMS_NY]);
 

@@ -66,6 +66,37 @@ const trms_var_info trms_vars[TRMS_N_VARS] = {
     {"solver", TRMS_INTEGER, TRMS_PARAMETER, offsetof(trms_params, solver)},
     {"max_steps", TRMS_INTEGER, TRMS_PARAMETER, offsetof(trms_params, max_steps)},
     {"full_rotor_dynamics", TRMS_BOOLEAN, TRMS_PARAMETER, offsetof(trms_params, full_rotor_dynamics)},
+    {"T_d", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, T_d)},
+    {"n_delay_max", TRMS_INTEGER, TRMS_PARAMETER, offsetof(trms_params, n_delay_max)},
+    {"u_dz_m", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, u_dz_m)},
+    {"u_dz_t", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, u_dz_t)},
+    {"u_sat_m", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, u_sat_m)},
+    {"u_sat_t", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, u_sat_t)},
+    {"psi_offset", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, psi_offset)},
+    {"phi_offset", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, phi_offset)},
+    {"c_dpsi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, c_dpsi)},
+    {"c_dphi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, c_dphi)},
+    {"C_c3", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, C_c3)},
+    {"k_inm", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, k_inm)},
+    {"k_int", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, k_int)},
+    {"f_cm", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, f_cm)},
+    {"f_ct", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, f_ct)},
+    {"f_spsi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, f_spsi)},
+    {"v_spsi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, v_spsi)},
+    {"f_sphi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, f_sphi)},
+    {"v_sphi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, v_sphi)},
+    {"g_psi_psi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_psi_psi)},
+    {"g_psi_sinpsi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_psi_sinpsi)},
+    {"g_psi_cospsi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_psi_cospsi)},
+    {"g_psi_psidot", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_psi_psidot)},
+    {"g_psi_psidot3", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_psi_psidot3)},
+    {"g_psi_phi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_psi_phi)},
+    {"g_phi_phi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_phi_phi)},
+    {"g_phi_sinphi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_phi_sinphi)},
+    {"g_phi_cosphi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_phi_cosphi)},
+    {"g_phi_phidot", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_phi_phidot)},
+    {"g_phi_phidot3", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_phi_phidot3)},
+    {"g_phi_psi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_phi_psi)},
 };
 
 void trms_default_params(trms_params *p)
@@ -121,4 +152,35 @@ void trms_default_params(trms_params *p)
     p->solver = 0;
     p->max_steps = 100000;
     p->full_rotor_dynamics = 0;
+    p->T_d = 0.0;
+    p->n_delay_max = 1000;
+    p->u_dz_m = 0.0;
+    p->u_dz_t = 0.0;
+    p->u_sat_m = 0.0;
+    p->u_sat_t = 0.0;
+    p->psi_offset = 0.0;
+    p->phi_offset = 0.0;
+    p->c_dpsi = 0.0;
+    p->c_dphi = 0.0;
+    p->C_c3 = 0.0;
+    p->k_inm = 0.0;
+    p->k_int = 0.0;
+    p->f_cm = 0.0;
+    p->f_ct = 0.0;
+    p->f_spsi = 0.0;
+    p->v_spsi = 0.05;
+    p->f_sphi = 0.0;
+    p->v_sphi = 0.05;
+    p->g_psi_psi = 0.0;
+    p->g_psi_sinpsi = 0.0;
+    p->g_psi_cospsi = 0.0;
+    p->g_psi_psidot = 0.0;
+    p->g_psi_psidot3 = 0.0;
+    p->g_psi_phi = 0.0;
+    p->g_phi_phi = 0.0;
+    p->g_phi_sinphi = 0.0;
+    p->g_phi_cosphi = 0.0;
+    p->g_phi_phidot = 0.0;
+    p->g_phi_phidot3 = 0.0;
+    p->g_phi_psi = 0.0;
 }

@@ -5,7 +5,7 @@
 
 #include <stddef.h>
 
-enum { TRMS_N_VARS = 61, TRMS_NU = 2, TRMS_NY = 8 };
+enum { TRMS_N_VARS = 92, TRMS_NU = 2, TRMS_NY = 8 };
 
 /* Value references: the index of the variable in modelDescription.xml. */
 typedef enum trms_vr {
@@ -70,6 +70,37 @@ typedef enum trms_vr {
     TRMS_VR_solver = 58,
     TRMS_VR_max_steps = 59,
     TRMS_VR_full_rotor_dynamics = 60,
+    TRMS_VR_T_d = 61,
+    TRMS_VR_n_delay_max = 62,
+    TRMS_VR_u_dz_m = 63,
+    TRMS_VR_u_dz_t = 64,
+    TRMS_VR_u_sat_m = 65,
+    TRMS_VR_u_sat_t = 66,
+    TRMS_VR_psi_offset = 67,
+    TRMS_VR_phi_offset = 68,
+    TRMS_VR_c_dpsi = 69,
+    TRMS_VR_c_dphi = 70,
+    TRMS_VR_C_c3 = 71,
+    TRMS_VR_k_inm = 72,
+    TRMS_VR_k_int = 73,
+    TRMS_VR_f_cm = 74,
+    TRMS_VR_f_ct = 75,
+    TRMS_VR_f_spsi = 76,
+    TRMS_VR_v_spsi = 77,
+    TRMS_VR_f_sphi = 78,
+    TRMS_VR_v_sphi = 79,
+    TRMS_VR_g_psi_psi = 80,
+    TRMS_VR_g_psi_sinpsi = 81,
+    TRMS_VR_g_psi_cospsi = 82,
+    TRMS_VR_g_psi_psidot = 83,
+    TRMS_VR_g_psi_psidot3 = 84,
+    TRMS_VR_g_psi_phi = 85,
+    TRMS_VR_g_phi_phi = 86,
+    TRMS_VR_g_phi_sinphi = 87,
+    TRMS_VR_g_phi_cosphi = 88,
+    TRMS_VR_g_phi_phidot = 89,
+    TRMS_VR_g_phi_phidot3 = 90,
+    TRMS_VR_g_phi_psi = 91,
 } trms_vr;
 
 /* Positions in the input vector u[] and the output vector y[]. */
@@ -139,6 +170,37 @@ typedef struct trms_params {
     int solver; /* 0 = adaptive Dormand-Prince 5(4), 1 = fixed-step RK4 (design choice (solver)) */
     int max_steps; /* Most solver steps allowed in one communication step (design choice (solver)) */
     int full_rotor_dynamics; /* Use the full rotor equations (28)-(29) instead of (30)-(31) (design choice (paper default: off)) */
+    double T_d; /* Input delay (effect input_delay): transport delay of both motor commands u_m, u_t; 0 = off [s] (design choice (effect catalog, off by default)) */
+    int n_delay_max; /* Input delay: capacity of the input history, the most held input samples within T_d (needs T_d/communication step + 2) (design choice (effect catalog, off by default)) */
+    double u_dz_m; /* Input dead zone (effect input_deadzone) of the main motor command, applied after the clip to u_max; 0 = off [V] (design choice (effect catalog, off by default)) */
+    double u_dz_t; /* Input dead zone (effect input_deadzone) of the tail motor command, applied after the clip to u_max; 0 = off [V] (design choice (effect catalog, off by default)) */
+    double u_sat_m; /* Input saturation (effect input_saturation) of the main motor command after the dead zone, abs(u) <= u_sat_m; 0 = off [V] (design choice (effect catalog, off by default)) */
+    double u_sat_t; /* Input saturation (effect input_saturation) of the tail motor command after the dead zone, abs(u) <= u_sat_t; 0 = off [V] (design choice (effect catalog, off by default)) */
+    double psi_offset; /* Sensor offset (effect sensor_offset): output psi = pitch state + psi_offset [rad] (design choice (effect catalog, off by default)) */
+    double phi_offset; /* Sensor offset (effect sensor_offset): output phi = yaw state + phi_offset [rad] (design choice (effect catalog, off by default)) */
+    double c_dpsi; /* Pitch quadratic drag (effect pitch_quadratic_drag): torque -c_dpsi*psi_dot*abs(psi_dot) [N.m.s2/rad2] (design choice (effect catalog, off by default)) */
+    double c_dphi; /* Yaw quadratic drag (effect yaw_quadratic_drag): torque -c_dphi*phi_dot*abs(phi_dot) [N.m.s2/rad2] (design choice (effect catalog, off by default)) */
+    double C_c3; /* Cable cubic stiffness (effect cable_cubic_stiffness): yaw torque -C_c3*(phi - phi_0)^3 [N.m/rad3] (design choice (effect catalog, off by default)) */
+    double k_inm; /* Main rotor inflow thrust loss (effect rotor_inflow_thrust_loss): T_m = C_Tm*omega_m*abs(omega_m) - k_inm*abs(omega_m)*l_m*psi_dot [N.s2/(m.rad)] (design choice (effect catalog, off by default)) */
+    double k_int; /* Tail rotor inflow thrust loss (effect rotor_inflow_thrust_loss): T_t = C_Tt*omega_t*abs(omega_t) - k_int*abs(omega_t)*l_t*phi_dot*cos(psi) [N.s2/(m.rad)] (design choice (effect catalog, off by default)) */
+    double f_cm; /* Main rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_cm*tanh(omega_m/v_c) [N.m] (design choice (effect catalog, off by default)) */
+    double f_ct; /* Tail rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_ct*tanh(omega_t/v_c) [N.m] (design choice (effect catalog, off by default)) */
+    double f_spsi; /* Pitch static friction (effect stribeck_friction): peak (f_spsi - f_cpsi)*exp(-(psi_dot/v_spsi)^2) over the Coulomb level; 0 = off, else >= f_cpsi [N.m] (design choice (effect catalog, off by default)) */
+    double v_spsi; /* Pitch Stribeck velocity (effect stribeck_friction): the static peak fades over |psi_dot| ~ v_spsi [rad/s] (design choice (effect catalog, off by default)) */
+    double f_sphi; /* Yaw static friction (effect stribeck_friction): peak (f_sphi - f_cphi)*exp(-(phi_dot/v_sphi)^2) over the Coulomb level; 0 = off, else >= f_cphi [N.m] (design choice (effect catalog, off by default)) */
+    double v_sphi; /* Yaw Stribeck velocity (effect stribeck_friction): the static peak fades over |phi_dot| ~ v_sphi [rad/s] (design choice (effect catalog, off by default)) */
+    double g_psi_psi; /* Generic pitch torque (effect generic_term): coefficient of psi (linear stiffness) [N.m/rad] (design choice (effect catalog, off by default)) */
+    double g_psi_sinpsi; /* Generic pitch torque (effect generic_term): coefficient of sin(psi) (gravity, centre-of-mass height) [N.m] (design choice (effect catalog, off by default)) */
+    double g_psi_cospsi; /* Generic pitch torque (effect generic_term): coefficient of cos(psi) (gravity, centre-of-mass offset along the beam) [N.m] (design choice (effect catalog, off by default)) */
+    double g_psi_psidot; /* Generic pitch torque (effect generic_term): coefficient of psi_dot (viscous) [N.m.s/rad] (design choice (effect catalog, off by default)) */
+    double g_psi_psidot3; /* Generic pitch torque (effect generic_term): coefficient of psi_dot^3 (cubic damping) [N.m.s3/rad3] (design choice (effect catalog, off by default)) */
+    double g_psi_phi; /* Generic pitch torque (effect generic_term): coefficient of phi (cable twist coupling into pitch) [N.m/rad] (design choice (effect catalog, off by default)) */
+    double g_phi_phi; /* Generic yaw torque (effect generic_term): coefficient of phi (linear stiffness) [N.m/rad] (design choice (effect catalog, off by default)) */
+    double g_phi_sinphi; /* Generic yaw torque (effect generic_term): coefficient of sin(phi) (gravity of a tilted base) [N.m] (design choice (effect catalog, off by default)) */
+    double g_phi_cosphi; /* Generic yaw torque (effect generic_term): coefficient of cos(phi) (gravity of a tilted base) [N.m] (design choice (effect catalog, off by default)) */
+    double g_phi_phidot; /* Generic yaw torque (effect generic_term): coefficient of phi_dot (viscous) [N.m.s/rad] (design choice (effect catalog, off by default)) */
+    double g_phi_phidot3; /* Generic yaw torque (effect generic_term): coefficient of phi_dot^3 (cubic damping) [N.m.s3/rad3] (design choice (effect catalog, off by default)) */
+    double g_phi_psi; /* Generic yaw torque (effect generic_term): coefficient of psi (cable coupling of pitch into yaw) [N.m/rad] (design choice (effect catalog, off by default)) */
 } trms_params;
 
 typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;
