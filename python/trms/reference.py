@@ -8,7 +8,11 @@ shared with the C core:
   likewise with omega_t (Table 2 fits each half-characteristic separately; never averaged);
 * Coulomb friction sgn(q_dot) in (22)-(23) is smoothed to tanh(q_dot / v_c) so the right-hand
   side is smooth and the adaptive solver does not chatter at velocity reversals;
-* ``full_rotor_dynamics`` selects the rotor equations (28)-(29) instead of (30)-(31).
+* ``full_rotor_dynamics`` selects the rotor equations (28)-(29) instead of (30)-(31);
+* the effect catalog (:mod:`trms.effects`), every effect absent with its default parameters:
+  after the clip, the dead zone and then the saturation of each command; the extra torques on
+  pitch, yaw and the rotors in :func:`_derivatives`; the input delay T_d in :func:`simulate`;
+  the sensor offsets on the psi, phi outputs in :func:`outputs`.
 
 The state is x = (psi, phi, psi_dot, phi_dot, omega_m, omega_t), the input u = (u_m, u_t).
 """
@@ -83,6 +87,37 @@ class _Params:
     k_ut: float
     u_max: float
     v_c: float
+    # effect catalog
+    T_d: float
+    u_dz_m: float
+    u_dz_t: float
+    u_sat_m: float
+    u_sat_t: float
+    psi_offset: float
+    phi_offset: float
+    c_dpsi: float
+    c_dphi: float
+    C_c3: float
+    k_inm: float
+    k_int: float
+    f_cm: float
+    f_ct: float
+    f_spsi: float
+    v_spsi: float
+    f_sphi: float
+    v_sphi: float
+    g_psi_psi: float
+    g_psi_sinpsi: float
+    g_psi_cospsi: float
+    g_psi_psidot: float
+    g_psi_psidot3: float
+    g_psi_phi: float
+    g_phi_phi: float
+    g_phi_sinphi: float
+    g_phi_cosphi: float
+    g_phi_phidot: float
+    g_phi_phidot3: float
+    g_phi_psi: float
     full_rotor_dynamics: bool
 
 
@@ -99,8 +134,11 @@ def _unpack(p: Parameters) -> _Params:
         )
     values = {name: float(p[name]) for name in _REAL_FIELDS}
     params = _Params(**values, full_rotor_dynamics=bool(p["full_rotor_dynamics"]))
-    if not params.v_c > 0.0:
-        raise ValueError(f"v_c = {params.v_c} must be > 0: it scales tanh(q_dot / v_c)")
+    for name in ("v_c", "v_spsi", "v_sphi"):
+        if not getattr(params, name) > 0.0:
+            raise ValueError(f"{name} = {getattr(params, name)} must be > 0: it is a velocity scale")
+    if not params.T_d >= 0.0:
+        raise ValueError(f"T_d = {params.T_d} must be >= 0: it is a delay")
     if not params.u_max >= 0.0:
         raise ValueError(f"u_max = {params.u_max} must be >= 0: inputs are clipped to +-u_max")
     if not (params.R_m > 0.0 and params.R_t > 0.0):
@@ -119,12 +157,17 @@ class _Ops(NamedTuple):
     sin: Callable[[Any], Any]
     cos: Callable[[Any], Any]
     tanh: Callable[[Any], Any]
+    exp: Callable[[Any], Any]
     where: Callable[[Any, Any, Any], Any]
     any: Callable[[Any], bool]
 
 
-_MATH = _Ops(math.sin, math.cos, math.tanh, lambda c, a, b: a if c else b, bool)
-_NUMPY = _Ops(np.sin, np.cos, np.tanh, np.where, lambda m: bool(np.any(m)))
+_MATH = _Ops(math.sin, math.cos, math.tanh, math.exp, lambda c, a, b: a if c else b, bool)
+_NUMPY = _Ops(np.sin, np.cos, np.tanh, np.exp, np.where, lambda m: bool(np.any(m)))
+
+#: Two times closer than this fraction of max(1, |t|) are one instant: a delayed input switch
+#: that close to a sample time happens at the sample (the same rule as the FMU).
+_INSTANT = 1e-12
 
 
 def _currents(P: _Params, omega_m: Any, omega_t: Any, u_mc: Any, u_tc: Any) -> tuple[Any, Any]:
@@ -132,6 +175,38 @@ def _currents(P: _Params, omega_m: Any, omega_t: Any, u_mc: Any, u_tc: Any) -> t
     i_m = (P.k_um * u_mc - P.k_vm * omega_m) / P.R_m
     i_t = (P.k_ut * u_tc - P.k_vt * omega_t) / P.R_t
     return i_m, i_t
+
+
+def _drive_commands(P: _Params, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Commands (rows u_m, u_t) reaching the motors: clip to u_max, dead zone, saturation."""
+    rows = []
+    for row, u_dz, u_sat in ((u[0], P.u_dz_m, P.u_sat_m), (u[1], P.u_dz_t, P.u_sat_t)):
+        clipped = np.clip(row, -P.u_max, P.u_max)
+        dead = np.sign(clipped) * np.maximum(np.abs(clipped) - u_dz, 0.0)
+        rows.append(np.clip(dead, -u_sat, u_sat) if u_sat > 0.0 else dead)
+    return rows[0], rows[1]
+
+
+def _stribeck(ops: _Ops, f_s: float, f_c: float, v_s: float, q_dot: Any, v_c: float) -> Any:
+    """Static-friction peak (f_s - f_c) exp(-(q_dot/v_s)^2) sgn(q_dot) above Coulomb; 0 when f_s = 0."""
+    if f_s <= 0.0:
+        return 0.0
+    return (f_s - f_c) * ops.exp(-((q_dot / v_s) ** 2)) * ops.tanh(q_dot / v_c)
+
+
+def _generic_torques(
+    P: _Params, ops: _Ops, psi: Any, sin_psi: Any, cos_psi: Any, phi: Any, psi_dot: Any, phi_dot: Any
+) -> tuple[Any, Any]:
+    """The generic_term library: coefficient times basis, summed per degree of freedom."""
+    pitch = (
+        (P.g_psi_psi, psi), (P.g_psi_sinpsi, sin_psi), (P.g_psi_cospsi, cos_psi),
+        (P.g_psi_psidot, psi_dot), (P.g_psi_psidot3, psi_dot**3), (P.g_psi_phi, phi),
+    )
+    yaw = (
+        (P.g_phi_phi, phi), (P.g_phi_sinphi, ops.sin(phi)), (P.g_phi_cosphi, ops.cos(phi)),
+        (P.g_phi_phidot, phi_dot), (P.g_phi_phidot3, phi_dot**3), (P.g_phi_psi, psi),
+    )
+    return sum(g * b for g, b in pitch), sum(g * b for g, b in yaw)
 
 
 def _singular_error(P: _Params, psi: Any, a11: Any, det: Any) -> SingularMassMatrixError:
@@ -177,21 +252,32 @@ def _derivatives(
     sq_m, sq_t = omega_m * abs(omega_m), omega_t * abs(omega_t)
     i_m, i_t = _currents(P, omega_m, omega_t, u_mc, u_tc)
 
-    # Rotor generalised forces (24)-(25).
-    q_m = P.k_tm * i_m - P.f_vm * omega_m - C_Qm * sq_m
-    q_t = P.k_tt * i_t - P.f_vt * omega_t - P.C_Qt * sq_t
-    # Pitch and yaw generalised forces (22)-(23).
+    # Rotor generalised forces (24)-(25), plus rotor_coulomb_friction.
+    q_m = P.k_tm * i_m - P.f_vm * omega_m - C_Qm * sq_m - P.f_cm * ops.tanh(omega_m / P.v_c)
+    q_t = P.k_tt * i_t - P.f_vt * omega_t - P.C_Qt * sq_t - P.f_ct * ops.tanh(omega_t / P.v_c)
+    # Thrusts less rotor_inflow_thrust_loss, with the axial disc speeds of (7) and (10).
+    thrust_m = C_Tm * sq_m - P.k_inm * abs(omega_m) * (P.l_m * psi_dot)
+    thrust_t = C_Tt * sq_t - P.k_int * abs(omega_t) * (P.l_t * phi_dot * c)
+    generic_psi, generic_phi = _generic_torques(P, ops, psi, s, c, phi, psi_dot, phi_dot)
+    # Pitch and yaw generalised forces (22)-(23), then the beam torques of the effect catalog.
     f_psi = (
-        C_Tm * sq_m * P.l_m
+        thrust_m * P.l_m
         - P.C_Rt * sq_t
         - P.f_vpsi * psi_dot
         - P.f_cpsi * ops.tanh(psi_dot / P.v_c)
+        - P.c_dpsi * psi_dot * abs(psi_dot)
+        - _stribeck(ops, P.f_spsi, P.f_cpsi, P.v_spsi, psi_dot, P.v_c)
+        + generic_psi
     )
     f_phi = (
-        (C_Tt * sq_t * P.l_t - C_Rm * sq_m) * c
+        (thrust_t * P.l_t - C_Rm * sq_m) * c
         - P.f_vphi * phi_dot
         - P.f_cphi * ops.tanh(phi_dot / P.v_c)
         - P.C_c * (phi - P.phi_0)
+        - P.c_dphi * phi_dot * abs(phi_dot)
+        - _stribeck(ops, P.f_sphi, P.f_cphi, P.v_sphi, phi_dot, P.v_c)
+        - P.C_c3 * (phi - P.phi_0) ** 3
+        + generic_phi
     )
     # Everything of (26)-(27) except the psi_ddot, phi_ddot and rotor-acceleration terms.
     b_psi = P.G_c * s - P.G_s * c - P.I_c * phi_dot * phi_dot * s * c
@@ -246,8 +332,8 @@ def _inputs(P: _Params, x: Any, u: Any) -> tuple[np.ndarray, np.ndarray, np.ndar
         ) from None
     if not (np.all(np.isfinite(x_arr)) and np.all(np.isfinite(u_arr))):
         raise ValueError("x and u must be finite")
-    u_c = np.clip(u_arr, -P.u_max, P.u_max)
-    return x_arr, u_c[0], u_c[1]
+    u_mc, u_tc = _drive_commands(P, u_arr)
+    return x_arr, u_mc, u_tc
 
 
 def rhs(x: Any, u: Any, p: Parameters) -> np.ndarray:
@@ -259,7 +345,8 @@ def rhs(x: Any, u: Any, p: Parameters) -> np.ndarray:
 
 
 def currents(x: Any, u: Any, p: Parameters) -> tuple[np.ndarray, np.ndarray]:
-    """Motor currents (i_m, i_t) of eq. (3) from states and (clipped) inputs, columns broadcast."""
+    """Motor currents (i_m, i_t) of eq. (3) from states and inputs (clipped, dead zone,
+    saturation), columns broadcast."""
     P = _unpack(p)
     x_arr, u_mc, u_tc = _inputs(P, x, u)
     i_m, i_t = _currents(P, x_arr[4], x_arr[5], u_mc, u_tc)
@@ -270,9 +357,9 @@ def currents(x: Any, u: Any, p: Parameters) -> tuple[np.ndarray, np.ndarray]:
 def _held_input_rhs(
     P: _Params, u_m: float, u_t: float
 ) -> Callable[[float, np.ndarray], list[float]]:
-    """Closure for solve_ivp on one interval: input clipped once, floats and math in the loop."""
-    u_mc = min(max(u_m, -P.u_max), P.u_max)
-    u_tc = min(max(u_t, -P.u_max), P.u_max)
+    """Closure for solve_ivp on one piece: input mapped once, floats and math in the loop."""
+    rows = _drive_commands(P, np.array([u_m, u_t]))
+    u_mc, u_tc = float(rows[0]), float(rows[1])
 
     def f(_t: float, y: np.ndarray) -> list[float]:
         return list(_derivatives(P, _MATH, tuple(y.tolist()), u_mc, u_tc))
@@ -289,6 +376,38 @@ def _initial_state(p: Parameters, x0: Any) -> np.ndarray:
     return arr.copy()
 
 
+def _switch_times(t: np.ndarray, T_d: float) -> np.ndarray:
+    """When each held input u[j], j >= 1, reaches the drives (input_delay); u[0] acts from the
+    start on, as if the commands had been held at u[0] before t[0]."""
+    return t[1:] + T_d
+
+
+def _active_input(switch: np.ndarray, t: Any) -> Any:
+    """Index of the held input acting at time(s) t: a switch within one instant of t has happened."""
+    return np.searchsorted(switch, t + _INSTANT * np.maximum(1.0, np.abs(t)), side="right")
+
+
+def _pieces(t: np.ndarray, switch: np.ndarray, k: int) -> list[tuple[float, float, int]]:
+    """[t_k, t_k+1] cut at the delayed switches strictly inside it, each piece with its input index."""
+    first = int(_active_input(switch, t[k]))
+    end = t[k + 1] - _INSTANT * max(1.0, abs(t[k + 1]))
+    inner = switch[first : int(np.searchsorted(switch, end, side="left"))].tolist()
+    bounds = [float(t[k]), *inner, float(t[k + 1])]
+    return [(bounds[i], bounds[i + 1], first + i) for i in range(len(bounds) - 1)]
+
+
+def _integrate(
+    P: _Params, u: list[float], span: tuple[float, float], x: np.ndarray, method: str, rtol: float, atol: float
+) -> np.ndarray:
+    sol = solve_ivp(_held_input_rhs(P, *u), span, x, method=method, rtol=rtol, atol=atol)
+    if not sol.success:
+        raise ReferenceIntegrationError(
+            f"solve_ivp ({method}, rtol={rtol}, atol={atol}) failed on "
+            f"[{span[0]}, {span[1]}] from x = {x.tolist()}: {sol.message}"
+        )
+    return sol.y[:, -1]
+
+
 def simulate(
     t: Any,
     u: Any,
@@ -302,8 +421,9 @@ def simulate(
 
     The integrator restarts at every sample, exactly as an FMI co-simulation master steps the
     FMU: the zero-order-held input makes the right-hand side discontinuous at the samples, and
-    restarting keeps the solver from stepping across the jumps. x0 defaults to the ``*_start``
-    parameters.
+    restarting keeps the solver from stepping across the jumps. With an input delay T_d the
+    drives see u[k] on [t[k] + T_d, t[k+1] + T_d) (u[0] before t[0] + T_d), and the integrator
+    also restarts at those switch times. x0 defaults to the ``*_start`` parameters.
     """
     t_arr = np.asarray(t, dtype=float)
     if t_arr.ndim != 1 or t_arr.size == 0 or np.any(np.diff(t_arr) <= 0.0):
@@ -314,32 +434,30 @@ def simulate(
     P = _unpack(p)
     states = np.empty((t_arr.size, 6))
     states[0] = _initial_state(p, x0)
-    times, inputs = t_arr.tolist(), u_arr.tolist()
+    inputs = u_arr.tolist()
+    switch = _switch_times(t_arr, P.T_d)
     for k in range(t_arr.size - 1):
-        sol = solve_ivp(
-            _held_input_rhs(P, *inputs[k]),
-            (times[k], times[k + 1]),
-            states[k],
-            method=method,
-            rtol=rtol,
-            atol=atol,
-        )
-        if not sol.success:
-            raise ReferenceIntegrationError(
-                f"solve_ivp ({method}, rtol={rtol}, atol={atol}) failed on "
-                f"[{times[k]}, {times[k + 1]}] from x = {states[k].tolist()}: {sol.message}"
-            )
-        states[k + 1] = sol.y[:, -1]
+        x = states[k]
+        for a, b, j in _pieces(t_arr, switch, k):
+            x = _integrate(P, inputs[j], (a, b), x, method, rtol, atol)
+        states[k + 1] = x
     return states
 
 
 def outputs(t: Any, u: Any, p: Parameters, **kw: Any) -> dict[str, np.ndarray]:
-    """States and motor currents at the samples; i_* use the input held from each sample on.
+    """The FMU outputs at the samples: the states, with the sensor offsets on psi and phi, and
+    the motor currents for the input reaching the drives from each sample on (u[k] without
+    input delay).
 
     Keyword arguments are passed to :func:`simulate` (x0, rtol, atol, method).
     """
     states = simulate(t, u, p, **kw)
-    i_m, i_t = currents(states.T, np.asarray(u, dtype=float).T, p)
+    P = _unpack(p)
+    t_arr = np.asarray(t, dtype=float)
+    u_drive = np.asarray(u, dtype=float)[_active_input(_switch_times(t_arr, P.T_d), t_arr)]
+    i_m, i_t = currents(states.T, u_drive.T, p)
     result = {name: np.ascontiguousarray(states[:, k]) for k, name in enumerate(STATE_NAMES)}
+    result["psi"] = result["psi"] + P.psi_offset
+    result["phi"] = result["phi"] + P.phi_offset
     result["i_m"], result["i_t"] = i_m, i_t
     return result
