@@ -133,6 +133,23 @@ _EQUATIONS = """
 <p>C_Tm, C_Rm, C_Qm and C_Tt take their _pos value for a non-negative rotor speed and their _neg value
 otherwise. sgn(q_dot) is evaluated as tanh(q_dot/v_c). With full_rotor_dynamics = true, eqs. (28)-(29)
 replace (30)-(31). Eqs. (26)-(27) are solved together as a 2x2 linear system in psi'' and phi''.</p>
+<h2>Effect catalog (all off by default)</h2>
+<pre>
+input_delay               u_d(t) = u_k on [t_k + T_d, t_k+1 + T_d), u_0 before t_0 + T_d
+input_deadzone/saturation u_c = clip(u, u_max); u_e = sign(u_c)*max(|u_c| - u_dz, 0); clip(u_e, u_sat) if u_sat > 0
+sensor_offset             outputs psi = psi_state + psi_offset, phi = phi_state + phi_offset
+rotor_inflow_thrust_loss  T_m = C_Tm*w_m|w_m| - k_inm*|w_m|*l_m*psi_dot
+                          T_t = C_Tt*w_t|w_t| - k_int*|w_t|*l_t*phi_dot*cos(psi)
+rotor_coulomb_friction    Q_m -= f_cm*tanh(w_m/v_c),  Q_t -= f_ct*tanh(w_t/v_c)
+F_psi += - c_dpsi*psi_dot|psi_dot| - S(f_spsi, f_cpsi, v_spsi, psi_dot)
+         + g_psi_psi*psi + g_psi_sinpsi*sin(psi) + g_psi_cospsi*cos(psi) + g_psi_psidot*psi_dot
+         + g_psi_psidot3*psi_dot^3 + g_psi_phi*phi
+F_phi += - c_dphi*phi_dot|phi_dot| - S(f_sphi, f_cphi, v_sphi, phi_dot) - C_c3*(phi - phi_0)^3
+         + g_phi_phi*phi + g_phi_sinphi*sin(phi) + g_phi_cosphi*cos(phi) + g_phi_phidot*phi_dot
+         + g_phi_phidot3*phi_dot^3 + g_phi_psi*psi
+S(f_s, f_c, v_s, q_dot) = (f_s - f_c)*exp(-(q_dot/v_s)^2)*tanh(q_dot/v_c), 0 when f_s = 0
+rotor_gyroscopic_coupling full_rotor_dynamics = true
+</pre>
 """
 
 
