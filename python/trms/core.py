@@ -1,7 +1,8 @@
 """The C physics core through cffi: fast batch simulation and direct right-hand-side checks.
 
-This is the same code the FMU runs (``c_src/trms_core.c`` and ``trms_solver.c``), loaded from
-``build/libtrms_core.so`` without the FMI layer. The declarations are read from the C headers
+This is the same code the FMU runs (``c_src/trms_core.c``, ``trms_solver.c`` and the model
+layer ``trms_model.c``, which carries the input delay), loaded from ``build/libtrms_core.so``
+without the FMI layer. The declarations are read from the C headers
 themselves, so Python cannot drift from them.
 """
 
