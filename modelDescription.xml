@@ -623,6 +623,18 @@
       <Real unit="N.m/rad" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
+    <!-- index 93 -->
+    <ScalarVariable name="lock_psi" valueReference="92" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch axis held by a clamp: psi stays at psi_start, psi_dot at 0 (1-DOF yaw experiments)">
+      <Boolean start="false"/>
+      <Annotations><Tool name="trms"><Provenance source="experiment configuration (off: both axes free)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 94 -->
+    <ScalarVariable name="lock_phi" valueReference="93" causality="parameter" variability="fixed" initial="exact"
+      description="Yaw axis held by a clamp: phi stays at phi_start, phi_dot at 0 (1-DOF pitch experiments, section 3.5)">
+      <Boolean start="false"/>
+      <Annotations><Tool name="trms"><Provenance source="experiment configuration (off: both axes free)"/></Tool></Annotations>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

@@ -85,8 +85,8 @@ void trms_initial_state(const trms_params *p, double x[TRMS_NX])
 {
     x[TRMS_X_psi] = p->psi_start;
     x[TRMS_X_phi] = p->phi_start;
-    x[TRMS_X_psi_dot] = p->psi_dot_start;
-    x[TRMS_X_phi_dot] = p->phi_dot_start;
+    x[TRMS_X_psi_dot] = p->lock_psi ? 0.0 : p->psi_dot_start; /* a clamped axis starts at rest */
+    x[TRMS_X_phi_dot] = p->lock_phi ? 0.0 : p->phi_dot_start;
     x[TRMS_X_omega_m] = p->omega_m_start;
     x[TRMS_X_omega_t] = p->omega_t_start;
 }
@@ -172,8 +172,16 @@ trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double
     if (!(det > 0.0)) {
         return TRMS_ERR_SINGULAR;
     }
-    const double psi_ddot = (a_phi * b_psi + h * b_phi) / det;
-    const double phi_ddot = (h * b_psi + a_psi * b_phi) / det;
+    /* A clamped axis (the 1-DOF experiments of section 3.5) has its equation balanced by the
+     * clamp's reaction: its acceleration is zero and the free axis keeps its own row alone. */
+    double psi_ddot, phi_ddot;
+    if (p->lock_psi || p->lock_phi) {
+        psi_ddot = p->lock_psi ? 0.0 : b_psi / a_psi;
+        phi_ddot = p->lock_phi ? 0.0 : b_phi / a_phi;
+    } else {
+        psi_ddot = (a_phi * b_psi + h * b_phi) / det;
+        phi_ddot = (h * b_psi + a_psi * b_phi) / det;
+    }
 
     dx[TRMS_X_psi] = psi_dot;
     dx[TRMS_X_phi] = phi_dot;

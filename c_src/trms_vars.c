@@ -97,6 +97,8 @@ const trms_var_info trms_vars[TRMS_N_VARS] = {
     {"g_phi_phidot", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_phi_phidot)},
     {"g_phi_phidot3", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_phi_phidot3)},
     {"g_phi_psi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_phi_psi)},
+    {"lock_psi", TRMS_BOOLEAN, TRMS_PARAMETER, offsetof(trms_params, lock_psi)},
+    {"lock_phi", TRMS_BOOLEAN, TRMS_PARAMETER, offsetof(trms_params, lock_phi)},
 };
 
 void trms_default_params(trms_params *p)
@@ -183,4 +185,6 @@ void trms_default_params(trms_params *p)
     p->g_phi_phidot = 0.0;
     p->g_phi_phidot3 = 0.0;
     p->g_phi_psi = 0.0;
+    p->lock_psi = 0;
+    p->lock_phi = 0;
 }
