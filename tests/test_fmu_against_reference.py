@@ -78,3 +78,20 @@ def test_fixed_step_rk4_converges(fmu_path, reference_runs) -> None:
     assert 12.0 < err["omega_m"][0] / err["omega_m"][1] < 20.0, err["omega_m"]
     assert all(a > b for a, b in zip(err["psi"], err["psi"][1:])), err["psi"]
     assert err["psi"][0] / err["psi"][-1] > 30.0, err["psi"]
+
+
+@pytest.mark.parametrize("lock", ["lock_psi", "lock_phi"])
+def test_locked_axis_matches_reference_and_stays_put(built, lock: str) -> None:
+    sc = scenarios.squares(DURATION)
+    start = {lock: True, "psi_start": -0.2, "phi_start": 0.3, "psi_dot_start": 0.5, "phi_dot_start": -0.5}
+    p = {**default_parameters(), **start}
+    c = core.simulate(sc.t, sc.u, p)
+    ref = reference.outputs(sc.t, sc.u, p, rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL)
+    held = "psi" if lock == "lock_psi" else "phi"
+    free = "phi" if held == "psi" else "psi"
+    assert np.all(c[held] == start[f"{held}_start"]) and np.all(c[f"{held}_dot"] == 0.0)
+    assert np.ptp(c[free]) > 0.1  # the free axis moves
+    magnitude = float(np.max(np.abs(ref[free])))
+    bound = error_bound(c.stats.n_steps, p["rel_tol"], p["abs_tol"], magnitude) + error_bound(
+        sc.t.size * 50, REFERENCE_RTOL, REFERENCE_ATOL, magnitude)
+    assert np.max(np.abs(c[free] - ref[free])) <= bound

@@ -170,7 +170,8 @@ def render_parameter_table(vs: tuple[Variable, ...]) -> str:
     rows = ["| parameter | default | unit | description | provenance |", "|---|---|---|---|---|"]
     for v in vs:
         if v.causality == "parameter":
-            rows.append(f"| `{v.name}` | {v.start} | {v.unit or ''} | {v.description} | {v.provenance} |")
+            cells = [f"`{v.name}`", str(v.start), v.unit or "", v.description, v.provenance or ""]
+            rows.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     return "\n".join(rows) + "\n"
 
 

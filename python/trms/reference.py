@@ -119,21 +119,24 @@ class _Params:
     g_phi_phidot3: float
     g_phi_psi: float
     full_rotor_dynamics: bool
+    lock_psi: bool
+    lock_phi: bool
 
 
-_REAL_FIELDS = tuple(f.name for f in fields(_Params) if f.name != "full_rotor_dynamics")
+_BOOL_FIELDS = ("full_rotor_dynamics", "lock_psi", "lock_phi")
+_REAL_FIELDS = tuple(f.name for f in fields(_Params) if f.name not in _BOOL_FIELDS)
 
 
 def _unpack(p: Parameters) -> _Params:
     """Validate and unpack the parameter mapping (once per call of the public functions)."""
-    needed = (*_REAL_FIELDS, "full_rotor_dynamics")
+    needed = (*_REAL_FIELDS, *_BOOL_FIELDS)
     missing = [name for name in needed if name not in p]
     if missing:
         raise KeyError(
             f"parameters {missing} missing; start from trms.model_description.default_parameters()"
         )
     values = {name: float(p[name]) for name in _REAL_FIELDS}
-    params = _Params(**values, full_rotor_dynamics=bool(p["full_rotor_dynamics"]))
+    params = _Params(**values, **{name: bool(p[name]) for name in _BOOL_FIELDS})
     for name in ("v_c", "v_spsi", "v_sphi"):
         if not getattr(params, name) > 0.0:
             raise ValueError(f"{name} = {getattr(params, name)} must be > 0: it is a velocity scale")
@@ -302,8 +305,14 @@ def _derivatives(
     det = a11 * a22 - h * h
     if ops.any((a11 <= 0.0) | (det <= _DET_RTOL * abs(a11 * a22))):
         raise _singular_error(P, psi, a11, det)
-    psi_ddot = (a22 * b_psi + h * b_phi) / det
-    phi_ddot = (h * b_psi + a11 * b_phi) / det
+    if P.lock_psi or P.lock_phi:
+        # A clamp (the 1-DOF tests of section 3.5) takes up the locked axis's equation with its
+        # reaction; the free axis obeys its own row of M, without the coupling through h.
+        psi_ddot = 0.0 * b_psi if P.lock_psi else b_psi / a11
+        phi_ddot = 0.0 * b_phi if P.lock_phi else b_phi / a22
+    else:
+        psi_ddot = (a22 * b_psi + h * b_phi) / det
+        phi_ddot = (h * b_psi + a11 * b_phi) / det
     if P.full_rotor_dynamics:
         omega_m_dot = gyro_m / P.I_m1 - c * phi_ddot
         omega_t_dot = q_t / P.I_t1 - psi_ddot
@@ -369,7 +378,10 @@ def _held_input_rhs(
 
 def _initial_state(p: Parameters, x0: Any) -> np.ndarray:
     if x0 is None:
-        return np.array([float(p[f"{name}_start"]) for name in STATE_NAMES])
+        x = np.array([float(p[f"{name}_start"]) for name in STATE_NAMES])
+        x[2] = 0.0 if p["lock_psi"] else x[2]  # a clamped axis starts at rest
+        x[3] = 0.0 if p["lock_phi"] else x[3]
+        return x
     arr = np.asarray(x0, dtype=float)
     if arr.shape != (6,):
         raise ValueError(f"x0 must have shape (6,) ordered {STATE_NAMES}, got {arr.shape}")
