@@ -1,0 +1,101 @@
+"""The benchmark runs and prints its table on a tiny size; its pieces do what they say.
+
+No timing is asserted: the benchmark is a script (python -m trms bench), not a timed test.
+"""
+
+from __future__ import annotations
+
+import importlib.machinery
+import math
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trms import bench
+from trms.packaging import BuildResult
+
+
+def _point(seconds: float, error: float, method: str = "m") -> bench.WorkPoint:
+    return bench.WorkPoint("interval", method, f"s={seconds:g}", 0.01, seconds, error, error)
+
+
+def test_quick_run_prints_one_table(built: BuildResult, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert bench.main(["--quick", "--no-build", "--quiet", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    header = out.splitlines()[0].split()
+    assert header == ["measurement", "value", "baseline", "ratio", "target", "met?"]
+    for row in ("speed vs solve_ivp at pitch error 1e-06 (10 ms)", "C core, one process, sim s / wall s",
+                "2 threads vs 1", "FMU per step via fmpy vs trivial FMU (10 ms)", "diagnose, 2 s at 100 Hz",
+                "peak RSS increment, 10 instances"):
+        assert row in out
+    assert (tmp_path / "work_precision.png").stat().st_size > 10_000
+
+
+def test_trivial_fmu_is_valid_and_steps(tmp_path: Path) -> None:
+    from fmpy import simulate_fmu
+
+    fmu = bench.build_trivial_fmu(tmp_path / "trivial.fmu")
+    result = simulate_fmu(str(fmu), stop_time=0.5, output_interval=0.01, validate=True)
+    assert result.dtype.names == ("time", *bench.TRIVIAL_OUTPUTS)
+    for name in bench.TRIVIAL_OUTPUTS:
+        np.testing.assert_allclose(result[name], result["time"], atol=1e-12)
+
+
+def test_time_at_error_interpolates_in_log_log() -> None:
+    # time = error^-0.2 exactly: interpolation in log-log must be exact at any error in between
+    pts = [_point(e ** -0.2, e) for e in (1e-3, 1e-5, 1e-8)]
+    found = bench.time_at_error(pts, 1e-6)
+    assert found is not None and found.how == "interpolated"
+    assert math.isclose(found.seconds, 1e-6 ** -0.2, rel_tol=1e-12)
+
+
+def test_time_at_error_bounds_and_misses() -> None:
+    assert bench.time_at_error([_point(1.0, 1e-9), _point(2.0, 1e-10)], 1e-6) == bench.EqualError(
+        "m", 1.0, "upper bound", "s=1")
+    assert bench.time_at_error([_point(1.0, 1e-3), _point(2.0, 1e-4)], 1e-6) is None
+
+
+def test_pareto_front_drops_dominated_points() -> None:
+    pts = [_point(1.0, 1e-4), _point(2.0, 1e-3), _point(3.0, 1e-6)]
+    assert [p.seconds for p in bench.pareto_front(pts)] == [1.0, 3.0]
+
+
+def test_table_columns_and_verdicts() -> None:
+    rows = [bench.Row("a", "1 x", "2 x", 3.0, bench.SPEEDUP), bench.Row("b", "4 us", "2 us", 2.0, bench.FMU_FLOOR),
+            bench.Row("c", "n/a")]
+    lines = bench.format_table(rows).splitlines()
+    assert lines[0].split() == ["measurement", "value", "baseline", "ratio", "target", "met?"]
+    assert [line.split()[-1] for line in lines[2:]] == ["no", "no", "-"]
+    assert len({line.index("met?") if k == 0 else None for k, line in enumerate(lines)} - {None}) == 1
+
+
+def test_closed_loop_says_not_implemented_without_diagnose(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(bench.importlib.util, "find_spec", lambda name: None)
+    result = bench.closed_loop(bench.BenchConfig.quick())
+    assert not result.available and result.reason == "not available: trms.diagnose not implemented"
+    assert bench.closed_loop_rows(result, bench.BenchConfig.quick())[0].value == result.reason
+
+
+def test_closed_loop_times_the_stages_diagnose_reports(built: BuildResult, monkeypatch: pytest.MonkeyPatch) -> None:
+    seen: dict[str, int] = {}
+
+    def diagnose(log: Path, *, timer: bench.StageTimer) -> None:
+        with timer("load"):
+            seen["rows"] = len(Path(log).read_text().splitlines()) - 1
+        with timer("refit"):
+            pass
+
+    module = types.ModuleType("trms.diagnose")
+    module.__spec__ = importlib.machinery.ModuleSpec("trms.diagnose", None)
+    module.diagnose = diagnose  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "trms.diagnose", module)
+    config = bench.BenchConfig.quick()
+    result = bench.closed_loop(config)
+    assert result.available and set(result.stages) == {"load", "refit"}
+    assert seen["rows"] == result.samples == int(config.duration * config.log_rate) + 1
+    rows = bench.closed_loop_rows(result, config)
+    assert rows[0].target is bench.DIAGNOSE and rows[0].met == "yes"
+    assert any("not reported: replay, diagnostics, discovery, report" in r.measurement for r in rows)
