@@ -9,6 +9,7 @@ import importlib.machinery
 import math
 import sys
 import types
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -80,13 +81,21 @@ def test_closed_loop_says_not_implemented_without_diagnose(monkeypatch: pytest.M
 
 
 def test_closed_loop_times_the_stages_diagnose_reports(built: BuildResult, monkeypatch: pytest.MonkeyPatch) -> None:
-    seen: dict[str, int] = {}
+    @dataclass
+    class Times:
+        load: float = 0.0
+        refit: float = 0.0
 
-    def diagnose(log: Path, *, timer: bench.StageTimer) -> None:
-        with timer("load"):
-            seen["rows"] = len(Path(log).read_text().splitlines()) - 1
-        with timer("refit"):
-            pass
+    @dataclass
+    class Result:
+        times: Times
+
+    seen: dict[str, object] = {}
+
+    def diagnose(log: Path, out: Path) -> Result:
+        seen["rows"] = len(Path(log).read_text().splitlines()) - 1
+        seen["out"] = out
+        return Result(Times(load=0.25, refit=0.5))
 
     module = types.ModuleType("trms.diagnose")
     module.__spec__ = importlib.machinery.ModuleSpec("trms.diagnose", None)
@@ -94,8 +103,17 @@ def test_closed_loop_times_the_stages_diagnose_reports(built: BuildResult, monke
     monkeypatch.setitem(sys.modules, "trms.diagnose", module)
     config = bench.BenchConfig.quick()
     result = bench.closed_loop(config)
-    assert result.available and set(result.stages) == {"load", "refit"}
+    assert result.available and result.stages == {"load": 0.25, "refit": 0.5}
     assert seen["rows"] == result.samples == int(config.duration * config.log_rate) + 1
+    assert not Path(str(seen["out"])).exists()  # the bench leaves no files behind
     rows = bench.closed_loop_rows(result, config)
     assert rows[0].target is bench.DIAGNOSE and rows[0].met == "yes"
+    assert [r.value for r in rows[1:3]] == ["0.25 s", "0.5 s"]
     assert any("not reported: replay, diagnostics, discovery, report" in r.measurement for r in rows)
+
+
+def test_closed_loop_reports_a_diagnose_that_does_not_import(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(bench.importlib.util, "find_spec", lambda name: object())
+    monkeypatch.setattr(bench.importlib, "import_module", lambda name: 1 / 0)
+    result = bench.closed_loop(bench.BenchConfig.quick())
+    assert not result.available and result.reason.startswith("not available: trms.diagnose does not import")

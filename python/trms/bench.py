@@ -46,33 +46,34 @@ How each figure is obtained:
   (cffi releases the GIL during the C call) and on a warmed process pool. The process pool
   has no GIL and no shared interpreter: its speed-up is what this machine's cores deliver, the
   ceiling for the threads.
-* **Closed loop** times ``trms.diagnose.diagnose(log_path, timer=timer)`` on 60 s of 100 Hz
-  data (the squares scenario simulated by the C core, with encoder-like noise, written as CSV),
-  stage by stage: the function opens each stage with ``with timer("load"): ...``. While
-  ``trms.diagnose`` does not exist (or has no such API) the row says so; nothing is estimated.
+* **Closed loop** times ``trms.diagnose.diagnose(log_path, out_dir)`` on 60 s of 100 Hz data
+  (the squares scenario simulated by the C core, angle noise of 1 mrad, written as CSV in SI
+  units): the total by the bench's own clock, the stages (load, replay, diagnostics,
+  discovery, refit, report) as the result's ``times`` reports them. While ``trms.diagnose``
+  does not exist or does not import, the row says so; nothing is estimated.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
+import dataclasses
 import functools
 import gc
 import importlib
 import importlib.util
-import inspect
 import json
 import logging
 import math
 import multiprocessing
 import os
+import resource
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
 import zipfile
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -477,7 +478,7 @@ def batch_sweep(config: BenchConfig, step: float) -> BatchResult:
     n = config.batch_workers
     chunks = [sets[k::n] for k in range(n)]
     rounds: list[tuple[float, float, float]] = []
-    context = multiprocessing.get_context("forkserver")
+    context = multiprocessing.get_context("spawn")  # direct children: their CPU time is ours (CpuMeter)
     with ThreadPoolExecutor(max_workers=n) as threads, ProcessPoolExecutor(max_workers=n, mp_context=context) as procs:
         list(procs.map(_sweep_chunk, [sc.t[:2]] * n, [sc.u[:2]] * n, [c[:1] for c in chunks]))
         for _ in range(max(1, config.rounds)):
@@ -641,22 +642,6 @@ def memory(config: BenchConfig, trivial: Path) -> MemoryResult:
 # ---- 4. closed loop --------------------------------------------------------------------------
 
 
-class StageTimer:
-    """Passed to ``trms.diagnose.diagnose(log, timer=...)``: ``with timer("refit"): ...`` adds the
-    wall time of the block to that stage."""
-
-    def __init__(self) -> None:
-        self.seconds: dict[str, float] = {}
-
-    @contextlib.contextmanager
-    def __call__(self, stage: str) -> Iterator[None]:
-        start = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - start
-
-
 def write_closed_loop_log(path: Path, duration: float, rate: float, seed: int = 0) -> int:
     """The squares scenario through the C core, sampled at ``rate``, with quantisation-sized noise
     on the angles, as a CSV in the model's SI units and sign convention. Returns the row count."""
@@ -674,26 +659,40 @@ def write_closed_loop_log(path: Path, duration: float, rate: float, seed: int = 
 def _diagnose_api() -> tuple[Callable[..., object] | None, str]:
     if importlib.util.find_spec("trms.diagnose") is None:
         return None, "not available: trms.diagnose not implemented"
-    module = importlib.import_module("trms.diagnose")
+    try:
+        module = importlib.import_module("trms.diagnose")
+    except Exception as exc:  # a module still being written may not import yet
+        return None, f"not available: trms.diagnose does not import ({type(exc).__name__}: {str(exc)[:60]})"
     fn = getattr(module, "diagnose", None)
-    if not callable(fn) or "timer" not in inspect.signature(fn).parameters:
-        return None, "not available: trms.diagnose has no diagnose(log, timer=...)"
+    if not callable(fn):
+        return None, "not available: trms.diagnose has no diagnose(log, out)"
     return fn, ""
 
 
+def stage_seconds(result: object) -> dict[str, float]:
+    """The per-stage wall times a diagnose result reports in ``.times`` (a dataclass or mapping)."""
+    times = getattr(result, "times", None)
+    if dataclasses.is_dataclass(times) and not isinstance(times, type):
+        times = dataclasses.asdict(times)
+    if isinstance(times, Mapping):
+        return {str(name): float(sec) for name, sec in times.items()}
+    return {}
+
+
 def closed_loop(config: BenchConfig) -> ClosedLoopResult:
+    """``trms.diagnose.diagnose(log, out)`` on the closed-loop log, timed as a whole by the bench
+    and stage by stage as the result's ``times`` reports them."""
     fn, reason = _diagnose_api()
     if fn is None:
         return ClosedLoopResult(False, reason)
-    with tempfile.TemporaryDirectory() as tmp, contextlib.chdir(tmp):
+    with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "squares_100hz.csv"
         samples = write_closed_loop_log(path, config.duration, config.log_rate)
-        timer = StageTimer()
         log.info("closed loop: diagnose on %d samples", samples)
         start = time.perf_counter()
-        fn(path, timer=timer)
+        result = fn(path, Path(tmp) / "report")
         total = time.perf_counter() - start
-    return ClosedLoopResult(True, stages=dict(timer.seconds), total=total, samples=samples)
+    return ClosedLoopResult(True, stages=stage_seconds(result), total=total, samples=samples)
 
 
 # ---- the table -------------------------------------------------------------------------------
@@ -846,7 +845,7 @@ def command(args: argparse.Namespace) -> int:
         log.propagate = False
     out = Path(args.out)
     config = BenchConfig.quick(out) if args.quick else replace(BenchConfig(), out=out)
-    load_before = os.getloadavg()[0]
+    before = CpuMeter.now()
     result = run(config, build_first=not args.no_build)
     if args.points:
         print(work_table(result.work))
@@ -854,17 +853,38 @@ def command(args: argparse.Namespace) -> int:
     print(format_table(result.rows))
     print(f"\nwork-precision diagram: {result.png}; {result.seconds:.0f} s in all"
           f"{' (--quick: sizes too small to mean anything)' if args.quick else ''}")
-    print(machine_note(load_before, os.getloadavg()[0]))
+    print(machine_note(before, CpuMeter.now()))
     return 0
 
 
-def machine_note(load_before: float, load_after: float) -> str:
-    """One line on the machine, and a warning when other processes competed for its cores."""
-    cpus = os.cpu_count() or 1
-    note = (f"machine: {cpus} CPUs, Python {sys.version.split()[0]}, numpy {np.__version__}; "
-            f"1-min load average {load_before:.2f} before, {load_after:.2f} after the run")
-    if load_before > 0.5:
-        note += ": other processes were running, so timings and speed-ups may be low; rerun on a quiet machine"
+@dataclass(frozen=True)
+class CpuMeter:
+    """CPU seconds used by the whole machine (/proc/stat) and by this process and its reaped
+    children, at one instant; the difference of two tells how much other processes competed."""
+
+    wall: float
+    machine: float
+    own: float
+
+    @classmethod
+    def now(cls) -> CpuMeter:
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:9]]
+        idle = fields[3] + fields[4]  # idle + iowait
+        machine = (sum(fields) - idle) / os.sysconf("SC_CLK_TCK")
+        own = sum(getattr(resource.getrusage(who), name) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+                  for name in ("ru_utime", "ru_stime"))
+        return cls(time.perf_counter(), machine, own)
+
+
+def machine_note(before: CpuMeter, after: CpuMeter) -> str:
+    """One line on the machine, with a warning when other processes took a noticeable share of it."""
+    wall = after.wall - before.wall
+    others = max(0.0, (after.machine - before.machine) - (after.own - before.own))
+    note = (f"machine: {os.cpu_count()} CPUs, Python {sys.version.split()[0]}, numpy {np.__version__}; "
+            f"other processes used {others:.1f} CPU s during the {wall:.0f} s run")
+    if others > 0.05 * wall:
+        note += " (more than 5 % of one CPU): timings and speed-ups may be low, rerun on a quiet machine"
     return note
 
 
