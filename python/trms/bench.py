@@ -437,7 +437,7 @@ def plot_work_precision(points: Sequence[WorkPoint], path: Path, target: float) 
                                              ("state_error", "max state error / state range"))):
             ax = axes[row][col]
             for method, pts in groups.items():
-                pts = sorted(pts, key=lambda q: q.seconds)
+                pts = sorted(pts, key=lambda q: getattr(q, attr))
                 ax.loglog([getattr(q, attr) for q in pts], [q.seconds for q in pts], "o-", label=method)
             if row == 0:
                 ax.axvline(target, color="grey", linestyle="--", linewidth=1)
