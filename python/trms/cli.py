@@ -3,6 +3,8 @@
     python -m trms build                 build and validate build/trms.fmu
     python -m trms demo [--out DIR]      the paper's four open-loop tests through fmpy
     python -m trms params --from-geometry  parameters derived from Table 1, eqs. (33)-(44)
+    python -m trms diagnose LOG --out DIR  replay a rig log, find the missing effect, augmented FMU
+    python -m trms synth OUT.csv [...]   synthetic rig log with ground truth
     python -m trms codegen               regenerate c_src/trms_vars.[ch] and the README parameter table
 """
 
@@ -45,6 +47,64 @@ def _cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def _pairs(items: list[str] | None, what: str, number: bool = False) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"{what} {item!r} must look like NAME=VALUE")
+        out[name] = float(value) if number else value
+    return out
+
+
+def _experiment_config(args: argparse.Namespace) -> dict[str, object] | None:
+    """Sidecar (given or found beside the log) overlaid with the command-line options."""
+    from .logs import find_sidecar, load_sidecar
+
+    sidecar = Path(args.config) if args.config else find_sidecar(Path(args.log))
+    base = load_sidecar(sidecar).to_dict() if sidecar else {}
+    overlay: dict[str, object] = {}
+    if args.locked:
+        overlay["locked"] = args.locked
+    if args.rotors_off:
+        overlay["rotors_off"] = True
+    if args.rig_signs:
+        overlay["rig_sign_convention"] = True
+    if args.sample_time:
+        overlay["sample_time"] = args.sample_time
+    for key, items, number in (("offsets", args.offset, True), ("column_map", args.map, False),
+                               ("units", args.unit, False)):
+        if items:
+            overlay[key] = {**base.get(key, {}), **_pairs(items, f"--{key}", number)}  # type: ignore[dict-item]
+    return {**base, **overlay} if (base or overlay) else None
+
+
+def _cmd_diagnose(args: argparse.Namespace) -> int:
+    from .diagnose import diagnose
+
+    def progress(message: str) -> None:
+        print(f"  ... {message}", file=sys.stderr, flush=True)
+
+    result = diagnose(Path(args.log), Path(args.out), config=_experiment_config(args),
+                      fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=progress)
+    print(f"verdict: {result.verdict}")
+    for effect in result.summary["effects"]:  # type: ignore[union-attr]
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
+        print(f"effect: {effect['name']} ({params})")
+    print(result.table)
+    t = result.times
+    print(f"time: load {t.load:.2f} s, replay {t.replay:.2f} s, diagnostics {t.diagnostics:.2f} s, "
+          f"discovery {t.discovery:.2f} s, refit {t.refit:.2f} s, report {t.report:.2f} s")
+    print(f"wrote {result.out}/report.json, report.md, trms_augmented.fmu")
+    return 0
+
+
+def _cmd_synth(args: argparse.Namespace) -> int:
+    from .synth import run
+
+    return run(args)
+
+
 def _cmd_codegen(args: argparse.Namespace) -> int:
     from .codegen import write
 
@@ -57,20 +117,45 @@ def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="trms", description="Twin Rotor MIMO System model, FMU and tools")
     ap.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
     sub = ap.add_subparsers(dest="command", required=True)
-    b = sub.add_parser("build", help="build and validate build/trms.fmu")
+    # --debug also after the subcommand (`trms diagnose LOG --debug`)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    b = sub.add_parser("build", parents=[common], help="build and validate build/trms.fmu")
     b.add_argument("--sanitize", action="store_true", help="compile with -fsanitize=address,undefined")
     b.set_defaults(func=_cmd_build)
-    d = sub.add_parser("demo", help="run the paper's four open-loop tests through fmpy")
+    d = sub.add_parser("demo", parents=[common], help="run the paper's four open-loop tests through fmpy")
     d.add_argument("--out", default="out/demo", help="folder for the PNG plots (default out/demo)")
     d.add_argument("--duration", type=float, default=60.0, help="simulated seconds per test")
     d.set_defaults(func=_cmd_demo)
-    p = sub.add_parser("params", help="print parameters as JSON")
+    p = sub.add_parser("params", parents=[common], help="print parameters as JSON")
     p.add_argument("--from-geometry", action="store_true",
                    help="derive I_m1, I_t1, I_psi, I_phi, I_c, G_c, G_s, H_c, H_s, psi_eq from Table 1")
     p.add_argument("--as-printed", action="store_true",
                    help="with --from-geometry: evaluate the equations exactly as printed, not as the authors computed")
     p.set_defaults(func=_cmd_params)
-    c = sub.add_parser("codegen", help="regenerate the C variable table from modelDescription.xml")
+    g = sub.add_parser("diagnose", parents=[common], help="replay a rig log, find the missing effect, write an augmented FMU")
+    g.add_argument("log", help="CSV or MATLAB .mat log")
+    g.add_argument("--out", required=True, help="output folder (written atomically)")
+    g.add_argument("--config", help="JSON sidecar with the experiment configuration (default: LOG.json if present)")
+    g.add_argument("--locked", choices=["yaw", "pitch", "both"], help="axis held by a clamp during the experiment")
+    g.add_argument("--rotors-off", action="store_true", help="rotors were off (inputs are zero)")
+    g.add_argument("--rig-signs", action="store_true",
+                   help="yaw and tail rotor are logged in the rig's sign convention (paper section 4)")
+    g.add_argument("--offset", action="append", metavar="CHANNEL=VALUE",
+                   help="encoder zero offset in the channel's SI unit, subtracted on load")
+    g.add_argument("--map", action="append", metavar="CHANNEL=SOURCE",
+                   help="column map, e.g. psi=SD1.signals(2).values or u_m=Pitch_char[:,0]")
+    g.add_argument("--unit", action="append", metavar="CHANNEL=UNIT", help="unit override, e.g. psi=deg")
+    g.add_argument("--sample-time", type=float, help="sample time in s for logs without a time vector")
+    g.add_argument("--fit-fraction", type=float, default=0.6, help="fraction of the log fitted (rest held out)")
+    g.add_argument("--max-effects", type=int, default=3, help="most effects accepted")
+    g.set_defaults(func=_cmd_diagnose)
+    from .synth import add_arguments as synth_arguments
+
+    sy = sub.add_parser("synth", parents=[common], help="write a synthetic rig log from the model (effects, encoders, noise)")
+    synth_arguments(sy)
+    sy.set_defaults(func=_cmd_synth)
+    c = sub.add_parser("codegen", parents=[common], help="regenerate the C variable table from modelDescription.xml")
     c.set_defaults(func=_cmd_codegen)
     return ap
 
