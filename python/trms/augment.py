@@ -1,21 +1,27 @@
-"""Write an augmented FMU: the same binary, with start values carrying fitted parameters.
+"""Write an augmented FMU: the trms FMU with start values carrying fitted parameters.
 
-The FMU's behaviour is fixed by its binary and its parameters; an augmented model differs only in
-start values (the fitted nominal parameters, the accepted effects' parameters and the log's
-initial state), so it is the built ``trms.so`` packed with a modelDescription.xml whose
-``start`` attributes are replaced. Each changed parameter's provenance says where it came from.
+An augmented model differs from the reference one only in start values (the fitted nominal
+parameters, the accepted effects' parameters and the log's initial state). FMI requires an FMU
+to hold its declared start values after fmi2Instantiate, and the C defaults are generated from
+the XML (:mod:`trms.codegen`), so the augmented FMU is built the way the reference one is: an
+augmented modelDescription.xml (with its own GUID, derived from its content), the variable table
+generated from it, the same C sources, compiled by gcc. Each changed parameter's provenance says
+where it came from.
 """
 
 from __future__ import annotations
 
 import math
+import shutil
 import tempfile
+import uuid
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
 
-from .model_description import MODEL_DESCRIPTION, default_parameters
-from .packaging import BUILD_DIR, BuildError, pack_fmu
+from . import codegen
+from .model_description import MODEL_DESCRIPTION, default_parameters, guid, variables
+from .packaging import SOURCE_FILES, compile_fmu_binary, pack_fmu
 
 FITTED_PROVENANCE = "fitted: trms diagnose on {source}"
 
@@ -63,16 +69,27 @@ def model_description_with(values: Mapping[str, float | int | bool], source: str
         type_elem = next(child for child in sv if child.tag in ("Real", "Integer", "Boolean"))
         type_elem.set("start", _start_text(type_elem.tag, value, name))
         _set_provenance(sv, FITTED_PROVENANCE.format(source=source))
+    root = tree.getroot()
+    root.set("guid", "{%s}" % uuid.uuid5(uuid.UUID(guid(template).strip("{}")), ET.tostring(root, encoding="unicode")))
     ET.indent(tree)
-    return ET.tostring(tree.getroot(), encoding="unicode", xml_declaration=True) + "\n"
+    return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
 
 
-def write_augmented_fmu(values: Mapping[str, float | int | bool], source: str, target: Path,
-                        build_dir: Path = BUILD_DIR) -> Path:
-    binary = build_dir / "trms.so"
-    if not binary.is_file():
-        raise BuildError(f"{binary} not found: run `python3 build.py` first")
+def _generated_sources(xml: Path, folder: Path) -> Path:
+    """The FMU's C sources with the variable table generated from the augmented XML."""
+    for name in SOURCE_FILES:
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(codegen.C_SRC / name, folder / name)
+    vs = variables(xml)
+    (folder / "trms_vars.h").write_text(codegen.render_header(vs))
+    (folder / "trms_vars.c").write_text(codegen.render_source(vs, guid(xml)))
+    return folder
+
+
+def write_augmented_fmu(values: Mapping[str, float | int | bool], source: str, target: Path) -> Path:
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "modelDescription.xml"
         xml.write_text(model_description_with(values, source))
-        return pack_fmu(binary, target, model_description=xml)
+        sources = _generated_sources(xml, Path(tmp) / "sources")
+        binary = compile_fmu_binary(sources, Path(tmp) / "trms.so")
+        return pack_fmu(binary, target, model_description=xml, sources=sources)

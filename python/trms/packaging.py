@@ -74,21 +74,22 @@ def compile_libraries(build_dir: Path = BUILD_DIR, sanitize: bool = False, build
     _run([cmake, "--build", str(build_dir), "--parallel", str(os.cpu_count() or 1)], "cmake build")
 
 
-def _archive_members(binary: Path) -> dict[str, Path | str]:
+def _archive_members(binary: Path, model_description: Path, sources: Path) -> dict[str, Path | str]:
     members: dict[str, Path | str] = {
-        "modelDescription.xml": MODEL_DESCRIPTION,
+        "modelDescription.xml": model_description,
         f"binaries/{PLATFORM}/trms.so": binary,
-        "documentation/index.html": codegen.render_documentation(codegen.variables()),
+        "documentation/index.html": codegen.render_documentation(codegen.variables(model_description)),
     }
     for name in SOURCE_FILES:
-        members[f"sources/{Path(name).name}"] = codegen.C_SRC / name
+        members[f"sources/{Path(name).name}"] = sources / name
     return members
 
 
-def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTION) -> Path:
-    """Zip the FMU atomically: a reader never sees a half-written archive."""
-    members = _archive_members(binary)
-    members["modelDescription.xml"] = model_description
+def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTION,
+             sources: Path = codegen.C_SRC) -> Path:
+    """Zip the FMU atomically: a reader never sees a half-written archive. ``sources`` is the
+    folder holding SOURCE_FILES (the repository's c_src/, or a generated copy)."""
+    members = _archive_members(binary, model_description, sources)
     fmu.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=fmu.parent, suffix=".fmu.tmp")
     os.close(fd)
@@ -104,6 +105,17 @@ def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTIO
         Path(tmp).unlink(missing_ok=True)
         raise
     return fmu
+
+
+def compile_fmu_binary(sources: Path, target: Path) -> Path:
+    """Compile SOURCE_FILES in ``sources`` into an FMU binary with gcc directly (the same flags
+    as CMakeLists.txt's trms target), for FMUs generated at run time such as augmented ones."""
+    gcc = _require("gcc", "install it with `apt-get install gcc`")
+    c_files = [str(sources / name) for name in SOURCE_FILES if name.endswith(".c")]
+    _run([gcc, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-fno-fast-math",
+          "-Wall", "-Wextra", "-Wpedantic", "-Werror", f"-I{sources}", f"-I{sources / 'fmi2'}", *c_files,
+          "-lm", "-Wl,--no-undefined", "-o", str(target)], "gcc (FMU binary)")
+    return target
 
 
 def validate_fmu(fmu: Path) -> None:

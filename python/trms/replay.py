@@ -33,6 +33,9 @@ DEFAULT_CHANNELS = ("psi", "phi", "omega_m", "omega_t")
 DEFAULT_FIT_FRACTION = 0.6
 #: Samples of the start of the log used to estimate the initial angular rates.
 RATE_WINDOW = 0.1  # s
+#: Start of the log over which unmeasured initial states are fitted: a few rotor time constants
+#: (I_m1*R/(k_t*k_v) = 3.4 s) so that the rotor speed at t = 0 shows in the angles.
+START_WINDOW = 4.0  # s
 
 
 class ReplayError(ValueError):
@@ -65,7 +68,7 @@ class Split:
         }
 
 
-def split_log(n: int, fit_fraction: float = DEFAULT_FIT_FRACTION, min_samples: int = 100) -> Split:
+def split_log(n: int, fit_fraction: float = DEFAULT_FIT_FRACTION, min_samples: int = 50) -> Split:
     if not 0.1 <= fit_fraction <= 0.9:
         raise ReplayError(f"fit fraction {fit_fraction} must lie in [0.1, 0.9]")
     boundary = int(round(n * fit_fraction))
@@ -121,6 +124,46 @@ def initial_state(lg: Log, p: Mapping[str, float | int | bool]) -> Values:
     return start
 
 
+def _unmeasured_starts(r: "Replay") -> list[str]:
+    names = []
+    for angle, lock in (("psi", "lock_psi"), ("phi", "lock_phi")):
+        if not r.base[lock] and angle in r.log.channels and f"{angle}_dot" not in r.log.channels:
+            names.append(f"{angle}_dot_start")
+    for rotor in ("m", "t"):
+        if f"omega_{rotor}" not in r.log.channels and np.any(r.u[:, 0 if rotor == "m" else 1] != 0.0):
+            names.append(f"omega_{rotor}_start")
+    return names
+
+
+def estimate_initial_state(r: "Replay", window: float = START_WINDOW) -> list[str]:
+    """Fit the unmeasured initial states (rates, rotor speeds) by output error over the first
+    ``window`` seconds, starting from the estimate of :func:`initial_state`; for each rotor also
+    try the other plausible start (at rest, or running at steady state) and keep the better."""
+    from .calibrate import fit
+
+    names = _unmeasured_starts(r)
+    if not names:
+        return []
+    k = max(int(np.searchsorted(r.t, r.t[0] + window)), 2 * len(names) + 10)
+    part = slice(0, min(k, r.split.boundary))
+
+    def simulate(values: Mapping[str, float]) -> np.ndarray:
+        return r.simulate(values)[part]
+
+    guesses = [{n: float(r.base[n]) for n in names}]
+    for rotor, u_index in (("m", 0), ("t", 1)):
+        name = f"omega_{rotor}_start"
+        if name in names:
+            alt = 0.0 if r.base[name] != 0.0 else _steady_rotor_speed(r.base, float(r.u[0, u_index]), rotor)
+            guesses += [{**g, name: alt} for g in guesses]
+    costs = [float(np.sum(((r.measured[part] - simulate(g)) / r.sigma) ** 2)) for g in guesses]
+    x0 = guesses[int(np.argmin(costs))]
+    scale = {n: (1.0 if n.endswith("dot_start") else 50.0) for n in names}
+    result = fit(simulate, r.measured[part], names, x0, scale=scale, log_space=(), weights=1.0 / r.sigma)
+    r.base.update(result.values)
+    return names
+
+
 def _channels(lg: Log, requested: tuple[str, ...] | None) -> tuple[str, ...]:
     locked = lock_parameters(lg.config.locked)
     frozen = {"psi", "psi_dot"} if locked["lock_psi"] else set()
@@ -173,11 +216,16 @@ class Replay:
 def make_replay(lg: Log, parameters: Mapping[str, float | int | bool] | None = None,
                 fit_fraction: float = DEFAULT_FIT_FRACTION,
                 channels: tuple[str, ...] | None = None) -> Replay:
-    """Defaults, the experiment's clamps, the given parameters, then the initial state from the log."""
+    """Defaults, the experiment's clamps, the given parameters, then the initial state from the log
+    (measured where it is, fitted over the first seconds where it is not)."""
     p: Values = {**default_parameters(), **lock_parameters(lg.config.locked), **(parameters or {})}
     p.update(initial_state(lg, p))
     split = split_log(len(lg), fit_fraction)
     replay = Replay(lg, p, split, _channels(lg, channels))
+    estimated = estimate_initial_state(replay)
+    if estimated:
+        lg.notes.append(f"initial states not measured, fitted on the first {START_WINDOW:g} s: " + ", ".join(
+            f"{n} = {replay.base[n]:.4g}" for n in estimated))
     log.info("replay of %s: channels %s, fit %d samples, held out %d", lg.source, replay.channels,
              split.boundary, split.n - split.boundary)
     return replay
