@@ -5,6 +5,7 @@ No timing is asserted: the benchmark is a script (python -m trms bench), not a t
 
 from __future__ import annotations
 
+import argparse
 import importlib.machinery
 import math
 import sys
@@ -117,3 +118,16 @@ def test_closed_loop_reports_a_diagnose_that_does_not_import(monkeypatch: pytest
     monkeypatch.setattr(bench.importlib, "import_module", lambda name: 1 / 0)
     result = bench.closed_loop(bench.BenchConfig.quick())
     assert not result.available and result.reason.startswith("not available: trms.diagnose does not import")
+
+
+def _options(ap: argparse.ArgumentParser) -> dict[str, object]:
+    return {a.option_strings[-1]: a.default for a in ap._actions if a.option_strings and a.dest != "help"}
+
+
+def test_cli_bench_options_match_the_bench_parser() -> None:
+    from trms import cli
+
+    sub = next(a for a in cli.parser()._actions if isinstance(a, argparse._SubParsersAction))
+    if "bench" not in sub.choices:
+        pytest.skip("python -m trms bench is not wired into trms.cli yet")
+    assert _options(sub.choices["bench"]) == _options(bench.add_arguments(argparse.ArgumentParser()))
