@@ -811,7 +811,8 @@ PITCH_EFFECTS: dict[str, tuple[str, ...]] = {
     "linear_stiffness": ("g_psi_psi",),
     "pitch_cubic_stiffness": ("k3_psi",),
 }
-#: Parameters only the NumPy 1-DOF model has (not in modelDescription.xml).
+#: Parameters only the NumPy 1-DOF model has (not in modelDescription.xml); should the core
+#: gain ``k3_psi``, trial values with it on go to the core too.
 NUMPY_ONLY: tuple[str, ...] = ("k3_psi", "df_spsi")
 #: Off values of every pitch-model parameter beyond the paper's (the XML's values win).
 PITCH_DEFAULTS: dict[str, float] = {
@@ -1031,8 +1032,9 @@ def _backend(backend: str, lock: str) -> str:
 
 
 def _needs_numpy(p: Mapping[str, Any]) -> bool:
-    """A NumPy-only parameter is on (``df_spsi`` is resolved into the core's ``f_spsi``)."""
-    return any(float(p.get(n, 0.0)) != 0.0 for n in NUMPY_ONLY if n != "df_spsi")
+    """A parameter the core lacks is on (``df_spsi`` is resolved into the core's ``f_spsi``)."""
+    return any(float(p.get(n, 0.0)) != 0.0 for n in NUMPY_ONLY
+               if n != "df_spsi" and not _core_supports(n))
 
 
 def pitch_experiment(
