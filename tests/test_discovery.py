@@ -1,0 +1,138 @@
+"""Discovery of missing effects (trms.discovery) on synthetic logs (trms.sweep.synthetic_log).
+
+Default run: every catalog effect once on a short log against a small rival set (the effect and
+the candidates most easily confused with it, plus the generic term), a clean log and a log with
+structure outside the catalog against the whole catalog. Marked slow: every effect against the
+whole catalog, and a small seed sweep.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from trms import discovery, sweep
+from trms.discovery import Discovery, discover
+from trms.effects import CATALOG
+
+#: Short logs keep the default run fast; the effects are sized to show clearly at this length.
+DURATION = 30.0
+NOISE = 2e-4
+
+#: Rivals of each effect in the default run: what else could explain its residual.
+RIVALS = {
+    "input_delay": ("input_deadzone", "rotor_coulomb_friction"),
+    "input_deadzone": ("input_delay", "rotor_coulomb_friction"),
+    "input_saturation": ("input_deadzone", "rotor_inflow_thrust_loss"),
+    "sensor_offset": ("input_deadzone",),
+    "pitch_quadratic_drag": ("stribeck_friction", "rotor_inflow_thrust_loss"),
+    "yaw_quadratic_drag": ("stribeck_friction", "cable_cubic_stiffness"),
+    "cable_cubic_stiffness": ("yaw_quadratic_drag", "sensor_offset"),
+    "rotor_inflow_thrust_loss": ("pitch_quadratic_drag", "yaw_quadratic_drag"),
+    "rotor_gyroscopic_coupling": ("input_delay",),
+    "rotor_coulomb_friction": ("input_deadzone", "input_delay"),
+    "stribeck_friction": ("yaw_quadratic_drag",),
+}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _core(built: object) -> None:
+    """The C core library must be built."""
+
+
+def _run(case: str, candidates: tuple[str, ...] | None, seed: int = 0, max_effects: int = 2) -> Discovery:
+    c = sweep.CASES[case]
+    replay = sweep.synthetic_replay(c, seed, NOISE, DURATION)
+    messages: list[str] = []
+    disc = discover(replay, nominal=c.nominal, candidates=candidates, max_effects=max_effects,
+                    progress=messages.append)
+    assert messages, "progress was never called"
+    json.dumps(disc.to_dict())
+    return disc
+
+
+def _check_found(disc: Discovery, name: str) -> None:
+    assert disc.verdict == "effect_found", [(c.name, c.reason) for c in disc.candidates]
+    first = disc.effects[0]
+    assert first.name == name
+    before = np.array(list(first.evidence["holdout_rmse_before"].values()))
+    after = np.array(list(disc.refit["holdout_rmse"].values()))
+    assert np.sqrt(np.sum(after**2)) <= 0.5 * np.sqrt(np.sum(before**2))
+    for p, v in first.parameters.items():
+        assert p in disc.values and disc.values[p] == v
+
+
+def test_every_catalog_effect_has_a_test_case() -> None:
+    names = set(CATALOG) - {"generic_term"}
+    assert names == set(RIVALS) == {c.expected for c in sweep.CASES.values() if c.expected}
+
+
+@pytest.mark.parametrize("effect", sorted(RIVALS))
+def test_effect_is_named_and_held_out_error_halves(effect: str) -> None:
+    disc = _run(effect, (effect, *RIVALS[effect], "generic_term"), max_effects=1)
+    _check_found(disc, effect)
+    assert disc.effects[0].evidence["plausibility"] == "plausible"
+
+
+def test_clean_log_gives_no_significant_effect() -> None:
+    disc = _run(sweep.CLEAN, None)
+    assert disc.verdict == "no_significant_effect", [(c.name, c.reason) for c in disc.candidates]
+    assert disc.effects == () and disc.signature is None
+    assert all(not c.accepted for c in disc.candidates)
+
+
+def test_structure_outside_the_catalog_is_not_given_a_catalog_name() -> None:
+    disc = _run(sweep.OUT_OF_CATALOG, None)
+    catalog_names = [e.name for e in disc.effects if e.name != "generic_term"]
+    if disc.verdict == "effect_found":
+        assert disc.effects[0].name == "generic_term", catalog_names
+        expression = disc.effects[0].evidence["expression"]
+        assert "psi" in expression and isinstance(expression, str)
+        assert disc.values["g_psi_psi"] == pytest.approx(-0.03, rel=0.2)
+    else:
+        assert disc.verdict == "unexplained_residual" and disc.signature
+
+
+def test_unknown_candidate_is_refused() -> None:
+    replay = sweep.synthetic_replay(sweep.CASES[sweep.CLEAN], 0, NOISE, DURATION)
+    with pytest.raises(discovery.DiscoveryError, match="unknown candidate"):
+        discover(replay, candidates=("not_an_effect",))
+    with pytest.raises(discovery.DiscoveryError, match="not a model parameter"):
+        discover(replay, nominal=("f_nothing",))
+
+
+def test_weak_form_t_recovers_a_linear_coefficient() -> None:
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((200, 2))
+    y = 3.0 * x[:, 0] + 0.01 * rng.standard_normal(200)
+    coef, t = discovery.weak_form_t(y, [x[:, 0], x[:, 1]])
+    assert coef[0] == pytest.approx(3.0, rel=1e-3) and abs(t[0]) > 100 and abs(t[1]) < 5
+
+
+def test_multiple_shooting_recovers_a_friction_coefficient() -> None:
+    c = sweep.Case("ms", {"f_vphi": 0.036}, locked="pitch", nominal=("f_vphi",))
+    replay = sweep.synthetic_replay(c, 0, NOISE, 20.0)
+    result = discovery.multiple_shooting_fit(replay, replay.base, ["f_vphi"], {"f_vphi": (1e-3, 1.0)},
+                                             interval=4.0, max_nfev=30)
+    assert result.values["f_vphi"] == pytest.approx(0.036, rel=0.05)
+    assert any(n.startswith("node1_") for n in result.names)
+
+
+def test_sweep_quick_prints_the_table(capsys: pytest.CaptureFixture[str]) -> None:
+    assert sweep.main(["--quick"]) == 0
+    out = capsys.readouterr().out
+    assert "detection rate" in out and "clean" in out and "sensor_offset" in out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("effect", sorted(RIVALS))
+def test_effect_is_named_against_the_whole_catalog(effect: str) -> None:
+    _check_found(_run(effect, None, max_effects=3), effect)
+
+
+@pytest.mark.slow
+def test_clean_logs_rarely_report_an_effect() -> None:
+    verdicts = [_run(sweep.CLEAN, None, seed=s).verdict for s in range(20)]
+    assert verdicts.count("no_significant_effect") >= 19, verdicts
