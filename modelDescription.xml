@@ -635,6 +635,12 @@
       <Boolean start="false"/>
       <Annotations><Tool name="trms"><Provenance source="experiment configuration (off: both axes free)"/></Tool></Annotations>
     </ScalarVariable>
+    <!-- index 95 -->
+    <ScalarVariable name="C_psi3" valueReference="94" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch cubic stiffness (effect pitch_cubic_stiffness): pitch torque -C_psi3*(psi - psi_g)^3 about the gravity rest angle psi_g = atan2(-G_s, -G_c); negative = softening, as the measured TRAS pitch free response shows">
+      <Real unit="N.m/rad3" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

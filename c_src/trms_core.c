@@ -138,10 +138,13 @@ trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double
     /* eq. (22), and eq. (23) whose C_phi, C_phi0 are the f_vphi, f_cphi of eq. (27); then the
      * beam torques of the effect catalog, each zero with its default parameters. */
     const double d_phi = phi - p->phi_0;
+    /* deflection from the gravity rest angle, where eq. (45) G_c sin - G_s cos = 0 is stable */
+    const double d_psi = psi - atan2(-p->G_s, -p->G_c);
     const double F_psi = T_m * p->l_m - p->C_Rt * w_t2
                          - p->f_vpsi * psi_dot - coulomb(p->f_cpsi, psi_dot, p->v_c)
                          - quadratic_drag(p->c_dpsi, psi_dot)
                          - stribeck(p->f_spsi, p->f_cpsi, p->v_spsi, psi_dot, p->v_c)
+                         - p->C_psi3 * d_psi * d_psi * d_psi /* effect pitch_cubic_stiffness */
                          + generic_pitch(p, psi, s, c, phi, psi_dot);
     const double F_phi = T_t * p->l_t * c
                          - by_sign(w_m, p->C_Rm_pos, p->C_Rm_neg) * w_m2 * c
@@ -267,7 +270,7 @@ trms_status trms_check_params(const trms_params *p, char *msg, size_t len)
         NAMED(psi_start), NAMED(phi_start), NAMED(psi_dot_start), NAMED(phi_dot_start),
         NAMED(omega_m_start), NAMED(omega_t_start), NAMED(I_c), NAMED(C_Tm_pos), NAMED(C_Tm_neg),
         NAMED(C_Rm_pos), NAMED(C_Rm_neg), NAMED(C_Tt_pos), NAMED(C_Tt_neg), NAMED(C_Rt),
-        NAMED(phi_0), NAMED(G_c), NAMED(G_s), NAMED(H_c), NAMED(H_s), NAMED(k_um), NAMED(k_ut),
+        NAMED(phi_0), NAMED(G_c), NAMED(G_s), NAMED(H_c), NAMED(H_s), NAMED(k_um), NAMED(k_ut), NAMED(C_psi3),
         NAMED(psi_offset), NAMED(phi_offset), NAMED(g_psi_psi), NAMED(g_psi_sinpsi),
         NAMED(g_psi_cospsi), NAMED(g_psi_psidot), NAMED(g_psi_psidot3), NAMED(g_psi_phi),
         NAMED(g_phi_phi), NAMED(g_phi_sinphi), NAMED(g_phi_cosphi), NAMED(g_phi_phidot),

@@ -5,7 +5,7 @@
 
 #include <stddef.h>
 
-enum { TRMS_N_VARS = 94, TRMS_NU = 2, TRMS_NY = 8 };
+enum { TRMS_N_VARS = 95, TRMS_NU = 2, TRMS_NY = 8 };
 
 /* Value references: the index of the variable in modelDescription.xml. */
 typedef enum trms_vr {
@@ -103,6 +103,7 @@ typedef enum trms_vr {
     TRMS_VR_g_phi_psi = 91,
     TRMS_VR_lock_psi = 92,
     TRMS_VR_lock_phi = 93,
+    TRMS_VR_C_psi3 = 94,
 } trms_vr;
 
 /* Positions in the input vector u[] and the output vector y[]. */
@@ -205,6 +206,7 @@ typedef struct trms_params {
     double g_phi_psi; /* Generic yaw torque (effect generic_term): coefficient of psi (cable coupling of pitch into yaw) [N.m/rad] (design choice (effect catalog, off by default)) */
     int lock_psi; /* Pitch axis held by a clamp: psi stays at psi_start, psi_dot at 0 (1-DOF yaw experiments) (experiment configuration (off: both axes free)) */
     int lock_phi; /* Yaw axis held by a clamp: phi stays at phi_start, phi_dot at 0 (1-DOF pitch experiments, section 3.5) (experiment configuration (off: both axes free)) */
+    double C_psi3; /* Pitch cubic stiffness (effect pitch_cubic_stiffness): pitch torque -C_psi3*(psi - psi_g)^3 about the gravity rest angle psi_g = atan2(-G_s, -G_c); negative = softening, as the measured TRAS pitch free response shows [N.m/rad3] (design choice (effect catalog, off by default)) */
 } trms_params;
 
 typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;

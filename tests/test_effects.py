@@ -42,6 +42,7 @@ CASES = [
     ("pitch_quadratic_drag", "pitch_quadratic_drag", {"c_dpsi": 2e-3}),
     ("yaw_quadratic_drag", "yaw_quadratic_drag", {"c_dphi": 5e-3}),
     ("cable_cubic_stiffness", "cable_cubic_stiffness", {"C_c3": 0.03}),
+    ("pitch_cubic_stiffness", "pitch_cubic_stiffness", {"C_psi3": -0.06}),
     ("rotor_inflow_thrust_loss", "rotor_inflow_thrust_loss", {"k_inm": 1e-3, "k_int": 5e-4}),
     ("rotor_gyroscopic_coupling", "rotor_gyroscopic_coupling", {"full_rotor_dynamics": True}),
     ("rotor_coulomb_friction", "rotor_coulomb_friction", {"f_cm": 2e-3, "f_ct": 1e-3}),
@@ -78,7 +79,8 @@ def off_run(built) -> core.CoreResult:
 def test_catalog_names_and_parameters_match_the_xml() -> None:
     assert [e.name for e in effects.EFFECTS] == [
         "input_delay", "input_deadzone", "input_saturation", "sensor_offset", "pitch_quadratic_drag",
-        "yaw_quadratic_drag", "cable_cubic_stiffness", "rotor_inflow_thrust_loss", "rotor_gyroscopic_coupling",
+        "yaw_quadratic_drag", "cable_cubic_stiffness", "pitch_cubic_stiffness", "rotor_inflow_thrust_loss",
+        "rotor_gyroscopic_coupling",
         "rotor_coulomb_friction", "stribeck_friction", "generic_term",
     ]
     by_name = {v.name: v for v in variables()}
@@ -132,7 +134,7 @@ def test_delay_on_an_irregular_grid_matches_reference(built) -> None:
 
 
 RHS_VALUES = {
-    "u_dz_m": 0.3, "u_dz_t": 0.3, "u_sat_m": 1.3, "u_sat_t": 0.5, "c_dpsi": 2e-3, "c_dphi": 5e-3, "C_c3": 0.03,
+    "u_dz_m": 0.3, "u_dz_t": 0.3, "u_sat_m": 1.3, "u_sat_t": 0.5, "c_dpsi": 2e-3, "c_dphi": 5e-3, "C_c3": 0.03, "C_psi3": -0.06,
     "k_inm": 1e-3, "k_int": 5e-4, "f_cm": 2e-3, "f_ct": 1e-3, "f_spsi": 2e-3, "f_sphi": 1e-3, **GENERIC,
 }
 

@@ -78,6 +78,9 @@ EFFECTS: tuple[Effect, ...] = (
            "aerodynamic drag of beam and shields on yaw, ~ 0.5 rho C_d A r^3 phi_dot^2", ("phi",)),
     Effect("cable_cubic_stiffness", (_p("C_c3", 1e-4, 5e-2),),
            "hardening of the flat cable at large yaw deflection", ("phi",)),
+    Effect("pitch_cubic_stiffness", (_p("C_psi3", -0.2, 0.2),),
+           "amplitude-dependent pitch stiffness about the gravity rest angle (softening when negative), "
+           "seen in the measured TRAS free response", ("psi",)),
     Effect("rotor_inflow_thrust_loss", (_p("k_inm", 1e-5, 5e-3), _p("k_int", 1e-6, 2e-3)),
            "thrust loss from the axial velocity of a rotor disc moving with the beam (blade element)",
            ("psi", "phi")),

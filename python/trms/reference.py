@@ -98,6 +98,7 @@ class _Params:
     c_dpsi: float
     c_dphi: float
     C_c3: float
+    C_psi3: float
     k_inm: float
     k_int: float
     f_cm: float
@@ -270,6 +271,7 @@ def _derivatives(
         - P.f_cpsi * ops.tanh(psi_dot / P.v_c)
         - P.c_dpsi * psi_dot * abs(psi_dot)
         - _stribeck(ops, P.f_spsi, P.f_cpsi, P.v_spsi, psi_dot, P.v_c)
+        - P.C_psi3 * (psi - math.atan2(-P.G_s, -P.G_c)) ** 3
         + generic_psi
     )
     f_phi = (
