@@ -191,7 +191,7 @@ def test_pitch_free_response_recovers_gravity_and_friction() -> None:
 
 
 def test_cubic_stiffness_is_found_and_beats_the_paper_model_on_held_out_data() -> None:
-    truth = {**PITCH_TRUTH, "k3_psi": -0.06}
+    truth = {**PITCH_TRUTH, "C_psi3": -0.06}
     t = np.arange(0.0, 24.0, 0.001)
     psi, _ = C.simulate_pitch_1dof(t, {**default_parameters(), **truth})
     exp = C.pitch_experiment(pitch_log(psi, t, 5), start=0.0, stride=20)
@@ -199,7 +199,7 @@ def test_cubic_stiffness_is_found_and_beats_the_paper_model_on_held_out_data() -
                                            C.Candidate("cubic", ("pitch_cubic_stiffness",))))
     paper, cubic = results
     assert cubic.reference == "paper" and cubic.gain_holdout > 0.5
-    within(cubic.pitch.fit, {"k3_psi": -0.06, "G_c": truth["G_c"], "G_s": truth["G_s"]})
+    within(cubic.pitch.fit, {"C_psi3": -0.06, "G_c": truth["G_c"], "G_s": truth["G_s"]})
     assert "SUPPORTED: cubic" in C.pitch_verdict(results)
     decay_data = C.free_decay_analysis(exp.time, exp.measured, default_parameters()["I_psi"])
     assert decay_data.k3_equivalent[0] == pytest.approx(-0.06, abs=0.02)
@@ -333,6 +333,6 @@ def test_tras_pitch_candidates() -> None:
     result = C.calibrate_tras(TRAS_DIR)
     by_label = {c.candidate.label: c for c in result.candidates}
     assert result.best is not None and "cubic stiffness" in result.best.candidate.label
-    assert by_label["+ cubic stiffness k3_psi"].gain_holdout > 0.4
-    assert by_label["+ cubic stiffness k3_psi"].pitch.fit.values["k3_psi"] < 0.0  # softening
+    assert by_label["+ cubic stiffness C_psi3"].gain_holdout > 0.4
+    assert by_label["+ cubic stiffness C_psi3"].pitch.fit.values["C_psi3"] < 0.0  # softening
     assert "not supported: + quadratic drag" in result.verdict

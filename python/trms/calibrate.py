@@ -809,20 +809,20 @@ PITCH_EFFECTS: dict[str, tuple[str, ...]] = {
     "stribeck_friction": ("df_spsi", "v_spsi"),
     "cubic_damping": ("g_psi_psidot3",),
     "linear_stiffness": ("g_psi_psi",),
-    "pitch_cubic_stiffness": ("k3_psi",),
+    "pitch_cubic_stiffness": ("C_psi3",),
 }
 #: Parameters only the NumPy 1-DOF model has (not in modelDescription.xml); should the core
-#: gain ``k3_psi``, trial values with it on go to the core too.
-NUMPY_ONLY: tuple[str, ...] = ("k3_psi", "df_spsi")
+#: gain ``C_psi3``, trial values with it on go to the core too.
+NUMPY_ONLY: tuple[str, ...] = ("C_psi3", "df_spsi")
 #: Off values of every pitch-model parameter beyond the paper's (the XML's values win).
 PITCH_DEFAULTS: dict[str, float] = {
-    "c_dpsi": 0.0, "f_spsi": 0.0, "v_spsi": 0.05, "df_spsi": 0.0, "k3_psi": 0.0,
+    "c_dpsi": 0.0, "f_spsi": 0.0, "v_spsi": 0.05, "df_spsi": 0.0, "C_psi3": 0.0,
     "g_psi_psi": 0.0, "g_psi_sinpsi": 0.0, "g_psi_cospsi": 0.0, "g_psi_psidot": 0.0,
     "g_psi_psidot3": 0.0, "g_psi_phi": 0.0, "psi_offset": 0.0, "phi_offset": 0.0,
 }
 _EFFECT_SCALES: dict[str, float] = {
     "c_dpsi": 1e-3, "df_spsi": 1e-4, "v_spsi": 0.05, "g_psi_psidot3": 1e-3, "g_psi_psi": 1e-2,
-    "k3_psi": 1e-2,
+    "C_psi3": 1e-2,
 }
 #: The core's own limits (trms_check_params): friction and drag >= 0, Stribeck velocity > 0.
 _EFFECT_BOUNDS: dict[str, tuple[float, float]] = {
@@ -834,7 +834,7 @@ _LOG_SPACE = ("f_vpsi", "f_cpsi", "df_spsi", "v_spsi")
 #: off, or just inside the bound for the bounded ones (the trust region starts feasible).
 _EFFECT_STARTS: dict[str, float] = {
     "c_dpsi": 1e-5, "df_spsi": 1e-5, "v_spsi": 0.05, "g_psi_psidot3": 0.0, "g_psi_psi": 0.0,
-    "k3_psi": 0.0,
+    "C_psi3": 0.0,
 }
 #: Sign an effect parameter must have to be physical (drag and static friction dissipate).
 _PHYSICAL_SIGN: dict[str, float] = {"c_dpsi": 1.0, "df_spsi": 1.0, "g_psi_psidot3": -1.0}
@@ -892,8 +892,8 @@ def _pitch_torque(ops: _Ops, q: Mapping[str, float], psi: Any, v: Any) -> Any:
         torque = torque - q["c_dpsi"] * v * ops.abs(v)
     torque = (torque + q["g_psi_psi"] * psi + q["g_psi_sinpsi"] * s + q["g_psi_cospsi"] * c
               + q["g_psi_psidot"] * v + q["g_psi_psidot3"] * v**3 + q["g_psi_phi"] * q["phi"])
-    if q["k3_psi"]:
-        torque = torque - q["k3_psi"] * (psi - q["psi_g"]) ** 3
+    if q["C_psi3"]:
+        torque = torque - q["C_psi3"] * (psi - q["psi_g"]) ** 3
     return torque
 
 
@@ -907,8 +907,8 @@ def pitch_torque(p: Mapping[str, Any], psi: np.ndarray, psi_dot: np.ndarray) -> 
     ``- c_dpsi psi'|psi'|`` (quadratic drag) and the generic terms ``g_psi_psi psi +
     g_psi_sinpsi sin psi + g_psi_cospsi cos psi + g_psi_psidot psi' + g_psi_psidot3 psi'^3 +
     g_psi_phi phi`` (``phi`` = ``phi_start``, held).  The one term the core lacks is the cubic
-    stiffness ``- k3_psi (psi - psi_g)^3`` about the gravity equilibrium
-    ``psi_g = atan2(-G_s, -G_c)`` (k3_psi < 0 softens).  ``psi`` is the pitch state (the
+    stiffness ``- C_psi3 (psi - psi_g)^3`` about the gravity equilibrium
+    ``psi_g = atan2(-G_s, -G_c)`` (C_psi3 < 0 softens).  ``psi`` is the pitch state (the
     measured angle less ``psi_offset``).
     """
     return _pitch_torque(_NUMPY, _pitch_params(p), np.asarray(psi, float), np.asarray(psi_dot, float))
@@ -927,7 +927,7 @@ def simulate_pitch_1dof(t: np.ndarray, p: Mapping[str, Any]) -> tuple[np.ndarray
     """Measured ``psi`` (state + ``psi_offset``) and ``psi_dot`` of the yaw-held pitch axis.
 
     The pure-NumPy model of the pitch experiment (:func:`pitch_torque`), used when the C core
-    cannot run it (no ``lock_phi``, or ``k3_psi`` on): ``solve_ivp`` (DOP853, ``rtol = 1e-8``,
+    cannot run it (no ``lock_phi``, or ``C_psi3`` on): ``solve_ivp`` (DOP853, ``rtol = 1e-8``,
     ``atol = 1e-10``) from ``psi_start``, ``psi_dot_start`` at ``t[0]``.
     """
     q = _pitch_params(p)
@@ -1054,7 +1054,7 @@ def pitch_experiment(
     (``psi_offset = 0``): with an arbitrary encoder zero, ``G_c``/``G_s`` fitted in that frame
     describe the same gravity torque, and only the equilibrium in that frame is identifiable.
     ``backend="auto"`` simulates with the C core and ``lock_phi = True`` when the core has it,
-    except for trial values with a NumPy-only parameter on (``k3_psi``), which go to
+    except for trial values with a NumPy-only parameter on (``C_psi3``), which go to
     :func:`simulate_pitch_1dof`; ``"numpy"`` always uses the latter.
     """
     _check_free_log(log, "yaw", "pitch free response")
@@ -1178,7 +1178,7 @@ class PitchFit:
 
     @property
     def backend(self) -> str:
-        """What simulated the fitted model: the experiment's backend unless k3_psi needed NumPy."""
+        """What simulated the fitted model: the experiment's backend unless C_psi3 needed NumPy."""
         return "numpy" if _needs_numpy(self.values) else self.experiment.backend
 
     def summary(self) -> str:
@@ -1437,7 +1437,7 @@ DEFAULT_PITCH_CANDIDATES: tuple[Candidate, ...] = (
     Candidate("+ Stribeck f_spsi, v_spsi", ("stribeck_friction",)),
     Candidate("+ cubic damping g_psi_psidot3", ("cubic_damping",)),
     Candidate("+ linear stiffness g_psi_psi", ("linear_stiffness",)),
-    Candidate("+ cubic stiffness k3_psi", ("pitch_cubic_stiffness",)),
+    Candidate("+ cubic stiffness C_psi3", ("pitch_cubic_stiffness",)),
     Candidate("+ cubic stiffness + quadratic drag", ("pitch_cubic_stiffness", "pitch_quadratic_drag")),
     Candidate("+ cubic + linear stiffness", ("pitch_cubic_stiffness", "linear_stiffness")),
 )
