@@ -99,6 +99,7 @@ const trms_var_info trms_vars[TRMS_N_VARS] = {
     {"g_phi_psi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, g_phi_psi)},
     {"lock_psi", TRMS_BOOLEAN, TRMS_PARAMETER, offsetof(trms_params, lock_psi)},
     {"lock_phi", TRMS_BOOLEAN, TRMS_PARAMETER, offsetof(trms_params, lock_phi)},
+    {"C_psi3", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, C_psi3)},
 };
 
 void trms_default_params(trms_params *p)
@@ -187,4 +188,5 @@ void trms_default_params(trms_params *p)
     p->g_phi_psi = 0.0;
     p->lock_psi = 0;
     p->lock_phi = 0;
+    p->C_psi3 = 0.0;
 }
