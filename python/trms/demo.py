@@ -1,5 +1,6 @@
-"""The main job: build the FMU, run the paper's four open-loop tests through fmpy, compare each
-with the NumPy reference, write PNG plots and print one line per test."""
+"""The main job: build the FMU, run the paper's four open-loop tests through fmpy (each compared
+with the NumPy reference, one PNG and one line per test), then the whole measured-data loop on
+the bundled demo log: diagnose it, print the before/after table and write the report."""
 
 from __future__ import annotations
 
@@ -34,8 +35,27 @@ def run_scenario(sc: scenarios.Scenario, out: Path) -> str:
             f"fmpy {fmu_seconds:.1f} s  {png}")
 
 
+def run_closed_loop(out: Path) -> None:
+    from .diagnose import diagnose
+    from .synth import default_log_path
+
+    def progress(message: str) -> None:
+        print(f"  ... {message}", flush=True)
+
+    log_path = default_log_path()
+    print(f"diagnosing the bundled log {log_path.name} (an effect nobody declared)", flush=True)
+    result = diagnose(log_path, out, progress=progress)
+    print(f"verdict: {result.verdict}")
+    for effect in result.summary["effects"]:  # type: ignore[union-attr]
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
+        print(f"effect: {effect['name']} ({params})")
+    print(result.table)
+    print(f"report: {out / 'report.md'}, {out / 'report.json'}, {out / 'trms_augmented.fmu'}")
+
+
 def run_demo(out: Path, duration: float = 60.0) -> None:
     result = build()
     print(f"built and validated {result.fmu}")
     for k, sc in enumerate(scenarios.paper_open_loop(duration=duration), start=1):
         print(f"[{k}/4] {run_scenario(sc, out)}", flush=True)
+    run_closed_loop(out / "diagnose")

@@ -1,0 +1,248 @@
+"""``trms diagnose LOG --out DIR``: replay a rig log, calibrate, diagnose the residual, discover the
+missing effect, refit, and write the augmented FMU with a before/after report.
+
+Stages (timed separately, see :class:`StageTimes`):
+
+1. **load** the log (:mod:`trms.logs`): any problem is one clear line, nothing is written;
+2. **replay** on the measured inputs from the measured initial state (unmeasured initial states
+   fitted over the first seconds, :mod:`trms.replay`);
+3. **discovery** of missing effects (:mod:`trms.discovery`): the nominal parameters of the free
+   subsystems are refitted on the fitted part first (paper §3.5, output error: the baseline),
+   then candidates are tried; its last step is
+4. **refit** of the nominal parameters together with the accepted effects;
+5. **diagnostics** of the baseline and augmented residuals per channel (:mod:`trms.diagnostics`);
+6. **report**: ``report.json``, ``report.md`` with PNG plots, and ``trms_augmented.fmu`` whose
+   start values carry the fitted parameters. The FMU is replayed through fmpy on the log and its
+   metrics are checked against the reported "after" numbers before anything is published.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import calibrate, fmu
+from .augment import write_augmented_fmu
+from .diagnostics import channel_report, is_consistent_with_noise
+from .discovery import Discovery, discover
+from .logs import ExperimentConfig, Log, load_log
+from .replay import Replay, make_replay
+from .report import (atomic_directory, markdown, metrics, plot_autocorrelation, plot_residuals,
+                     plot_traces, table, write_json)
+
+log = logging.getLogger(__name__)
+
+#: The fmpy replay of the augmented FMU must reproduce the reported metrics: it runs the same
+#: compiled code on the same grid, so only the order of operations in the metric can differ.
+FMU_CHECK_RTOL = 1e-9
+AUTOCORRELATION_LAGS = 200
+
+
+class DiagnoseError(RuntimeError):
+    """The pipeline could not complete (e.g. the augmented FMU does not reproduce the numbers)."""
+
+
+@dataclass
+class StageTimes:
+    load: float = 0.0
+    replay: float = 0.0
+    diagnostics: float = 0.0
+    discovery: float = 0.0
+    refit: float = 0.0
+    report: float = 0.0
+
+    def total(self) -> float:
+        return sum(asdict(self).values())
+
+
+@dataclass
+class DiagnoseResult:
+    out: Path
+    verdict: str
+    table: str
+    summary: dict[str, object]
+    times: StageTimes = field(default_factory=StageTimes)
+
+
+def nominal_parameters(replay: Replay) -> tuple[str, ...]:
+    """The paper's §3.5 parameters of every subsystem the log excites and measures.
+
+    A free response with the rotors off only fixes ratios to the inertia (every torque scales
+    with I), so I_psi / I_phi stay at their defaults there; the gravity terms G_c, G_s are
+    refitted on a pitch free response because the rest angle is what such a log measures best
+    and an encoder zero off the model's zero shifts it.
+    """
+    p, cfg, ch = replay.base, replay.log.config, replay.channels
+    names: list[str] = []
+    if "psi" in ch and not p["lock_psi"]:
+        names += ["f_vpsi", "f_cpsi"] + (["G_c", "G_s"] if cfg.rotors_off else [])
+    if "phi" in ch and not p["lock_phi"]:
+        names += ["f_vphi", "f_cphi"]
+    if "omega_m" in ch:
+        names += ["I_m1", "f_vm"]
+    if "omega_t" in ch:
+        names += ["I_t1", "f_vt"]
+    return tuple(names)
+
+
+def _channel_diagnostics(replay: Replay, predicted: np.ndarray) -> dict[str, dict[str, object]]:
+    t, hold = replay.t, replay.split.holdout
+    inputs = {n: replay.u[hold, k] for k, n in enumerate(("u_m", "u_t")) if np.ptp(replay.u[hold, k]) > 0}
+    states = {c: replay.measured[hold, k] for k, c in enumerate(replay.channels)}
+    out: dict[str, dict[str, object]] = {}
+    for k, name in enumerate(replay.channels):
+        rep = channel_report(t[hold], replay.measured[hold, k], predicted[hold, k], inputs, states, name=name)
+        consistent = is_consistent_with_noise(rep)
+        out[name] = {"rmse": rep.metrics.rmse, "fit_percent": rep.metrics.fit_percent,
+                     "white": bool(rep.whiteness.ljung_box.p_value >= 0.05),
+                     "ljung_box_p": rep.whiteness.ljung_box.p_value,
+                     "consistent_with_noise": bool(consistent), "reasons": list(consistent.reasons)}
+    return out
+
+
+def _check_fmu(fmu_path: Path, replay: Replay, reported: Mapping[str, object]) -> float:
+    """Replay the augmented FMU through fmpy with its own start values; largest relative
+    deviation from the reported metrics."""
+    t0 = replay.t[0]
+    result = fmu.simulate(replay.t - t0, replay.u, {}, fmu=fmu_path, outputs=replay.channels)
+    predicted = np.column_stack([result[c] for c in replay.channels])
+    again = metrics(replay.measured, predicted, replay.channels, replay.split.holdout)
+    worst = 0.0
+    for segment, per_channel in again.items():
+        for name, vals in per_channel.items():
+            for key, value in vals.items():
+                ref = reported[segment][name][key]  # type: ignore[index]
+                worst = max(worst, abs(value - ref) / max(abs(ref), 1e-300))
+    return worst
+
+
+def _figures(out: Path, replay: Replay, before: np.ndarray, after: np.ndarray) -> list[str]:
+    boundary = float(replay.t[replay.split.boundary])
+    plot_traces(out / "traces.png", replay.t, replay.channels, replay.measured, before, after, boundary)
+    plot_residuals(out / "residuals.png", replay.t, replay.channels, replay.measured - before, replay.measured - after)
+    lags = min(AUTOCORRELATION_LAGS, replay.split.n - replay.split.boundary - 1)
+    hold = replay.split.holdout
+    plot_autocorrelation(out / "autocorrelation.png", replay.channels, (replay.measured - before)[hold],
+                         (replay.measured - after)[hold], lags)
+    return ["traces.png", "residuals.png", "autocorrelation.png"]
+
+
+def _trim_to_release(lg: Log) -> Log:
+    """A free response (rotors off) starts where the beam is let go; the part held by hand
+    before it is no free motion and is cut off, with a note."""
+    if not lg.config.rotors_off or "psi" not in lg.channels or lg.config.locked == "pitch":
+        return lg
+    start = calibrate.free_response_start(lg.time, lg.channels["psi"])
+    if start == 0:
+        return lg
+    trimmed = Log(lg.time[start:], {k: v[start:] for k, v in lg.channels.items()}, lg.source,
+                  [*lg.notes, f"free response: samples before t = {lg.time[start]:.3f} s (beam held) dropped"],
+                  lg.config)
+    return trimmed
+
+
+def _summary(lg: Log, replay: Replay, disc: Discovery, nominal: tuple[str, ...],
+             base_m: Mapping[str, object], aug_m: Mapping[str, object], diag: Mapping[str, object],
+             fmu_path: Path, times: StageTimes) -> dict[str, object]:
+    d = disc.to_dict()
+    return {
+        "log": lg.source,
+        "verdict": disc.verdict,
+        "effects": d["effects"],
+        "candidates": d["candidates"],
+        "signature": disc.signature,
+        "baseline": base_m,
+        "augmented": aug_m,
+        "split": replay.split.to_dict(replay.t),
+        "fmu": str(fmu_path),
+        "channels": list(replay.channels),
+        "noise_sigma": dict(zip(replay.channels, map(float, replay.sigma))),
+        "nominal": {"refitted": list(nominal),
+                    "baseline": {n: replay.values(disc.baseline)[n] for n in nominal},
+                    "augmented": {n: replay.values(disc.values)[n] for n in nominal}},
+        "refit": disc.refit,
+        "diagnostics": diag,
+        "parameters": {k: v for k, v in replay.values(disc.values).items() if not isinstance(v, bool)},
+        "notes": list(lg.notes),
+        "stage_seconds": asdict(times),
+    }
+
+
+class _DiscoveryClock:
+    """Splits the discovery call's time into candidate search and the final joint refit, which
+    discovery announces through its progress messages."""
+
+    REFIT_MARK = "refit of the nominal parameters"
+
+    def __init__(self, say: Callable[[str], None]) -> None:
+        self.say = say
+        self.start = time.perf_counter()
+        self.refit_start: float | None = None
+
+    def __call__(self, message: str) -> None:
+        if message.startswith(self.REFIT_MARK) and self.refit_start is None:
+            self.refit_start = time.perf_counter()
+        self.say(message)
+
+    def split(self, times: StageTimes) -> None:
+        end = time.perf_counter()
+        mark = self.refit_start or end
+        times.discovery, times.refit = mark - self.start, end - mark
+
+
+def run(lg: Log, out: Path, *, fit_fraction: float = 0.6, max_effects: int = 3,
+        progress: Callable[[str], None] | None = None, times: StageTimes | None = None) -> DiagnoseResult:
+    """The whole loop on a loaded log; writes ``out`` atomically."""
+    say = progress or (lambda msg: None)
+    times = times or StageTimes()
+    clock = time.perf_counter()
+    lg = _trim_to_release(lg)
+    replay = make_replay(lg, fit_fraction=fit_fraction)
+    nominal_names = nominal_parameters(replay)
+    times.replay = time.perf_counter() - clock
+
+    discovery_clock = _DiscoveryClock(say)
+    disc = discover(replay, nominal=nominal_names, max_effects=max_effects, progress=discovery_clock)
+    discovery_clock.split(times)
+
+    clock = time.perf_counter()
+    say("diagnostics of the baseline and augmented residuals")
+    before = replay.simulate(disc.baseline)
+    after = replay.simulate(disc.values)
+    diag = {"baseline": _channel_diagnostics(replay, before), "augmented": _channel_diagnostics(replay, after)}
+    base_m = metrics(replay.measured, before, replay.channels, replay.split.holdout)
+    aug_m = metrics(replay.measured, after, replay.channels, replay.split.holdout)
+    times.diagnostics = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    say("writing the report and the augmented FMU")
+    with atomic_directory(out) as tmp:
+        fmu_path = write_augmented_fmu(replay.values(disc.values), lg.source, tmp / "trms_augmented.fmu")
+        deviation = _check_fmu(fmu_path, replay, aug_m)
+        if deviation > FMU_CHECK_RTOL:
+            raise DiagnoseError(f"the augmented FMU replayed through fmpy deviates by {deviation:.3g} (relative) "
+                                "from the reported metrics")
+        figures = _figures(tmp, replay, before, after)
+        times.report = time.perf_counter() - clock
+        summary = _summary(lg, replay, disc, nominal_names, base_m, aug_m, diag,
+                           out.resolve() / "trms_augmented.fmu", times)
+        summary["fmu_check"] = {"max_relative_deviation": deviation, "tolerance": FMU_CHECK_RTOL}
+        text = table(base_m, aug_m)
+        write_json(tmp / "report.json", summary)
+        (tmp / "report.md").write_text(markdown(summary, text, figures))
+    return DiagnoseResult(out, disc.verdict, text, summary, times)
+
+
+def diagnose(path: Path, out: Path, config: ExperimentConfig | Mapping[str, object] | None = None,
+             sidecar: Path | None = None, **kw: object) -> DiagnoseResult:
+    """Load ``path`` (CSV or .mat) and run :func:`run`; a bad log raises LogError before anything is written."""
+    times = StageTimes()
+    clock = time.perf_counter()
+    lg = load_log(path, config=config, sidecar=sidecar)
+    times.load = time.perf_counter() - clock
+    return run(lg, out, times=times, **kw)  # type: ignore[arg-type]
