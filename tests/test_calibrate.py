@@ -24,7 +24,7 @@ from trms.diagnostics import is_consistent_with_noise
 from trms.logs import ExperimentConfig, Log, StaticThrust, load_log, tras_presets
 from trms.model_description import default_parameters
 
-TRAS_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "tras"
+TRAS_DIR = Path(__file__).resolve().parent / "data" / "tras"  # bundled copy of ../shared/data/tras
 needs_tras = pytest.mark.skipif(not TRAS_DIR.is_dir(), reason=f"shared TRAS logs not found at {TRAS_DIR}")
 ENCODER_QUANTUM = 2 * math.pi / 2048
 

@@ -94,3 +94,18 @@ def test_missing_file(tmp_path: Path) -> None:
     proc = run_cli("diagnose", str(tmp_path / "nope.csv"), "--out", str(tmp_path / "out"))
     assert proc.returncode == 2 and "nope.csv" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_real_tras_pitch_shows_a_softening_stiffness(built, tmp_path: Path) -> None:
+    """The measured free response (yaw held, rotors off, degrees, arbitrary encoder zero): its
+    period falls with the amplitude faster than gravity alone allows, which the diagnosis must
+    name as the pitch cubic stiffness with a softening (negative) coefficient, and which must
+    at least halve the held-out error of the calibrated paper model."""
+    log = Path(__file__).resolve().parent / "data" / "tras" / "pitch_free_response.mat"
+    proc = run_cli("diagnose", str(log), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["verdict"] == "effect_found"
+    assert report["effects"][0]["name"] == "pitch_cubic_stiffness"
+    assert report["effects"][0]["parameters"]["C_psi3"] < 0
+    assert report["augmented"]["held_out"]["psi"]["rmse"] <= 0.5 * report["baseline"]["held_out"]["psi"]["rmse"]

@@ -1,7 +1,7 @@
 """Tests of the measured-log loader :mod:`trms.logs`.
 
 Malformed inputs are generated in ``tmp_path`` so that each case documents exactly which byte is
-wrong; the real Inteco TRAS logs are read from ``../shared/data/tras`` when present.
+wrong; the real Inteco TRAS logs are read from the copy bundled in ``tests/data/tras``.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from trms.logs import (
     tras_presets,
 )
 
-TRAS_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "tras"
+TRAS_DIR = Path(__file__).resolve().parent / "data" / "tras"  # bundled copy of ../shared/data/tras
 ALL = ("time", "u_m", "u_t", "psi", "phi", "omega_m", "omega_t", "psi_dot", "phi_dot")
 
 
@@ -809,8 +809,10 @@ def test_tras_static_thrust(rotor: str) -> None:
 
 
 @needs_tras
-def test_tras_files_without_config_explain_structure() -> None:
-    err = error_of(TRAS_DIR / "pitch_free_response.mat")
+def test_tras_files_without_config_explain_structure(tmp_path: Path) -> None:
+    bare = tmp_path / "pitch_free_response.mat"  # without the sidecar bundled beside the original
+    bare.write_bytes((TRAS_DIR / "pitch_free_response.mat").read_bytes())
+    err = error_of(bare)
     assert "'Pitch Position'" in str(err) and "column_map" in str(err)
 
 

@@ -5,6 +5,7 @@
     python -m trms params --from-geometry  parameters derived from Table 1, eqs. (33)-(44)
     python -m trms diagnose LOG --out DIR  replay a rig log, find the missing effect, augmented FMU
     python -m trms synth OUT.csv [...]   synthetic rig log with ground truth
+    python -m trms calibrate-tras [DIR]  subsystem fits and static thrust on the Inteco TRAS logs
     python -m trms codegen               regenerate c_src/trms_vars.[ch] and the README parameter table
 """
 
@@ -99,6 +100,13 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tras(args: argparse.Namespace) -> int:
+    from .calibrate import calibrate_tras
+
+    print(calibrate_tras(Path(args.dir), compare=not args.no_compare).summary())
+    return 0
+
+
 def _cmd_synth(args: argparse.Namespace) -> int:
     from .synth import run
 
@@ -150,6 +158,12 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--fit-fraction", type=float, default=0.6, help="fraction of the log fitted (rest held out)")
     g.add_argument("--max-effects", type=int, default=3, help="most effects accepted")
     g.set_defaults(func=_cmd_diagnose)
+    ct = sub.add_parser("calibrate-tras", parents=[common],
+                        help="section 3.5 subsystem fits and static thrust on the Inteco TRAS logs")
+    ct.add_argument("dir", nargs="?", default=str(Path(__file__).resolve().parents[2] / "tests" / "data" / "tras"),
+                    help="folder with the TRAS .mat files (default: the copy bundled in tests/data/tras)")
+    ct.add_argument("--no-compare", action="store_true", help="skip the held-out comparison of pitch candidates")
+    ct.set_defaults(func=_cmd_tras)
     from .synth import add_arguments as synth_arguments
 
     sy = sub.add_parser("synth", parents=[common], help="write a synthetic rig log from the model (effects, encoders, noise)")

@@ -75,7 +75,8 @@ def nominal_parameters(replay: Replay) -> tuple[str, ...]:
     A free response with the rotors off only fixes ratios to the inertia (every torque scales
     with I), so I_psi / I_phi stay at their defaults there; the gravity terms G_c, G_s are
     refitted on a pitch free response because the rest angle is what such a log measures best
-    and an encoder zero off the model's zero shifts it.
+    and an encoder zero off the model's zero shifts it. A rotor driven by a PWM duty also needs
+    its drive gain k_u.
     """
     p, cfg, ch = replay.base, replay.log.config, replay.channels
     names: list[str] = []
@@ -83,10 +84,11 @@ def nominal_parameters(replay: Replay) -> tuple[str, ...]:
         names += ["f_vpsi", "f_cpsi"] + (["G_c", "G_s"] if cfg.rotors_off else [])
     if "phi" in ch and not p["lock_phi"]:
         names += ["f_vphi", "f_cphi"]
-    if "omega_m" in ch:
-        names += ["I_m1", "f_vm"]
-    if "omega_t" in ch:
-        names += ["I_t1", "f_vt"]
+    for rotor in ("m", "t"):
+        if f"omega_{rotor}" in ch:
+            names += [f"I_{rotor}1", f"f_v{rotor}"]
+            # a PWM duty is not the paper's control signal: the drive gain k_u is then unknown
+            names += [f"k_u{rotor}"] if str(cfg.units.get(f"u_{rotor}", "")).lower() == "pwm" else []
     return tuple(names)
 
 
