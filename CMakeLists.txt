@@ -11,7 +11,7 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-option(TRMS_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+option(TRMS_SANITIZE "Build with -fsanitize=address,undefined,float-cast-overflow" OFF)
 
 # The FMU's sources; modelDescription.xml lists the same files in <SourceFiles> (tested).
 set(TRMS_MODEL_SOURCES
@@ -30,8 +30,8 @@ function(trms_library target)
   set_target_properties(${target} PROPERTIES C_VISIBILITY_PRESET hidden)
   target_link_options(${target} PRIVATE -Wl,--no-undefined -Wl,--as-needed)
   if(TRMS_SANITIZE)
-    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
-    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer -fno-sanitize-recover=all)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined,float-cast-overflow)
     # sanitizer runtimes are loaded by LD_PRELOAD in the host process
     target_link_options(${target} PRIVATE -Wl,--allow-shlib-undefined)
   endif()

@@ -3,6 +3,7 @@
  * Generic glue: a state machine that checks every call, value-reference dispatch through the
  * table generated from modelDescription.xml, logging, FMU states. It holds no physics; that is
  * trms_core.c, integrated by trms_solver.c and stepped by the model instance of trms_model.c. */
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -38,6 +39,8 @@ typedef struct {
     uint32_t magic;
     machine_state state;
     trms_model m;
+    double master_tolerance; /* from fmi2SetupExperiment, 0 when not given */
+    int rel_tol_set;         /* rel_tol was set explicitly: it wins over the master's tolerance */
 } snapshot;
 
 typedef struct {
@@ -46,8 +49,6 @@ typedef struct {
     fmi2ComponentEnvironment env;
     char *name;
     int log_on[N_CATEGORIES];
-    double master_tolerance; /* from fmi2SetupExperiment, 0 when not given */
-    int rel_tol_set;         /* rel_tol was set explicitly: it wins over the master's tolerance */
     char msg[512];
 } instance;
 
@@ -161,6 +162,15 @@ static const trms_var_info *lookup(instance *in, const char *function, fmi2Value
     return v;
 }
 
+/* Before fmi2ExitInitializationMode the state is the *_start parameters, so that outputs read in
+ * Initialization Mode (they are InitialUnknowns) follow the start values set so far. */
+static void follow_start_values(instance *in)
+{
+    if (in->s.state & (Instantiated | InitializationMode)) {
+        trms_initial_state(&in->s.m.p, in->s.m.x);
+    }
+}
+
 /* Inputs are settable in any set-state; fixed parameters only before initialization ends. */
 static int settable(instance *in, const char *function, const trms_var_info *v)
 {
@@ -214,10 +224,11 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (v->causality == TRMS_INPUT) {
             in->s.m.u[v->index] = value[k];
         } else {
-            in->rel_tol_set |= (vr[k] == TRMS_VR_rel_tol);
+            in->s.rel_tol_set |= (vr[k] == TRMS_VR_rel_tol);
             memcpy(param_address(in, v), &value[k], sizeof(double));
         }
     }
+    follow_start_values(in);
     return fmi2OK;
 }
 
@@ -252,6 +263,7 @@ static fmi2Status set_ints(fmi2Component c, const char *function, trms_kind kind
         const int stored = kind == TRMS_BOOLEAN ? (value[k] != fmi2False) : value[k];
         memcpy(param_address(in, &trms_vars[vr[k]]), &stored, sizeof(int));
     }
+    follow_start_values(in);
     return fmi2OK;
 }
 
@@ -304,8 +316,8 @@ const char *fmi2GetVersion(void)
 static void set_start_values(instance *in)
 {
     trms_model_reset(&in->s.m);
-    in->master_tolerance = 0.0;
-    in->rel_tol_set = 0;
+    in->s.master_tolerance = 0.0;
+    in->s.rel_tol_set = 0;
 }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -318,6 +330,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     fmi2ComponentEnvironment env = functions ? functions->componentEnvironment : NULL;
     const char *name = instanceName ? instanceName : "?";
     const char *problem = NULL;
+    if (!logger) {
+        return NULL; /* FMI 2.0 requires functions->logger; without it no error could be reported */
+    }
     if (!instanceName || !instanceName[0]) {
         problem = "fmi2Instantiate: instanceName is missing";
     } else if (fmuType != fmi2CoSimulation) {
@@ -326,17 +341,13 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         problem = "fmi2Instantiate: GUID does not match modelDescription.xml of this binary";
     }
     if (problem) {
-        if (logger) {
-            logger(env, name, fmi2Error, "logStatusError", problem);
-        }
+        logger(env, name, fmi2Error, "logStatusError", problem);
         return NULL;
     }
     instance *in = calloc(1, sizeof *in);
     if (!in || !(in->name = malloc(strlen(instanceName) + 1))) {
         free(in);
-        if (logger) {
-            logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: out of memory");
-        }
+        logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: out of memory");
         return NULL;
     }
     strcpy(in->name, instanceName);
@@ -407,7 +418,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
         return error(in, "fmi2SetupExperiment", "tolerance %g must lie in (0, 1)", tolerance);
     }
     /* the master's tolerance, when given, becomes rel_tol unless rel_tol is set explicitly */
-    in->master_tolerance = toleranceDefined ? tolerance : 0.0;
+    in->s.master_tolerance = toleranceDefined ? tolerance : 0.0;
     in->s.m.time = startTime;
     return fmi2OK;
 }
@@ -422,8 +433,8 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     CHECK(c, MASK_ExitInitializationMode, "fmi2ExitInitializationMode")
-    if (in->master_tolerance > 0.0 && !in->rel_tol_set) {
-        in->s.m.p.rel_tol = in->master_tolerance;
+    if (in->s.master_tolerance > 0.0 && !in->s.rel_tol_set) {
+        in->s.m.p.rel_tol = in->s.master_tolerance;
     }
     if (trms_model_initialize(&in->s.m, in->msg, sizeof in->msg) != TRMS_OK) {
         return error(in, "fmi2ExitInitializationMode", "%s", in->msg);
@@ -547,6 +558,8 @@ static int copy_snapshot(snapshot *dst, const snapshot *src)
 {
     dst->magic = src->magic;
     dst->state = src->state;
+    dst->master_tolerance = src->master_tolerance;
+    dst->rel_tol_set = src->rel_tol_set;
     return trms_model_copy(&dst->m, &src->m) == TRMS_OK;
 }
 
@@ -600,13 +613,22 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 
 /* Serialized form, little-endian regardless of the host, no pointers:
  *   u32 magic "TRMS" | u32 format version | u64 total size | u64 words... |
- *   u64 history capacity | u64 history count | (count x (1 + NU)) u64 | u64 FNV-1a checksum
- * where the words are the machine state, the time, x, u, every parameter (doubles as IEEE-754
- * bit patterns, integers widened) and the solver's step proposal and counters, and the history
- * is the input delay's held samples (t, u), oldest first. */
-enum { FORMAT_VERSION = 2 };
-enum { N_WORDS = 2 + TRMS_NX + TRMS_NU + TRMS_N_VARS + 4 };
-enum { FIXED_SIZE = 4 + 4 + 8 + 8 * (N_WORDS + 2) + 8, SAMPLE_WORDS = 1 + TRMS_NU };
+ *   count x (u64 t, NU x u64 u) | u64 FNV-1a checksum
+ * The words are the machine state, the time, x, u, one word per variable in value-reference order
+ * (parameters: doubles as IEEE-754 bit patterns, integers as two's complement, Booleans 0 or 1;
+ * inputs and outputs, which x and u hold, a zero), the master's tolerance and whether rel_tol was
+ * set, the solver's step proposal and its three counters, and the capacity and count of the input
+ * delay's history, whose held samples (t, u) follow, oldest first.
+ *
+ * A byte string is untrusted input: the checksum catches accidents, and every word is checked
+ * before it is used (a valid checksum is easy to forge), so that nothing reaches the model that
+ * fmi2SetReal, fmi2ExitInitializationMode or fmi2DoStep would not have produced. */
+enum { FORMAT_VERSION = 3 };
+enum { N_WORDS = 2 + TRMS_NX + TRMS_NU + TRMS_N_VARS + 2 + 4 + 2 };
+enum { FIXED_SIZE = 4 + 4 + 8 + 8 * N_WORDS + 8, SAMPLE_WORDS = 1 + TRMS_NU };
+
+/* Counters above 2^53 cannot come from a real run. */
+#define MAX_COUNT 9007199254740992.0
 
 static size_t serial_size(size_t count)
 {
@@ -625,20 +647,6 @@ static uint64_t get_u64(const fmi2Byte *b)
     return v;
 }
 
-static uint64_t from_double(double d)
-{
-    uint64_t v;
-    memcpy(&v, &d, sizeof v);
-    return v;
-}
-
-static double to_double(uint64_t v)
-{
-    double d;
-    memcpy(&d, &v, sizeof d);
-    return d;
-}
-
 static uint64_t fnv1a(const fmi2Byte *b, size_t n)
 {
     uint64_t h = 1469598103934665603ull;
@@ -648,62 +656,141 @@ static uint64_t fnv1a(const fmi2Byte *b, size_t n)
     return h;
 }
 
-/* One list of the snapshot's fields drives both directions, so they cannot disagree. */
-static void words(snapshot *s, uint64_t w[N_WORDS], int store)
+/* Walks the words in one direction: stores to `out`, or loads from `in` and checks each word,
+ * keeping the name of the first field that is out of range. */
+typedef struct {
+    fmi2Byte *out;
+    const fmi2Byte *in;
+    const char *bad;
+} cursor;
+
+static void reject(cursor *c, const char *what)
 {
-    size_t n = 0;
-#define WORD_D(field) if (store) w[n++] = from_double(field); else field = to_double(w[n++]);
-#define WORD_I(field) if (store) w[n++] = (uint64_t)(int64_t)(field); else field = (int)(int64_t)w[n++];
-    uint64_t state = (uint64_t)s->state;
-    if (store) w[n++] = state; else s->state = (machine_state)w[n++];
-    WORD_D(s->m.time)
-    for (int k = 0; k < TRMS_NX; ++k) { WORD_D(s->m.x[k]) }
-    for (int k = 0; k < TRMS_NU; ++k) { WORD_D(s->m.u[k]) }
+    if (!c->bad) {
+        c->bad = what;
+    }
+}
+
+static uint64_t transfer(cursor *c, uint64_t w)
+{
+    if (c->out) {
+        put_u64(c->out, w);
+        c->out += 8;
+        return w;
+    }
+    w = get_u64(c->in);
+    c->in += 8;
+    return w;
+}
+
+/* A finite double no smaller than lo (-HUGE_VAL: any finite value). */
+static void field_double(cursor *c, double *d, double lo, const char *what)
+{
+    uint64_t w = 0;
+    if (c->out) {
+        memcpy(&w, d, sizeof w);
+    }
+    w = transfer(c, w);
+    memcpy(d, &w, sizeof *d);
+    if (!(isfinite(*d) && *d >= lo)) {
+        reject(c, what);
+    }
+}
+
+/* An integer in [lo, hi], decoded from two's complement without overflow; lo when it is not. */
+static int64_t field_int(cursor *c, int64_t i, int64_t lo, int64_t hi, const char *what)
+{
+    const uint64_t w = transfer(c, (uint64_t)i);
+    i = w <= (uint64_t)INT64_MAX ? (int64_t)w : -(int64_t)(~w) - 1;
+    if (i < lo || i > hi) {
+        reject(c, what);
+        return lo;
+    }
+    return i;
+}
+
+static int valid_state(int64_t state)
+{
+    return state == Instantiated || state == InitializationMode || state == StepComplete ||
+           state == StepFailed || state == StepCanceled || state == Terminated || state == Error;
+}
+
+static void field_parameter(cursor *c, trms_params *p, const trms_var_info *v)
+{
+    char *addr = (char *)p + v->index;
+    if (v->kind == TRMS_REAL) {
+        double d;
+        memcpy(&d, addr, sizeof d);
+        field_double(c, &d, -HUGE_VAL, v->name);
+        memcpy(addr, &d, sizeof d);
+    } else {
+        int i;
+        memcpy(&i, addr, sizeof i);
+        const int boolean = v->kind == TRMS_BOOLEAN;
+        i = (int)field_int(c, i, boolean ? 0 : INT_MIN, boolean ? 1 : INT_MAX, v->name);
+        memcpy(addr, &i, sizeof i);
+    }
+}
+
+/* The fixed words. One list drives both directions, so they cannot disagree; when loading, the
+ * history's capacity and count land in *capacity and *count, for the caller to check. */
+static void fields(cursor *c, snapshot *s, int64_t *capacity, int64_t *count)
+{
+    const int64_t state = field_int(c, (int64_t)s->state, 0, INT_MAX, "machine state");
+    if (!valid_state(state)) {
+        reject(c, "machine state");
+    }
+    s->state = valid_state(state) ? (machine_state)state : Error;
+    field_double(c, &s->m.time, -HUGE_VAL, "time");
+    for (int k = 0; k < TRMS_NX; ++k) {
+        field_double(c, &s->m.x[k], -HUGE_VAL, "state vector");
+    }
+    for (int k = 0; k < TRMS_NU; ++k) {
+        field_double(c, &s->m.u[k], -HUGE_VAL, "input");
+    }
     for (int k = 0; k < TRMS_N_VARS; ++k) {
-        const trms_var_info *v = &trms_vars[k];
-        if (v->causality != TRMS_PARAMETER) {
-            if (store) w[n++] = 0; else n++;
-            continue;
-        }
-        char *addr = (char *)&s->m.p + v->index;
-        if (v->kind == TRMS_REAL) {
-            double d;
-            memcpy(&d, addr, sizeof d);
-            WORD_D(d)
-            memcpy(addr, &d, sizeof d);
+        if (trms_vars[k].causality == TRMS_PARAMETER) {
+            field_parameter(c, &s->m.p, &trms_vars[k]);
         } else {
-            int i;
-            memcpy(&i, addr, sizeof i);
-            WORD_I(i)
-            memcpy(addr, &i, sizeof i);
+            field_int(c, 0, 0, 0, "unused word");
         }
     }
-    WORD_D(s->m.solver.h)
-    double steps = (double)s->m.solver.n_steps, rejected = (double)s->m.solver.n_rejected, rhs = (double)s->m.solver.n_rhs;
-    WORD_D(steps)
-    WORD_D(rejected)
-    WORD_D(rhs)
-    s->m.solver.n_steps = (long)steps;
-    s->m.solver.n_rejected = (long)rejected;
-    s->m.solver.n_rhs = (long)rhs;
-#undef WORD_D
-#undef WORD_I
+    field_double(c, &s->master_tolerance, 0.0, "master tolerance");
+    if (!(s->master_tolerance < 1.0)) {
+        reject(c, "master tolerance");
+    }
+    s->rel_tol_set = (int)field_int(c, s->rel_tol_set, 0, 1, "rel_tol_set");
+    field_double(c, &s->m.solver.h, 0.0, "solver step size");
+    s->m.solver.n_steps = (long)field_int(c, s->m.solver.n_steps, 0, (int64_t)MAX_COUNT, "solver step counter");
+    s->m.solver.n_rejected = (long)field_int(c, s->m.solver.n_rejected, 0, (int64_t)MAX_COUNT, "solver rejection counter");
+    s->m.solver.n_rhs = (long)field_int(c, s->m.solver.n_rhs, 0, (int64_t)MAX_COUNT, "solver evaluation counter");
+    *capacity = field_int(c, (int64_t)s->m.capacity, 0, INT_MAX, "history capacity");
+    *count = field_int(c, (int64_t)s->m.count, 0, INT_MAX, "history count");
+}
+
+static void field_sample(cursor *c, trms_input_sample *sample)
+{
+    field_double(c, &sample->t, -HUGE_VAL, "history time");
+    for (int j = 0; j < TRMS_NU; ++j) {
+        field_double(c, &sample->u[j], -HUGE_VAL, "history input");
+    }
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
     CHECK(c, MASK_FMUstate, "fmi2SerializedFMUstateSize")
-    if (!FMUstate || !size) {
-        return error(in, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL");
+    const snapshot *s = (const snapshot *)FMUstate;
+    if (!s || s->magic != SNAPSHOT_MAGIC || !size) {
+        return error(in, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL, or FMUstate was not made by this FMU");
     }
-    *size = serial_size(((const snapshot *)FMUstate)->m.count);
+    *size = serial_size(s->m.count);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
 {
     CHECK(c, MASK_FMUstate, "fmi2SerializeFMUstate")
-    snapshot *s = (snapshot *)FMUstate;
+    const snapshot *s = (const snapshot *)FMUstate;
     if (!s || s->magic != SNAPSHOT_MAGIC || !serializedState) {
         return error(in, "fmi2SerializeFMUstate", "FMUstate or buffer is NULL, or FMUstate was not made by this FMU");
     }
@@ -711,28 +798,34 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     if (size < total) {
         return error(in, "fmi2SerializeFMUstate", "buffer of %zu bytes is smaller than %zu", size, total);
     }
-    uint64_t w[N_WORDS];
-    snapshot copy = *s; /* shallow: words() only reads it when storing */
-    words(&copy, w, 1);
     put_u64(serializedState, (uint64_t)SNAPSHOT_MAGIC | ((uint64_t)FORMAT_VERSION << 32));
     put_u64(serializedState + 8, total);
-    fmi2Byte *b = serializedState + 16;
-    for (int k = 0; k < N_WORDS; ++k, b += 8) {
-        put_u64(b, w[k]);
-    }
-    put_u64(b, s->m.capacity);
-    put_u64(b + 8, s->m.count);
-    b += 16;
+    snapshot copy = *s; /* shallow: storing only reads it */
+    cursor out = {serializedState + 16, NULL, NULL};
+    int64_t capacity, count;
+    fields(&out, &copy, &capacity, &count);
     for (size_t k = 0; k < s->m.count; ++k) {
-        const trms_input_sample *sample = trms_model_sample(&s->m, k);
-        put_u64(b, from_double(sample->t));
-        for (int j = 0; j < TRMS_NU; ++j) {
-            put_u64(b + 8 * (1 + j), from_double(sample->u[j]));
-        }
-        b += 8 * SAMPLE_WORDS;
+        trms_input_sample sample = *trms_model_sample(&s->m, k);
+        field_sample(&out, &sample);
     }
-    put_u64(b, fnv1a(serializedState, total - 8));
+    put_u64(serializedState + total - 8, fnv1a(serializedState, total - 8));
     return fmi2OK;
+}
+
+/* The held samples must be what a run leaves: finite, in time order, none after the present. */
+static const char *check_history(const fmi2Byte *b, int64_t count, double time)
+{
+    cursor load = {NULL, b, NULL};
+    double previous = -HUGE_VAL;
+    for (int64_t k = 0; k < count && !load.bad; ++k) {
+        trms_input_sample sample = {0};
+        field_sample(&load, &sample);
+        if (!load.bad && !(sample.t >= previous && sample.t <= time)) {
+            reject(&load, "history time");
+        }
+        previous = sample.t;
+    }
+    return load.bad;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
@@ -753,35 +846,37 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (get_u64(serializedState + size - 8) != fnv1a(serializedState, size - 8)) {
         return error(in, "fmi2DeSerializeFMUstate", "checksum mismatch: the serialized state is corrupted");
     }
-    uint64_t w[N_WORDS];
-    const fmi2Byte *b = serializedState + 16;
-    for (int k = 0; k < N_WORDS; ++k, b += 8) {
-        w[k] = get_u64(b);
-    }
     snapshot s;
     memset(&s, 0, sizeof s);
-    words(&s, w, 0);
-    const int known = s.state == Instantiated || s.state == InitializationMode || s.state == StepComplete ||
-                      s.state == StepFailed || s.state == StepCanceled || s.state == Terminated || s.state == Error;
-    if (!known) {
-        return error(in, "fmi2DeSerializeFMUstate", "machine state %d is not valid", (int)s.state);
+    cursor load = {NULL, serializedState + 16, NULL};
+    int64_t capacity, count;
+    fields(&load, &s, &capacity, &count);
+    if (load.bad) {
+        return error(in, "fmi2DeSerializeFMUstate", "%s is out of range: the serialized state is corrupted", load.bad);
     }
-    const uint64_t capacity = get_u64(b), count = get_u64(b + 8);
-    b += 16;
-    if ((capacity != 0 && capacity != (uint64_t)s.m.p.n_delay_max) || count > capacity ||
+    /* the history exists only with an input delay, with n_delay_max entries */
+    if ((capacity != 0 && !(s.m.p.T_d > 0.0 && capacity == s.m.p.n_delay_max)) || count > capacity ||
         size != serial_size((size_t)count)) {
-        return error(in, "fmi2DeSerializeFMUstate", "input history of %llu samples in %llu entries is not valid",
-                     (unsigned long long)count, (unsigned long long)capacity);
+        return error(in, "fmi2DeSerializeFMUstate", "input history of %lld samples in %lld entries is not valid",
+                     (long long)count, (long long)capacity);
+    }
+    const char *bad = check_history(load.in, count, s.m.time);
+    if (bad) {
+        return error(in, "fmi2DeSerializeFMUstate", "%s is out of range: the serialized state is corrupted", bad);
+    }
+    /* after initialization the parameters must be ones fmi2ExitInitializationMode accepts */
+    if ((s.state & (StepComplete | StepFailed | StepCanceled | Terminated)) &&
+        trms_check_params(&s.m.p, in->msg, sizeof in->msg) != TRMS_OK) {
+        return error(in, "fmi2DeSerializeFMUstate", "the serialized state holds invalid parameters: %s", in->msg);
     }
     if (trms_model_reserve(&s.m, (size_t)capacity) != TRMS_OK) {
-        return error(in, "fmi2DeSerializeFMUstate", "out of memory");
+        return error(in, "fmi2DeSerializeFMUstate", "out of memory for an input history of %lld entries",
+                     (long long)capacity);
     }
-    for (uint64_t k = 0; k < count; ++k, b += 8 * SAMPLE_WORDS) {
-        double u[TRMS_NU];
-        for (int j = 0; j < TRMS_NU; ++j) {
-            u[j] = to_double(get_u64(b + 8 * (1 + j)));
-        }
-        trms_model_push(&s.m, to_double(get_u64(b)), u);
+    for (int64_t k = 0; k < count; ++k) {
+        trms_input_sample sample = {0};
+        field_sample(&load, &sample);
+        trms_model_push(&s.m, sample.t, sample.u);
     }
     snapshot *out = *FMUstate ? (snapshot *)*FMUstate : calloc(1, sizeof *out);
     if (!out) {

@@ -1,0 +1,64 @@
+"""Random FMI 2.0 call sequences, legal and illegal, against the FMU (see trms.fuzz).
+
+A few hundred sequences run here, derandomized so that every run checks the same ones; the fuzz
+command (`python -m trms.fuzz --examples N`) explores many thousands more at random.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from fmpy import extract
+from hypothesis import HealthCheck, given, settings
+
+from trms.fuzz import (OK, Action, Binding, Check, FuzzFailure, GetState, Instance, Progress, SetState, Spec,
+                       Step, FMU_ENV, run_sequence, strategies)
+
+SPEC = Spec.load()
+CI_EXAMPLES = 300
+
+
+@pytest.fixture(scope="module")
+def binding(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Binding]:
+    override = os.environ.get(FMU_ENV)
+    fmu = Path(override) if override else request.getfixturevalue("fmu_path")
+    b = Binding(extract(str(fmu), str(tmp_path_factory.mktemp("fuzz"))))
+    yield b
+    b.close()
+
+
+@settings(max_examples=CI_EXAMPLES, deadline=None, database=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(actions=strategies(SPEC))
+def test_random_call_sequences_follow_fmi(binding: Binding, actions: list[Action]) -> None:
+    run_sequence(binding, SPEC, actions)
+
+
+# The oracle must be able to fail: each of these feeds it a misbehaving FMU.
+
+STEPPING = [Progress(0, True, None, (1.0, 0.0), 0.01)] * 3  # setup + enter, exit, one step
+
+
+def test_oracle_catches_an_illegal_call_that_succeeds(binding: Binding, monkeypatch: pytest.MonkeyPatch) -> None:
+    real = Instance.call
+    monkeypatch.setattr(Instance, "call", lambda self, f, *a: OK if f == "fmi2DoStep" else real(self, f, *a))
+    with pytest.raises(FuzzFailure, match="is illegal but returned fmi2OK"):
+        run_sequence(binding, SPEC, [Step(0, 0.0, 0.01)])  # fmi2DoStep before initialization
+
+
+def test_oracle_catches_an_error_without_log_line(binding: Binding, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(Instance, "_on_log", lambda self, *args: None)
+    with pytest.raises(FuzzFailure, match="expected one logStatusError line"):
+        run_sequence(binding, SPEC, [Step(0, 0.0, 0.01)])
+
+
+def test_oracle_catches_a_state_that_differs_from_a_clean_run(binding: Binding,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    real = Instance.call
+    monkeypatch.setattr(Instance, "call", lambda self, f, *a: OK if f == "fmi2SetFMUstate" else real(self, f, *a))
+    sequence = [*STEPPING, GetState(0, 0, False), STEPPING[0], SetState(0, 0), Check(0)]
+    with pytest.raises(FuzzFailure, match="differs from a clean run"):
+        run_sequence(binding, SPEC, sequence)
