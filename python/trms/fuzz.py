@@ -1128,9 +1128,9 @@ def fuzz(fmu: Path, examples: int, seed: int | None = None, database: Path | Non
     from hypothesis import seed as fixed_seed
     from hypothesis.database import DirectoryBasedExampleDatabase
 
-    spec = Spec.load()
     unzipdir = tempfile.mkdtemp(prefix="trms-fuzz-")
     binding = Binding(extract(str(fmu), unzipdir))
+    spec = Spec.load(Path(unzipdir, "modelDescription.xml"))  # the variables of this FMU
     try:
         @settings(max_examples=examples, deadline=None, print_blob=True,
                   database=DirectoryBasedExampleDatabase(str(database)) if database else None,
