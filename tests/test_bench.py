@@ -121,7 +121,8 @@ def test_closed_loop_reports_a_diagnose_that_does_not_import(monkeypatch: pytest
 
 
 def _options(ap: argparse.ArgumentParser) -> dict[str, object]:
-    return {a.option_strings[-1]: a.default for a in ap._actions if a.option_strings and a.dest != "help"}
+    return {a.option_strings[-1]: a.default for a in ap._actions
+            if a.option_strings and a.dest not in ("help", "debug")}  # --debug is the CLI-wide flag
 
 
 def test_cli_bench_options_match_the_bench_parser() -> None:

@@ -5,6 +5,7 @@
     python -m trms params --from-geometry  parameters derived from Table 1, eqs. (33)-(44)
     python -m trms diagnose LOG --out DIR  replay a rig log, find the missing effect, augmented FMU
     python -m trms synth OUT.csv [...]   synthetic rig log with ground truth
+    python -m trms bench [--quick]       benchmark table, every figure against a baseline run
     python -m trms calibrate-tras [DIR]  subsystem fits and static thrust on the Inteco TRAS logs
     python -m trms codegen               regenerate c_src/trms_vars.[ch] and the README parameter table
 """
@@ -107,6 +108,12 @@ def _cmd_tras(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import command
+
+    return command(args)
+
+
 def _cmd_synth(args: argparse.Namespace) -> int:
     from .synth import run
 
@@ -164,6 +171,11 @@ def parser() -> argparse.ArgumentParser:
                     help="folder with the TRAS .mat files (default: the copy bundled in tests/data/tras)")
     ct.add_argument("--no-compare", action="store_true", help="skip the held-out comparison of pitch candidates")
     ct.set_defaults(func=_cmd_tras)
+    from .bench import add_arguments as bench_arguments
+
+    be = sub.add_parser("bench", parents=[common], help="benchmark table: work-precision, throughput, FMU overhead, memory")
+    bench_arguments(be)
+    be.set_defaults(func=_cmd_bench)
     from .synth import add_arguments as synth_arguments
 
     sy = sub.add_parser("synth", parents=[common], help="write a synthetic rig log from the model (effects, encoders, noise)")
