@@ -9,6 +9,7 @@ whole catalog, and a small seed sweep.
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -30,6 +31,7 @@ RIVALS = {
     "pitch_quadratic_drag": ("stribeck_friction", "rotor_inflow_thrust_loss"),
     "yaw_quadratic_drag": ("stribeck_friction", "cable_cubic_stiffness"),
     "cable_cubic_stiffness": ("yaw_quadratic_drag", "sensor_offset"),
+    "pitch_cubic_stiffness": ("sensor_offset", "pitch_quadratic_drag"),
     "rotor_inflow_thrust_loss": ("pitch_quadratic_drag", "yaw_quadratic_drag"),
     "rotor_gyroscopic_coupling": ("input_delay",),
     "rotor_coulomb_friction": ("input_deadzone", "input_delay"),
@@ -89,7 +91,7 @@ def test_structure_outside_the_catalog_is_not_given_a_catalog_name() -> None:
     if disc.verdict == "effect_found":
         assert disc.effects[0].name == "generic_term", catalog_names
         expression = disc.effects[0].evidence["expression"]
-        assert "psi" in expression and isinstance(expression, str)
+        assert isinstance(expression, str) and re.match(r"^[+-][0-9.]+(e-?[0-9]+)?\*psi", expression), expression
         assert disc.values["g_psi_psi"] == pytest.approx(-0.03, rel=0.2)
     else:
         assert disc.verdict == "unexplained_residual" and disc.signature
@@ -123,7 +125,7 @@ def test_multiple_shooting_recovers_a_friction_coefficient() -> None:
 def test_sweep_quick_prints_the_table(capsys: pytest.CaptureFixture[str]) -> None:
     assert sweep.main(["--quick"]) == 0
     out = capsys.readouterr().out
-    assert "detection rate" in out and "clean" in out and "sensor_offset" in out
+    assert "detection rate" in out and "clean" in out and "stribeck_friction" in out
 
 
 @pytest.mark.slow

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -68,7 +69,7 @@ logger = logging.getLogger(__name__)
 
 VERDICTS = ("effect_found", "no_significant_effect", "unexplained_residual")
 #: Candidates that add a generalised torque (prescreened by the weak form).
-TORQUE = ("pitch_quadratic_drag", "yaw_quadratic_drag", "cable_cubic_stiffness",
+TORQUE = ("pitch_quadratic_drag", "yaw_quadratic_drag", "cable_cubic_stiffness", "pitch_cubic_stiffness",
           "rotor_inflow_thrust_loss", "stribeck_friction")
 #: Hypotheses that are not additive beam torques: tested by output error only.
 STRUCTURAL = ("input_delay", "input_deadzone", "input_saturation", "sensor_offset",
@@ -102,6 +103,14 @@ SMOOTH_ORDER = 3
 #: Least-squares budgets (function evaluations without the finite-difference Jacobian ones).
 CANDIDATE_NFEV = 15
 REFIT_NFEV = 30
+#: Wall-time budget of one output-error fit [s]: a candidate whose simulation is stiff (rotor
+#: Coulomb friction at rest: f_c/(v_c*I_t1) ~ 3e4 1/s) gets fewer iterations, at least MIN_NFEV.
+FIT_BUDGET = 3.0
+REFIT_BUDGET = 10.0
+MIN_NFEV = 4
+#: Restarts of a refit while one lowers the fit cost by more than RESTART_GAIN (relative).
+MAX_RESTARTS = 3
+RESTART_GAIN = 0.01
 #: Single shooting is replaced by multiple shooting above this condition number of the
 #: column-scaled Jacobian (eight decades: finite-difference columns are good to about 1e-4, so
 #: such a fit resolves nothing along its weakest direction).
@@ -152,8 +161,8 @@ class CandidateScore:
     reason: str
 
     def to_dict(self) -> dict[str, object]:
-        return _json({"name": self.name, "kind": self.kind, "parameters": self.parameters,
-                      "scores": self.scores, "accepted": self.accepted, "reason": self.reason})  # type: ignore[return-value]
+        return {"name": self.name, "kind": self.kind, "parameters": _json(self.parameters),
+                "scores": _json(self.scores), "accepted": self.accepted, "reason": self.reason}
 
 
 @dataclass(frozen=True)
@@ -163,7 +172,7 @@ class AcceptedEffect:
     evidence: dict[str, object]
 
     def to_dict(self) -> dict[str, object]:
-        return _json({"name": self.name, "parameters": self.parameters, "evidence": self.evidence})  # type: ignore[return-value]
+        return {"name": self.name, "parameters": _json(self.parameters), "evidence": _json(self.evidence)}
 
 
 @dataclass(frozen=True)
@@ -174,6 +183,7 @@ class Discovery:
     values: dict
     signature: str | None
     refit: dict[str, object] = field(default_factory=dict)
+    baseline: dict = field(default_factory=dict)  # full parameter set of the refitted baseline model
 
     def to_dict(self) -> dict:
         return {
@@ -268,6 +278,8 @@ def _candidate(name: str, s: _Setting, base: Mapping[str, float | int | bool]) -
         return _Candidate(name, "torque", (_positive("c_dphi", 0.1, (2e-3,)),) if s.yaw else ())
     if name == "cable_cubic_stiffness":
         return _Candidate(name, "torque", (_positive("C_c3", 0.5, (5e-3,)),) if s.yaw else ())
+    if name == "pitch_cubic_stiffness":
+        return _Candidate(name, "torque", (_Param("C_psi3", (-2.0, 2.0), (0.02,), scale=0.02),) if s.pitch else ())
     if name == "rotor_inflow_thrust_loss":
         params = [_positive("k_inm", 0.05, (8e-4,))] if s.pitch and s.main else []
         params += [_positive("k_int", 0.02, (3e-4,))] if s.yaw and s.tail else []
@@ -318,15 +330,9 @@ def _generic_param(name: str) -> _Param:
 
 
 def _with_starts(replay: Replay, values: Mapping[str, float | int | bool]) -> Values:
-    """Full parameter set; a changed sensor offset moves the initial true angle with it (the
-    measured first sample stays where it is)."""
-    full: Values = {**replay.base, **values}
-    for angle in ("psi", "phi"):
-        key = f"{angle}_offset"
-        if key in values and f"{angle}_start" in replay.base and f"{angle}_start" not in values:
-            full[f"{angle}_start"] = (float(replay.base[f"{angle}_start"]) + float(replay.base.get(key, 0.0))
-                                      - float(values[key]))
-    return full
+    """Full parameter set. The initial states of the free axes are fitted with every model
+    (:func:`_nuisance`), so a sensor offset does not bias the start angle."""
+    return {**replay.base, **values}
 
 
 def _outputs(replay: Replay, result: core.CoreResult) -> np.ndarray:
@@ -355,14 +361,19 @@ class _Fitted:
 
 
 #: Scales of the initial states, fitted as nuisance parameters with every model: the log's first
-#: samples fix them only to the encoder quantum, and a lightly damped pitch (time constant
-#: 2*I_psi/f_vpsi = 55 s) rings with that error through the whole log.
-_START_SCALE = {"psi_start": 0.01, "phi_start": 0.01, "psi_dot_start": 0.05, "phi_dot_start": 0.05}
+#: samples fix the angles only to the encoder quantum, the replay's estimate of unmeasured rates
+#: and rotor speeds was made with the nominal model (an unmodelled effect biases it), and a
+#: lightly damped pitch (time constant 2*I_psi/f_vpsi = 55 s) rings with any start error through
+#: the whole log.
+_START_SCALE = {"psi_start": 0.01, "phi_start": 0.01, "psi_dot_start": 0.05, "phi_dot_start": 0.05,
+                "omega_m_start": 50.0, "omega_t_start": 50.0}
 
 
-def _nuisance(setting: _Setting) -> tuple[str, ...]:
+def _nuisance(setting: _Setting, measured: Sequence[str]) -> tuple[str, ...]:
     return tuple(n for n, on in (("psi_start", setting.pitch), ("psi_dot_start", setting.pitch),
-                                 ("phi_start", setting.yaw), ("phi_dot_start", setting.yaw)) if on)
+                                 ("phi_start", setting.yaw), ("phi_dot_start", setting.yaw),
+                                 ("omega_m_start", setting.main and "omega_m" not in measured),
+                                 ("omega_t_start", setting.tail and "omega_t" not in measured)) if on)
 
 
 def _nominal_param(name: str, value: float) -> _Param:
@@ -407,7 +418,7 @@ def _clip_start(p: _Param, value: float) -> float:
 
 def _output_error(replay: Replay, current: Values, params: Sequence[_Param],
                   fixed: Mapping[str, float | int | bool], hint: Mapping[str, float],
-                  max_nfev: int) -> _Fitted:
+                  max_nfev: int, budget: float = FIT_BUDGET) -> _Fitted:
     """Fit ``params`` (nominal and candidate) on the fit segment; predict the whole log."""
     fit_part = replay.split.fit
     starts = _start_values(replay, current, params, fixed, hint)
@@ -417,11 +428,15 @@ def _output_error(replay: Replay, current: Values, params: Sequence[_Param],
         def simulate(values: Mapping[str, float]) -> np.ndarray:
             return _simulate(replay, {**base, **values}, replay.split.boundary)
 
+        clock = time.perf_counter()
+        simulate(x0)
+        per_iteration = (time.perf_counter() - clock) * (len(params) + 1)
+        nfev = max(MIN_NFEV, min(max_nfev, int(budget / max(per_iteration, 1e-9))))
         result = fit(simulate, replay.measured[fit_part], [p.name for p in params], x0,
                      {p.name: p.bounds for p in params},
                      {p.name: p.scale for p in params if p.scale is not None},
                      log_space=[p.name for p in params if p.scale is None],
-                     weights=1.0 / replay.sigma, max_nfev=max_nfev)
+                     weights=1.0 / replay.sigma, max_nfev=nfev)
         values = {**base, **result.values}
     else:
         result, values = None, dict(base)
@@ -455,7 +470,7 @@ def _improvement_z(e0: np.ndarray, e1: np.ndarray, sigma: np.ndarray) -> float:
 def _effective_n(e: np.ndarray) -> float:
     """Independent samples in a residual (N, channels): N / AR(1) variance inflation, per channel."""
     inflation = max(ar1_inflation(col) for col in e.T) if e.shape[0] > 2 else 1.0
-    return e.size / inflation**2
+    return max(e.size / inflation**2, 3.0)
 
 
 def _bic_delta(replay: Replay, before: _Fitted, after: _Fitted, extra: int) -> float:
@@ -506,6 +521,7 @@ def _score(replay: Replay, baseline: _Fitted, cand: _Candidate, fitted: _Fitted,
         "weak_form_t": weak_t,
     }
     problems = list(_acceptance(scores))
+    problems += _ablation(replay, cand, fitted, scores)
     result = fitted.result
     values = {p.name: float(fitted.values[p.name]) for p in cand.params}
     problems += _implausible(cand, values, result)
@@ -516,6 +532,29 @@ def _score(replay: Replay, baseline: _Fitted, cand: _Candidate, fitted: _Fitted,
             problems.append(f"relative standard error {max(rel):.2g} >= {REL_SE_LIMIT:g}")
         problems += _collinearity(result, [p.name for p in cand.params], accepted_params, scores)
     return _Scored(cand, fitted, scores, tuple(problems))
+
+
+def _ablation(replay: Replay, cand: _Candidate, fitted: _Fitted, scores: dict[str, float]) -> list[str]:
+    """The effect itself must carry the improvement: the candidate's fit with the effect switched
+    off again (its parameters at their off values, nominal parameters as refitted) must be worse
+    on the held-out segment by the acceptance margins. Otherwise the gain came from the nominal
+    refit (an optimiser that converged further), not from the effect."""
+    off = {q.name: q.off for q in effects.CATALOG[cand.name].parameters if q.name in fitted.values}
+    try:
+        ablated = _simulate(replay, {**fitted.values, **off})
+    except core.CoreError:
+        return []
+    hp = replay.split.holdout
+    e_off = replay.measured[hp] - ablated[hp]
+    e_on = replay.measured[hp] - fitted.prediction[hp]
+    h_off = _pooled_rms(e_off, replay.sigma)
+    gain = 1.0 - scores["holdout_rmse"] / h_off if h_off > 0 else 0.0
+    z = _improvement_z(e_off, e_on, replay.sigma)
+    scores["ablation_improvement"], scores["ablation_z"] = gain, z
+    if gain >= MIN_RELATIVE_IMPROVEMENT and z >= ACCEPT_Z:
+        return []
+    return [f"switching the effect off at the refitted nominal values changes the held-out RMSE by only "
+            f"{100 * gain:.1f} % ({z:.2g} standard errors): the gain is the nominal refit's"]
 
 
 #: A fitted value counts as plausible when its plausible range is within this many standard errors.
@@ -730,8 +769,7 @@ class _WeakScreen:
     nominal: tuple[_Regressor, ...]
 
 
-def _screen(replay: Replay, current: Values, setting: _Setting, nominal: Sequence[str],
-            baseline: _Fitted) -> _WeakScreen:
+def _screen(replay: Replay, current: Values, setting: _Setting, nominal: Sequence[str]) -> _WeakScreen:
     wf = _weak_form(replay, current, setting)
     r0 = _weak_residual(wf, current)
     regs = tuple(_regressor(wf, current, n, *_points(n, current, None), r0=r0)
@@ -740,11 +778,13 @@ def _screen(replay: Replay, current: Values, setting: _Setting, nominal: Sequenc
 
 
 def _torque_t(screen: _WeakScreen, current: Values, cand: _Candidate) -> tuple[float, dict[str, float]]:
-    """Largest signed weak-form t of a torque candidate's parameters and their estimates."""
+    """Largest weak-form t of a torque candidate's parameters (signed for a parameter whose sign
+    is physical, absolute for a signed one) and their estimates."""
     regs = [_regressor(screen.wf, current, p.name, *_points(p.name, current, p), r0=screen.r0)
             for p in cand.params]
     est = _dof_regression(screen.wf, screen.r0, screen.nominal, regs)
-    ts = [t for _, t in est.values() if math.isfinite(t)]
+    signed = {p.name for p in cand.params if p.scale is not None}
+    ts = [abs(t) if n in signed else t for n, (_, t) in est.items() if math.isfinite(t)]
     hints = {p.name: est[p.name][0] for p in cand.params
              if math.isfinite(est[p.name][0]) and p.bounds[0] < est[p.name][0] < p.bounds[1]}
     return (max(ts) if ts else math.nan), hints
@@ -752,24 +792,42 @@ def _torque_t(screen: _WeakScreen, current: Values, cand: _Candidate) -> tuple[f
 
 def _stlsq(screen: _WeakScreen, current: Values, library: Sequence[str]) -> tuple[dict[str, float], dict[str, float]]:
     """Sequentially thresholded least squares of the weak-form residual on the generic library,
-    per DOF: drop terms with |t| < STLSQ_T and refit, keep at most GENERIC_MAX_TERMS overall."""
+    per DOF, jointly with the nominal regressors. The threshold is applied one term at a time
+    (the weakest |t| < STLSQ_T is dropped, then the rest refitted): the bases psi, sin(psi) and
+    cos(psi) are nearly collinear over a pitch swing, so together each has a small t although
+    one of them explains the residual. Survivors whose regressors correlate above
+    COLLINEARITY_LIMIT keep only the stronger; at most GENERIC_MAX_TERMS terms overall."""
     regs = {n: _regressor(screen.wf, current, n, *_points(n, current, _generic_param(n)), r0=screen.r0)
             for n in library}
     keep: dict[str, tuple[float, float]] = {}
     for dof in screen.wf.dofs:
-        active = [n for n in library if n.startswith(f"g_{dof}_")]
+        active = [n for n in library if n.startswith(f"g_{dof}_") and np.linalg.norm(regs[n].columns[dof]) > 0]
         others = [r.columns[dof] for r in screen.nominal if np.linalg.norm(r.columns[dof]) > 0.0]
         est: dict[str, tuple[float, float]] = {}
         while active:
             coef, tval = weak_form_t(screen.r0[dof], [regs[n].columns[dof] for n in active] + others)
-            est = {n: (float(coef[i]), float(tval[i])) for i, n in enumerate(active)}
-            survivors = [n for n in active if math.isfinite(est[n][1]) and abs(est[n][1]) >= STLSQ_T]
-            if survivors == active:
+            est = {n: (float(coef[i]), float(tval[i]) if math.isfinite(tval[i]) else 0.0)
+                   for i, n in enumerate(active)}
+            weakest = min(active, key=lambda n: abs(est[n][1]))
+            if abs(est[weakest][1]) >= STLSQ_T and not _collinear(regs, dof, active, est):
                 break
-            active = survivors
+            active.remove(_collinear(regs, dof, active, est) or weakest)
         keep.update({n: est[n] for n in active})
     strongest = sorted(keep, key=lambda n: -abs(keep[n][1]))[:GENERIC_MAX_TERMS]
     return {n: keep[n][0] for n in strongest}, {n: keep[n][1] for n in strongest}
+
+
+def _collinear(regs: Mapping[str, _Regressor], dof: str, active: Sequence[str],
+               est: Mapping[str, tuple[float, float]]) -> str | None:
+    """The weaker term of the most collinear pair of weak-form regressors above the limit."""
+    worst, drop = COLLINEARITY_LIMIT, None
+    for i, a in enumerate(active):
+        for b in active[i + 1:]:
+            x, y = regs[a].columns[dof], regs[b].columns[dof]
+            r = abs(float(x @ y)) / float(np.linalg.norm(x) * np.linalg.norm(y))
+            if r > worst:
+                worst, drop = r, min((a, b), key=lambda n: abs(est[n][1]))
+    return drop
 
 
 # --------------------------------------------------------------------------------------------
@@ -866,7 +924,7 @@ def _refit(replay: Replay, current: Values, params: Sequence[_Param]) -> tuple[_
     single: _Fitted | None
     try:
         single = _output_error(replay, current, params, {}, {p.name: float(current[p.name]) for p in params},
-                               REFIT_NFEV)
+                               REFIT_NFEV, REFIT_BUDGET)
         cond = single.result.condition_number if single.result else 0.0
     except (CalibrationError, core.CoreError) as exc:
         logger.info("single-shooting refit failed (%s); trying multiple shooting", exc)
@@ -938,17 +996,18 @@ def _signature(replay: Replay, reports: Sequence) -> str:
 
 
 def _expression(values: Mapping[str, float]) -> str:
-    by_dof: dict[str, list[str]] = {}
+    """The generic torque as text, e.g. ``+0.012*psi - 0.003*sin(psi)``; per DOF when both."""
+    by_dof: dict[str, str] = {}
     for name, v in values.items():
         if v == 0.0:
             continue
         dof = name.split("_")[1]
-        by_dof.setdefault(dof, []).append(f"{'-' if v < 0 else '+'} {abs(v):.4g}*{_BASIS_LABEL[name]}")
-    texts = {d: " ".join(terms).replace("+ ", "+", 1 if terms[0].startswith("+") else 0).replace("- ", "-", 1)
-             if terms else "" for d, terms in by_dof.items()}
-    if len(texts) == 1:
-        return next(iter(texts.values()))
-    return "; ".join(f"tau_{d}: {e}" for d, e in texts.items())
+        sign = "-" if v < 0 else "+"
+        term = f"{abs(v):.4g}*{_BASIS_LABEL[name]}"
+        by_dof[dof] = f"{by_dof[dof]} {sign} {term}" if dof in by_dof else f"{sign}{term}"
+    if len(by_dof) == 1:
+        return next(iter(by_dof.values()))
+    return "; ".join(f"tau_{d}: {e}" for d, e in by_dof.items())
 
 
 # --------------------------------------------------------------------------------------------
@@ -997,7 +1056,7 @@ def _evaluate(replay: Replay, st: _State, cand: _Candidate, nominal_params: Sequ
         base_cost = float(np.mean(((replay.measured[replay.split.fit] - st.baseline.prediction[replay.split.fit])
                                    / replay.sigma) ** 2))
         if not cost < base_cost:
-            return CandidateScore(cand.name, cand.kind, starts, {"round": float(round_no), "weak_form_t": weak_t},
+            return CandidateScore(cand.name, cand.kind, starts, _unscored(round_no, weak_t),
                                   False, f"grid prescreen: no start value on its grid lowers the fit cost "
                                          f"({cost:.4g} >= baseline {base_cost:.4g})")
         hint.update(starts)
@@ -1006,9 +1065,18 @@ def _evaluate(replay: Replay, st: _State, cand: _Candidate, nominal_params: Sequ
                                {**{p.name: float(st.current[p.name]) for p in nominal_params}, **hint},
                                CANDIDATE_NFEV)
     except (CalibrationError, core.CoreError) as exc:
-        return CandidateScore(cand.name, cand.kind, {}, {"round": float(round_no), "weak_form_t": weak_t},
+        return CandidateScore(cand.name, cand.kind, {}, _unscored(round_no, weak_t),
                               False, f"output-error fit failed: {exc}")
     return _score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params], weak_t, round_no)
+
+
+_SCORE_KEYS = ("fit_rmse", "holdout_rmse", "baseline_holdout_rmse", "holdout_improvement", "holdout_z",
+               "bic_delta", "weak_form_t")
+
+
+def _unscored(round_no: int, weak_t: float = math.nan) -> dict[str, float]:
+    """Scores of a candidate that was not fitted: every key present, NaN (null in JSON)."""
+    return {"round": float(round_no), **{k: math.nan for k in _SCORE_KEYS}, "weak_form_t": weak_t}
 
 
 def _record(st: _State, s: _Scored, accepted: bool, reason: str) -> None:
@@ -1018,9 +1086,9 @@ def _record(st: _State, s: _Scored, accepted: bool, reason: str) -> None:
 
 def _round(replay: Replay, st: _State, names: Sequence[str], setting: _Setting, nominal: Sequence[str],
            round_no: int, say: Progress) -> _Scored | None:
-    nominal_params = [_nominal_param(n, float(st.current[n])) for n in nominal]
+    nominal_params = _joint_params(st, [_nominal_param(n, float(st.current[n])) for n in nominal])
     done = {e.name for e in st.accepted} | set(effects.active(st.current))
-    screen = _screen(replay, st.current, setting, nominal, st.baseline)
+    screen = _screen(replay, st.current, setting, nominal)
     torque: list[tuple[float, _Candidate, dict[str, float]]] = []
     structural: list[_Candidate] = []
     for name in names:
@@ -1028,7 +1096,7 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: _Setting, 
             continue
         cand = _candidate(name, setting, st.current)
         if not cand.params and not cand.fixed:
-            st.scores.append(CandidateScore(name, cand.kind, {}, {"round": float(round_no)}, False,
+            st.scores.append(CandidateScore(name, cand.kind, {}, _unscored(round_no), False,
                                             "not observable in this log (its axis is locked or its input is zero)"))
             continue
         if cand.kind == "torque":
@@ -1040,7 +1108,7 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: _Setting, 
     scored: list[_Scored] = []
     for rank, (t, cand, hint) in enumerate(torque):
         if not (math.isfinite(t) and t > -PRESCREEN_T and rank < MAX_TORQUE_FITS):
-            st.scores.append(CandidateScore(cand.name, "torque", {}, {"round": float(round_no), "weak_form_t": t},
+            st.scores.append(CandidateScore(cand.name, "torque", {}, _unscored(round_no, t),
                                             False, f"weak-form prescreen: t = {t:.2f} (needs > -{PRESCREEN_T:g}, "
                                                    f"i.e. not the wrong sign, and a rank within the top "
                                                    f"{MAX_TORQUE_FITS})"))
@@ -1071,7 +1139,7 @@ def _generic(replay: Replay, st: _State, screen: _WeakScreen, setting: _Setting,
         return None
     estimates, tvals = _stlsq(screen, st.current, library)
     if not estimates:
-        st.scores.append(CandidateScore(GENERIC, "generic", {}, {"round": float(round_no)}, False,
+        st.scores.append(CandidateScore(GENERIC, "generic", {}, _unscored(round_no), False,
                                         f"no library term reaches |t| >= {STLSQ_T:g} in the weak form"))
         return None
     say(f"round {round_no}: generic_term ({', '.join(estimates)})")
@@ -1149,7 +1217,7 @@ def _evidence(replay: Replay, st: _State, s: _Scored) -> dict[str, object]:
         "weak_form_t": s.scores["weak_form_t"],
         "standard_errors": {n: result.stderr[n] for n in values} if result else {},
         "relative_standard_errors": {n: result.relative_stderr[n] for n in values} if result else {},
-        "plausibility": effects.CATALOG[s.candidate.name].implausible({**values, **s.candidate.fixed}) or "plausible",
+        "plausibility": _implausible(s.candidate, values, result) or "plausible",
         "nominal_refit": {n: float(s.fitted.values[n]) for n in s.fitted.fitted if n not in values},
     }
     if s.candidate.name == GENERIC:
@@ -1163,13 +1231,12 @@ def discover(replay: Replay, *, nominal: Sequence[str] = (), candidates: Sequenc
     say = progress or (lambda _msg: None)
     names = _check_names(candidates, nominal, replay)
     setting = _setting(replay)
-    nominal = (*nominal, *(n for n in _nuisance(setting) if n not in nominal))
+    nominal = (*nominal, *(n for n in _nuisance(setting, replay.channels) if n not in nominal))
     say(f"baseline: refitting {', '.join(nominal) or 'nothing'}")
     current: Values = dict(replay.base)
     nominal_params = [_nominal_param(n, float(current[n])) for n in nominal]
     try:
-        baseline = _output_error(replay, current, nominal_params, {}, {p.name: float(current[p.name])
-                                                                        for p in nominal_params}, REFIT_NFEV)
+        baseline = _converged_fit(replay, current, nominal_params)
     except (CalibrationError, core.CoreError) as exc:
         raise DiscoveryError(f"the baseline refit of {', '.join(nominal)} failed: {exc}; check the log "
                              "and the nominal parameter names") from exc
@@ -1183,8 +1250,47 @@ def discover(replay: Replay, *, nominal: Sequence[str] = (), candidates: Sequenc
         st.current = {**st.current, **chosen.fitted.values}
         st.baseline = chosen.fitted
         st.generic_done |= chosen.candidate.name == GENERIC
-        say(f"round {round_no}: accepted {chosen.candidate.name}")
+        say(f"round {round_no}: accepted {chosen.candidate.name}; joint refit for the next round")
+        _converge(replay, st, nominal_params)
     return _conclude(replay, st, nominal_params, baseline, say)
+
+
+def _joint_params(st: _State, nominal_params: Sequence[_Param]) -> list[_Param]:
+    """Nominal and accepted parameters, their start grids at the current values."""
+    return [_nominal_param(p.name, float(st.current[p.name])) for p in nominal_params] + [
+        _Param(p.name, p.bounds, (float(st.current[p.name]),), p.scale) for p in st.accepted_params]
+
+
+def _converged_fit(replay: Replay, current: Values, params: Sequence[_Param]) -> _Fitted:
+    """Output-error fit restarted from its own optimum (a fresh trust region) while that lowers
+    the fit cost by more than RESTART_GAIN, at most MAX_RESTARTS times: the trust-region solver
+    stops on its step tolerance in the narrow valleys of a lightly damped oscillation's cost long
+    before the optimum."""
+    values = dict(current)
+    best: _Fitted | None = None
+    cost = math.inf
+    for _ in range(MAX_RESTARTS + 1):
+        fitted = _output_error(replay, values, params, {}, {p.name: float(values[p.name]) for p in params},
+                               REFIT_NFEV, REFIT_BUDGET)
+        new = _fit_cost(replay, fitted.values)
+        if best is not None and not new < cost * (1.0 - RESTART_GAIN):
+            return best if cost <= new else fitted
+        best, cost, values = fitted, new, dict(fitted.values)
+    assert best is not None
+    return best
+
+
+def _converge(replay: Replay, st: _State, nominal_params: Sequence[_Param]) -> None:
+    """Refit nominal and accepted parameters jointly until converged, so that the next round's
+    baseline is at its optimum: a candidate fit stopped early would otherwise leave a residual
+    that any later candidate could claim by refitting the nominal parameters."""
+    try:
+        fitted = _converged_fit(replay, st.current, _joint_params(st, nominal_params))
+    except (CalibrationError, core.CoreError) as exc:
+        logger.info("joint refit after acceptance failed (%s); keeping the candidate's fit", exc)
+        return
+    if _fit_cost(replay, fitted.values) < _fit_cost(replay, st.baseline.values):
+        st.baseline, st.current = fitted, dict(fitted.values)
 
 
 def _conclude(replay: Replay, st: _State, nominal_params: Sequence[_Param], baseline: _Fitted,
@@ -1194,11 +1300,10 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[_Param], base
         verdict = "no_significant_effect" if consistent else "unexplained_residual"
         signature = None if consistent else _signature(replay, reports)
         return Discovery(verdict, (), tuple(st.scores), dict(baseline.values), signature,
-                         {"method": "single_shooting", "parameters": [p.name for p in nominal_params]})
+                         {"method": "single_shooting", "parameters": [p.name for p in nominal_params]},
+                         dict(baseline.values))
     say("refit of the nominal parameters with the accepted effects")
-    params = [_nominal_param(p.name, float(st.current[p.name])) for p in nominal_params] + [
-        _Param(p.name, p.bounds, (float(st.current[p.name]),), p.scale) for p in st.accepted_params]
-    final, info = _refit(replay, st.current, params)
+    final, info = _refit(replay, st.current, _joint_params(st, nominal_params))
     info["holdout_rmse"] = _channel_rmse(replay, final.prediction, replay.split.holdout)
     info["holdout_rmse_baseline"] = _channel_rmse(replay, baseline.prediction, replay.split.holdout)
     consistent, reports = _consistent(replay, final.prediction)
@@ -1206,4 +1311,5 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[_Param], base
     signature = None if consistent else _signature(replay, reports)
     effects_out = tuple(AcceptedEffect(e.name, {n: float(final.values[n]) for n in e.parameters}, e.evidence)
                         for e in st.accepted)
-    return Discovery("effect_found", effects_out, tuple(st.scores), dict(final.values), signature, info)
+    return Discovery("effect_found", effects_out, tuple(st.scores), dict(final.values), signature, info,
+                     dict(baseline.values))

@@ -64,6 +64,8 @@ CASES: dict[str, Case] = {c.name: c for c in (
          expected="yaw_quadratic_drag"),
     Case("cable_cubic_stiffness", {"C_c3": 5e-3}, locked="pitch", nominal=("f_vphi",),
          expected="cable_cubic_stiffness"),
+    Case("pitch_cubic_stiffness", {"C_psi3": -0.03}, locked="yaw", nominal=("f_vpsi",),
+         expected="pitch_cubic_stiffness"),
     Case("rotor_inflow_thrust_loss", {"k_inm": 3e-3, "k_int": 1.5e-3}, expected="rotor_inflow_thrust_loss"),
     Case("rotor_gyroscopic_coupling", {"full_rotor_dynamics": True}, locked="yaw", excitation="square_yaw",
          nominal=("f_vpsi",), expected="rotor_gyroscopic_coupling"),
@@ -188,7 +190,8 @@ def _false_discovery(case: Case, o: Outcome) -> bool:
 
 
 def table(rows: Sequence[Row]) -> str:
-    lines = ["| effect | noise [rad] | runs | detection rate | false-discovery rate | median held-out improvement | median time [s] |",
+    lines = ["| effect | noise [rad] | runs | detection rate | false-discovery rate "
+             "| median held-out improvement | median time [s] |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
         det = "-" if r.detection_rate is None else f"{100 * r.detection_rate:.0f} %"
@@ -203,7 +206,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--effects", nargs="*", default=None, help=f"cases (default all): {', '.join(CASES)}")
     ap.add_argument("--noise", type=float, nargs="*", default=list(NOISE_LEVELS), help="noise levels [rad]")
     ap.add_argument("--duration", type=float, default=40.0, help="log length [s] (default 40)")
-    ap.add_argument("--quick", action="store_true", help="tiny run: 2 seeds, clean and one effect, one noise level")
+    ap.add_argument("--quick", action="store_true",
+                    help="tiny run: 2 seeds, clean and one 1-DOF effect, one noise level, 20 s logs")
     return ap
 
 
@@ -212,7 +216,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     names = args.effects or list(CASES)
     seeds, noises = args.seeds, args.noise
     if args.quick:
-        names, seeds, noises, args.duration = [CLEAN, "sensor_offset"], 2, noises[:1], 30.0
+        names, seeds, noises, args.duration = [CLEAN, "stribeck_friction"], 2, noises[:1], 20.0
     unknown = [n for n in names if n not in CASES]
     if unknown:
         raise SweepError(f"unknown case {unknown[0]!r}; cases: {', '.join(CASES)}")
