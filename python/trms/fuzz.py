@@ -19,7 +19,7 @@ to was taken. ``Check`` replays the history on a fresh instance, which must give
 the same values and the same serialized FMU state, bit for bit: legal sequences (with
 get/set/serialize of FMU states and ``fmi2Reset`` anywhere) give the results of a clean run.
 
-Command line (``python -m trms.fuzz``): ``--examples N`` sequences against ``--fmu PATH``.
+Command line (``python -m trms.fuzz``): ``--examples N`` sequences against ``--fmu PATH``, ``--seed S``.
 """
 
 from __future__ import annotations
@@ -1145,16 +1145,18 @@ def fuzz(fmu: Path, examples: int, seed: int | None = None, database: Path | Non
         shutil.rmtree(unzipdir, ignore_errors=True)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def add_arguments(ap: argparse.ArgumentParser) -> None:
     from .packaging import FMU_PATH
 
-    ap = argparse.ArgumentParser(prog="trms fuzz", description=__doc__.split("\n\n")[0])
     ap.add_argument("--examples", type=int, default=5000, help="number of call sequences (default 5000)")
     ap.add_argument("--fmu", type=Path, default=fmu_under_test(FMU_PATH),
                     help=f"FMU to fuzz (default ${FMU_ENV} or build/trms.fmu)")
     ap.add_argument("--seed", type=int, help="hypothesis seed, for a reproducible run")
     ap.add_argument("--database", type=Path, help="directory where hypothesis keeps failing examples")
-    args = ap.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> int:
+    """The fuzz command: 0 when every sequence passed, 1 on a failure (printed), 2 without FMU."""
     if not args.fmu.is_file():
         print(f"trms fuzz: {args.fmu} not found: run `python -m trms build` first", file=sys.stderr)
         return 2
@@ -1165,6 +1167,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     print(f"trms fuzz: {args.examples} sequences against {args.fmu}: no failure")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m trms.fuzz", description=__doc__.split("\n\n")[0])
+    add_arguments(ap)
+    return run(ap.parse_args(argv))
 
 
 if __name__ == "__main__":
