@@ -209,6 +209,8 @@ trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double
 
 typedef struct { const char *name; double value; } named;
 
+enum { TRMS_DELAY_MAX = 1000000 };
+
 static trms_status fail(char *msg, size_t len, const char *what, const char *name, double value)
 {
     if (msg && len) {
@@ -291,8 +293,9 @@ trms_status trms_check_params(const trms_params *p, char *msg, size_t len)
     if (p->max_steps < 1) {
         return fail(msg, len, "must be at least 1", "max_steps", p->max_steps);
     }
-    if (p->n_delay_max < 1) {
-        return fail(msg, len, "must be at least 1", "n_delay_max", p->n_delay_max);
+    if (p->n_delay_max < 1 || p->n_delay_max > TRMS_DELAY_MAX) {
+        /* the bound keeps a typo from allocating gigabytes at initialization (24 bytes each) */
+        return fail(msg, len, "must lie in [1, 1000000]", "n_delay_max", p->n_delay_max);
     }
     if (p->f_spsi > 0.0 && p->f_spsi < p->f_cpsi) {
         return fail(msg, len, "must be 0 (off) or at least the Coulomb level f_cpsi", "f_spsi", p->f_spsi);

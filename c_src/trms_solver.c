@@ -1,5 +1,6 @@
 #include "trms_solver.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -148,7 +149,8 @@ static trms_status advance_dopri(const trms_params *p, double x[TRMS_NX], const 
     while (t < t1) {
         const int last = (t + h * (1.0 + 1e-10) >= t1);
         const double h_try = last ? t1 - t : h;
-        if (h_try <= 1e-14 * fmax(1.0, fabs(t))) {
+        /* as scipy.integrate: a step that no longer moves t by more than rounding */
+        if (!(h_try > 10.0 * DBL_EPSILON * fabs(t)) || t + h_try == t) {
             return failure(TRMS_ERR_TOLERANCE, msg, len,
                            "step size underflow: tolerance rel_tol/abs_tol cannot be met", t, h_try);
         }

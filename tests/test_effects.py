@@ -10,6 +10,7 @@ core; the input delay's history travels with FMU states; bad effect parameters a
 from __future__ import annotations
 
 import hashlib
+import re
 
 import numpy as np
 import pytest
@@ -286,7 +287,8 @@ REJECTED = [
     ("v_sphi", -0.01, "must be positive"),
     ("f_spsi", 1e-4, "at least the Coulomb level f_cpsi"),
     ("f_sphi", 1e-4, "at least the Coulomb level f_cphi"),
-    ("n_delay_max", 0, "must be at least 1"),
+    ("n_delay_max", 0, r"must lie in \[1, 1000000\]"),
+    ("n_delay_max", 1_000_001, r"must lie in \[1, 1000000\]"),
 ]
 
 
@@ -309,6 +311,6 @@ def test_bad_effect_parameter_rejected_by_fmu(unzipdir: str, name: str, value: f
             s.setReal([s.vr[name]], [value])
         with pytest.raises(FMICallException):
             s.exitInitializationMode()
-        assert f"fmi2ExitInitializationMode: parameter {name} =" in s.messages() and words in s.messages()
+        assert f"fmi2ExitInitializationMode: parameter {name} =" in s.messages() and re.search(words, s.messages())
     finally:
         s.freeInstance()

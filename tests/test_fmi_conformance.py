@@ -739,8 +739,6 @@ def test_solver_that_cannot_proceed_says_so(driver: Path, unzipdir: str, binding
     assert run.values["error"].startswith("fmi2DoStep: solver failed:")
 
 
-@pytest.mark.xfail(strict=True, reason="trms_solver.c: the first-step estimate for a start state "
-                                         "near (not at) zero is below the step-size underflow limit")
 def test_tiny_nonzero_start_state_can_be_stepped(inst: Instance) -> None:
     start(inst, {"psi_start": 1e-12})
     assert set_reals(inst, {"u_t": 1.0}) == OK

@@ -6,6 +6,7 @@
     python -m trms diagnose LOG --out DIR  replay a rig log, find the missing effect, augmented FMU
     python -m trms synth OUT.csv [...]   synthetic rig log with ground truth
     python -m trms bench [--quick]       benchmark table, every figure against a baseline run
+    python -m trms fuzz [--examples N]   random FMI call sequences against the FMU
     python -m trms calibrate-tras [DIR]  subsystem fits and static thrust on the Inteco TRAS logs
     python -m trms codegen               regenerate c_src/trms_vars.[ch] and the README parameter table
 """
@@ -23,9 +24,9 @@ log = logging.getLogger("trms")
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from .packaging import build
+    from .packaging import BUILD_DIR, build
 
-    result = build(sanitize=args.sanitize)
+    result = build(BUILD_DIR / "asan" if args.sanitize else BUILD_DIR, sanitize=args.sanitize)
     print(f"built and validated {result.fmu}")
     return 0
 
@@ -114,6 +115,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return command(args)
 
 
+def _cmd_fuzz(args: argparse.Namespace) -> int:
+    from .fuzz import run
+
+    return run(args)
+
+
 def _cmd_synth(args: argparse.Namespace) -> int:
     from .synth import run
 
@@ -136,7 +143,7 @@ def parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     b = sub.add_parser("build", parents=[common], help="build and validate build/trms.fmu")
-    b.add_argument("--sanitize", action="store_true", help="compile with -fsanitize=address,undefined")
+    b.add_argument("--sanitize", action="store_true", help="compile with -fsanitize=address,undefined,float-cast-overflow, into build/asan")
     b.set_defaults(func=_cmd_build)
     d = sub.add_parser("demo", parents=[common], help="run the paper's four open-loop tests through fmpy")
     d.add_argument("--out", default="out/demo", help="folder for the PNG plots (default out/demo)")
@@ -176,6 +183,11 @@ def parser() -> argparse.ArgumentParser:
     be = sub.add_parser("bench", parents=[common], help="benchmark table: work-precision, throughput, FMU overhead, memory")
     bench_arguments(be)
     be.set_defaults(func=_cmd_bench)
+    from .fuzz import add_arguments as fuzz_arguments
+
+    z = sub.add_parser("fuzz", parents=[common], help="random FMI 2.0 call sequences, legal and illegal, against the FMU")
+    fuzz_arguments(z)
+    z.set_defaults(func=_cmd_fuzz)
     from .synth import add_arguments as synth_arguments
 
     sy = sub.add_parser("synth", parents=[common], help="write a synthetic rig log from the model (effects, encoders, noise)")

@@ -100,6 +100,9 @@ def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTIO
                     zf.write(src, arcname)
                 else:
                     zf.writestr(arcname, src)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; an FMU is an ordinary file
         os.replace(tmp, fmu)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
