@@ -107,7 +107,7 @@ REFIT_NFEV = 30
 #: Coulomb friction at rest: f_c/(v_c*I_t1) ~ 3e4 1/s) gets fewer iterations, at least MIN_NFEV.
 FIT_BUDGET = 3.0
 REFIT_BUDGET = 10.0
-MIN_NFEV = 4
+MIN_NFEV = 3
 #: Restarts of a refit while one lowers the fit cost by more than RESTART_GAIN (relative).
 MAX_RESTARTS = 3
 RESTART_GAIN = 0.01
@@ -418,28 +418,36 @@ def _clip_start(p: _Param, value: float) -> float:
 
 def _output_error(replay: Replay, current: Values, params: Sequence[_Param],
                   fixed: Mapping[str, float | int | bool], hint: Mapping[str, float],
-                  max_nfev: int, budget: float = FIT_BUDGET) -> _Fitted:
-    """Fit ``params`` (nominal and candidate) on the fit segment; predict the whole log."""
+                  max_nfev: int, budget: float = FIT_BUDGET, essential: Sequence[str] = ()) -> _Fitted:
+    """Fit ``params`` (nominal and candidate) on the fit segment; predict the whole log.
+
+    The number of solver iterations is limited so that the fit takes about ``budget`` seconds
+    (at least MIN_NFEV iterations). When even that is out of reach (a stiff simulation), only
+    the ``essential`` parameters (the candidate's own) are fitted, the others stay as they are."""
     fit_part = replay.split.fit
     starts = _start_values(replay, current, params, fixed, hint)
     x0 = {p.name: _clip_start(p, starts[p.name]) for p in params}
     base = {**current, **fixed}
-    if params:
-        def simulate(values: Mapping[str, float]) -> np.ndarray:
-            return _simulate(replay, {**base, **values}, replay.split.boundary)
+    if not params:
+        return _Fitted(dict(base), (), None, _simulate(replay, base))
 
-        clock = time.perf_counter()
-        simulate(x0)
-        per_iteration = (time.perf_counter() - clock) * (len(params) + 1)
-        nfev = max(MIN_NFEV, min(max_nfev, int(budget / max(per_iteration, 1e-9))))
-        result = fit(simulate, replay.measured[fit_part], [p.name for p in params], x0,
-                     {p.name: p.bounds for p in params},
-                     {p.name: p.scale for p in params if p.scale is not None},
-                     log_space=[p.name for p in params if p.scale is None],
-                     weights=1.0 / replay.sigma, max_nfev=nfev)
-        values = {**base, **result.values}
-    else:
-        result, values = None, dict(base)
+    def simulate(values: Mapping[str, float]) -> np.ndarray:
+        return _simulate(replay, {**base, **values}, replay.split.boundary)
+
+    clock = time.perf_counter()
+    simulate(x0)
+    per_simulation = time.perf_counter() - clock
+    if essential and per_simulation * (len(params) + 1) * MIN_NFEV > budget:
+        logger.info("stiff simulation (%.2g s): fitting %s only", per_simulation, ", ".join(essential))
+        params = [p for p in params if p.name in essential]
+        x0 = {p.name: x0[p.name] for p in params}
+    nfev = max(MIN_NFEV, min(max_nfev, int(budget / max(per_simulation * (len(params) + 1), 1e-9))))
+    result = fit(simulate, replay.measured[fit_part], [p.name for p in params], x0,
+                 {p.name: p.bounds for p in params},
+                 {p.name: p.scale for p in params if p.scale is not None},
+                 log_space=[p.name for p in params if p.scale is None],
+                 weights=1.0 / replay.sigma, max_nfev=nfev)
+    values = {**base, **result.values}
     return _Fitted(values, tuple(p.name for p in params), result, _simulate(replay, values))
 
 
@@ -1063,7 +1071,7 @@ def _evaluate(replay: Replay, st: _State, cand: _Candidate, nominal_params: Sequ
     try:
         fitted = _output_error(replay, st.current, [*nominal_params, *cand.params], cand.fixed,
                                {**{p.name: float(st.current[p.name]) for p in nominal_params}, **hint},
-                               CANDIDATE_NFEV)
+                               CANDIDATE_NFEV, essential=[p.name for p in cand.params])
     except (CalibrationError, core.CoreError) as exc:
         return CandidateScore(cand.name, cand.kind, {}, _unscored(round_no, weak_t),
                               False, f"output-error fit failed: {exc}")
