@@ -84,3 +84,24 @@ def test_fmpy_simulate_cli_falls_to_rest(fmu_copy, tmp_path) -> None:
     # 120 s is past the end of the swing (about 100 s, see test_free_decay); what remains is the
     # pitch creep, far below a milliradian
     assert abs(data["psi"][-1] - math.atan(0.1536 / -0.275)) < 1e-3
+
+
+@pytest.mark.parametrize("tool", ["cmake", "gcc"])
+def test_build_names_a_missing_tool(monkeypatch, tmp_path, tool: str) -> None:
+    import shutil as shutil_module
+
+    from trms import packaging
+
+    real_which = shutil_module.which
+    monkeypatch.setattr(packaging.shutil, "which", lambda name, *a, **k: None if name == tool else real_which(name, *a, **k))
+    with pytest.raises(packaging.BuildError, match=f"{tool} not found on PATH"):
+        packaging.build(tmp_path / "build")
+    assert not (tmp_path / "build" / "trms.fmu").exists()
+
+
+def test_build_is_idempotent(built) -> None:
+    from trms import packaging
+
+    binary = (built.build_dir / "trms.so").read_bytes()
+    again = packaging.build(built.build_dir)
+    assert (again.build_dir / "trms.so").read_bytes() == binary and again.fmu.is_file()
