@@ -1,8 +1,9 @@
 """Discovery of missing effects: which catalog effect (or generic term) explains a replay's residual?
 
-Method (see the README section "Discovering missing effects"):
+Method:
 
-1. **Baseline.** The nominal parameters the caller names are refitted by output error on the fit
+1. **Baseline.** The nominal parameters the caller names, and the initial states of the free
+   axes and driven rotors as nuisance parameters, are refitted by output error on the fit
    segment (:func:`trms.calibrate.fit`), so every candidate is compared with a model that had the
    same chance to absorb the residual.
 2. **Weak form.** For each free degree of freedom the residual generalised torque is projected on
@@ -16,12 +17,15 @@ Method (see the README section "Discovering missing effects"):
    candidate is switched on: the C core is the single source of the physics. The weak-form
    residual is regressed on the nominal and candidate regressors; the t-statistic of a
    candidate ranks the torque candidates and only the best few are fitted by output error.
-3. **Output error.** Every retained candidate (torque candidates after the prescreen, structural
-   hypotheses -- delay, dead zone, saturation, sensor offset, rotor friction, full rotor
-   equations -- always) is fitted together with the nominal parameters on the fit segment and
-   scored on the held-out segment.
+3. **Output error.** Every retained candidate (torque candidates after the weak-form prescreen,
+   structural hypotheses -- delay, dead zone, saturation, sensor offset, rotor friction, full
+   rotor equations -- after a grid prescreen of their start value) is fitted together with the
+   nominal and the already accepted parameters on the fit segment and scored on the held-out
+   segment.
 4. **Greedy forward selection** with the acceptance rules of :func:`_acceptance` (BIC on the fit
-   segment, held-out improvement beyond the noise, plausibility, standard errors, collinearity).
+   segment, held-out improvement beyond the noise), :func:`_ablation` (the effect itself carries
+   the gain), plausibility, standard errors and collinearity; nothing is accepted once the
+   baseline residual is consistent with noise.
    The generic library (``generic_term``) is tried in every round by sequentially thresholded
    least squares on the weak form and an output-error refit of the survivors; it replaces the
    best catalog candidate only when it is clearly better on the held-out segment, so structure

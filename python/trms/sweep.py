@@ -32,6 +32,8 @@ logger = logging.getLogger(__name__)
 #: Encoder resolution of the synthetic logs (counts per revolution) and the two noise levels [rad].
 CPR = 4096
 NOISE_LEVELS = (2e-4, 1e-3)
+#: Length of the synthetic logs [s].
+DURATION = 30.0
 CLEAN = "clean"
 OUT_OF_CATALOG = "pitch_spring"
 
@@ -99,7 +101,7 @@ def _steady_speed(values: Mapping[str, float | int | bool], u: np.ndarray, index
     return 0.5 * (lo + hi)
 
 
-def synthetic_log(case: Case, seed: int, noise: float, duration: float = 40.0, dt: float = 0.01) -> Log:
+def synthetic_log(case: Case, seed: int, noise: float, duration: float = DURATION, dt: float = 0.01) -> Log:
     """A log of ``case``: C-core simulation, white noise of ``noise`` rad, CPR quantisation."""
     t, u = _inputs(case.excitation, duration, dt, seed)
     locks = {"lock_psi": case.locked in ("pitch", "both"), "lock_phi": case.locked in ("yaw", "both")}
@@ -118,7 +120,7 @@ def synthetic_log(case: Case, seed: int, noise: float, duration: float = 40.0, d
                config=ExperimentConfig(locked=case.locked))
 
 
-def synthetic_replay(case: Case, seed: int, noise: float, duration: float = 40.0) -> Replay:
+def synthetic_replay(case: Case, seed: int, noise: float, duration: float = DURATION) -> Replay:
     return make_replay(synthetic_log(case, seed, noise, duration))
 
 
@@ -133,7 +135,7 @@ class Outcome:
     seconds: float
 
 
-def run_case(case: Case, seed: int, noise: float, duration: float = 40.0) -> tuple[Outcome, Discovery]:
+def run_case(case: Case, seed: int, noise: float, duration: float = DURATION) -> tuple[Outcome, Discovery]:
     replay = synthetic_replay(case, seed, noise, duration)
     clock = time.perf_counter()
     disc = discover(replay, nominal=case.nominal)
@@ -200,23 +202,28 @@ def table(rows: Sequence[Row]) -> str:
     return "\n".join(lines)
 
 
-def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="trms sweep", description=__doc__.split("\n\n")[0])
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The sweep's options, for ``python -m trms sweep`` (see :func:`run`)."""
     ap.add_argument("--seeds", type=int, default=20, help="seeds per effect and noise level (default 20)")
     ap.add_argument("--effects", nargs="*", default=None, help=f"cases (default all): {', '.join(CASES)}")
     ap.add_argument("--noise", type=float, nargs="*", default=list(NOISE_LEVELS), help="noise levels [rad]")
-    ap.add_argument("--duration", type=float, default=40.0, help="log length [s] (default 40)")
+    ap.add_argument("--duration", type=float, default=DURATION, help=f"log length [s] (default {DURATION:g})")
     ap.add_argument("--quick", action="store_true",
                     help="tiny run: 2 seeds, clean and one 1-DOF effect, one noise level, 20 s logs")
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="trms sweep", description=__doc__.split("\n\n")[0])
+    add_arguments(ap)
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+def run(args: argparse.Namespace) -> int:
+    """Run the sweep the options describe and print the table; 0 on success."""
     names = args.effects or list(CASES)
-    seeds, noises = args.seeds, args.noise
+    seeds, noises, duration = args.seeds, args.noise, args.duration
     if args.quick:
-        names, seeds, noises, args.duration = [CLEAN, "stribeck_friction"], 2, noises[:1], 20.0
+        names, seeds, noises, duration = [CLEAN, "stribeck_friction"], 2, noises[:1], 20.0
     unknown = [n for n in names if n not in CASES]
     if unknown:
         raise SweepError(f"unknown case {unknown[0]!r}; cases: {', '.join(CASES)}")
@@ -226,11 +233,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in names:
         for noise in noises:
             for seed in range(seeds):
-                outcome, _ = run_case(CASES[name], seed, noise, args.duration)
+                outcome, _ = run_case(CASES[name], seed, noise, duration)
                 logger.info("%s", outcome)
                 outcomes.append(outcome)
     print(table(summarise(outcomes)))
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run(parser().parse_args(argv))
 
 
 if __name__ == "__main__":
