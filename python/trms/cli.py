@@ -7,6 +7,7 @@
     python -m trms synth OUT.csv [...]   synthetic rig log with ground truth
     python -m trms bench [--quick]       benchmark table, every figure against a baseline run
     python -m trms fuzz [--examples N]   random FMI call sequences against the FMU
+    python -m trms sweep [--quick]       detection and false-discovery rates over seeds and noise
     python -m trms calibrate-tras [DIR]  subsystem fits and static thrust on the Inteco TRAS logs
     python -m trms codegen               regenerate c_src/trms_vars.[ch] and the README parameter table
 """
@@ -115,6 +116,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return command(args)
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import run
+
+    return run(args)
+
+
 def _cmd_fuzz(args: argparse.Namespace) -> int:
     from .fuzz import run
 
@@ -183,6 +190,12 @@ def parser() -> argparse.ArgumentParser:
     be = sub.add_parser("bench", parents=[common], help="benchmark table: work-precision, throughput, FMU overhead, memory")
     bench_arguments(be)
     be.set_defaults(func=_cmd_bench)
+    from .sweep import add_arguments as sweep_arguments
+
+    sw = sub.add_parser("sweep", parents=[common],
+                        help="detection-rate and false-discovery table of diagnose over seeds, noise levels and effects")
+    sweep_arguments(sw)
+    sw.set_defaults(func=_cmd_sweep)
     from .fuzz import add_arguments as fuzz_arguments
 
     z = sub.add_parser("fuzz", parents=[common], help="random FMI 2.0 call sequences, legal and illegal, against the FMU")
