@@ -422,7 +422,7 @@ def best_baseline(points: Sequence[WorkPoint], step: float, target: float,
     return min(found, key=lambda e: e.seconds) if found else None
 
 
-def plot_work_precision(points: Sequence[WorkPoint], path: Path, target: float) -> Path:
+def plot_work_precision(points: Sequence[WorkPoint], path: Path, target: float, duration: float) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -441,7 +441,7 @@ def plot_work_precision(points: Sequence[WorkPoint], path: Path, target: float) 
                 ax.loglog([getattr(q, attr) for q in pts], [q.seconds for q in pts], "o-", label=method)
             if row == 0:
                 ax.axvline(target, color="grey", linestyle="--", linewidth=1)
-                ax.set_title(f"squares, 60 s, communication step {_ms(step)}")
+                ax.set_title(f"squares, {duration:g} s, communication step {_ms(step)}")
             ax.set_xlabel(label)
             ax.set_ylabel("wall time [s]")
             ax.grid(True, which="both", alpha=0.3)
@@ -805,7 +805,7 @@ def run(config: BenchConfig, build_first: bool = True) -> BenchResult:
         build()
     core.simulate(np.array([0.0, config.comm_steps[0]]), np.zeros((2, 2)))  # load the library once
     points = work_precision(config)
-    png = plot_work_precision(points, config.out / "work_precision.png", config.target_error)
+    png = plot_work_precision(points, config.out / "work_precision.png", config.target_error, config.duration)
     rows = work_rows(points, config)
     log.info("batch sweep: %d runs", config.batch_runs)
     rows += batch_rows(batch_sweep(config, config.comm_steps[0]), config.comm_steps[0])
