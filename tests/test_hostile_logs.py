@@ -56,5 +56,5 @@ def test_ten_million_rows_are_refused_or_loaded_without_writing(tmp_path: Path, 
         f.write("9999.999,0,0,x,0\n")
     assert main(["diagnose", str(path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert "non-numeric" in err and "row 9999999" in err
+    assert "non-numeric" in err and "row 10000000 " in err  # rows count from 1, after the header
     assert not (tmp_path / "out").exists()
