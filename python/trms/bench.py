@@ -481,9 +481,9 @@ def batch_sweep(config: BenchConfig, step: float) -> BatchResult:
     context = multiprocessing.get_context("spawn")  # direct children: their CPU time is ours (CpuMeter)
     with ThreadPoolExecutor(max_workers=n) as threads, ProcessPoolExecutor(max_workers=n, mp_context=context) as procs:
         list(procs.map(_sweep_chunk, [sc.t[:2]] * n, [sc.u[:2]] * n, [c[:1] for c in chunks]))
-        for _ in range(max(1, config.rounds)):
+        for _ in range(max(1, config.rounds)):  # the same split into n chunks for threads and processes
             rounds.append((_seconds(lambda: _sweep_chunk(sc.t, sc.u, sets)),
-                           _seconds(lambda: list(threads.map(lambda v: core.simulate(sc.t, sc.u, v), sets))),
+                           _seconds(lambda: list(threads.map(_sweep_chunk, [sc.t] * n, [sc.u] * n, chunks))),
                            _seconds(lambda: list(procs.map(_sweep_chunk, [sc.t] * n, [sc.u] * n, chunks)))))
     serial, threaded, processes = (min(r[k] for r in rounds) for k in range(3))
     return BatchResult(config.batch_runs, n, config.duration, serial, threaded, processes,
