@@ -187,7 +187,9 @@ static trms_status advance_rk4(const trms_params *p, double x[TRMS_NX], const do
                                double t0, double t1, trms_solver *s, char *msg, size_t len)
 {
     const double span = t1 - t0;
-    const double n_real = ceil(span / p->h_fixed * (1.0 - 1e-12));
+    /* t1 - t0 of k*dt grids carries the rounding of t (about 1e-16*t), which late in a run is
+     * far more than 1e-12 of a millisecond step: allow 1e-9 sub-steps of slack before adding one */
+    const double n_real = ceil(span / p->h_fixed - 1e-9);
     if (n_real > (double)p->max_steps) {
         return failure(TRMS_ERR_MAX_STEPS, msg, len,
                        "communication step needs more than max_steps RK4 sub-steps of h_fixed", t0, p->h_fixed);

@@ -19,6 +19,7 @@ Stages (timed separately, see :class:`StageTimes`):
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
@@ -148,6 +149,28 @@ def _trim_to_release(lg: Log) -> Log:
     return trimmed
 
 
+#: Logs sampled faster than this are averaged down to it before the replay: the beam's dynamics
+#: lie below a few Hz, and every output-error simulation costs at least one solver step per sample.
+MAX_RATE = 200.0  # Hz
+
+
+def _decimate(lg: Log) -> Log:
+    """Block means of k samples (a boxcar anti-alias filter, which also averages the encoder
+    quantisation), at the block's mean time; inputs are averaged too, so a command that switches
+    inside a block is smeared over one block (k/rate seconds), which the note states."""
+    k = int(math.floor((1.0 / lg.dt) / MAX_RATE))
+    if k < 2:
+        return lg
+    n = (len(lg) // k) * k
+
+    def blocks(x: np.ndarray) -> np.ndarray:
+        return x[:n].reshape(-1, k).mean(axis=1)
+
+    note = (f"sampled at {1.0 / lg.dt:.0f} Hz: averaged over blocks of {k} samples to {1.0 / (k * lg.dt):.0f} Hz "
+            f"for the replay (commands switching inside a block are smeared over {k * lg.dt:.3g} s)")
+    return Log(blocks(lg.time), {c: blocks(v) for c, v in lg.channels.items()}, lg.source, [*lg.notes, note], lg.config)
+
+
 def _summary(lg: Log, replay: Replay, disc: Discovery, nominal: tuple[str, ...],
              base_m: Mapping[str, object], aug_m: Mapping[str, object], diag: Mapping[str, object],
              fmu_path: Path, times: StageTimes) -> dict[str, object]:
@@ -203,7 +226,7 @@ def run(lg: Log, out: Path, *, fit_fraction: float = 0.6, max_effects: int = 3,
     say = progress or (lambda msg: None)
     times = times or StageTimes()
     clock = time.perf_counter()
-    lg = _trim_to_release(lg)
+    lg = _decimate(_trim_to_release(lg))
     replay = make_replay(lg, fit_fraction=fit_fraction)
     nominal_names = nominal_parameters(replay)
     times.replay = time.perf_counter() - clock

@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import logging
 import math
-import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -107,10 +106,13 @@ SMOOTH_ORDER = 3
 #: Least-squares budgets (function evaluations without the finite-difference Jacobian ones).
 CANDIDATE_NFEV = 15
 REFIT_NFEV = 30
-#: Wall-time budget of one output-error fit [s]: a candidate whose simulation is stiff (rotor
-#: Coulomb friction at rest: f_c/(v_c*I_t1) ~ 3e4 1/s) gets fewer iterations, at least MIN_NFEV.
-FIT_BUDGET = 3.0
-REFIT_BUDGET = 10.0
+#: Work budget of one output-error fit, in right-hand-side evaluations of the C core (about
+#: 0.9 us each here, so 2e7 is about 18 s): an ordinary log gets its full CANDIDATE_NFEV, a
+#: candidate whose simulation is stiff (rotor Coulomb friction at rest: f_c/(v_c*I_t1) ~ 3e4 1/s)
+#: fewer iterations, at least MIN_NFEV. Counting solver work rather than seconds keeps the
+#: result the same however loaded the machine is.
+FIT_BUDGET = 2e7
+REFIT_BUDGET = 6e7
 MIN_NFEV = 3
 #: Restarts of a refit while one lowers the fit cost by more than RESTART_GAIN (relative).
 MAX_RESTARTS = 3
@@ -425,8 +427,8 @@ def _output_error(replay: Replay, current: Values, params: Sequence[_Param],
                   max_nfev: int, budget: float = FIT_BUDGET, essential: Sequence[str] = ()) -> _Fitted:
     """Fit ``params`` (nominal and candidate) on the fit segment; predict the whole log.
 
-    The number of solver iterations is limited so that the fit takes about ``budget`` seconds
-    (at least MIN_NFEV iterations). When even that is out of reach (a stiff simulation), only
+    The number of solver iterations is limited so that the fit costs about ``budget``
+    right-hand-side evaluations (at least MIN_NFEV iterations). When even that is out of reach (a stiff simulation), only
     the ``essential`` parameters (the candidate's own) are fitted, the others stay as they are."""
     fit_part = replay.split.fit
     starts = _start_values(replay, current, params, fixed, hint)
@@ -438,11 +440,11 @@ def _output_error(replay: Replay, current: Values, params: Sequence[_Param],
     def simulate(values: Mapping[str, float]) -> np.ndarray:
         return _simulate(replay, {**base, **values}, replay.split.boundary)
 
-    clock = time.perf_counter()
-    simulate(x0)
-    per_simulation = time.perf_counter() - clock
+    n = replay.split.boundary
+    per_simulation = float(core.simulate(replay.t[:n] - replay.t[0], replay.u[:n],
+                                         _with_starts(replay, {**base, **x0})).stats.n_rhs)
     if essential and per_simulation * (len(params) + 1) * MIN_NFEV > budget:
-        logger.info("stiff simulation (%.2g s): fitting %s only", per_simulation, ", ".join(essential))
+        logger.info("stiff simulation (%.3g evaluations): fitting %s only", per_simulation, ", ".join(essential))
         params = [p for p in params if p.name in essential]
         x0 = {p.name: x0[p.name] for p in params}
     nfev = max(MIN_NFEV, min(max_nfev, int(budget / max(per_simulation * (len(params) + 1), 1e-9))))
