@@ -77,6 +77,7 @@ from .diagnostics import (
 )
 from .logs import Log, StaticThrust, load_log, load_static_thrust, tras_presets
 from .model_description import default_parameters
+from .replay import initial_rate
 
 __all__ = [
     "CORRELATION_LIMIT",
@@ -638,7 +639,8 @@ def _rotor(rotor: str) -> _Rotor:
     return _ROTORS[rotor]
 
 
-def _is_pwm(log: Log, channel: str) -> bool:
+def is_pwm(log: Log, channel: str) -> bool:
+    """The channel is a PWM duty (unit "pwm" or its alias "duty"), not the paper's control signal."""
     return log.config.units.get(channel, "").strip().casefold() in ("pwm", "duty")
 
 
@@ -677,7 +679,7 @@ def rotor_step_experiment(log: Log, rotor: str, base: Values | None = None) -> E
     notes = [f"zero-speed reading {zero:.4g} rad/s subtracted"]
     if hold > 1:
         notes.append(f"sample-and-hold sensor: compared at every {hold}th sample (update instants)")
-    if _is_pwm(log, r.u):
+    if is_pwm(log, r.u):
         notes.append(f"{r.u} is a PWM duty: {r.gain} is this rig's duty -> volts gain")
 
     def simulator(t: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
@@ -775,7 +777,7 @@ def fit_rotor_step(
     """
     r = _rotor(rotor)
     exp = rotor_step_experiment(log, rotor, base)
-    pwm = _is_pwm(log, r.u)
+    pwm = is_pwm(log, r.u)
     fitted = tuple(names) if names is not None else (
         (r.inertia, r.friction, r.gain) if pwm else (r.inertia, r.friction))
     u_final = float(log.channels[r.u][-1])
@@ -1015,12 +1017,6 @@ def _segment(log: Log, channel: str, start: float | None, stop: float | None,
     return t[idx] - t[i0], x[idx], x[i0:i1], float(t[i0]), k
 
 
-def _start_rate(t: np.ndarray, x: np.ndarray, span: float = 0.1) -> float:
-    """Initial rate from a quadratic fit over the first ``span`` seconds."""
-    n = max(3, int(np.searchsorted(t, t[0] + span)))
-    return float(np.polyfit(t[:n] - t[0], x[:n], 2)[1])
-
-
 def _backend(backend: str, lock: str) -> str:
     if backend not in ("auto", "core", "numpy"):
         raise CalibrationError(f"backend must be 'auto', 'core' or 'numpy', got {backend!r}")
@@ -1062,7 +1058,7 @@ def pitch_experiment(
     t, y, full, t0, k = _segment(log, "psi", start, stop, stride)
     values = _base_parameters(base)
     values["psi_start"] = float((base or {}).get("psi_start", y[0]))
-    values["psi_dot_start"] = float((base or {}).get("psi_dot_start", _start_rate(t, y)))
+    values["psi_dot_start"] = float((base or {}).get("psi_dot_start", initial_rate(t, y)))
     chosen = _backend(backend, "lock_phi")
 
     def simulator(tt: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
@@ -1101,7 +1097,7 @@ def yaw_experiment(
     if "psi_start" not in (base or {}) and "psi" in log.channels:
         values["psi_start"] = float(np.mean(log.channels["psi"]))
     values["phi_start"] = float((base or {}).get("phi_start", y[0]))
-    values["phi_dot_start"] = float((base or {}).get("phi_dot_start", _start_rate(t, y)))
+    values["phi_dot_start"] = float((base or {}).get("phi_dot_start", initial_rate(t, y)))
     chosen = _backend(backend, "lock_psi")
 
     def simulator(tt: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:

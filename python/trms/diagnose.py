@@ -89,7 +89,7 @@ def nominal_parameters(replay: Replay) -> tuple[str, ...]:
         if f"omega_{rotor}" in ch:
             names += [f"I_{rotor}1", f"f_v{rotor}"]
             # a PWM duty is not the paper's control signal: the drive gain k_u is then unknown
-            names += [f"k_u{rotor}"] if str(cfg.units.get(f"u_{rotor}", "")).lower() == "pwm" else []
+            names += [f"k_u{rotor}"] if calibrate.is_pwm(replay.log, f"u_{rotor}") else []
     return tuple(names)
 
 

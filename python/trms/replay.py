@@ -83,10 +83,10 @@ def lock_parameters(locked: str | None) -> Values:
     return {"lock_psi": locked in ("pitch", "both"), "lock_phi": locked in ("yaw", "both")}
 
 
-def _initial_rate(t: np.ndarray, y: np.ndarray) -> float:
-    """Slope at t[0] of a quadratic fitted over the first RATE_WINDOW: differentiating one noisy,
+def initial_rate(t: np.ndarray, y: np.ndarray, span: float = RATE_WINDOW) -> float:
+    """Slope at t[0] of a quadratic fitted over the first ``span`` seconds: differentiating one noisy,
     quantised sample pair would amplify the encoder step by 1/dt."""
-    k = max(3, int(np.searchsorted(t, t[0] + RATE_WINDOW)))
+    k = max(3, int(np.searchsorted(t, t[0] + span)))
     coef = np.polyfit(t[:k] - t[0], y[:k], 2)
     return float(coef[1])
 
@@ -115,7 +115,7 @@ def initial_state(lg: Log, p: Mapping[str, float | int | bool]) -> Values:
         if angle in ch:
             start[f"{angle}_start"] = float(ch[angle][0]) - float(p.get(offset, 0.0))
             rate = ch.get(f"{angle}_dot")
-            start[f"{angle}_dot_start"] = float(rate[0]) if rate is not None else _initial_rate(t, ch[angle])
+            start[f"{angle}_dot_start"] = float(rate[0]) if rate is not None else initial_rate(t, ch[angle])
     for rotor, u_name in (("m", "u_m"), ("t", "u_t")):
         speed = ch.get(f"omega_{rotor}")
         u0 = float(ch.get(u_name, np.zeros(1))[0])

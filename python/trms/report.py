@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .diagnostics import autocorrelation, confidence_band, fit_percent
+from .diagnostics import autocorrelation, confidence_band, fit_percent, rmse
 
 Metrics = dict[str, dict[str, dict[str, float]]]  # segment -> channel -> {rmse, fit_percent}
 SEGMENTS = ("held_out", "whole")
@@ -30,8 +30,7 @@ def metrics(measured: np.ndarray, predicted: np.ndarray, channels: Sequence[str]
         out[segment] = {}
         for k, name in enumerate(channels):
             y, yhat = measured[sl, k], predicted[sl, k]
-            out[segment][name] = {"rmse": float(np.sqrt(np.mean((y - yhat) ** 2))),
-                                  "fit_percent": float(fit_percent(y, yhat))}
+            out[segment][name] = {"rmse": rmse(y, yhat), "fit_percent": float(fit_percent(y, yhat))}
     return out
 
 
