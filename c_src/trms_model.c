@@ -178,7 +178,12 @@ trms_status trms_model_step(trms_model *m, double t1, char *msg, size_t len)
 
 void trms_model_outputs(const trms_model *m, double y[TRMS_NY])
 {
-    trms_outputs(&m->p, m->x, drive_input(m), y);
+    trms_model_outputs_of(m, m->x, y);
+}
+
+void trms_model_outputs_of(const trms_model *m, const double x[TRMS_NX], double y[TRMS_NY])
+{
+    trms_outputs(&m->p, x, drive_input(m), y);
     y[TRMS_Y_psi] += m->p.psi_offset;
     y[TRMS_Y_phi] += m->p.phi_offset;
 }

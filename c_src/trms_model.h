@@ -51,6 +51,9 @@ trms_status trms_model_step(trms_model *m, double t1, char *msg, size_t len);
  * (delayed), with the sensor offsets on psi and phi (effect sensor_offset). */
 void trms_model_outputs(const trms_model *m, double y[TRMS_NY]);
 
+/* The same outputs for the state x in place of m->x (a state read from dense output). */
+void trms_model_outputs_of(const trms_model *m, const double x[TRMS_NX], double y[TRMS_NY]);
+
 /* Deep copy for FMU states; reallocates dst's history when the capacities differ. */
 trms_status trms_model_copy(trms_model *dst, const trms_model *src);
 

@@ -85,35 +85,56 @@ static void stage(double out[TRMS_NX], const double x[TRMS_NX], double h, const 
     }
 }
 
-/* One Dormand-Prince step from (x, k1 = f(x)); writes x5 and k7 = f(x5), returns the error norm
- * (or a negative value when a stage is not finite). */
+/* One Dormand-Prince step from (x, k[0] = f(x)); writes the stages k[1..5], x5 and
+ * k[6] = f(x5), and the error norm. */
 static trms_status dopri_step(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
-                              const double k1[TRMS_NX], double h, double x5[TRMS_NX],
-                              double k7[TRMS_NX], double *err, trms_solver *s)
+                              double k[7][TRMS_NX], double h, double x5[TRMS_NX], double *err,
+                              trms_solver *s)
 {
-    double k2[TRMS_NX], k3[TRMS_NX], k4[TRMS_NX], k5[TRMS_NX], k6[TRMS_NX], xs[TRMS_NX], e[TRMS_NX];
-    const double *ks[6] = {k1, k2, k3, k4, k5, k6};
+    double xs[TRMS_NX], e[TRMS_NX];
+    const double *ks[6] = {k[0], k[1], k[2], k[3], k[4], k[5]};
     const double a2[] = {A21}, a3[] = {A31, A32}, a4[] = {A41, A42, A43};
     const double a5[] = {A51, A52, A53, A54}, a6[] = {A61, A62, A63, A64, A65};
     const double b[] = {B1, 0.0, B3, B4, B5, B6};
     const double *rows[] = {a2, a3, a4, a5, a6};
-    double *outs[] = {k2, k3, k4, k5, k6};
     trms_status st;
     for (int i = 0; i < 5; ++i) {
         stage(xs, x, h, ks, rows[i], i + 1);
-        if ((st = eval(p, xs, u, outs[i], s)) != TRMS_OK) {
+        if ((st = eval(p, xs, u, k[i + 1], s)) != TRMS_OK) {
             return st;
         }
     }
     stage(x5, x, h, ks, b, 6);
-    if ((st = eval(p, x5, u, k7, s)) != TRMS_OK) {
+    if ((st = eval(p, x5, u, k[6], s)) != TRMS_OK) {
         return st;
     }
     for (int i = 0; i < TRMS_NX; ++i) {
-        e[i] = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+        e[i] = h * (E1 * k[0][i] + E3 * k[2][i] + E4 * k[3][i] + E5 * k[4][i] + E6 * k[5][i] + E7 * k[6][i]);
     }
     *err = error_norm(p, e, x, x5);
     return TRMS_OK;
+}
+
+/* The continuous extension of Dormand & Prince (Hairer, Norsett & Wanner, Solving ODEs I,
+ * II.6, eq. (6.12) with the coefficients of its dense output for DOPRI5): a fourth-order
+ * interpolant of the accepted step x -> x5 over h, from the stages it already has, so grid
+ * points inside a step cost no right-hand-side evaluation. */
+static const double D1 = -12715105075.0 / 11282082432.0, D3 = 87487479700.0 / 32700410799.0,
+                    D4 = -10690763975.0 / 1880347072.0, D5 = 701980252875.0 / 199316789632.0,
+                    D6 = -1453857185.0 / 822651844.0, D7 = 69997945.0 / 29380423.0;
+
+static void dense_point(const double x[TRMS_NX], const double x5[TRMS_NX], double k[7][TRMS_NX],
+                        double h, double theta, double *out)
+{
+    const double theta1 = 1.0 - theta;
+    for (int i = 0; i < TRMS_NX; ++i) {
+        const double diff = x5[i] - x[i];
+        const double bspl = h * k[0][i] - diff;
+        const double r4 = diff - h * k[6][i] - bspl;
+        const double r5 = h * (D1 * k[0][i] + D3 * k[2][i] + D4 * k[3][i] + D5 * k[4][i] + D6 * k[5][i] +
+                               D7 * k[6][i]);
+        out[i] = x[i] + theta * (diff + theta1 * (bspl + theta * (r4 + theta1 * r5)));
+    }
 }
 
 static trms_status failure(trms_status st, char *msg, size_t len, const char *what, double t, double h)
@@ -130,25 +151,40 @@ static const char *rhs_failure(trms_status st)
                                    : "state derivative is not finite";
 }
 
-static trms_status advance_dopri(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU],
-                                 double t0, double t1, trms_solver *s, char *msg, size_t len)
+/* Where an adaptive run reports its state: n points out[k] (stride doubles apart) at
+ * t[0] < ... < t[n-1] = the run's end; n = 0 reports nothing. */
+typedef struct dense_grid {
+    const double *t;
+    size_t n;
+    double *out;
+    size_t stride;
+} dense_grid;
+
+/* Adaptive Dormand-Prince from t0 to t1 with steps of at most h_max; the state at every grid
+ * point passed comes from the continuous extension, at t1 from the step landing on it.
+ * max_steps bounds the steps between two grid points (or in the whole call without a grid). */
+static trms_status dopri_run(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU], double t0,
+                             double t1, double h_max, const dense_grid *grid, trms_solver *s, char *msg,
+                             size_t len)
 {
-    double k1[TRMS_NX], k7[TRMS_NX], x5[TRMS_NX], y[TRMS_NX], err = 0.0, h = s->h;
+    double k[7][TRMS_NX], x5[TRMS_NX], y[TRMS_NX], err = 0.0, h = s->h;
     memcpy(y, x, sizeof y);
-    trms_status st = eval(p, y, u, k1, s);
+    trms_status st = eval(p, y, u, k[0], s);
     if (st != TRMS_OK) {
         return failure(st, msg, len, rhs_failure(st), t0, 0.0);
     }
     if (!(h > 0.0)) {
-        if ((st = initial_step(p, y, u, k1, t1 - t0, s, &h)) != TRMS_OK) {
+        if ((st = initial_step(p, y, u, k[0], t1 - t0, s, &h)) != TRMS_OK) {
             return failure(st, msg, len, rhs_failure(st), t0, 0.0);
         }
     }
     double t = t0;
     long steps = 0;
+    size_t next = 0;
     while (t < t1) {
-        const int last = (t + h * (1.0 + 1e-10) >= t1);
-        const double h_try = last ? t1 - t : h;
+        const double h_cap = fmin(h, h_max);
+        const int last = (t + h_cap * (1.0 + 1e-10) >= t1);
+        const double h_try = last ? t1 - t : h_cap;
         /* as scipy.integrate: a step that no longer moves t by more than rounding */
         if (!(h_try > 10.0 * DBL_EPSILON * fabs(t)) || t + h_try == t) {
             return failure(TRMS_ERR_TOLERANCE, msg, len,
@@ -158,7 +194,7 @@ static trms_status advance_dopri(const trms_params *p, double x[TRMS_NX], const 
             return failure(TRMS_ERR_MAX_STEPS, msg, len,
                            "more than max_steps solver steps in one communication step", t, h_try);
         }
-        st = dopri_step(p, y, u, k1, h_try, x5, k7, &err, s);
+        st = dopri_step(p, y, u, k, h_try, x5, &err, s);
         if (st == TRMS_ERR_SINGULAR) {
             return failure(st, msg, len, rhs_failure(st), t, h_try);
         }
@@ -172,13 +208,29 @@ static trms_status advance_dopri(const trms_params *p, double x[TRMS_NX], const 
         const double grow = err == 0.0 ? GROW_MAX : fmin(GROW_MAX, fmax(SHRINK_MIN, SAFETY * pow(err, -0.2)));
         /* a step shortened to land on t1 says nothing against the longer step we had planned */
         h = last ? fmax(h, h_try * grow) : h_try * grow;
-        t = last ? t1 : t + h_try;
+        const double t_new = last ? t1 : t + h_try;
+        for (; next < grid->n && (grid->t[next] < t_new || (last && next + 1 == grid->n)); ++next, steps = 0) {
+            double *out = grid->out + next * grid->stride;
+            if (next + 1 == grid->n) {
+                memcpy(out, x5, sizeof x5);
+            } else {
+                dense_point(y, x5, k, h_try, (grid->t[next] - t) / h_try, out);
+            }
+        }
+        t = t_new;
         memcpy(y, x5, sizeof y);
-        memcpy(k1, k7, sizeof k1);
+        memcpy(k[0], k[6], sizeof k[0]);
     }
     s->h = h;
     memcpy(x, y, sizeof y);
     return TRMS_OK;
+}
+
+static trms_status advance_dopri(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU],
+                                 double t0, double t1, trms_solver *s, char *msg, size_t len)
+{
+    const dense_grid none = {NULL, 0, NULL, 0};
+    return dopri_run(p, x, u, t0, t1, INFINITY, &none, s, msg, len);
 }
 
 /* Classical RK4 on an equidistant grid: the number of sub-steps is fixed by h_fixed and the
@@ -228,4 +280,18 @@ trms_status trms_advance(const trms_params *p, double x[TRMS_NX], const double u
     }
     return p->solver == 1 ? advance_rk4(p, x, u, t0, t1, s, msg, len)
                           : advance_dopri(p, x, u, t0, t1, s, msg, len);
+}
+
+trms_status trms_advance_dense(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU], double t0,
+                               const double *t_out, size_t n, double *out, size_t stride, double h_max,
+                               trms_solver *s, char *msg, size_t len)
+{
+    if (p->solver != 0) {
+        return failure(TRMS_ERR_ARGUMENT, msg, len, "dense output needs the adaptive solver (solver = 0)", t0, 0.0);
+    }
+    if (n == 0 || !(t_out[0] > t0) || !isfinite(t0) || !isfinite(t_out[n - 1]) || !(h_max > 0.0)) {
+        return failure(TRMS_ERR_ARGUMENT, msg, len, "grid must be finite and after the start time", t0, h_max);
+    }
+    const dense_grid grid = {t_out, n, out, stride};
+    return dopri_run(p, x, u, t0, t_out[n - 1], h_max, &grid, s, msg, len);
 }

@@ -19,4 +19,13 @@ void trms_solver_reset(trms_solver *s);
 trms_status trms_advance(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU],
                          double t0, double t1, trms_solver *s, char *msg, size_t len);
 
+/* Advances x from t0 through the grid t_out[0] < ... < t_out[n-1] (all after t0) with u held,
+ * in one adaptive Dormand-Prince pass (p->solver must be 0) whose steps are at most h_max long;
+ * the state at t_out[k] is written to out + k * stride, from the solver's continuous extension
+ * except at t_out[n-1], where the last step lands. x ends at t_out[n-1]. max_steps bounds the
+ * steps between two grid points. Fails as trms_advance. */
+trms_status trms_advance_dense(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU], double t0,
+                               const double *t_out, size_t n, double *out, size_t stride, double h_max,
+                               trms_solver *s, char *msg, size_t len);
+
 #endif

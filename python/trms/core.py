@@ -116,8 +116,16 @@ class CoreResult:
         return self.y[:, OUTPUT_NAMES.index(name)]
 
 
-def simulate(t: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bool] | None = None) -> CoreResult:
-    """Simulate on the grid t with u[k] held on [t_k, t_k+1), as the FMU under an FMI master."""
+def simulate(t: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bool] | None = None, *,
+             dense: bool = False) -> CoreResult:
+    """Simulate on the grid t with u[k] held on [t_k, t_k+1), as the FMU under an FMI master.
+
+    ``dense=False`` steps exactly as the FMU does (one solver call per interval; bit-identical
+    to it).  ``dense=True`` integrates each run of intervals with an unchanged input in one
+    adaptive pass and reads the states at the grid points from the Dormand-Prince continuous
+    extension: the same tolerance at a fraction of the steps when the grid is fine (batch
+    sweeps); it needs ``solver = 0`` and ``T_d = 0``.
+    """
     ffi, lib = library()
     p = make_params(values)
     ts = np.ascontiguousarray(t, dtype=np.float64)
@@ -131,7 +139,7 @@ def simulate(t: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bo
     done = ffi.new("size_t *")
     msg = ffi.new("char[512]")
     status = lib.trms_simulate(p, ts.size, ffi.from_buffer("double[]", ts), ffi.from_buffer("double[]", us),
-                               ffi.from_buffer("double[]", y), done, solver, msg, 512)
+                               int(dense), ffi.from_buffer("double[]", y), done, solver, msg, 512)
     if status != 0:
         raise CoreError(_message(ffi, msg), status, int(done[0]))
     return CoreResult(ts, y, SolverStats(solver.n_steps, solver.n_rejected, solver.n_rhs))

@@ -27,9 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import calibrate, fmu
+from . import calibrate, discovery, fmu
 from .augment import write_augmented_fmu
-from .diagnostics import channel_report, is_consistent_with_noise
 from .discovery import Discovery, discover
 from .logs import ExperimentConfig, Log, load_log
 from .replay import Replay, make_replay
@@ -94,18 +93,12 @@ def nominal_parameters(replay: Replay) -> tuple[str, ...]:
 
 
 def _channel_diagnostics(replay: Replay, predicted: np.ndarray) -> dict[str, dict[str, object]]:
-    t, hold = replay.t, replay.split.holdout
-    inputs = {n: replay.u[hold, k] for k, n in enumerate(("u_m", "u_t")) if np.ptp(replay.u[hold, k]) > 0}
-    states = {c: replay.measured[hold, k] for k, c in enumerate(replay.channels)}
-    out: dict[str, dict[str, object]] = {}
-    for k, name in enumerate(replay.channels):
-        rep = channel_report(t[hold], replay.measured[hold, k], predicted[hold, k], inputs, states, name=name)
-        consistent = is_consistent_with_noise(rep)
-        out[name] = {"rmse": rep.metrics.rmse, "fit_percent": rep.metrics.fit_percent,
-                     "white": bool(rep.whiteness.ljung_box.p_value >= 0.05),
-                     "ljung_box_p": rep.whiteness.ljung_box.p_value,
-                     "consistent_with_noise": bool(consistent), "reasons": list(consistent.reasons)}
-    return out
+    reports = discovery.holdout_reports(replay, predicted)
+    return {rep.name: {"rmse": rep.metrics.rmse, "fit_percent": rep.metrics.fit_percent,
+                       "white": rep.whiteness.passed, "ljung_box_p": rep.whiteness.p_value,
+                       "whiteness_null": rep.whiteness.null,
+                       "consistent_with_noise": bool(verdict), "reasons": list(verdict.reasons)}
+            for rep, verdict in zip(reports, discovery.noise_verdicts(reports))}
 
 
 def _check_fmu(fmu_path: Path, replay: Replay, reported: Mapping[str, object]) -> float:

@@ -60,6 +60,7 @@ __all__ = [
     "ljung_box",
     "noise_estimate",
     "noise_sigma",
+    "quantised_noise_null",
     "residual_spectrum",
     "rmse",
     "whiteness",
@@ -78,6 +79,8 @@ DEFAULT_PEAK_RATIO = 10.0
 PEAK_PROMINENCE_FACTOR = 2.0
 #: RMSE may exceed the estimated measurement noise by this factor and still count as noise.
 DEFAULT_RMSE_RATIO = 1.5
+#: Draws of the quantised-noise null of the whiteness test (p-values resolve 1e-3).
+QUANTISATION_REPLICATES = 999
 #: Scale of the median absolute deviation of a normal variable (MAD * 1.4826 = sigma).
 _MAD_TO_SIGMA = 1.482602218505602
 
@@ -219,8 +222,17 @@ def ar1_inflation(x: np.ndarray) -> float:
     a = _series(x, "series")
     if _is_constant(a):
         return 1.0
-    rho = min(max(float(autocorrelation(a, 1)[1]), 0.0), RHO_MAX)
-    return math.sqrt((1.0 + rho) / (1.0 - rho))
+    return float(_ar1_inflation_rows(a[np.newaxis, :])[0])
+
+
+def _ar1_inflation_rows(rows: np.ndarray) -> np.ndarray:
+    """:func:`ar1_inflation` of every row (1 for a constant row)."""
+    a = rows - rows.mean(axis=1, keepdims=True)
+    c0 = np.sum(a * a, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rho = np.where(c0 > 0.0, np.sum(a[:, 1:] * a[:, :-1], axis=1) / c0, 0.0)
+    rho = np.clip(rho, 0.0, RHO_MAX)
+    return np.sqrt((1.0 + rho) / (1.0 - rho))
 
 
 @dataclass(frozen=True)
@@ -250,11 +262,58 @@ def ljung_box(e: np.ndarray, lags: int = DEFAULT_MAX_LAG, n_params: int = 0) -> 
             f"Ljung-Box needs more lags than fitted parameters: lags={lags}, n_params={n_params}; "
             f"use at least {n_params + 1} lags"
         )
-    n = a.size
-    r = autocorrelation(a, lags)[1:]
-    k = np.arange(1, lags + 1)
-    q = float(n * (n + 2) * np.sum(r**2 / (n - k)))
+    q = float(_ljung_box_statistic(a[np.newaxis, :], lags)[0])
     return LjungBox(q, dof, float(stats.chi2.sf(q, dof)), lags, n_params)
+
+
+def _ljung_box_statistic(rows: np.ndarray, lags: int) -> np.ndarray:
+    """``Q`` of every row of ``rows`` (a constant row has Q = 0)."""
+    n = rows.shape[1]
+    a = rows - rows.mean(axis=1, keepdims=True)
+    spec = np.fft.rfft(a, 2 * n, axis=1)
+    c = np.fft.irfft(spec * np.conj(spec), 2 * n, axis=1)[:, : lags + 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = np.where(c[:, :1] > 0.0, c[:, 1:] / c[:, :1], 0.0)
+    k = np.arange(1, lags + 1)
+    return n * (n + 2) * np.sum(r**2 / (n - k), axis=1)
+
+
+def quantised_noise_null(
+    y_model: np.ndarray,
+    e: np.ndarray,
+    quantum: float,
+    origin: float,
+    replicates: int = QUANTISATION_REPLICATES,
+    seed: int = 0,
+) -> np.ndarray:
+    """Residuals drawn from the null hypothesis "quantised white noise", one per row.
+
+    The null is ``y_meas = Q(y_model + n)``, ``n`` white normal, ``Q`` rounding to the lattice
+    ``origin + k quantum``.  Its residual is neither white nor of zero mean given the state when
+    ``n`` is small against the quantum (the rounding error of a slowly moving signal changes
+    slowly and is a sawtooth of the signal), so the chi2 references of the Ljung-Box and binned
+    tests would call such a residual structure.  A statistic of ``e`` is instead compared with
+    the same statistic of these rows, ``Q(y_model + sigma z) - y_model``, where
+    ``sigma^2 = max(var(e) - mean((Q(y_model) - y_model)^2), 0)`` is the variance the rounding
+    does not explain.  The draws are seeded: the same residual always gets the same p-values.
+    """
+    a = _series(e, "residual")
+    m = _series(y_model, "y_model")
+    _same_length(a, m, "residual", "y_model")
+    if not quantum > 0.0:
+        raise DiagnosticsError(f"quantum must be > 0, got {quantum}")
+
+    def rounded(x: np.ndarray) -> np.ndarray:
+        return origin + quantum * np.round((x - origin) / quantum)
+
+    sigma = math.sqrt(max(float(np.var(a)) - float(np.mean((rounded(m) - m) ** 2)), 0.0))
+    z = np.random.default_rng(seed).standard_normal((replicates, a.size))
+    return rounded(m + sigma * z) - m
+
+
+def _monte_carlo_p(null: np.ndarray, observed: float) -> float:
+    """``(1 + #{null >= observed}) / (1 + n)``: the p-value of a statistic against its draws."""
+    return float((1 + np.count_nonzero(null >= observed)) / (1 + null.size))
 
 
 @dataclass(frozen=True)
@@ -268,7 +327,9 @@ class Whiteness:
     n_outside: int  # lags >= 1 outside the band
     expected_outside: float  # (1 - confidence) * max_lag for a white residual
     ljung_box: LjungBox
-    passed: bool  # Ljung-Box p-value >= 1 - confidence
+    p_value: float  # of the Ljung-Box Q under the null named by ``null``
+    null: str  # "chi2" or "quantised noise" (see quantised_noise_null)
+    passed: bool  # p_value >= 1 - confidence
 
 
 def whiteness(
@@ -276,12 +337,22 @@ def whiteness(
     max_lag: int = DEFAULT_MAX_LAG,
     confidence: float = DEFAULT_CONFIDENCE,
     n_params: int = 0,
+    *,
+    null: np.ndarray | None = None,
 ) -> Whiteness:
-    """Is the residual white?  ACF up to ``max_lag`` with ``+-z/sqrt(N)`` band and Ljung-Box."""
+    """Is the residual white?  ACF up to ``max_lag`` with ``+-z/sqrt(N)`` band and Ljung-Box.
+
+    With ``null`` residuals (:func:`quantised_noise_null`) the Ljung-Box ``Q`` is referred to
+    their ``Q`` instead of chi2.
+    """
     a = _series(e, "residual")
     acf = autocorrelation(a, max_lag)
     band = confidence_band(a.size, confidence)
     lb = ljung_box(a, max_lag, n_params)
+    if null is None:
+        p, reference = lb.p_value, "chi2"
+    else:
+        p, reference = _monte_carlo_p(_ljung_box_statistic(null, max_lag), lb.statistic), "quantised noise"
     return Whiteness(
         lags=np.arange(max_lag + 1),
         acf=acf,
@@ -290,7 +361,9 @@ def whiteness(
         n_outside=int(np.sum(np.abs(acf[1:]) > band)),
         expected_outside=(1.0 - confidence) * max_lag,
         ljung_box=lb,
-        passed=lb.p_value >= 1.0 - confidence,
+        p_value=p,
+        null=reference,
+        passed=p >= 1.0 - confidence,
     )
 
 
@@ -555,11 +628,13 @@ def bin_residual(
     alpha: float = 1.0 - DEFAULT_CONFIDENCE,
     min_count: int = 10,
     inflation: float | None = None,
+    null: np.ndarray | None = None,
 ) -> BinnedResidual:
     """Bin ``e`` by ``x`` (equal-count bins, or one per value, see :func:`_bins`) and test.
 
     ``inflation`` overrides the AR(1) standard-error inflation computed from ``e`` (pass 1.0
-    for independent samples).
+    for independent samples).  With ``null`` residuals (:func:`quantised_noise_null`) the
+    p-values compare the chi2 statistics with theirs instead of the chi2 distribution.
     """
     a = _series(e, "residual")
     b = _series(x, f"variable {name!r}")
@@ -572,32 +647,45 @@ def bin_residual(
         return _not_applicable_bins(name, alpha, infl)
     nb = edges.size - 1
     counts = np.bincount(which, minlength=nb)
-    sums = np.bincount(which, weights=a, minlength=nb)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = sums / counts
-    pooled_dof = a.size - int(np.count_nonzero(counts))
-    within = float(np.sum((a - mean[which]) ** 2))
-    s_pooled = math.sqrt(within / pooled_dof) if pooled_dof > 0 and within > 0 else float(a.std())
-    s_pooled = max(s_pooled, 1e-300)
     valid = counts >= min_count
-    with np.errstate(invalid="ignore", divide="ignore"):
-        stderr = np.where(valid, s_pooled * infl / np.sqrt(counts), np.nan)
-    mean = np.where(valid, mean, np.nan)
     centres = np.array([np.median(b[which == k]) if counts[k] else np.nan for k in range(nb)])
     if np.count_nonzero(valid) < 2:
         return _not_applicable_bins(name, alpha, infl)
-    z = mean[valid] / stderr[valid]
-    chi2_zero = float(np.sum(z**2))
-    w = 1.0 / stderr[valid] ** 2
-    grand = float(np.sum(w * mean[valid]) / np.sum(w))
-    chi2_equal = float(np.sum(w * (mean[valid] - grand) ** 2))
+    mean, stderr, chi2_zero, chi2_equal = _bin_statistics(a[np.newaxis, :], which, counts, valid,
+                                                          np.array([infl]))
     k = int(np.count_nonzero(valid))
+    if null is None:
+        p_zero, p_equal = float(stats.chi2.sf(chi2_zero[0], k)), float(stats.chi2.sf(chi2_equal[0], k - 1))
+    else:
+        _, _, null_zero, null_equal = _bin_statistics(null, which, counts, valid, _ar1_inflation_rows(null))
+        p_zero, p_equal = _monte_carlo_p(null_zero, chi2_zero[0]), _monte_carlo_p(null_equal, chi2_equal[0])
     return BinnedResidual(
-        name=name, edges=edges, centres=centres, counts=counts, mean=mean, stderr=stderr,
-        inflation=infl, chi2_zero=chi2_zero, dof_zero=k, p_zero=float(stats.chi2.sf(chi2_zero, k)),
-        chi2_equal=chi2_equal, dof_equal=k - 1, p_equal=float(stats.chi2.sf(chi2_equal, k - 1)),
+        name=name, edges=edges, centres=centres, counts=counts, mean=mean[0], stderr=stderr[0],
+        inflation=infl, chi2_zero=float(chi2_zero[0]), dof_zero=k, p_zero=p_zero,
+        chi2_equal=float(chi2_equal[0]), dof_equal=k - 1, p_equal=p_equal,
         alpha=alpha, applicable=True,
     )
+
+
+def _bin_statistics(
+    rows: np.ndarray, which: np.ndarray, counts: np.ndarray, valid: np.ndarray, inflation: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Bin means, standard errors (NaN in invalid bins) and the two chi2 statistics, per row."""
+    n, nb = rows.shape[1], counts.size
+    sums = rows @ (which[:, np.newaxis] == np.arange(nb)).astype(float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = sums / counts
+    pooled_dof = n - int(np.count_nonzero(counts))
+    within = np.sum((rows - np.nan_to_num(mean)[:, which]) ** 2, axis=1)
+    s_pooled = np.where((within > 0) & (pooled_dof > 0), np.sqrt(within / max(pooled_dof, 1)), rows.std(axis=1))
+    s_pooled = np.maximum(s_pooled, 1e-300)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        stderr = np.where(valid, (s_pooled * inflation)[:, np.newaxis] / np.sqrt(counts), np.nan)
+    mean = np.where(valid, mean, np.nan)
+    z = mean[:, valid] / stderr[:, valid]
+    w = 1.0 / stderr[:, valid] ** 2
+    grand = np.sum(w * mean[:, valid], axis=1, keepdims=True) / np.sum(w, axis=1, keepdims=True)
+    return mean, stderr, np.sum(z**2, axis=1), np.sum(w * (mean[:, valid] - grand) ** 2, axis=1)
 
 
 # --------------------------------------------------------------------------------------------
@@ -614,8 +702,10 @@ class NoiseEstimate:
     * ``sigma_difference``: the k-th difference ``d = Delta^k y`` of an oversampled smooth
       signal is almost pure noise, with variance ``C(2k, k) sigma^2`` for white noise (6 sigma^2
       for k = 2).  Its scale is taken robustly as ``1.4826 * MAD(d)``; when more than half of
-      the differences are zero (a quantised signal that moves by less than a quantum per
-      sample: MAD below 1e-6 q) the RMS of ``d`` is used instead.
+      the differences are zero the RMS of ``d`` is used instead.  On a quantised signal the
+      MAD is itself a multiple of the quantum (it read 0.93e-3 rad for true 0.49e-3 and
+      1.09e-3 rad on 4096-count encoders), so there the scale is the RMS of ``d`` with
+      samples beyond 4 times it left out, iterated (:func:`_clipped_rms`; within 2 % on both).
     * ``sigma_quantisation = q / sqrt(12)``: a reading rounded to a quantum ``q`` (encoder
       360/2048 deg, tacho counts) carries at least the uniform rounding error of variance
       ``q^2 / 12``, which the differences of a slowly moving quantised signal miss.  ``q`` is
@@ -692,14 +782,28 @@ def noise_estimate(
     q = detect_quantum(a) if quantum is None else float(quantum)
     d = np.diff(a, n=order)
     norm = math.sqrt(math.comb(2 * order, order))
-    tiny = 1e-6 * q if q else 1e-12 * max(1.0, float(np.max(np.abs(a))))
     mad = float(np.median(np.abs(d - np.median(d))))
-    sigma_d = (_MAD_TO_SIGMA * mad if mad > tiny else float(np.sqrt(np.mean(d**2)))) / norm
+    tiny = 1e-12 * max(1.0, float(np.max(np.abs(a))))
+    sigma_d = (_MAD_TO_SIGMA * mad if q is None and mad > tiny else _clipped_rms(d)) / norm
     sigma_q = q / math.sqrt(12.0) if q else 0.0
     return NoiseEstimate(
         sigma=max(sigma_d, sigma_q), sigma_difference=sigma_d, sigma_quantisation=sigma_q,
         quantum=q, order=order, hold=hold, update_interval=hold * dt, n_used=a.size,
     )
+
+
+def _clipped_rms(d: np.ndarray, clip: float = 4.0, iterations: int = 20) -> float:
+    """RMS of ``d`` without the samples beyond ``clip`` times it (iterated to a fixed point):
+    the scale of lattice-valued differences, whose median absolute deviation is itself a
+    multiple of the quantum, and robust to the few large differences of a sharp transient."""
+    s = float(np.sqrt(np.mean(d**2)))
+    for _ in range(iterations):
+        kept = d[np.abs(d) <= clip * s]
+        new = float(np.sqrt(np.mean(kept**2))) if kept.size else s
+        if abs(new - s) <= 1e-6 * s:
+            break
+        s = new
+    return s
 
 
 def noise_sigma(y: np.ndarray, dt: float, order: int = 2, quantum: float | None = None) -> float:
@@ -737,7 +841,7 @@ class ChannelDiagnostics:
             if self.noise.sigma > 0 else f"  RMSE {m.rmse:.4g}, fit {m.fit_percent:.2f} %",
             f"  whiteness: {w.n_outside}/{w.lags.size - 1} lags outside +-{w.band:.3g} "
             f"(expected {w.expected_outside:.1f}); Ljung-Box Q = {w.ljung_box.statistic:.4g}, "
-            f"dof {w.ljung_box.dof}, p = {w.ljung_box.p_value:.3g} -> "
+            f"dof {w.ljung_box.dof}, p = {w.p_value:.3g} ({w.null} null) -> "
             f"{'white' if w.passed else 'NOT white'}",
         ]
         for cc in self.cross_correlations.values():
@@ -799,22 +903,25 @@ def channel_report(
     alpha = 1.0 - confidence
     inflation = ar1_inflation(e)
     variables = {**dict(states), **dict(inputs)}
+    noise = noise_estimate(y, dt, noise_order)
+    quantised = noise.quantum is not None and noise.hold == 1
+    null = quantised_noise_null(yhat, e, noise.quantum, float(y[0])) if quantised else None
     report = ChannelDiagnostics(
         name=name,
         dt=dt,
         n_params=n_params,
         metrics=fit_metrics(y, yhat),
-        whiteness=whiteness(e, lags, confidence, n_params),
+        whiteness=whiteness(e, lags, confidence, n_params, null=null),
         cross_correlations={
             k: cross_correlation(e, u, min(max_lag, e.size - 1), confidence, k)
             for k, u in inputs.items()
         },
         spectrum=residual_spectrum(e, dt, nperseg),
         binned={
-            k: bin_residual(e, x, k, n_bins, alpha, inflation=inflation)
+            k: bin_residual(e, x, k, n_bins, alpha, inflation=inflation, null=null)
             for k, x in variables.items()
         },
-        noise=noise_estimate(y, dt, noise_order),
+        noise=noise,
         residual=e,
     )
     logger.debug("%s", report.summary())
@@ -846,8 +953,8 @@ def is_consistent_with_noise(
     has no dominant peak, and ``RMSE <= max_rmse_ratio * noise sigma`` (when the noise level is
     known).  The p-value tests share ``alpha`` by Bonferroni (``alpha / n_tests``), so that
     checking many variables does not by itself produce a discovery.  ``reasons`` names every
-    failed check; a non-white residual whose RMSE is at the quantisation level is attributed to
-    quantisation in its reason.
+    failed check.  For a quantised channel the whiteness test allows for the structure of the
+    rounding error (:func:`quantised_noise_null`).
     """
     if not 0.0 < alpha < 1.0:
         raise DiagnosticsError(f"alpha must be in (0, 1), got {alpha}")
@@ -856,13 +963,9 @@ def is_consistent_with_noise(
     n_tests = 1 + len(ccs) + len(bins)
     a = alpha / n_tests
     reasons: list[str] = []
-    lb = report.whiteness.ljung_box
-    if lb.p_value < a:
-        why = f"residual not white (Ljung-Box p = {lb.p_value:.3g} < {a:.3g})"
-        q = report.noise.sigma_quantisation
-        if q > 0 and report.metrics.rmse <= max_rmse_ratio * q:
-            why += "; RMSE is at the quantisation level, so this may be rounding structure"
-        reasons.append(why)
+    w = report.whiteness
+    if w.p_value < a:
+        reasons.append(f"residual not white (Ljung-Box p = {w.p_value:.3g} < {a:.3g} under {w.null} null)")
     for c in ccs:
         if c.p_value < a:
             reasons.append(f"correlated with input {c.name} (p = {c.p_value:.3g}, "

@@ -50,7 +50,8 @@ from scipy import signal
 
 from . import core, effects
 from .calibrate import CalibrationError, FitResult, fit
-from .diagnostics import ar1_inflation, channel_report, is_consistent_with_noise
+from .diagnostics import (ChannelDiagnostics, NoiseConsistency, ar1_inflation, channel_report,
+                          is_consistent_with_noise)
 from .replay import Replay
 
 __all__ = [
@@ -78,6 +79,9 @@ TORQUE = ("pitch_quadratic_drag", "yaw_quadratic_drag", "cable_cubic_stiffness",
 STRUCTURAL = ("input_delay", "input_deadzone", "input_saturation", "sensor_offset",
               "rotor_coulomb_friction", "rotor_gyroscopic_coupling")
 GENERIC = "generic_term"
+#: Family-wise level of the noise-consistency tests behind the verdict (all channels and checks,
+#: Bonferroni): a clean log is called ``unexplained_residual`` at most this often.
+VERDICT_ALPHA = 0.01
 
 #: A candidate must lower the held-out RMSE by at least this fraction ...
 MIN_RELATIVE_IMPROVEMENT = 0.10
@@ -970,18 +974,26 @@ def _refit(replay: Replay, current: Values, params: Sequence[_Param]) -> tuple[_
 # --------------------------------------------------------------------------------------------
 
 
-def _reports(replay: Replay, prediction: np.ndarray) -> list:
+def holdout_reports(replay: Replay, prediction: np.ndarray) -> list[ChannelDiagnostics]:
+    """Residual diagnostics of every channel on the held-out segment.  The residual is binned
+    against the *model's* angles (residual against fitted values): binning by the measured
+    angle, which carries the same noise, biases the outer bins (errors in variables)."""
     hp = replay.split.holdout
     inputs = {n: replay.u[hp, k] for k, n in enumerate(("u_m", "u_t")) if np.ptp(replay.u[hp, k]) > 0}
-    states = {c: replay.measured[hp, k] for k, c in enumerate(replay.channels)}
+    states = {c: prediction[hp, k] for k, c in enumerate(replay.channels)}
     return [channel_report(replay.t[hp], replay.measured[hp, k], prediction[hp, k], inputs, states, name=c)
             for k, c in enumerate(replay.channels)]
 
 
-def _consistent(replay: Replay, prediction: np.ndarray) -> tuple[bool, list]:
-    reports = _reports(replay, prediction)
-    alpha = 0.05 / len(reports)
-    return all(is_consistent_with_noise(r, alpha=alpha) for r in reports), reports
+def noise_verdicts(reports: Sequence[ChannelDiagnostics]) -> list[NoiseConsistency]:
+    """:func:`is_consistent_with_noise` of each channel, the family-wise level VERDICT_ALPHA
+    shared by the channels (Bonferroni)."""
+    return [is_consistent_with_noise(r, alpha=VERDICT_ALPHA / len(reports)) for r in reports]
+
+
+def _consistent(replay: Replay, prediction: np.ndarray) -> tuple[bool, list[ChannelDiagnostics]]:
+    reports = holdout_reports(replay, prediction)
+    return all(noise_verdicts(reports)), reports
 
 
 def _signature(replay: Replay, reports: Sequence) -> str:

@@ -6,14 +6,15 @@ discovered; the table gives, per effect and noise level, how often the effect is
 (detection rate), how often a clean log is reported with an effect (false-discovery rate), and
 the median relative held-out RMSE improvement of the accepted model.
 
-    python -m trms sweep [--seeds N] [--quick] [--effects NAME ...]
+    python -m trms sweep [--seeds N] [--jobs N] [--quick] [--effects NAME ...]
 """
 
 from __future__ import annotations
 
 import argparse
-import logging
+import concurrent.futures
 import math
+import os
 import statistics
 import sys
 import time
@@ -27,7 +28,6 @@ from .discovery import Discovery, discover
 from .logs import ExperimentConfig, Log
 from .replay import Replay, make_replay
 
-logger = logging.getLogger(__name__)
 
 #: Encoder resolution of the synthetic logs (counts per revolution) and the two noise levels [rad].
 CPR = 4096
@@ -208,6 +208,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--effects", nargs="*", default=None, help=f"cases (default all): {', '.join(CASES)}")
     ap.add_argument("--noise", type=float, nargs="*", default=list(NOISE_LEVELS), help="noise levels [rad]")
     ap.add_argument("--duration", type=float, default=DURATION, help=f"log length [s] (default {DURATION:g})")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="worker processes (default: one per core)")
     ap.add_argument("--quick", action="store_true",
                     help="tiny run: 2 seeds, clean and one 1-DOF effect, one noise level, 20 s logs")
 
@@ -229,15 +231,23 @@ def run(args: argparse.Namespace) -> int:
         raise SweepError(f"unknown case {unknown[0]!r}; cases: {', '.join(CASES)}")
     if seeds < 1:
         raise SweepError(f"--seeds must be >= 1, got {seeds}")
+    if args.jobs < 1:
+        raise SweepError(f"--jobs must be >= 1, got {args.jobs}")
+    runs = [(name, seed, noise, duration) for name in names for noise in noises for seed in range(seeds)]
     outcomes = []
-    for name in names:
-        for noise in noises:
-            for seed in range(seeds):
-                outcome, _ = run_case(CASES[name], seed, noise, duration)
-                logger.info("%s", outcome)
-                outcomes.append(outcome)
+    with concurrent.futures.ProcessPoolExecutor(args.jobs) as pool:
+        for k, outcome in enumerate(pool.map(_outcome, runs), 1):
+            print(f"  [{k}/{len(runs)}] {outcome.case} noise {outcome.noise:g} seed {outcome.seed}: "
+                  f"{outcome.verdict}{' (' + outcome.first + ')' if outcome.first else ''}, "
+                  f"{outcome.seconds:.1f} s", file=sys.stderr, flush=True)
+            outcomes.append(outcome)
     print(table(summarise(outcomes)))
     return 0
+
+
+def _outcome(run: tuple[str, int, float, float]) -> Outcome:
+    name, seed, noise, duration = run
+    return run_case(CASES[name], seed, noise, duration)[0]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
