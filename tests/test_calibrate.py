@@ -20,6 +20,7 @@ import pytest
 from trms import calibrate as C
 from trms import core
 from trms.calibrate import CalibrationError, ExperimentError, SimulationFailedError
+from trms.replay import steady_rotor_speed
 from trms.diagnostics import is_consistent_with_noise
 from trms.logs import ExperimentConfig, Log, StaticThrust, load_log, tras_presets
 from trms.model_description import default_parameters
@@ -123,6 +124,17 @@ def test_rotor_step_recovers_inertia_and_friction() -> None:
     assert fitted.fit_percent > 99.0
     w_ss = C._rotor_steady_state({**default_parameters(), **truth}, C._rotor("main"), 1.5)
     assert fitted.steady_state[0] == pytest.approx(w_ss, abs=4 * fitted.steady_state[1])
+
+
+@pytest.mark.parametrize("u", [-2.0, -0.4, 0.3, 1.5, 2.5])
+@pytest.mark.parametrize("rotor", ["main", "tail"])
+def test_closed_form_steady_speed_is_the_zero_of_the_core_rotor_equation(rotor: str, u: float) -> None:
+    """The calibration's closed form of eq. (30)/(31) at rest and the replay's bisection on the C
+    core's right-hand side are the same fact: they agree to the bisection's resolution."""
+    p = default_parameters()
+    closed = C._rotor_steady_state(p, C._rotor(rotor), u)
+    bisected = steady_rotor_speed(p, u, rotor[0])
+    assert bisected == pytest.approx(closed, rel=1e-9, abs=4000.0 / 2**80)
 
 
 def test_rotor_step_with_pwm_fits_the_gain_and_flags_the_tradeoff() -> None:

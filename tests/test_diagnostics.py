@@ -224,3 +224,92 @@ def test_channel_report_of_a_missed_oscillation_is_not_noise(t: np.ndarray) -> N
     text = " ".join(verdict.reasons)
     assert "not white" in text and "spectral peak" in text and "hidden" in text
     assert verdict.n_tests == 2 and verdict.alpha_per_test == pytest.approx(0.025)
+
+
+# ----------------------------------------------------------------------------------------------
+# quantised measurements
+# ----------------------------------------------------------------------------------------------
+
+Q = 2 * math.pi / 4096  # 4096-count encoder
+
+
+def slow_angle(n: int = 1500) -> np.ndarray:
+    """A swing of about a hundred quanta, sampled at 100 Hz: a fraction of a quantum per sample."""
+    tt = np.arange(n) * DT
+    return 0.1 * np.sin(0.3 * tt) + 0.03 * np.sin(0.93 * tt + 1.0)
+
+
+def encoder(y: np.ndarray, sigma: float, seed: int) -> np.ndarray:
+    return Q * np.round((y + np.random.default_rng(seed).normal(0.0, sigma, y.size)) / Q)
+
+
+def quantised_reports(seeds: range, sigma: float, model_error: np.ndarray | None = None) -> list:
+    y = slow_angle()
+    tt = np.arange(y.size) * DT
+    reports = []
+    for seed in seeds:
+        meas = encoder(y + (0.0 if model_error is None else model_error), sigma, seed)
+        reports.append(D.channel_report(tt, meas, y, {}, {"angle": y}, name="angle"))
+    return reports
+
+
+def upper_binomial(rate: float, n: int) -> float:
+    """Rejection fraction a test of size ``rate`` stays below with 99.9 % probability (normal
+    approximation, z = 3.1)."""
+    return rate + 3.1 * math.sqrt(rate * (1.0 - rate) / n)
+
+
+def test_noise_scale_of_quantised_data_is_the_total_measurement_error() -> None:
+    """Once the noise dithers the rounding (sigma >= q/2) the rounding error is white and the
+    estimate is the total error; below that the rounding error of a slow angle changes slowly,
+    its differences miss part of it, and the estimate is held at the floor q/sqrt(12)."""
+    y = slow_angle(3000)
+    for sigma in (2e-4, 1e-3, 3e-3):
+        est = D.noise_estimate(encoder(y, sigma, 1), DT)
+        truth = math.sqrt(sigma**2 + Q**2 / 12.0)
+        assert est.quantum == pytest.approx(Q, rel=1e-9)
+        # 3000 samples: the sample spread of a standard deviation estimate is about 1/sqrt(2*3000)
+        # = 1.3 %, and the clipped RMS of Gaussian differences loses 0.1 % at 4 sigma: 3 spreads
+        if sigma >= Q / 2:
+            assert est.sigma == pytest.approx(truth, rel=0.04), sigma
+        else:
+            assert est.sigma_quantisation == pytest.approx(Q / math.sqrt(12.0), rel=1e-9)
+            assert est.sigma_quantisation <= est.sigma <= truth * 1.04, sigma
+
+
+def test_quantised_noise_null_has_its_nominal_size_where_chi2_does_not() -> None:
+    """Pure encoder error on a slowly moving angle (noise 0.13 quanta): chi2 calls it structure
+    far more often than 5 %; the quantised-noise null keeps both tests at their size."""
+    y, n = slow_angle(), 150
+    chi2, white, binned = [], [], []
+    for seed in range(n):
+        e = encoder(y, 2e-4, seed) - y
+        null = D.quantised_noise_null(y, e, Q, float(e[0] + y[0]))
+        chi2.append(D.ljung_box(e).p_value < 0.05)
+        white.append(D.whiteness(e, null=null).p_value < 0.05)
+        binned.append(D.bin_residual(e, y, null=null).p_zero < 0.05)
+    assert np.mean(chi2) > 0.5, np.mean(chi2)
+    assert np.mean(white) <= upper_binomial(0.05, n), np.mean(white)
+    assert np.mean(binned) <= upper_binomial(0.05, n), np.mean(binned)
+    report = quantised_reports(range(1), 2e-4)[0]
+    assert report.whiteness.null == "quantised noise"
+
+
+def test_quantised_noise_null_keeps_its_power() -> None:
+    """A missed oscillation of 1.5 quanta under the same encoder is still found."""
+    tt = np.arange(slow_angle().size) * DT
+    missed = 1.5 * Q * np.sin(2 * np.pi * 0.7 * tt)
+    for r in quantised_reports(range(5), 2e-4, missed):
+        verdict = D.is_consistent_with_noise(r)
+        assert not verdict and "quantised noise null" in " ".join(verdict.reasons)
+
+
+def test_quantised_noise_null_is_reproducible_and_checks_its_arguments() -> None:
+    y = slow_angle()
+    e = encoder(y, 2e-4, 3) - y
+    a = D.quantised_noise_null(y, e, Q, 0.0, replicates=50)
+    np.testing.assert_array_equal(a, D.quantised_noise_null(y, e, Q, 0.0, replicates=50))
+    assert a.shape == (50, y.size)
+    np.testing.assert_allclose(np.round((a[0] + y) / Q) * Q, a[0] + y, atol=1e-12)  # on the lattice
+    with pytest.raises(DiagnosticsError, match="quantum must be > 0"):
+        D.quantised_noise_null(y, e, 0.0, 0.0)

@@ -138,3 +138,17 @@ def test_effect_is_named_against_the_whole_catalog(effect: str) -> None:
 def test_clean_logs_rarely_report_an_effect() -> None:
     verdicts = [_run(sweep.CLEAN, None, seed=s).verdict for s in range(20)]
     assert verdicts.count("no_significant_effect") >= 19, verdicts
+
+
+def test_null_size_prints_every_test(capsys: pytest.CaptureFixture[str]) -> None:
+    assert sweep.main(["--null-size", "--seeds", "2", "--noise", "2e-4", "--duration", "10"]) == 0
+    out = capsys.readouterr().out
+    for row in ("whiteness", "binned vs psi", "binned vs u_m", "cross-correlation with u_t", "verdict test"):
+        assert f"| {row}" in out, out
+
+
+def test_structure_no_candidate_explains_is_an_unexplained_residual() -> None:
+    """The verdict test still rejects: a pitch spring with only a sensor offset to offer."""
+    disc = _run(sweep.OUT_OF_CATALOG, ("sensor_offset",))
+    assert disc.verdict == "unexplained_residual" and not disc.effects
+    assert "psi: held-out RMSE" in disc.signature

@@ -24,6 +24,11 @@ How each figure is obtained:
   does: RK45, DOP853 (the reference's own integrator) and LSODA, the fastest at the target
   error being the baseline. For information, solve_ivp RK45 is also run once per segment of
   unchanged input (an input-aware user of scipy), with ``t_eval`` on the grid.
+* **The C core** runs in two modes: stepping as the FMU does (one solver call per communication
+  interval, DP5(4) or RK4; the FMU's own cost) and with dense output (``dense=True``: one
+  adaptive DP5(4) pass per run of unchanged input, the states at the grid points from its
+  continuous extension), the mode for batch work on fine grids. The real-time row takes the
+  faster; the FMU-equivalent figure is printed beneath it.
 * **Equal error.** For each method the measured (error, time) points are reduced to their Pareto
   front; the baseline's time at the target error is interpolated linearly in log-log between
   the two front points that bracket it (if even its cheapest point meets the target, that
@@ -285,25 +290,28 @@ def _scenario(config: BenchConfig, step: float) -> scenarios.Scenario:
 # ---- 1. work-precision -----------------------------------------------------------------------
 
 
-def _core_states(sc: scenarios.Scenario, values: Values) -> np.ndarray:
-    return core.simulate(sc.t, sc.u, values).y[:, :6]
+DENSE = "C core DP5(4) dense"
+STEPWISE = ("C core DP5(4)", "C core RK4")
 
 
 def _core_points(sc: scenarios.Scenario, step: float, ref: np.ndarray, config: BenchConfig) -> list[WorkPoint]:
-    runs: list[tuple[str, str, dict[str, float | int]]] = [
-        ("C core DP5(4)", f"rel_tol={tol:g}", {"solver": 0, "rel_tol": tol, "abs_tol": 0.01 * tol})
-        for tol in config.core_rel_tols
+    """The C core as the FMU steps (one solver call per interval: DP5(4), RK4) and with dense
+    output (one adaptive pass per run of unchanged input, ``core.simulate(dense=True)``)."""
+    runs: list[tuple[str, str, dict[str, float | int], bool]] = [
+        (method, f"rel_tol={tol:g}", {"solver": 0, "rel_tol": tol, "abs_tol": 0.01 * tol}, dense)
+        for method, dense in ((STEPWISE[0], False), (DENSE, True)) for tol in config.core_rel_tols
     ]
     seen: set[float] = set()
     for h in config.rk4_steps:
         effective = min(h, step)  # RK4 never takes a sub-step longer than the communication step
         if effective not in seen:
             seen.add(effective)
-            runs.append(("C core RK4", f"h={effective:g}", {"solver": 1, "h_fixed": effective}))
+            runs.append((STEPWISE[1], f"h={effective:g}", {"solver": 1, "h_fixed": effective}, False))
     points = []
-    for method, setting, values in runs:
-        states = _core_states(sc, values)
-        seconds = _best(functools.partial(core.simulate, sc.t, sc.u, values), config.budget)
+    for method, setting, values, dense in runs:
+        run = functools.partial(core.simulate, sc.t, sc.u, values, dense=dense)
+        states = run().y[:, :6]
+        seconds = _best(run, config.budget)
         points.append(WorkPoint("core", method, setting, step, seconds, *_errors(states, ref)))
     return points
 
@@ -410,8 +418,11 @@ def _by_method(points: Sequence[WorkPoint]) -> dict[str, list[WorkPoint]]:
     return groups
 
 
-def best_core_point(points: Sequence[WorkPoint], step: float, target: float) -> WorkPoint | None:
-    return cheapest_meeting([pt for pt in points if pt.comm_step == step and pt.group == "core"], target)
+def best_core_point(points: Sequence[WorkPoint], step: float, target: float,
+                    methods: Sequence[str] | None = None) -> WorkPoint | None:
+    """The cheapest C core point at the target error, among ``methods`` (default: all)."""
+    return cheapest_meeting([pt for pt in points if pt.comm_step == step and pt.group == "core"
+                             and (methods is None or pt.method in methods)], target)
 
 
 def best_baseline(points: Sequence[WorkPoint], step: float, target: float,
@@ -728,6 +739,12 @@ def work_rows(points: Sequence[WorkPoint], config: BenchConfig) -> list[Row]:
         rtf = config.duration / best.seconds
         rows.append(Row(f"C core, one process, sim s / wall s ({_ms(step)})", _fmt(rtf, "x"), "1x (real time)",
                         rtf, REAL_TIME))
+        stepwise = best_core_point(points, step, tol, STEPWISE)
+        if stepwise is not None and stepwise is not best:
+            rtf = config.duration / stepwise.seconds
+            rows.append(Row(f"  same, stepping as the FMU ({_ms(step)})",
+                            f"{_fmt(rtf, 'x')} ({stepwise.method.removeprefix('C core ')} {stepwise.setting})",
+                            "1x (real time)", rtf))
     return rows
 
 

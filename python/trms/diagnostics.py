@@ -79,8 +79,8 @@ DEFAULT_PEAK_RATIO = 10.0
 PEAK_PROMINENCE_FACTOR = 2.0
 #: RMSE may exceed the estimated measurement noise by this factor and still count as noise.
 DEFAULT_RMSE_RATIO = 1.5
-#: Draws of the quantised-noise null of the whiteness test (p-values resolve 1e-3).
-QUANTISATION_REPLICATES = 999
+#: Draws of the quantised-noise null (their mean and variance scale a chi2, see _null_p).
+QUANTISATION_REPLICATES = 400
 #: Scale of the median absolute deviation of a normal variable (MAD * 1.4826 = sigma).
 _MAD_TO_SIGMA = 1.482602218505602
 
@@ -292,8 +292,9 @@ def quantised_noise_null(
     ``origin + k quantum``.  Its residual is neither white nor of zero mean given the state when
     ``n`` is small against the quantum (the rounding error of a slowly moving signal changes
     slowly and is a sawtooth of the signal), so the chi2 references of the Ljung-Box and binned
-    tests would call such a residual structure.  A statistic of ``e`` is instead compared with
-    the same statistic of these rows, ``Q(y_model + sigma z) - y_model``, where
+    tests would call such a residual structure.  A statistic of ``e`` is instead referred to the
+    distribution of the same statistic over these rows (:func:`_null_p`),
+    ``Q(y_model + sigma z) - y_model``, where
     ``sigma^2 = max(var(e) - mean((Q(y_model) - y_model)^2), 0)`` is the variance the rounding
     does not explain.  The draws are seeded: the same residual always gets the same p-values.
     """
@@ -311,9 +312,17 @@ def quantised_noise_null(
     return rounded(m + sigma * z) - m
 
 
-def _monte_carlo_p(null: np.ndarray, observed: float) -> float:
-    """``(1 + #{null >= observed}) / (1 + n)``: the p-value of a statistic against its draws."""
-    return float((1 + np.count_nonzero(null >= observed)) / (1 + null.size))
+def _null_p(null: np.ndarray, observed: float) -> float:
+    """Upper-tail p-value of ``observed`` against draws of its null distribution, through the
+    scaled chi2 ``c chi2(nu)`` with the draws' mean and variance (Satterthwaite): unlike the
+    rank ``(1 + #{null >= observed}) / (1 + n)`` it resolves the small p-values a Bonferroni
+    level asks for from a few hundred draws.  Without a quantisation effect the draws of a
+    chi2(k) statistic give c = 1, nu = k: the plain test."""
+    mean, var = float(np.mean(null)), float(np.var(null, ddof=1))
+    if not (mean > 0.0 and var > 0.0):
+        return 1.0 if observed <= mean else 0.0
+    c, nu = var / (2.0 * mean), 2.0 * mean * mean / var
+    return float(stats.chi2.sf(observed / c, nu))
 
 
 @dataclass(frozen=True)
@@ -352,7 +361,7 @@ def whiteness(
     if null is None:
         p, reference = lb.p_value, "chi2"
     else:
-        p, reference = _monte_carlo_p(_ljung_box_statistic(null, max_lag), lb.statistic), "quantised noise"
+        p, reference = _null_p(_ljung_box_statistic(null, max_lag), lb.statistic), "quantised noise"
     return Whiteness(
         lags=np.arange(max_lag + 1),
         acf=acf,
@@ -658,7 +667,7 @@ def bin_residual(
         p_zero, p_equal = float(stats.chi2.sf(chi2_zero[0], k)), float(stats.chi2.sf(chi2_equal[0], k - 1))
     else:
         _, _, null_zero, null_equal = _bin_statistics(null, which, counts, valid, _ar1_inflation_rows(null))
-        p_zero, p_equal = _monte_carlo_p(null_zero, chi2_zero[0]), _monte_carlo_p(null_equal, chi2_equal[0])
+        p_zero, p_equal = _null_p(null_zero, chi2_zero[0]), _null_p(null_equal, chi2_equal[0])
     return BinnedResidual(
         name=name, edges=edges, centres=centres, counts=counts, mean=mean[0], stderr=stderr[0],
         inflation=infl, chi2_zero=float(chi2_zero[0]), dof_zero=k, p_zero=p_zero,

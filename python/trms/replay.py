@@ -91,9 +91,12 @@ def initial_rate(t: np.ndarray, y: np.ndarray, span: float = RATE_WINDOW) -> flo
     return float(coef[1])
 
 
-def _steady_rotor_speed(p: Mapping[str, float | int | bool], u: float, rotor: str) -> float:
+def steady_rotor_speed(p: Mapping[str, float | int | bool], u: float, rotor: str) -> float:
     """Rotor speed at which eq. (30)/(31) balances for the held command u (a rotor running before
-    the log started): the shaft torque is monotone in omega, so bisection finds its zero."""
+    the log started), every effect of ``p`` included: the shaft torque is monotone in omega, so
+    bisection on the C core's right-hand side finds its zero.  (The rotor calibration uses the
+    closed form of the nominal eq. (30), ``calibrate._rotor_steady_state``, for its delta-method
+    standard errors; a test checks that the two agree.)"""
     values = {**p}
     x = np.zeros(6)
     index = 4 if rotor == "m" else 5
@@ -120,7 +123,7 @@ def initial_state(lg: Log, p: Mapping[str, float | int | bool]) -> Values:
         speed = ch.get(f"omega_{rotor}")
         u0 = float(ch.get(u_name, np.zeros(1))[0])
         start[f"omega_{rotor}_start"] = (float(speed[0]) if speed is not None
-                                         else (0.0 if u0 == 0.0 else _steady_rotor_speed(p, u0, rotor)))
+                                         else (0.0 if u0 == 0.0 else steady_rotor_speed(p, u0, rotor)))
     return start
 
 
@@ -154,7 +157,7 @@ def estimate_initial_state(r: "Replay", window: float = START_WINDOW) -> list[st
     for rotor, u_index in (("m", 0), ("t", 1)):
         name = f"omega_{rotor}_start"
         if name in names:
-            alt = 0.0 if r.base[name] != 0.0 else _steady_rotor_speed(r.base, float(r.u[0, u_index]), rotor)
+            alt = 0.0 if r.base[name] != 0.0 else steady_rotor_speed(r.base, float(r.u[0, u_index]), rotor)
             guesses += [{**g, name: alt} for g in guesses]
     costs = [float(np.sum(((r.measured[part] - simulate(g)) / r.sigma) ** 2)) for g in guesses]
     x0 = guesses[int(np.argmin(costs))]

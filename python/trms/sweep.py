@@ -7,6 +7,7 @@ discovered; the table gives, per effect and noise level, how often the effect is
 the median relative held-out RMSE improvement of the accepted model.
 
     python -m trms sweep [--seeds N] [--jobs N] [--quick] [--effects NAME ...]
+    python -m trms sweep --null-size [--seeds N]
 """
 
 from __future__ import annotations
@@ -24,9 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import core, scenarios
-from .discovery import Discovery, discover
+from .discovery import VERDICT_ALPHA, Discovery, discover, holdout_reports, noise_verdicts
 from .logs import ExperimentConfig, Log
-from .replay import Replay, make_replay
+from .replay import Replay, make_replay, steady_rotor_speed
 
 
 #: Encoder resolution of the synthetic logs (counts per revolution) and the two noise levels [rad].
@@ -90,25 +91,22 @@ def _inputs(excitation: str, duration: float, dt: float, seed: int) -> tuple[np.
     return sc.t, sc.u
 
 
-def _steady_speed(values: Mapping[str, float | int | bool], u: np.ndarray, index: int) -> float:
-    """Rotor speed at which the rotor equation balances for the held command u (the rotors run
-    before the log starts, as the replay assumes): bisection on the monotone shaft torque."""
-    x = np.zeros(6)
-    lo, hi = -2000.0, 2000.0
-    for _ in range(60):
-        x[index] = 0.5 * (lo + hi)
-        lo, hi = (x[index], hi) if core.rhs(x, u, values)[index] > 0 else (lo, x[index])
-    return 0.5 * (lo + hi)
+def true_run(case: Case, seed: int, duration: float = DURATION,
+             dt: float = 0.01) -> tuple[np.ndarray, core.CoreResult]:
+    """The inputs and the noise-free C-core simulation behind :func:`synthetic_log` (rotors at
+    steady state for the first command, as the replay assumes)."""
+    t, u = _inputs(case.excitation, duration, dt, seed)
+    locks = {"lock_psi": case.locked in ("pitch", "both"), "lock_phi": case.locked in ("yaw", "both")}
+    truth: dict[str, float | int | bool] = {**locks, **case.values}
+    truth["omega_m_start"] = steady_rotor_speed(truth, float(u[0, 0]), "m")
+    truth["omega_t_start"] = steady_rotor_speed(truth, float(u[0, 1]), "t")
+    return u, core.simulate(t, u, truth)
 
 
 def synthetic_log(case: Case, seed: int, noise: float, duration: float = DURATION, dt: float = 0.01) -> Log:
     """A log of ``case``: C-core simulation, white noise of ``noise`` rad, CPR quantisation."""
-    t, u = _inputs(case.excitation, duration, dt, seed)
-    locks = {"lock_psi": case.locked in ("pitch", "both"), "lock_phi": case.locked in ("yaw", "both")}
-    truth: dict[str, float | int | bool] = {**locks, **case.values}
-    truth["omega_m_start"] = _steady_speed(truth, np.array([u[0, 0], 0.0]), 4)
-    truth["omega_t_start"] = _steady_speed(truth, np.array([0.0, u[0, 1]]), 5)
-    result = core.simulate(t, u, truth)
+    u, result = true_run(case, seed, duration, dt)
+    t = result.t
     rng = np.random.default_rng(seed)
     q = 2.0 * math.pi / CPR
     channels: dict[str, np.ndarray] = {"u_m": u[:, 0].copy(), "u_t": u[:, 1].copy()}
@@ -122,6 +120,47 @@ def synthetic_log(case: Case, seed: int, noise: float, duration: float = DURATIO
 
 def synthetic_replay(case: Case, seed: int, noise: float, duration: float = DURATION) -> Replay:
     return make_replay(synthetic_log(case, seed, noise, duration))
+
+
+NULL_LEVELS = (0.05, 0.01, 0.001)
+
+
+def null_size(seeds: int, noise: float, duration: float = DURATION) -> dict[str, list[float]]:
+    """How often each residual test rejects a residual that *is* measurement error: clean logs
+    diagnosed with their true model (no fit), so every rejection is a false alarm.  Per test,
+    the fraction of p-values below each of NULL_LEVELS over all channels; under "verdict", the
+    fraction of logs the family-wise verdict test (``discovery.VERDICT_ALPHA``) calls
+    inconsistent."""
+    case = CASES[CLEAN]
+    p_values: dict[str, list[float]] = {}
+    inconsistent = 0
+    for seed in range(seeds):
+        replay = make_replay(synthetic_log(case, seed, noise, duration))
+        _, result = true_run(case, seed, duration)
+        reports = holdout_reports(replay, np.column_stack([result[c] for c in replay.channels]))
+        inconsistent += not all(noise_verdicts(reports))
+        for rep in reports:
+            p_values.setdefault("whiteness", []).append(rep.whiteness.p_value)
+            for c in rep.cross_correlations.values():
+                p_values.setdefault(f"cross-correlation with {c.name}", []).append(c.p_value)
+            for b in rep.binned.values():
+                p_values.setdefault(f"binned vs {b.name}", []).append(b.p_zero)
+    out = {name: [float(np.mean(np.array(ps) < a)) for a in NULL_LEVELS] for name, ps in p_values.items()}
+    out["verdict"] = [inconsistent / seeds]
+    return out
+
+
+def null_table(sizes: Mapping[float, Mapping[str, Sequence[float]]], seeds: int) -> str:
+    head = " | ".join(f"p < {a:g}" for a in NULL_LEVELS)
+    lines = [f"| test | noise [rad] | logs | {head} |", "|---|---|---|" + "---|" * len(NULL_LEVELS)]
+    for noise, rows in sizes.items():
+        for name, fractions in rows.items():
+            if name == "verdict":
+                name = f"verdict test (family-wise {100 * VERDICT_ALPHA:g} %)"
+                fractions = [fractions[0]]
+            cells = " | ".join([f"{100 * f:.1f} %" for f in fractions] + ["-"] * (len(NULL_LEVELS) - len(fractions)))
+            lines.append(f"| {name} | {noise:g} | {seeds} | {cells} |")
+    return "\n".join(lines)
 
 
 @dataclass(frozen=True)
@@ -210,6 +249,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--duration", type=float, default=DURATION, help=f"log length [s] (default {DURATION:g})")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                     help="worker processes (default: one per core)")
+    ap.add_argument("--null-size", action="store_true",
+                    help="instead: how often each residual test rejects clean logs against their true model")
     ap.add_argument("--quick", action="store_true",
                     help="tiny run: 2 seeds, clean and one 1-DOF effect, one noise level, 20 s logs")
 
@@ -231,6 +272,9 @@ def run(args: argparse.Namespace) -> int:
         raise SweepError(f"unknown case {unknown[0]!r}; cases: {', '.join(CASES)}")
     if seeds < 1:
         raise SweepError(f"--seeds must be >= 1, got {seeds}")
+    if args.null_size:
+        print(null_table({noise: null_size(seeds, noise, duration) for noise in noises}, seeds))
+        return 0
     if args.jobs < 1:
         raise SweepError(f"--jobs must be >= 1, got {args.jobs}")
     runs = [(name, seed, noise, duration) for name in names for noise in noises for seed in range(seeds)]
