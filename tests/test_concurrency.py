@@ -4,21 +4,18 @@ really do run the C code at the same time."""
 
 from __future__ import annotations
 
-import os
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from ctypes import c_double, c_uint
-from pathlib import Path
 from typing import TypeVar
 
 import numpy as np
 import pytest
-from fmpy import extract
 
 from trms import core, scenarios
 from trms.fmu import OUTPUT_NAMES
-from trms.fuzz import FMU_ENV, OK, Binding, Instance, Spec
+from trms.fuzz import OK, Binding, Instance, Spec
 from trms.model_description import INPUT_NAMES
 
 N_THREADS = 8
@@ -52,15 +49,6 @@ def test_core_simulations_in_threads_equal_serial_ones() -> None:
         assert np.array_equal(a.y, b.y), sc.name
         assert a.stats == b.stats, sc.name
     assert len({r.y.tobytes() for r in serial}) == N_THREADS  # eight different runs
-
-
-@pytest.fixture(scope="module")
-def binding(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Binding]:
-    override = os.environ.get(FMU_ENV)
-    fmu = Path(override) if override else request.getfixturevalue("fmu_path")
-    b = Binding(extract(str(fmu), str(tmp_path_factory.mktemp("threads"))))
-    yield b
-    b.close()
 
 
 def refs(spec: Spec, names: tuple[str, ...]) -> object:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from solver_bounds import error_bound
 
 from trms import core, reference, scenarios
 from trms.model_description import default_parameters
@@ -17,13 +18,6 @@ SCENARIOS = [scenarios.squares(20.0, 0.001), scenarios.square_yaw(20.0, 0.01),
              scenarios.free_decay(20.0, 0.001), scenarios.multisine(10.0, 0.01, seed=3)]
 
 
-def error_bound(n_steps: int, rel_tol: float, abs_tol: float, magnitude: float) -> float:
-    """Sum of the local errors of an error-per-step controlled run on a non-expanding flow
-    (as in test_fmu_against_reference); the continuous extension is of the same (fourth)
-    order as the error estimate, so a grid point inside a step is within one more local error."""
-    return (n_steps + 1) * (rel_tol * magnitude + abs_tol)
-
-
 @pytest.mark.parametrize("sc", SCENARIOS, ids=[f"{s.name}-{s.t[1] - s.t[0]:g}" for s in SCENARIOS])
 def test_dense_matches_stepwise_within_the_solver_bound(sc: scenarios.Scenario) -> None:
     p = default_parameters()
@@ -31,7 +25,9 @@ def test_dense_matches_stepwise_within_the_solver_bound(sc: scenarios.Scenario) 
     tight = core.simulate(sc.t, sc.u, {**sc.start, **TIGHT})
     for name in CHANNELS:
         magnitude = float(np.max(np.abs(tight[name])))
-        bound = (error_bound(dense.stats.n_steps, p["rel_tol"], p["abs_tol"], magnitude)
+        # the continuous extension is of the same (fourth) order as the error estimate, so a grid
+        # point inside a step is within one more local error than the steps before it
+        bound = (error_bound(dense.stats.n_steps + 1, p["rel_tol"], p["abs_tol"], magnitude)
                  + error_bound(tight.stats.n_steps, TIGHT["rel_tol"], TIGHT["abs_tol"], magnitude))
         err = float(np.max(np.abs(dense[name] - tight[name])))
         assert err <= bound, f"{name}: max |dense - stepwise| = {err:.3g} > bound {bound:.3g}"

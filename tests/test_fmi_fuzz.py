@@ -6,28 +6,14 @@ command (`python -m trms.fuzz --examples N`) explores many thousands more at ran
 
 from __future__ import annotations
 
-import os
-from collections.abc import Iterator
-from pathlib import Path
-
 import pytest
-from fmpy import extract
 from hypothesis import HealthCheck, given, settings
 
 from trms.fuzz import (OK, Action, Binding, Check, FuzzFailure, GetState, Instance, Progress, SetState, Spec,
-                       Step, FMU_ENV, run_sequence, strategies)
+                       Step, run_sequence, strategies)
 
 SPEC = Spec.load()
 CI_EXAMPLES = 300
-
-
-@pytest.fixture(scope="module")
-def binding(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Binding]:
-    override = os.environ.get(FMU_ENV)
-    fmu = Path(override) if override else request.getfixturevalue("fmu_path")
-    b = Binding(extract(str(fmu), str(tmp_path_factory.mktemp("fuzz"))))
-    yield b
-    b.close()
 
 
 @settings(max_examples=CI_EXAMPLES, deadline=None, database=None, derandomize=True,

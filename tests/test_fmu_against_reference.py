@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from solver_bounds import error_bound
 
 from trms import core, fmu, reference, scenarios
 from trms.model_description import default_parameters
@@ -17,16 +18,6 @@ SCENARIOS = [
     scenarios.square_pitch(DURATION), scenarios.square_yaw(DURATION), scenarios.sines(DURATION),
     scenarios.squares(DURATION), scenarios.free_decay(DURATION), scenarios.multisine(DURATION, seed=7),
 ]
-
-
-def error_bound(n_steps: int, rel_tol: float, abs_tol: float, magnitude: float) -> float:
-    """Global error of an error-per-step controlled integrator on a non-expanding flow.
-
-    Each accepted step commits a local error of at most rel_tol*|y| + abs_tol (weighted RMS norm
-    <= 1); the pitch and yaw dynamics are damped oscillators, so perturbations are not amplified
-    and the global error is at most the sum of the local ones.
-    """
-    return n_steps * (rel_tol * magnitude + abs_tol)
 
 
 @pytest.fixture(scope="module")

@@ -105,7 +105,11 @@ def true_run(case: Case, seed: int, duration: float = DURATION,
 
 def synthetic_log(case: Case, seed: int, noise: float, duration: float = DURATION, dt: float = 0.01) -> Log:
     """A log of ``case``: C-core simulation, white noise of ``noise`` rad, CPR quantisation."""
-    u, result = true_run(case, seed, duration, dt)
+    return measured_log(case, seed, noise, *true_run(case, seed, duration, dt))
+
+
+def measured_log(case: Case, seed: int, noise: float, u: np.ndarray, result: core.CoreResult) -> Log:
+    """The log a rig would record of the run ``true_run`` gave: noise, then the encoder."""
     t = result.t
     rng = np.random.default_rng(seed)
     q = 2.0 * math.pi / CPR
@@ -135,8 +139,8 @@ def null_size(seeds: int, noise: float, duration: float = DURATION) -> dict[str,
     p_values: dict[str, list[float]] = {}
     inconsistent = 0
     for seed in range(seeds):
-        replay = make_replay(synthetic_log(case, seed, noise, duration))
-        _, result = true_run(case, seed, duration)
+        u, result = true_run(case, seed, duration)
+        replay = make_replay(measured_log(case, seed, noise, u, result))
         reports = holdout_reports(replay, np.column_stack([result[c] for c in replay.channels]))
         inconsistent += not all(noise_verdicts(reports))
         for rep in reports:
@@ -157,7 +161,6 @@ def null_table(sizes: Mapping[float, Mapping[str, Sequence[float]]], seeds: int)
         for name, fractions in rows.items():
             if name == "verdict":
                 name = f"verdict test (family-wise {100 * VERDICT_ALPHA:g} %)"
-                fractions = [fractions[0]]
             cells = " | ".join([f"{100 * f:.1f} %" for f in fractions] + ["-"] * (len(NULL_LEVELS) - len(fractions)))
             lines.append(f"| {name} | {noise:g} | {seeds} | {cells} |")
     return "\n".join(lines)
