@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from trms import discovery, sweep
+from trms import bench, discovery, scenarios, sweep
 from trms.discovery import Discovery, discover
+from trms.diagnose import nominal_parameters
 from trms.effects import CATALOG
+from trms.logs import load_log
+from trms.replay import make_replay
 
 #: Short logs keep the default run fast; the effects are sized to show clearly at this length.
 DURATION = 30.0
@@ -78,6 +82,13 @@ def test_effect_is_named_and_held_out_error_halves(effect: str) -> None:
     assert disc.effects[0].evidence["plausibility"] == "plausible"
 
 
+def test_yaw_drag_is_named_against_the_whole_catalog() -> None:
+    """Under the square-wave yaw input the drag's weak-form regressor is 0.95 correlated with
+    viscous yaw friction, so after the baseline refit its weak-form t is near zero; only the
+    output-error fit tells them apart."""
+    _check_found(_run("yaw_quadratic_drag", None, max_effects=1), "yaw_quadratic_drag")
+
+
 def test_clean_log_gives_no_significant_effect() -> None:
     disc = _run(sweep.CLEAN, None)
     assert disc.verdict == "no_significant_effect", [(c.name, c.reason) for c in disc.candidates]
@@ -85,8 +96,11 @@ def test_clean_log_gives_no_significant_effect() -> None:
     assert all(not c.accepted for c in disc.candidates)
 
 
-def test_structure_outside_the_catalog_is_not_given_a_catalog_name() -> None:
-    disc = _run(sweep.OUT_OF_CATALOG, None)
+@pytest.mark.parametrize("seed", [0, 3])
+def test_structure_outside_the_catalog_is_not_given_a_catalog_name(seed: int) -> None:
+    """Seed 3: no generic term reaches |t| = 3 in the weak form, and a hardening cubic fits the
+    spring well enough (held-out RMSE -76 %) to be named if the generic term is not fitted."""
+    disc = _run(sweep.OUT_OF_CATALOG, None, seed=seed)
     catalog_names = [e.name for e in disc.effects if e.name != "generic_term"]
     if disc.verdict == "effect_found":
         assert disc.effects[0].name == "generic_term", catalog_names
@@ -152,3 +166,35 @@ def test_structure_no_candidate_explains_is_an_unexplained_residual() -> None:
     disc = _run(sweep.OUT_OF_CATALOG, ("sensor_offset",))
     assert disc.verdict == "unexplained_residual" and not disc.effects
     assert "psi: held-out RMSE" in disc.signature
+
+
+def test_saturation_is_found_when_a_spike_sets_the_command_peak() -> None:
+    """A short spike of the tail command to 2.0 sets its peak; the limit 0.5 lies below most of
+    the command's swing. Start levels as fractions of the peak (1.0 to 1.9) would clip only
+    the spike; the quantiles of |u| over the fit segment clip a known share of the samples."""
+    case = sweep.Case("spiked_saturation", {"u_sat_t": 0.5}, expected="input_saturation")
+    sc = scenarios.multisine(DURATION, 0.01, seed=1)
+    u = sc.u.copy()
+    u[500:503, 1] = 2.0
+    log = sweep.measured_log(case, 0, NOISE, u, sweep.simulate_truth(case, sc.t, u))
+    disc = discover(make_replay(log), nominal=case.nominal,
+                    candidates=("input_saturation", "input_deadzone", "generic_term"), max_effects=1)
+    _check_found(disc, "input_saturation")
+    # 3 standard errors of the fit, or the smallest resolvable limit step: the limit only matters
+    # through the samples it clips, and the encoder quantum bounds how well their effect is seen.
+    se = disc.effects[0].evidence["standard_errors"]["u_sat_t"]
+    assert abs(disc.values["u_sat_t"] - 0.5) <= max(3.0 * se, 0.01), (disc.values["u_sat_t"], se)
+
+
+def test_measured_rotor_speeds_still_get_fitted_start_values(tmp_path: Path) -> None:
+    """A tachometer's first sample is off by its noise (1.8 rad/s on this log). Taken as exact,
+    the start error decays over the rotor's 3 s time constant and pulls the fitted start angles
+    3 mrad off, which the held-out residual test sees on a clean log."""
+    path = tmp_path / "clean.csv"
+    bench.write_closed_loop_log(path, 60.0, 100.0, seed=2)
+    replay = make_replay(load_log(path))
+    disc = discover(replay, nominal=nominal_parameters(replay), candidates=())
+    assert {"omega_m_start", "omega_t_start"} <= set(disc.refit["parameters"])
+    # the fitted start is within 3 standard errors (0.055 rad/s) of the true 0; the first sample is not
+    assert abs(disc.baseline["omega_m_start"]) < 0.17 < abs(replay.base["omega_m_start"])
+    assert disc.verdict == "no_significant_effect", disc.signature

@@ -654,13 +654,14 @@ def memory(config: BenchConfig, trivial: Path) -> MemoryResult:
 
 
 def write_closed_loop_log(path: Path, duration: float, rate: float, seed: int = 0) -> int:
-    """The squares scenario through the C core, sampled at ``rate``, with quantisation-sized noise
-    on the angles, as a CSV in the model's SI units and sign convention. Returns the row count."""
+    """The squares scenario through the C core, sampled at ``rate``, with white measurement noise
+    on every column (1e-3 rad on the angles, 1e-2 rad/s on the rates, 1 rad/s on the rotor
+    speeds), as a CSV in the model's SI units and sign convention. Returns the row count.
+    Noise-free columns would leave a residual at the solver's tolerance that no noise hides."""
     sc = scenarios.squares(duration=duration, dt=1.0 / rate)
     y = core.simulate(sc.t, sc.u).y
     rng = np.random.default_rng(seed)
-    noisy = y[:, :6].copy()
-    noisy[:, :2] += rng.normal(0.0, 1e-3, size=(sc.t.size, 2))
+    noisy = y[:, :6] + rng.normal(0.0, 1.0, size=(sc.t.size, 6)) * np.array([1e-3, 1e-3, 1e-2, 1e-2, 1.0, 1.0])
     columns = ("time", "u_m", "u_t", "psi", "phi", "psi_dot", "phi_dot", "omega_m", "omega_t")
     data = np.column_stack([sc.t, sc.u, noisy])
     np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")

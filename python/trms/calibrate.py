@@ -64,6 +64,7 @@ import numpy as np
 from scipy import signal
 from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
+from threadpoolctl import threadpool_limits
 
 from . import core
 from .diagnostics import (
@@ -470,8 +471,13 @@ def fit(
         r0 = last["r"] if "z" in last and np.array_equal(last["z"], z) else residual(z)
         return _forward_differences(residual, z, r0, zhi, diff_step)
 
-    res = least_squares(residual, np.zeros(len(names_t)), jac=jacobian, bounds=(zlo, zhi),
-                        method="trf", max_nfev=max_nfev, x_scale=1.0)
+    # The Jacobian is tall and thin (samples x parameters): its SVD gains nothing from BLAS
+    # threads, which only contend for the cores, and oversubscribe them when fits run in
+    # parallel processes (a 25000 x 14 SVD: 13 ms on one thread, 79 ms with two threads on two
+    # busy cores).
+    with threadpool_limits(limits=1, user_api="blas"):
+        res = least_squares(residual, np.zeros(len(names_t)), jac=jacobian, bounds=(zlo, zhi),
+                            method="trf", max_nfev=max_nfev, x_scale=1.0)
     pred = predict(res.x)
     r = res.fun
     dof = r.size - len(names_t)

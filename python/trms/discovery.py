@@ -15,8 +15,8 @@ Method:
    depend on the beam). The model's generalised force comes from the C core's right-hand side
    (:func:`trms.core.rhs`), so a candidate's regressor is the change of that force when the
    candidate is switched on: the C core is the single source of the physics. The weak-form
-   residual is regressed on the nominal and candidate regressors; the t-statistic of a
-   candidate ranks the torque candidates and only the best few are fitted by output error.
+   residual is regressed on the nominal and candidate regressors; a torque candidate whose
+   t-statistic says it has the wrong sign is not fitted by output error.
 3. **Output error.** Every retained candidate (torque candidates after the weak-form prescreen,
    structural hypotheses -- delay, dead zone, saturation, sensor offset, rotor friction, full
    rotor equations -- after a grid prescreen of their start value) is fitted together with the
@@ -40,10 +40,11 @@ Method:
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy import signal
@@ -91,13 +92,17 @@ MIN_RELATIVE_IMPROVEMENT = 0.10
 ACCEPT_Z = 3.0
 REL_SE_LIMIT = 0.5
 COLLINEARITY_LIMIT = 0.98
-#: Torque candidates are ranked by their weak-form t; the best MAX_TORQUE_FITS are fitted by
-#: output error unless their t is below -PRESCREEN_T (a torque of the wrong sign). A low t alone
-#: does not exclude a candidate: a torque nearly collinear with a refitted nominal one (inflow
-#: loss at almost constant rotor speed is viscous friction) has a small weak-form t but can still
-#: be told apart by output error.
+#: Torque candidates are fitted by output error unless their weak-form t is below -PRESCREEN_T
+#: (a torque of the wrong sign). A low t alone does not exclude a candidate: a torque nearly
+#: collinear with a refitted nominal one has a small weak-form t after the baseline refit has
+#: absorbed it (inflow loss at almost constant rotor speed is viscous friction; under a square-wave
+#: yaw input, quadratic yaw drag is 0.95 correlated with viscous yaw friction) but can still be
+#: told apart by output error.
 PRESCREEN_T = 2.0
-MAX_TORQUE_FITS = 3
+#: Start levels of a saturation fit: these quantiles of |u| over the fit segment, so that each
+#: start clips a known share of the samples the fit sees (fractions of the peak clip nothing
+#: when a single spike sets the peak).
+SATURATION_QUANTILES = (0.5, 0.7, 0.85, 0.95)
 #: Generic library: sequential thresholding drops terms whose weak-form |t| is below this,
 #: and keeps at most GENERIC_MAX_TERMS of the strongest.
 STLSQ_T = 3.0
@@ -228,6 +233,9 @@ class _Candidate:
     kind: str
     params: tuple[_Param, ...]
     fixed: Values = field(default_factory=dict)
+    #: Start on the full factorial grid of the parameters' grids rather than on the common
+    #: (diagonal) one.
+    factorial: bool = False
 
 
 @dataclass(frozen=True)
@@ -239,6 +247,8 @@ class _Setting:
     main: bool
     tail: bool
     u_abs_max: tuple[float, float]
+    #: Quantiles SATURATION_QUANTILES of |u| per rotor over the fit segment.
+    u_abs_quantiles: tuple[tuple[float, ...], tuple[float, ...]]
     dt: float
 
 
@@ -249,6 +259,9 @@ def _setting(replay: Replay) -> _Setting:
                     yaw="phi" in replay.channels and not p.get("lock_phi", False),
                     main=bool(np.any(u[:, 0] != 0.0)), tail=bool(np.any(u[:, 1] != 0.0)),
                     u_abs_max=(float(np.max(np.abs(u[:, 0]))), float(np.max(np.abs(u[:, 1])))),
+                    u_abs_quantiles=tuple(tuple(float(q) for q in np.quantile(np.abs(u[replay.split.fit, k]),
+                                                                              SATURATION_QUANTILES))
+                                          for k in (0, 1)),
                     dt=replay.log.dt)
 
 
@@ -268,11 +281,12 @@ def _candidate(name: str, s: _Setting, base: Mapping[str, float | int | bool]) -
     if name == "input_saturation":
         params = []
         for k, (on, r) in enumerate(both):
-            top = s.u_abs_max[k]
-            if on and top > 0.3:
+            if on and s.u_abs_max[k] > 0.3:
                 params.append(_Param(f"u_sat_{r}", (0.05, float(base.get("u_max", 2.5))),
-                                     tuple(f * top for f in (0.5, 0.7, 0.85, 0.95))))
-        return _Candidate(name, "structural", tuple(params))
+                                     tuple(max(q, 0.06) for q in s.u_abs_quantiles[k])))
+        # The two limits are independent (each rotor's command clips at its own share of the
+        # samples), so the diagonal of the grid misses a tight limit on one rotor only.
+        return _Candidate(name, "structural", tuple(params), factorial=True)
     if name == "sensor_offset":
         return _Candidate(name, "structural", tuple(
             _Param(f"{a}_offset", (-1.0, 1.0), (-0.05, 0.0, 0.05), scale=0.05)
@@ -349,10 +363,20 @@ def _outputs(replay: Replay, result: core.CoreResult) -> np.ndarray:
     return np.column_stack([result[c] for c in replay.channels])
 
 
-def _simulate(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> np.ndarray:
+def _core_run(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> core.CoreResult:
+    """The model on the log, or on its first ``stop`` samples. The searches (fits and grid
+    prescreens, which simulate the fit segment: ``stop`` given) use the Dormand-Prince dense
+    output where the model allows it (no input delay, adaptive solver): the same tolerance in
+    far fewer steps when the input holds for several samples. Whole-log predictions step as the
+    FMU does, so that every reported number is the augmented FMU's."""
     n = replay.split.n if stop is None else stop
-    result = core.simulate(replay.t[:n] - replay.t[0], replay.u[:n], _with_starts(replay, values))
-    return _outputs(replay, result)
+    full = _with_starts(replay, values)
+    dense = stop is not None and not full.get("T_d", 0.0) and int(full.get("solver", 0)) == 0
+    return core.simulate(replay.t[:n] - replay.t[0], replay.u[:n], full, dense=dense)
+
+
+def _simulate(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> np.ndarray:
+    return _outputs(replay, _core_run(replay, values, stop))
 
 
 # --------------------------------------------------------------------------------------------
@@ -371,19 +395,19 @@ class _Fitted:
 
 
 #: Scales of the initial states, fitted as nuisance parameters with every model: the log's first
-#: samples fix the angles only to the encoder quantum, the replay's estimate of unmeasured rates
-#: and rotor speeds was made with the nominal model (an unmodelled effect biases it), and a
-#: lightly damped pitch (time constant 2*I_psi/f_vpsi = 55 s) rings with any start error through
-#: the whole log.
+#: samples fix the angles only to the encoder quantum and measured rotor speeds only to the
+#: tachometer's noise (1 rad/s of start error decays over the rotor's 3 s time constant and
+#: pulls the fitted start angles 3 mrad off), the replay's estimate of unmeasured rates and rotor
+#: speeds was made with the nominal model (an unmodelled effect biases it), and a lightly damped
+#: pitch (time constant 2*I_psi/f_vpsi = 55 s) rings with any start error through the whole log.
 _START_SCALE = {"psi_start": 0.01, "phi_start": 0.01, "psi_dot_start": 0.05, "phi_dot_start": 0.05,
                 "omega_m_start": 50.0, "omega_t_start": 50.0}
 
 
-def _nuisance(setting: _Setting, measured: Sequence[str]) -> tuple[str, ...]:
+def _nuisance(setting: _Setting) -> tuple[str, ...]:
     return tuple(n for n, on in (("psi_start", setting.pitch), ("psi_dot_start", setting.pitch),
                                  ("phi_start", setting.yaw), ("phi_dot_start", setting.yaw),
-                                 ("omega_m_start", setting.main and "omega_m" not in measured),
-                                 ("omega_t_start", setting.tail and "omega_t" not in measured)) if on)
+                                 ("omega_m_start", setting.main), ("omega_t_start", setting.tail)) if on)
 
 
 def _nominal_param(name: str, value: float) -> _Param:
@@ -403,19 +427,26 @@ def _fit_cost(replay: Replay, values: Mapping[str, float | int | bool]) -> float
 
 
 def _start_values(replay: Replay, current: Values, params: Sequence[_Param],
-                  fixed: Mapping[str, float | int | bool], hint: Mapping[str, float]) -> dict[str, float]:
-    """Start values: the weak-form hint when there is one, else the best point of a common grid."""
+                  fixed: Mapping[str, float | int | bool], hint: Mapping[str, float],
+                  factorial: bool = False) -> dict[str, float]:
+    """Start values: the weak-form hint when there is one, else the best point of a grid: the
+    common one (the k-th point of every parameter's grid together; a rotor pair's dead zones
+    or Coulomb frictions start alike, and a fit from the diagonal converges within its budget
+    where one from an off-diagonal corner may not), or with ``factorial`` the full factorial
+    one (at most two parameters, so at most 16 simulations of the fit segment)."""
     x0 = {p.name: hint[p.name] for p in params if p.name in hint}
     rest = [p for p in params if p.name not in x0]
     if not rest:
         return x0
-    grid = rest[0].grid
-    if len(grid) == 1 or any(len(p.grid) != len(grid) for p in rest):
+    names = [p.name for p in rest]
+    if factorial:
+        combos = list(itertools.product(*(p.grid for p in rest)))
+    elif len(rest[0].grid) > 1 and all(len(p.grid) == len(rest[0].grid) for p in rest):
+        combos = list(zip(*(p.grid for p in rest)))
+    else:
         return {**x0, **{p.name: p.grid[len(p.grid) // 2] for p in rest}}
-    costs = [_fit_cost(replay, {**current, **fixed, **x0, **{p.name: p.grid[i] for p in rest}})
-             for i in range(len(grid))]
-    best = int(np.argmin(costs))
-    return {**x0, **{p.name: p.grid[best] for p in rest}}
+    costs = [_fit_cost(replay, {**current, **fixed, **x0, **dict(zip(names, combo))}) for combo in combos]
+    return {**x0, **dict(zip(names, combos[int(np.argmin(costs))]))}
 
 
 def _clip_start(p: _Param, value: float) -> float:
@@ -444,9 +475,7 @@ def _output_error(replay: Replay, current: Values, params: Sequence[_Param],
     def simulate(values: Mapping[str, float]) -> np.ndarray:
         return _simulate(replay, {**base, **values}, replay.split.boundary)
 
-    n = replay.split.boundary
-    per_simulation = float(core.simulate(replay.t[:n] - replay.t[0], replay.u[:n],
-                                         _with_starts(replay, {**base, **x0})).stats.n_rhs)
+    per_simulation = float(_core_run(replay, {**base, **x0}, replay.split.boundary).stats.n_rhs)
     if essential and per_simulation * (len(params) + 1) * MIN_NFEV > budget:
         logger.info("stiff simulation (%.3g evaluations): fitting %s only", per_simulation, ", ".join(essential))
         params = [p for p in params if p.name in essential]
@@ -814,10 +843,17 @@ def _stlsq(screen: _WeakScreen, current: Values, library: Sequence[str]) -> tupl
     (the weakest |t| < STLSQ_T is dropped, then the rest refitted): the bases psi, sin(psi) and
     cos(psi) are nearly collinear over a pitch swing, so together each has a small t although
     one of them explains the residual. Survivors whose regressors correlate above
-    COLLINEARITY_LIMIT keep only the stronger; at most GENERIC_MAX_TERMS terms overall."""
+    COLLINEARITY_LIMIT keep only the stronger; at most GENERIC_MAX_TERMS terms overall.
+
+    When no term survives, the last one standing (the strongest single term over all DOFs) is
+    returned alone: the weak form of a lightly damped axis is noisy (velocities inside the
+    friction terms come from smoothed encoder data), so a term that output error identifies
+    clearly can have a weak-form |t| below the threshold; the output-error fit and the acceptance
+    rules decide."""
     regs = {n: _regressor(screen.wf, current, n, *_points(n, current, _generic_param(n)), r0=screen.r0)
             for n in library}
     keep: dict[str, tuple[float, float]] = {}
+    last: dict[str, tuple[float, float]] = {}
     for dof in screen.wf.dofs:
         active = [n for n in library if n.startswith(f"g_{dof}_") and np.linalg.norm(regs[n].columns[dof]) > 0]
         others = [r.columns[dof] for r in screen.nominal if np.linalg.norm(r.columns[dof]) > 0.0]
@@ -829,8 +865,12 @@ def _stlsq(screen: _WeakScreen, current: Values, library: Sequence[str]) -> tupl
             weakest = min(active, key=lambda n: abs(est[n][1]))
             if abs(est[weakest][1]) >= STLSQ_T and not _collinear(regs, dof, active, est):
                 break
+            if len(active) == 1 and math.isfinite(est[weakest][0]):
+                last[weakest] = est[weakest]
             active.remove(_collinear(regs, dof, active, est) or weakest)
         keep.update({n: est[n] for n in active})
+    if not keep and last:
+        keep = dict([max(last.items(), key=lambda item: abs(item[1][1]))])
     strongest = sorted(keep, key=lambda n: -abs(keep[n][1]))[:GENERIC_MAX_TERMS]
     return {n: keep[n][0] for n in strongest}, {n: keep[n][1] for n in strongest}
 
@@ -1064,25 +1104,40 @@ def _check_names(candidates: Sequence[str] | None, nominal: Sequence[str], repla
     return names
 
 
-def _grid_prescreen(replay: Replay, st: _State, cand: _Candidate) -> tuple[dict[str, float], float] | None:
+def _grid_prescreen(replay: Replay, st: _State, cand: _Candidate,
+                    nominal_params: Sequence[_Param]) -> tuple[dict[str, float], float] | None:
     """Best start on the candidate's grid and its fit cost, or None when the candidate is not
-    grid-screened (a parameter whose grid holds its off value, e.g. a sensor offset)."""
+    grid-screened (a parameter whose grid holds its off value, e.g. a sensor offset).
+
+    The grid is tried at the current nominal values and at the unrefitted ones: the baseline
+    refit can have absorbed part of the effect (friction raised to mimic a saturation), so that
+    no start beats the baseline at its own values although the joint fit would. The returned
+    starts include the nominal values of the better of the two."""
     if not cand.params or any(0.0 in p.grid or len(p.grid) < 2 for p in cand.params):
         return None
-    starts = _start_values(replay, st.current, cand.params, cand.fixed, {})
-    return starts, _fit_cost(replay, {**st.current, **cand.fixed, **starts})
+    unrefitted = {p.name: float(replay.base[p.name]) for p in nominal_params
+                  if p.name not in _START_SCALE and p.name in replay.base}
+    best: tuple[dict[str, float], float] | None = None
+    for nominal in ({}, unrefitted):
+        at = {**st.current, **nominal}
+        starts = {**nominal, **_start_values(replay, at, cand.params, cand.fixed, {}, cand.factorial)}
+        cost = _fit_cost(replay, {**at, **cand.fixed, **starts})
+        if best is None or cost < best[1]:
+            best = (starts, cost)
+    return best
 
 
 def _evaluate(replay: Replay, st: _State, cand: _Candidate, nominal_params: Sequence[_Param],
               hint: Mapping[str, float], weak_t: float, round_no: int) -> _Scored | CandidateScore:
     hint = dict(hint)
-    screened = _grid_prescreen(replay, st, cand) if not hint else None
+    screened = _grid_prescreen(replay, st, cand, nominal_params) if not hint else None
     if screened is not None:
         starts, cost = screened
         base_cost = float(np.mean(((replay.measured[replay.split.fit] - st.baseline.prediction[replay.split.fit])
                                    / replay.sigma) ** 2))
         if not cost < base_cost:
-            return CandidateScore(cand.name, cand.kind, starts, _unscored(round_no, weak_t),
+            return CandidateScore(cand.name, cand.kind, {p.name: starts[p.name] for p in cand.params},
+                                  _unscored(round_no, weak_t),
                                   False, f"grid prescreen: no start value on its grid lowers the fit cost "
                                          f"({cost:.4g} >= baseline {base_cost:.4g})")
         hint.update(starts)
@@ -1093,7 +1148,36 @@ def _evaluate(replay: Replay, st: _State, cand: _Candidate, nominal_params: Sequ
     except (CalibrationError, core.CoreError) as exc:
         return CandidateScore(cand.name, cand.kind, {}, _unscored(round_no, weak_t),
                               False, f"output-error fit failed: {exc}")
+    cand, fitted = _switch_off_unsupported(replay, cand, fitted)
     return _score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params], weak_t, round_no)
+
+
+def _switch_off_unsupported(replay: Replay, cand: _Candidate, fitted: _Fitted) -> tuple[_Candidate, _Fitted]:
+    """Switch off each parameter of a several-parameter candidate that the fit segment does not
+    support by BIC (switching it alone off at the fitted values does not raise the fit
+    segment's BIC), unless that is all of them. Left in, such a parameter acts on the held-out
+    segment with nothing in the data behind it: a main-rotor limit fitted just below the fit
+    segment's highest command clips a few of its samples by 1e-3 and the held-out commands above
+    them by a hundred times more."""
+    if len(cand.params) < 2:
+        return cand, fitted
+    catalog = {q.name: q.off for q in effects.CATALOG[cand.name].parameters}
+    off: dict[str, float] = {}
+    for p in cand.params:
+        values = {**fitted.values, p.name: catalog[p.name]}
+        try:
+            without = _Fitted(values, fitted.fitted, None, _simulate(replay, values, replay.split.boundary))
+        except core.CoreError:
+            continue
+        if _bic_delta(replay, fitted, without, -1) <= 0.0:
+            off[p.name] = catalog[p.name]
+    if not off or len(off) == len(cand.params):
+        return cand, fitted
+    logger.info("%s: %s not supported by the fit segment, switched off", cand.name, ", ".join(off))
+    values = {**fitted.values, **off}
+    reduced = replace(cand, params=tuple(p for p in cand.params if p.name not in off), fixed={**cand.fixed, **off})
+    return reduced, _Fitted(values, tuple(n for n in fitted.fitted if n not in off), fitted.result,
+                            _simulate(replay, values))
 
 
 _SCORE_KEYS = ("fit_rmse", "holdout_rmse", "baseline_holdout_rmse", "holdout_improvement", "holdout_z",
@@ -1132,12 +1216,11 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: _Setting, 
             structural.append(cand)
     torque.sort(key=lambda item: -item[0] if math.isfinite(item[0]) else math.inf)
     scored: list[_Scored] = []
-    for rank, (t, cand, hint) in enumerate(torque):
-        if not (math.isfinite(t) and t > -PRESCREEN_T and rank < MAX_TORQUE_FITS):
+    for t, cand, hint in torque:
+        if not (math.isfinite(t) and t > -PRESCREEN_T):
             st.scores.append(CandidateScore(cand.name, "torque", {}, _unscored(round_no, t),
                                             False, f"weak-form prescreen: t = {t:.2f} (needs > -{PRESCREEN_T:g}, "
-                                                   f"i.e. not the wrong sign, and a rank within the top "
-                                                   f"{MAX_TORQUE_FITS})"))
+                                                   f"i.e. not the wrong sign)"))
             continue
         say(f"round {round_no}: {cand.name} (weak-form t = {t:.1f})")
         _collect(st, scored, _evaluate(replay, st, cand, nominal_params, hint, t, round_no))
@@ -1166,7 +1249,7 @@ def _generic(replay: Replay, st: _State, screen: _WeakScreen, setting: _Setting,
     estimates, tvals = _stlsq(screen, st.current, library)
     if not estimates:
         st.scores.append(CandidateScore(GENERIC, "generic", {}, _unscored(round_no), False,
-                                        f"no library term reaches |t| >= {STLSQ_T:g} in the weak form"))
+                                        "no library term has a determined weak-form coefficient"))
         return None
     say(f"round {round_no}: generic_term ({', '.join(estimates)})")
     params = tuple(_generic_param(n) for n in estimates)
@@ -1257,7 +1340,7 @@ def discover(replay: Replay, *, nominal: Sequence[str] = (), candidates: Sequenc
     say = progress or (lambda _msg: None)
     names = _check_names(candidates, nominal, replay)
     setting = _setting(replay)
-    nominal = (*nominal, *(n for n in _nuisance(setting, replay.channels) if n not in nominal))
+    nominal = (*nominal, *(n for n in _nuisance(setting) if n not in nominal))
     say(f"baseline: refitting {', '.join(nominal) or 'nothing'}")
     current: Values = dict(replay.base)
     nominal_params = [_nominal_param(n, float(current[n])) for n in nominal]

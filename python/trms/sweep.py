@@ -96,11 +96,16 @@ def true_run(case: Case, seed: int, duration: float = DURATION,
     """The inputs and the noise-free C-core simulation behind :func:`synthetic_log` (rotors at
     steady state for the first command, as the replay assumes)."""
     t, u = _inputs(case.excitation, duration, dt, seed)
+    return u, simulate_truth(case, t, u)
+
+
+def simulate_truth(case: Case, t: np.ndarray, u: np.ndarray) -> core.CoreResult:
+    """The case's true model on the inputs ``u`` held on the grid ``t``."""
     locks = {"lock_psi": case.locked in ("pitch", "both"), "lock_phi": case.locked in ("yaw", "both")}
     truth: dict[str, float | int | bool] = {**locks, **case.values}
     truth["omega_m_start"] = steady_rotor_speed(truth, float(u[0, 0]), "m")
     truth["omega_t_start"] = steady_rotor_speed(truth, float(u[0, 1]), "t")
-    return u, core.simulate(t, u, truth)
+    return core.simulate(t, u, truth)
 
 
 def synthetic_log(case: Case, seed: int, noise: float, duration: float = DURATION, dt: float = 0.01) -> Log:
