@@ -313,3 +313,45 @@ def test_quantised_noise_null_is_reproducible_and_checks_its_arguments() -> None
     np.testing.assert_allclose(np.round((a[0] + y) / Q) * Q, a[0] + y, atol=1e-12)  # on the lattice
     with pytest.raises(DiagnosticsError, match="quantum must be > 0"):
         D.quantised_noise_null(y, e, 0.0, 0.0)
+
+
+# ----------------------------------------------------------------------------------------------
+# nuisance directions: parameters estimated on other data
+# ----------------------------------------------------------------------------------------------
+
+
+def _drifting(t: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A prediction whose amplitude and frequency are off by an estimation error: the residual
+    is noise plus ``S @ delta``, S the sensitivities to amplitude and frequency."""
+    y = 0.5 * np.sin(0.7 * t)
+    s = np.column_stack([np.sin(0.7 * t), 0.5 * t * np.cos(0.7 * t)])
+    return y, s, y + s @ np.array([0.01, 2e-4]) + white(seed, sigma=0.02)
+
+
+def test_estimation_error_along_the_nuisance_directions_is_not_structure(t: np.ndarray) -> None:
+    y, s, meas = _drifting(t, 21)
+    raw = D.is_consistent_with_noise(D.channel_report(t, meas, y, {}, {"y": y}))
+    assert not raw
+    allowed = D.is_consistent_with_noise(D.channel_report(t, meas, y, {}, {"y": y}, nuisance=s))
+    assert allowed, allowed.reasons
+    hidden = 0.05 * np.sin(2 * np.pi * 1.3 * t)
+    missed = D.is_consistent_with_noise(D.channel_report(t, meas + hidden, y, {}, {"hidden": hidden}, nuisance=s))
+    assert not missed and "not white" in " ".join(missed.reasons)
+
+
+def test_nuisance_directions_keep_the_nominal_size(t: np.ndarray) -> None:
+    """Pure noise with two directions removed: the verdict test still rejects at about its level."""
+    y, s, _ = _drifting(t, 0)
+    n = 200
+    rejected = [not D.is_consistent_with_noise(D.channel_report(t, y + white(100 + k, sigma=0.02), y, {},
+                                                                {"y": y}, nuisance=s), alpha=0.05)
+                for k in range(n)]
+    assert np.mean(rejected) <= upper_binomial(0.05, n), np.mean(rejected)
+
+
+def test_nuisance_directions_are_checked(t: np.ndarray) -> None:
+    y = np.sin(t)
+    with pytest.raises(DiagnosticsError, match="nuisance must have shape"):
+        D.channel_report(t, y, y, {}, {}, nuisance=np.ones((t.size - 1, 2)))
+    with pytest.raises(DiagnosticsError, match="non-finite"):
+        D.channel_report(t, y, y, {}, {}, nuisance=np.full((t.size, 1), np.nan))

@@ -21,7 +21,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -92,8 +92,12 @@ def nominal_parameters(replay: Replay) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _channel_diagnostics(replay: Replay, predicted: np.ndarray) -> dict[str, dict[str, object]]:
-    reports = discovery.holdout_reports(replay, predicted)
+def _channel_diagnostics(replay: Replay, predicted: np.ndarray, values: Mapping[str, float | int | bool],
+                         fitted: Sequence[str]) -> dict[str, dict[str, object]]:
+    """Held-out diagnostics of a prediction whose parameters ``fitted`` were estimated on the fit
+    segment (their estimation error is allowed for, as in the verdict)."""
+    reports = discovery.holdout_reports(replay, predicted,
+                                        discovery.prediction_sensitivities(replay, values, fitted))
     return {rep.name: {"rmse": rep.metrics.rmse, "fit_percent": rep.metrics.fit_percent,
                        "white": rep.whiteness.passed, "ljung_box_p": rep.whiteness.p_value,
                        "whiteness_null": rep.whiteness.null,
@@ -232,7 +236,8 @@ def run(lg: Log, out: Path, *, fit_fraction: float = 0.6, max_effects: int = 3,
     say("diagnostics of the baseline and augmented residuals")
     before = replay.simulate(disc.baseline)
     after = replay.simulate(disc.values)
-    diag = {"baseline": _channel_diagnostics(replay, before), "augmented": _channel_diagnostics(replay, after)}
+    diag = {"baseline": _channel_diagnostics(replay, before, disc.baseline, disc.refit["baseline_parameters"]),
+            "augmented": _channel_diagnostics(replay, after, disc.values, disc.refit["parameters"])}
     base_m = metrics(replay.measured, before, replay.channels, replay.split.holdout)
     aug_m = metrics(replay.measured, after, replay.channels, replay.split.holdout)
     times.diagnostics = time.perf_counter() - clock

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -890,6 +890,7 @@ def channel_report(
     n_bins: int = 10,
     nperseg: int | None = None,
     noise_order: int = 2,
+    nuisance: np.ndarray | None = None,
 ) -> ChannelDiagnostics:
     """Run every residual check on one channel.
 
@@ -897,6 +898,14 @@ def channel_report(
     ``inputs`` are cross-correlated with the residual; ``states`` and ``inputs`` are both used
     to bin it.  ``n_params`` corrects the Ljung-Box degrees of freedom (``max_lag`` is raised to
     ``n_params + 1`` if needed).
+
+    ``nuisance`` (samples x k) are directions the prediction can move in without the model being
+    wrong: the sensitivities of a prediction to parameters estimated on other data. Evaluated on
+    held-out data, such a prediction carries its parameters' estimation error, ``S @ delta``, a
+    smooth signal that the whiteness and binned tests would call structure when the data are
+    precise. The tests (whiteness, cross-correlation, spectrum, binned) then run on the residual
+    with its projection on these columns removed, and so does every null draw; the metrics and
+    the stored residual stay those of the residual itself.
     """
     tt = _series(t, "t")
     y = _series(y_meas, "y_meas")
@@ -910,24 +919,27 @@ def channel_report(
     e = y - yhat
     lags = min(max(max_lag, n_params + 1), e.size - 1)
     alpha = 1.0 - confidence
-    inflation = ar1_inflation(e)
     variables = {**dict(states), **dict(inputs)}
     noise = noise_estimate(y, dt, noise_order)
     quantised = noise.quantum is not None and noise.hold == 1
     null = quantised_noise_null(yhat, e, noise.quantum, float(y[0])) if quantised else None
+    project = _projector(nuisance, e.size)
+    tested = project(e)
+    null = None if null is None else project(null)
+    inflation = ar1_inflation(tested)
     report = ChannelDiagnostics(
         name=name,
         dt=dt,
         n_params=n_params,
         metrics=fit_metrics(y, yhat),
-        whiteness=whiteness(e, lags, confidence, n_params, null=null),
+        whiteness=whiteness(tested, lags, confidence, n_params, null=null),
         cross_correlations={
-            k: cross_correlation(e, u, min(max_lag, e.size - 1), confidence, k)
+            k: cross_correlation(tested, u, min(max_lag, e.size - 1), confidence, k)
             for k, u in inputs.items()
         },
-        spectrum=residual_spectrum(e, dt, nperseg),
+        spectrum=residual_spectrum(tested, dt, nperseg),
         binned={
-            k: bin_residual(e, x, k, n_bins, alpha, inflation=inflation, null=null)
+            k: bin_residual(tested, x, k, n_bins, alpha, inflation=inflation, null=null)
             for k, x in variables.items()
         },
         noise=noise,
@@ -935,6 +947,25 @@ def channel_report(
     )
     logger.debug("%s", report.summary())
     return report
+
+
+def _projector(nuisance: np.ndarray | None, n: int) -> Callable[[np.ndarray], np.ndarray]:
+    """Removes from series of length ``n`` (1-D, or one per row) their least-squares projection
+    on the columns of ``nuisance``; the identity without it."""
+    if nuisance is None:
+        return lambda x: x
+    s = np.asarray(nuisance, dtype=np.float64)
+    if s.ndim != 2 or s.shape[0] != n:
+        raise DiagnosticsError(f"nuisance must have shape ({n}, k), got {s.shape}")
+    if not np.all(np.isfinite(s)):
+        raise DiagnosticsError("nuisance directions contain non-finite values")
+    norms = np.linalg.norm(s, axis=0)
+    s = s[:, norms > 0.0] / norms[norms > 0.0]
+    if s.shape[1] == 0:
+        return lambda x: x
+    u, sv, _ = np.linalg.svd(s, full_matrices=False)
+    q = u[:, sv > sv[0] * 1e-8]
+    return lambda x: x - (x @ q) @ q.T
 
 
 @dataclass(frozen=True)

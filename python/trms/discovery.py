@@ -1014,15 +1014,41 @@ def _refit(replay: Replay, current: Values, params: Sequence[_Param]) -> tuple[_
 # --------------------------------------------------------------------------------------------
 
 
-def holdout_reports(replay: Replay, prediction: np.ndarray) -> list[ChannelDiagnostics]:
+def holdout_reports(replay: Replay, prediction: np.ndarray,
+                    sensitivities: np.ndarray | None = None) -> list[ChannelDiagnostics]:
     """Residual diagnostics of every channel on the held-out segment.  The residual is binned
     against the *model's* angles (residual against fitted values): binning by the measured
-    angle, which carries the same noise, biases the outer bins (errors in variables)."""
+    angle, which carries the same noise, biases the outer bins (errors in variables).
+    ``sensitivities`` (:func:`prediction_sensitivities`) are the nuisance directions of the
+    tests (:func:`trms.diagnostics.channel_report`)."""
     hp = replay.split.holdout
     inputs = {n: replay.u[hp, k] for k, n in enumerate(("u_m", "u_t")) if np.ptp(replay.u[hp, k]) > 0}
     states = {c: prediction[hp, k] for k, c in enumerate(replay.channels)}
-    return [channel_report(replay.t[hp], replay.measured[hp, k], prediction[hp, k], inputs, states, name=c)
+    return [channel_report(replay.t[hp], replay.measured[hp, k], prediction[hp, k], inputs, states, name=c,
+                           nuisance=None if sensitivities is None else sensitivities[:, k, :])
             for k, c in enumerate(replay.channels)]
+
+
+#: Forward-difference step of :func:`prediction_sensitivities`, relative to a parameter's scale:
+#: the step's own error (1e-4 relative) and the solver's (rel_tol 1e-8 over a 1e-4 step) only
+#: tilt the directions, whose span is all the tests use.
+SENSITIVITY_STEP = 1e-4
+
+
+def prediction_sensitivities(replay: Replay, values: Mapping[str, float | int | bool],
+                             names: Sequence[str]) -> np.ndarray:
+    """Held-out sensitivities of the prediction at ``values`` to the fitted parameters ``names``
+    (held-out samples x channels x parameters), by forward differences. The parameters were
+    estimated on the fit segment, so the held-out prediction carries their estimation error
+    along these directions even when the model is right."""
+    hp = replay.split.holdout
+    base = _simulate(replay, values)[hp]
+    columns = []
+    for n in names:
+        x = float(values[n])
+        h = SENSITIVITY_STEP * (_START_SCALE.get(n) or abs(x) or 1.0)
+        columns.append((_simulate(replay, {**values, n: x + h})[hp] - base) / h)
+    return np.stack(columns, axis=-1) if columns else np.zeros((base.shape[0], base.shape[1], 0))
 
 
 def noise_verdicts(reports: Sequence[ChannelDiagnostics]) -> list[NoiseConsistency]:
@@ -1031,8 +1057,9 @@ def noise_verdicts(reports: Sequence[ChannelDiagnostics]) -> list[NoiseConsisten
     return [is_consistent_with_noise(r, alpha=VERDICT_ALPHA / len(reports)) for r in reports]
 
 
-def _consistent(replay: Replay, prediction: np.ndarray) -> tuple[bool, list[ChannelDiagnostics]]:
-    reports = holdout_reports(replay, prediction)
+def _consistent(replay: Replay, prediction: np.ndarray,
+                sensitivities: np.ndarray | None = None) -> tuple[bool, list[ChannelDiagnostics]]:
+    reports = holdout_reports(replay, prediction, sensitivities)
     return all(noise_verdicts(reports)), reports
 
 
@@ -1404,18 +1431,23 @@ def _converge(replay: Replay, st: _State, nominal_params: Sequence[_Param]) -> N
 
 def _conclude(replay: Replay, st: _State, nominal_params: Sequence[_Param], baseline: _Fitted,
               say: Progress) -> Discovery:
+    baseline_names = [p.name for p in nominal_params]
     if not st.accepted:
-        consistent, reports = _consistent(replay, baseline.prediction)
+        consistent, reports = _consistent(replay, baseline.prediction,
+                                          prediction_sensitivities(replay, baseline.values, baseline_names))
         verdict = "no_significant_effect" if consistent else "unexplained_residual"
         signature = None if consistent else _signature(replay, reports)
         return Discovery(verdict, (), tuple(st.scores), dict(baseline.values), signature,
-                         {"method": "single_shooting", "parameters": [p.name for p in nominal_params]},
-                         dict(baseline.values))
+                         {"method": "single_shooting", "parameters": baseline_names,
+                          "baseline_parameters": baseline_names}, dict(baseline.values))
     say("refit of the nominal parameters with the accepted effects")
-    final, info = _refit(replay, st.current, _joint_params(st, nominal_params))
+    joint = _joint_params(st, nominal_params)
+    final, info = _refit(replay, st.current, joint)
     info["holdout_rmse"] = _channel_rmse(replay, final.prediction, replay.split.holdout)
     info["holdout_rmse_baseline"] = _channel_rmse(replay, baseline.prediction, replay.split.holdout)
-    consistent, reports = _consistent(replay, final.prediction)
+    info["baseline_parameters"] = baseline_names
+    consistent, reports = _consistent(replay, final.prediction,
+                                      prediction_sensitivities(replay, final.values, [p.name for p in joint]))
     info["residual_consistent_with_noise"] = consistent
     signature = None if consistent else _signature(replay, reports)
     effects_out = tuple(AcceptedEffect(e.name, {n: float(final.values[n]) for n in e.parameters}, e.evidence)
