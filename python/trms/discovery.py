@@ -247,8 +247,9 @@ class _Setting:
     main: bool
     tail: bool
     u_abs_max: tuple[float, float]
-    #: Quantiles SATURATION_QUANTILES of |u| per rotor over the fit segment.
+    #: Quantiles SATURATION_QUANTILES of |u| per rotor over the fit segment, and its peak.
     u_abs_quantiles: tuple[tuple[float, ...], tuple[float, ...]]
+    u_fit_peak: tuple[float, float]
     dt: float
 
 
@@ -262,6 +263,8 @@ def _setting(replay: Replay) -> _Setting:
                     u_abs_quantiles=tuple(tuple(float(q) for q in np.quantile(np.abs(u[replay.split.fit, k]),
                                                                               SATURATION_QUANTILES))
                                           for k in (0, 1)),
+                    u_fit_peak=(float(np.max(np.abs(u[replay.split.fit, 0]))),
+                                float(np.max(np.abs(u[replay.split.fit, 1])))),
                     dt=replay.log.dt)
 
 
@@ -281,9 +284,13 @@ def _candidate(name: str, s: _Setting, base: Mapping[str, float | int | bool]) -
     if name == "input_saturation":
         params = []
         for k, (on, r) in enumerate(both):
-            if on and s.u_abs_max[k] > 0.3:
-                params.append(_Param(f"u_sat_{r}", (0.05, float(base.get("u_max", 2.5))),
-                                     tuple(max(q, 0.06) for q in s.u_abs_quantiles[k])))
+            # A limit above the fit segment's peak command clips nothing the fit sees: bounded
+            # there, a level cannot wander off into that flat region and stay (it did, from a
+            # start of 0.59 to 0.80 over a peak of 0.67, while the main limit was being found).
+            top = min(s.u_fit_peak[k], float(base.get("u_max", 2.5)))
+            if on and s.u_abs_max[k] > 0.3 and top > 0.1:
+                params.append(_Param(f"u_sat_{r}", (0.05, top),
+                                     tuple(min(max(q, 0.06), 0.999 * top) for q in s.u_abs_quantiles[k])))
         # The two limits are independent (each rotor's command clips at its own share of the
         # samples), so the diagonal of the grid misses a tight limit on one rotor only.
         return _Candidate(name, "structural", tuple(params), factorial=True)
