@@ -233,9 +233,10 @@ class _Candidate:
     kind: str
     params: tuple[_Param, ...]
     fixed: Values = field(default_factory=dict)
-    #: Start on the full factorial grid of the parameters' grids rather than on the common
-    #: (diagonal) one.
-    factorial: bool = False
+    #: Start search over the full factorial grid of the parameters' grids rather than the
+    #: common (diagonal) one, and at the unrefitted nominal values as well as the refitted ones
+    #: (:func:`_grid_prescreen`).
+    broad_start: bool = False
 
 
 @dataclass(frozen=True)
@@ -292,8 +293,9 @@ def _candidate(name: str, s: _Setting, base: Mapping[str, float | int | bool]) -
                 params.append(_Param(f"u_sat_{r}", (0.05, top),
                                      tuple(min(max(q, 0.06), 0.999 * top) for q in s.u_abs_quantiles[k])))
         # The two limits are independent (each rotor's command clips at its own share of the
-        # samples), so the diagonal of the grid misses a tight limit on one rotor only.
-        return _Candidate(name, "structural", tuple(params), factorial=True)
+        # samples), so the diagonal of the grid misses a tight limit on one rotor only; and the
+        # baseline's refitted friction can have absorbed part of a saturation.
+        return _Candidate(name, "structural", tuple(params), broad_start=True)
     if name == "sensor_offset":
         return _Candidate(name, "structural", tuple(
             _Param(f"{a}_offset", (-1.0, 1.0), (-0.05, 0.0, 0.05), scale=0.05)
@@ -1143,18 +1145,20 @@ def _grid_prescreen(replay: Replay, st: _State, cand: _Candidate,
     """Best start on the candidate's grid and its fit cost, or None when the candidate is not
     grid-screened (a parameter whose grid holds its off value, e.g. a sensor offset).
 
-    The grid is tried at the current nominal values and at the unrefitted ones: the baseline
-    refit can have absorbed part of the effect (friction raised to mimic a saturation), so that
-    no start beats the baseline at its own values although the joint fit would. The returned
-    starts include the nominal values of the better of the two."""
+    With ``cand.broad_start`` the grid is also tried at the unrefitted nominal values: the
+    baseline refit can have absorbed part of the effect (friction raised to mimic a saturation),
+    so that no start beats the baseline at its own values although the joint fit would. The
+    returned starts then include the nominal values of the better of the two. Other candidates
+    start at the refitted values only: a rotor Coulomb friction started from the unrefitted ones
+    had the lower grid cost, but its stiff fit could not converge from there within its budget."""
     if not cand.params or any(0.0 in p.grid or len(p.grid) < 2 for p in cand.params):
         return None
     unrefitted = {p.name: float(replay.base[p.name]) for p in nominal_params
                   if p.name not in _START_SCALE and p.name in replay.base}
     best: tuple[dict[str, float], float] | None = None
-    for nominal in ({}, unrefitted):
+    for nominal in ({}, unrefitted) if cand.broad_start else ({},):
         at = {**st.current, **nominal}
-        starts = {**nominal, **_start_values(replay, at, cand.params, cand.fixed, {}, cand.factorial)}
+        starts = {**nominal, **_start_values(replay, at, cand.params, cand.fixed, {}, cand.broad_start)}
         cost = _fit_cost(replay, {**at, **cand.fixed, **starts})
         if best is None or cost < best[1]:
             best = (starts, cost)
