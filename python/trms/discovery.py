@@ -373,15 +373,11 @@ def _outputs(replay: Replay, result: core.CoreResult) -> np.ndarray:
 
 
 def _core_run(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> core.CoreResult:
-    """The model on the log, or on its first ``stop`` samples. The searches (fits and grid
-    prescreens, which simulate the fit segment: ``stop`` given) use the Dormand-Prince dense
-    output where the model allows it (no input delay, adaptive solver): the same tolerance in
-    far fewer steps when the input holds for several samples. Whole-log predictions step as the
-    FMU does, so that every reported number is the augmented FMU's."""
+    """The model on the log, or on its first ``stop`` samples, stepping as the FMU does. The
+    dense output is not used in fits: with it the bundled demo log's fit gave c_dpsi = 4.1e-4
+    instead of the true 1.0e-3, for a reason not yet found."""
     n = replay.split.n if stop is None else stop
-    full = _with_starts(replay, values)
-    dense = stop is not None and not full.get("T_d", 0.0) and int(full.get("solver", 0)) == 0
-    return core.simulate(replay.t[:n] - replay.t[0], replay.u[:n], full, dense=dense)
+    return core.simulate(replay.t[:n] - replay.t[0], replay.u[:n], _with_starts(replay, values))
 
 
 def _simulate(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> np.ndarray:
