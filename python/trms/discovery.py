@@ -257,15 +257,14 @@ class _Setting:
 def _setting(replay: Replay) -> _Setting:
     p = replay.base
     u = replay.u
+    fit_quantiles = np.quantile(np.abs(u[replay.split.fit]), (*SATURATION_QUANTILES, 1.0), axis=0)
     return _Setting(pitch="psi" in replay.channels and not p.get("lock_psi", False),
                     yaw="phi" in replay.channels and not p.get("lock_phi", False),
                     main=bool(np.any(u[:, 0] != 0.0)), tail=bool(np.any(u[:, 1] != 0.0)),
                     u_abs_max=(float(np.max(np.abs(u[:, 0]))), float(np.max(np.abs(u[:, 1])))),
-                    u_abs_quantiles=tuple(tuple(float(q) for q in np.quantile(np.abs(u[replay.split.fit, k]),
-                                                                              SATURATION_QUANTILES))
-                                          for k in (0, 1)),
-                    u_fit_peak=(float(np.max(np.abs(u[replay.split.fit, 0]))),
-                                float(np.max(np.abs(u[replay.split.fit, 1])))),
+                    u_abs_quantiles=(tuple(map(float, fit_quantiles[:-1, 0])),
+                                     tuple(map(float, fit_quantiles[:-1, 1]))),
+                    u_fit_peak=(float(fit_quantiles[-1, 0]), float(fit_quantiles[-1, 1])),
                     dt=replay.log.dt)
 
 
@@ -586,12 +585,17 @@ def _score(replay: Replay, baseline: _Fitted, cand: _Candidate, fitted: _Fitted,
     return _Scored(cand, fitted, scores, tuple(problems))
 
 
+def _off_values(cand: _Candidate) -> dict[str, float]:
+    """The values that switch the candidate's effect off, by parameter name (the registry's)."""
+    return {q.name: q.off for q in effects.CATALOG[cand.name].parameters}
+
+
 def _ablation(replay: Replay, cand: _Candidate, fitted: _Fitted, scores: dict[str, float]) -> list[str]:
     """The effect itself must carry the improvement: the candidate's fit with the effect switched
     off again (its parameters at their off values, nominal parameters as refitted) must be worse
     on the held-out segment by the acceptance margins. Otherwise the gain came from the nominal
     refit (an optimiser that converged further), not from the effect."""
-    off = {q.name: q.off for q in effects.CATALOG[cand.name].parameters if q.name in fitted.values}
+    off = {n: v for n, v in _off_values(cand).items() if n in fitted.values}
     try:
         ablated = _simulate(replay, {**fitted.values, **off})
     except core.CoreError:
@@ -1149,10 +1153,12 @@ def _grid_prescreen(replay: Replay, st: _State, cand: _Candidate,
     had the lower grid cost, but its stiff fit could not converge from there within its budget."""
     if not cand.params or any(0.0 in p.grid or len(p.grid) < 2 for p in cand.params):
         return None
-    unrefitted = {p.name: float(replay.base[p.name]) for p in nominal_params
-                  if p.name not in _START_SCALE and p.name in replay.base}
+    alternatives: list[dict[str, float]] = [{}]
+    if cand.broad_start:
+        alternatives.append({p.name: float(replay.base[p.name]) for p in nominal_params
+                             if p.name not in _START_SCALE and p.name in replay.base})
     best: tuple[dict[str, float], float] | None = None
-    for nominal in ({}, unrefitted) if cand.broad_start else ({},):
+    for nominal in alternatives:
         at = {**st.current, **nominal}
         starts = {**nominal, **_start_values(replay, at, cand.params, cand.fixed, {}, cand.broad_start)}
         cost = _fit_cost(replay, {**at, **cand.fixed, **starts})
@@ -1195,7 +1201,7 @@ def _switch_off_unsupported(replay: Replay, cand: _Candidate, fitted: _Fitted) -
     them by a hundred times more."""
     if len(cand.params) < 2:
         return cand, fitted
-    catalog = {q.name: q.off for q in effects.CATALOG[cand.name].parameters}
+    catalog = _off_values(cand)
     off: dict[str, float] = {}
     for p in cand.params:
         values = {**fitted.values, p.name: catalog[p.name]}
