@@ -12,7 +12,6 @@ from fmpy.validation import validate_fmu
 from trms import fmu, replay, synth
 from trms.augment import AugmentError, model_description_with, write_augmented_fmu
 from trms.logs import load_log
-from trms.report import atomic_directory
 
 
 @pytest.fixture(scope="module")
@@ -65,18 +64,3 @@ def test_augment_rejects_unknown_and_non_finite_values() -> None:
         model_description_with({"no_such": 1.0}, "x")
     with pytest.raises(AugmentError, match="not finite"):
         model_description_with({"f_vpsi": float("nan")}, "x")
-
-
-def test_atomic_directory_leaves_nothing_on_failure(tmp_path: Path) -> None:
-    target = tmp_path / "out"
-    with pytest.raises(RuntimeError):
-        with atomic_directory(target) as tmp:
-            (tmp / "half.json").write_text("{")
-            raise RuntimeError("boom")
-    assert not target.exists() and list(tmp_path.iterdir()) == []
-    with atomic_directory(target) as tmp:
-        (tmp / "a").write_text("1")
-    with atomic_directory(target) as tmp:
-        (tmp / "b").write_text("2")
-    assert sorted(p.name for p in target.iterdir()) == ["b"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]

@@ -88,6 +88,7 @@ import numpy as np
 from . import core, reference, scenarios
 from .fmu import OUTPUT_NAMES
 from .model_description import INPUT_NAMES, REPO_ROOT, default_parameters
+from .outputs import atomic_folder, out_path
 from .packaging import BUILD_DIR, FMU_PATH, PLATFORM
 
 log = logging.getLogger(__name__)
@@ -847,6 +848,7 @@ def work_table(points: Sequence[WorkPoint]) -> str:
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     ap.add_argument("--quick", action="store_true", help="tiny sizes (a few seconds): a smoke test, not a benchmark")
     ap.add_argument("--out", default="out/bench", help="folder for work_precision.png (default out/bench)")
+    ap.add_argument("--force", action="store_true", help="replace an existing --out that trms did not write")
     ap.add_argument("--points", action="store_true", help="also print every work-precision point")
     ap.add_argument("--no-build", action="store_true", help="use build/ as it is instead of rebuilding first")
     ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -861,15 +863,16 @@ def command(args: argparse.Namespace) -> int:
         log.addHandler(handler)
         log.setLevel(logging.INFO)
         log.propagate = False
-    out = Path(args.out)
-    config = BenchConfig.quick(out) if args.quick else replace(BenchConfig(), out=out)
+    out = out_path(args.out)
     before = CpuMeter.now()
-    result = run(config, build_first=not args.no_build)
+    with atomic_folder(out, force=args.force) as tmp:  # replaces only an earlier bench output
+        config = BenchConfig.quick(tmp) if args.quick else replace(BenchConfig(), out=tmp)
+        result = run(config, build_first=not args.no_build)
     if args.points:
         print(work_table(result.work))
         print()
     print(format_table(result.rows))
-    print(f"\nwork-precision diagram: {result.png}; {result.seconds:.0f} s in all"
+    print(f"\nwork-precision diagram: {out / result.png.name}; {result.seconds:.0f} s in all"
           f"{' (--quick: sizes too small to mean anything)' if args.quick else ''}")
     print(machine_note(before, CpuMeter.now()))
     return 0

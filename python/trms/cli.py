@@ -17,11 +17,37 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType
+
+from .markup import display
+from .outputs import out_path
 
 log = logging.getLogger("trms")
+
+#: Exit codes of a run stopped by a signal: 128 + the signal number, as a shell reports it.
+EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` and context manager runs
+    (temporary folders removed) exactly as for Ctrl-C's KeyboardInterrupt."""
+
+
+@contextmanager
+def _terminate_as_exception() -> Iterator[None]:
+    def handler(signum: int, frame: FrameType | None) -> None:
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -35,7 +61,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
-    run_demo(Path(args.out), duration=args.duration)
+    run_demo(out_path(args.out), duration=args.duration, force=args.force)
     return 0
 
 
@@ -89,7 +115,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     def progress(message: str) -> None:
         print(f"  ... {message}", file=sys.stderr, flush=True)
 
-    result = diagnose(Path(args.log), Path(args.out), config=_experiment_config(args),
+    result = diagnose(Path(args.log), out_path(args.out), config=_experiment_config(args), force=args.force,
                       fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=progress)
     print(f"verdict: {result.verdict}")
     for effect in result.summary["effects"]:  # type: ignore[union-attr]
@@ -99,7 +125,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     t = result.times
     print(f"time: load {t.load:.2f} s, replay {t.replay:.2f} s, diagnostics {t.diagnostics:.2f} s, "
           f"discovery {t.discovery:.2f} s, refit {t.refit:.2f} s, report {t.report:.2f} s")
-    print(f"wrote {result.out}/report.json, report.md, trms_augmented.fmu")
+    print(f"wrote {display(result.out)}/report.json, report.md, trms_augmented.fmu")
     return 0
 
 
@@ -142,6 +168,12 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     return 0
 
 
+def _force_argument(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--force", action="store_true",
+                    help="replace an existing --out that trms did not write (never an input, a folder holding "
+                         "one, the working directory, nor what a link points to)")
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="trms", description="Twin Rotor MIMO System model, FMU and tools")
     ap.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
@@ -155,6 +187,7 @@ def parser() -> argparse.ArgumentParser:
     d = sub.add_parser("demo", parents=[common], help="run the paper's four open-loop tests through fmpy")
     d.add_argument("--out", default="out/demo", help="folder for the PNG plots (default out/demo)")
     d.add_argument("--duration", type=float, default=60.0, help="simulated seconds per test")
+    _force_argument(d)
     d.set_defaults(func=_cmd_demo)
     p = sub.add_parser("params", parents=[common], help="print parameters as JSON")
     p.add_argument("--from-geometry", action="store_true",
@@ -164,7 +197,9 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_params)
     g = sub.add_parser("diagnose", parents=[common], help="replay a rig log, find the missing effect, write an augmented FMU")
     g.add_argument("log", help="CSV or MATLAB .mat log")
-    g.add_argument("--out", required=True, help="output folder (written atomically)")
+    g.add_argument("--out", required=True,
+                   help="output folder (written atomically; an existing one is replaced only if trms wrote it)")
+    _force_argument(g)
     g.add_argument("--config", help="JSON sidecar with the experiment configuration (default: LOG.json if present)")
     g.add_argument("--locked", choices=["yaw", "pitch", "both"], help="axis held by a clamp during the experiment")
     g.add_argument("--rotors-off", action="store_true", help="rotors were off (inputs are zero)")
@@ -211,14 +246,26 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _error_line(command: str, exc: BaseException) -> str:
+    """One line, whatever the message holds (a newline in a file name cannot start another)."""
+    return f"trms {command}: error: {display(str(exc))}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        return int(args.func(args))
+        with _terminate_as_exception():
+            return int(args.func(args))
+    except KeyboardInterrupt:
+        print(f"trms {args.command}: interrupted (SIGINT)", file=sys.stderr)
+        return EXIT_SIGINT
+    except Terminated:
+        print(f"trms {args.command}: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
     except Exception as exc:  # one clear line for the user; the traceback only with --debug
         if args.debug:
             raise
-        print(f"trms {args.command}: error: {exc}", file=sys.stderr)
+        print(_error_line(args.command, exc), file=sys.stderr)
         return 2

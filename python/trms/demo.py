@@ -12,6 +12,7 @@ import numpy as np
 
 from . import fmu, reference, scenarios
 from .model_description import default_parameters
+from .outputs import atomic_folder, check_folder
 from .packaging import build
 from .plotting import save_traces
 
@@ -22,7 +23,8 @@ def _max_error(a: dict[str, np.ndarray], b: dict[str, np.ndarray], name: str) ->
     return float(np.max(np.abs(a[name] - b[name])))
 
 
-def run_scenario(sc: scenarios.Scenario, out: Path) -> str:
+def run_scenario(sc: scenarios.Scenario, out: Path, shown: Path | None = None) -> str:
+    """Run one test, plot it into ``out``; the line names the plot as in ``shown`` (default ``out``)."""
     start = time.perf_counter()
     fmu_y = fmu.simulate(sc.t, sc.u, sc.start)
     fmu_seconds = time.perf_counter() - start
@@ -32,10 +34,10 @@ def run_scenario(sc: scenarios.Scenario, out: Path) -> str:
     psi, phi = np.degrees(fmu_y["psi"]), np.degrees(fmu_y["phi"])
     return (f"{sc.name:13s} psi {psi.min():7.1f}..{psi.max():6.1f} deg  phi {phi.min():7.1f}..{phi.max():6.1f} deg  "
             f"max|FMU-ref| psi {_max_error(fmu_y, ref_y, 'psi'):.1e} phi {_max_error(fmu_y, ref_y, 'phi'):.1e} rad  "
-            f"fmpy {fmu_seconds:.1f} s  {png}")
+            f"fmpy {fmu_seconds:.1f} s  {(shown or out) / png.name}")
 
 
-def run_closed_loop(out: Path) -> None:
+def run_closed_loop(out: Path, shown: Path | None = None) -> None:
     from .diagnose import diagnose
     from .synth import default_log_path
 
@@ -50,12 +52,17 @@ def run_closed_loop(out: Path) -> None:
         params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
         print(f"effect: {effect['name']} ({params})")
     print(result.table)
-    print(f"report: {out / 'report.md'}, {out / 'report.json'}, {out / 'trms_augmented.fmu'}")
+    shown = shown or out
+    print(f"report: {shown / 'report.md'}, {shown / 'report.json'}, {shown / 'trms_augmented.fmu'}")
 
 
-def run_demo(out: Path, duration: float = 60.0) -> None:
+def run_demo(out: Path, duration: float = 60.0, force: bool = False) -> None:
+    """Build, run the four tests and diagnose the demo log; ``out`` is written atomically
+    (:func:`trms.outputs.atomic_folder`), so paths printed on the way name the final folder."""
+    check_folder(out, force=force)
     result = build()
     print(f"built and validated {result.fmu}")
-    for k, sc in enumerate(scenarios.paper_open_loop(duration=duration), start=1):
-        print(f"[{k}/4] {run_scenario(sc, out)}", flush=True)
-    run_closed_loop(out / "diagnose")
+    with atomic_folder(out, force=force) as tmp:
+        for k, sc in enumerate(scenarios.paper_open_loop(duration=duration), start=1):
+            print(f"[{k}/4] {run_scenario(sc, tmp, shown=out)}", flush=True)
+        run_closed_loop(tmp / "diagnose", shown=out / "diagnose")

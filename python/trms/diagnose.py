@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -32,8 +33,8 @@ from .augment import write_augmented_fmu
 from .discovery import Discovery, discover
 from .logs import ExperimentConfig, Log, load_log
 from .replay import Replay, make_replay
-from .report import (atomic_directory, markdown, metrics, plot_autocorrelation, plot_residuals,
-                     plot_traces, table, write_json)
+from .outputs import atomic_folder, check_folder
+from .report import markdown, metrics, plot_autocorrelation, plot_residuals, plot_traces, table, write_json
 
 log = logging.getLogger(__name__)
 
@@ -218,10 +219,19 @@ class _DiscoveryClock:
 
 
 def run(lg: Log, out: Path, *, fit_fraction: float = 0.6, max_effects: int = 3,
-        progress: Callable[[str], None] | None = None, times: StageTimes | None = None) -> DiagnoseResult:
-    """The whole loop on a loaded log; writes ``out`` atomically."""
+        progress: Callable[[str], None] | None = None, times: StageTimes | None = None,
+        force: bool = False, inputs: Sequence[Path] = ()) -> DiagnoseResult:
+    """The whole loop on a loaded log; writes ``out`` atomically (:func:`trms.outputs.atomic_folder`:
+    an existing ``out`` is replaced only if trms wrote it, or with ``force``; ``inputs`` are never
+    replaced or contained)."""
+    with atomic_folder(out, inputs=[*inputs, lg.source], force=force) as tmp:
+        return _run(lg, out, tmp, fit_fraction=fit_fraction, max_effects=max_effects, progress=progress,
+                    times=times or StageTimes())
+
+
+def _run(lg: Log, out: Path, tmp: Path, *, fit_fraction: float, max_effects: int,
+         progress: Callable[[str], None] | None, times: StageTimes) -> DiagnoseResult:
     say = progress or (lambda msg: None)
-    times = times or StageTimes()
     clock = time.perf_counter()
     lg = _decimate(_trim_to_release(lg))
     replay = make_replay(lg, fit_fraction=fit_fraction)
@@ -244,28 +254,30 @@ def run(lg: Log, out: Path, *, fit_fraction: float = 0.6, max_effects: int = 3,
 
     clock = time.perf_counter()
     say("writing the report and the augmented FMU")
-    with atomic_directory(out) as tmp:
-        fmu_path = write_augmented_fmu(replay.values(disc.values), lg.source, tmp / "trms_augmented.fmu")
-        deviation = _check_fmu(fmu_path, replay, aug_m)
-        if deviation > FMU_CHECK_RTOL:
-            raise DiagnoseError(f"the augmented FMU replayed through fmpy deviates by {deviation:.3g} (relative) "
-                                "from the reported metrics")
-        figures = _figures(tmp, replay, before, after)
-        times.report = time.perf_counter() - clock
-        summary = _summary(lg, replay, disc, nominal_names, base_m, aug_m, diag,
-                           out.resolve() / "trms_augmented.fmu", times)
-        summary["fmu_check"] = {"max_relative_deviation": deviation, "tolerance": FMU_CHECK_RTOL}
-        text = table(base_m, aug_m)
-        write_json(tmp / "report.json", summary)
-        (tmp / "report.md").write_text(markdown(summary, text, figures))
+    fmu_path = write_augmented_fmu(replay.values(disc.values), lg.source, tmp / "trms_augmented.fmu")
+    deviation = _check_fmu(fmu_path, replay, aug_m)
+    if deviation > FMU_CHECK_RTOL:
+        raise DiagnoseError(f"the augmented FMU replayed through fmpy deviates by {deviation:.3g} (relative) "
+                            "from the reported metrics")
+    figures = _figures(tmp, replay, before, after)
+    times.report = time.perf_counter() - clock
+    summary = _summary(lg, replay, disc, nominal_names, base_m, aug_m, diag,
+                       Path(os.path.abspath(out)) / "trms_augmented.fmu", times)
+    summary["fmu_check"] = {"max_relative_deviation": deviation, "tolerance": FMU_CHECK_RTOL}
+    text = table(base_m, aug_m)
+    write_json(tmp / "report.json", summary)
+    (tmp / "report.md").write_text(markdown(summary, text, figures), encoding="utf-8")
     return DiagnoseResult(out, disc.verdict, text, summary, times)
 
 
 def diagnose(path: Path, out: Path, config: ExperimentConfig | Mapping[str, object] | None = None,
-             sidecar: Path | None = None, **kw: object) -> DiagnoseResult:
-    """Load ``path`` (CSV or .mat) and run :func:`run`; a bad log raises LogError before anything is written."""
+             sidecar: Path | None = None, force: bool = False, **kw: object) -> DiagnoseResult:
+    """Load ``path`` (CSV or .mat) and run :func:`run`; a bad log or a bad ``out`` raises (LogError,
+    OutputError) before any work is done or anything is written."""
+    inputs = [p for p in (path, sidecar) if p is not None]
+    check_folder(out, inputs=inputs, force=force)
     times = StageTimes()
     clock = time.perf_counter()
     lg = load_log(path, config=config, sidecar=sidecar)
     times.load = time.perf_counter() - clock
-    return run(lg, out, times=times, **kw)  # type: ignore[arg-type]
+    return run(lg, out, times=times, force=force, inputs=inputs, **kw)  # type: ignore[arg-type]

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .model_description import INPUT_NAMES
+from .outputs import process_tmpdir
 from .packaging import FMU_PATH
 
 OUTPUT_NAMES = ("psi", "phi", "psi_dot", "phi_dot", "omega_m", "omega_t", "i_m", "i_t")
@@ -30,13 +31,17 @@ def input_table(t: np.ndarray, u: np.ndarray) -> np.ndarray:
 def simulate(t: np.ndarray, u: np.ndarray, start_values: Mapping[str, float | int | bool] | None = None,
              fmu: Path = FMU_PATH, outputs: Sequence[str] = OUTPUT_NAMES) -> dict[str, np.ndarray]:
     """Simulate on the uniform grid t (t[0] = 0) with inputs u held over each step."""
-    from fmpy import simulate_fmu
+    from fmpy import extract, simulate_fmu
 
     dt = float(t[1] - t[0])
-    try:
-        result = simulate_fmu(str(fmu), start_time=float(t[0]), stop_time=float(t[-1]), output_interval=dt,
-                              input=input_table(t, u), start_values=dict(start_values or {}),
-                              output=list(outputs), validate=False)
-    except Exception as exc:  # fmpy raises plain Exception subclasses for FMI errors
-        raise FMUSimulationError(f"{fmu}: {exc}") from exc
+    # extracted into a folder of ours, removed on any exit (fmpy's own is left behind on an
+    # exception or a signal), and by a later run after a SIGKILL
+    with process_tmpdir("fmu") as unzipdir:
+        try:
+            extract(str(fmu), str(unzipdir))
+            result = simulate_fmu(str(unzipdir), start_time=float(t[0]), stop_time=float(t[-1]),
+                                  output_interval=dt, input=input_table(t, u),
+                                  start_values=dict(start_values or {}), output=list(outputs), validate=False)
+        except Exception as exc:  # fmpy raises plain Exception subclasses for FMI errors
+            raise FMUSimulationError(f"{fmu}: {exc}") from exc
     return {name: np.asarray(result[name]) for name in ("time", *outputs)}

@@ -1,23 +1,21 @@
 """The outputs of ``trms diagnose``: metrics tables, ``report.json``, ``report.md`` with PNG plots.
 
-Everything is written into a temporary folder beside the target and renamed into place at the
-end, so an output folder is either complete or absent: never half-written.
+The folder is written through :func:`trms.outputs.atomic_folder` (complete or absent, never
+half-written, and never in place of something trms did not write). Text from the log (its path,
+column names, notes) reaches Markdown only through :mod:`trms.markup`.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import tempfile
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from .diagnostics import autocorrelation, confidence_band, fit_percent, rmse
+from .markup import md_cell, md_code, md_text
 
 Metrics = dict[str, dict[str, dict[str, float]]]  # segment -> channel -> {rmse, fit_percent}
 SEGMENTS = ("held_out", "whole")
@@ -63,26 +61,6 @@ def _finite(obj: object) -> object:
 
 def write_json(path: Path, data: Mapping[str, object]) -> None:
     path.write_text(json.dumps(_finite(data), indent=2) + "\n")
-
-
-@contextmanager
-def atomic_directory(target: Path) -> Iterator[Path]:
-    """Yield a fresh temporary folder; on success it replaces ``target``, on failure it vanishes."""
-    target = target.resolve()
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    try:
-        yield tmp
-        old = None
-        if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old.", dir=target.parent))
-            os.replace(target, old / "previous")
-        os.replace(tmp, target)
-        if old is not None:
-            shutil.rmtree(old)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
 
 
 def _pyplot():
@@ -145,18 +123,18 @@ def plot_autocorrelation(path: Path, channels: Sequence[str], before: np.ndarray
 
 
 def markdown(summary: Mapping[str, object], table_text: str, figures: Sequence[str]) -> str:
-    lines = [f"# trms diagnose: {summary['log']}", "", f"**Verdict: `{summary['verdict']}`**", ""]
+    lines = [f"# trms diagnose: {md_text(summary['log'])}", "", f"**Verdict: {md_code(summary['verdict'])}**", ""]
     effects = summary.get("effects") or []
     if effects:
         lines.append("Accepted effects, best first:")
         lines.append("")
         for e in effects:
-            params = ", ".join(f"`{k}` = {v:.4g}" for k, v in e["parameters"].items())
-            lines.append(f"- `{e['name']}`: {params}")
+            params = ", ".join(f"{md_code(k)} = {v:.4g}" for k, v in e["parameters"].items())
+            lines.append(f"- {md_code(e['name'])}: {params}")
         lines.append("")
     if summary.get("signature"):
-        lines += [f"Remaining structure: {summary['signature']}", ""]
-    lines += ["## Before and after", "", "```", table_text, "```", ""]
+        lines += [f"Remaining structure: {md_text(summary['signature'])}", ""]
+    lines += ["## Before and after", "", "```", table_text.replace("`", "'"), "```", ""]
     candidates = summary.get("candidates") or []
     if candidates:
         lines += ["## Candidates tried", "", "| candidate | kind | held-out improvement | accepted | reason |",
@@ -164,10 +142,11 @@ def markdown(summary: Mapping[str, object], table_text: str, figures: Sequence[s
         for c in candidates:
             improvement = c["scores"].get("holdout_improvement")
             shown = "" if improvement is None else f"{100 * improvement:.1f} %"
-            lines.append(f"| `{c['name']}` | {c['kind']} | {shown} | {c['accepted']} | {c['reason']} |")
+            lines.append(f"| {md_code(c['name'])} | {md_cell(c['kind'])} | {shown} | {c['accepted']} | "
+                         f"{md_cell(c['reason'])} |")
         lines.append("")
-    lines += ["## Plots", ""] + [f"![{name}]({name})" for name in figures]
+    lines += ["## Plots", ""] + [f"![{md_text(name)}]({name})" for name in figures]
     notes = summary.get("notes") or []
     if notes:
-        lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
+        lines += ["", "## Notes", ""] + [f"- {md_text(n)}" for n in notes]
     return "\n".join(lines) + "\n"

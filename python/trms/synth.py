@@ -68,7 +68,6 @@ import logging
 import math
 import os
 import sys
-import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -82,6 +81,8 @@ from . import core, effects, reference, scenarios
 from .effects import EffectParameter
 from .logs import SIGN_FLIPPED_CHANNELS, ExperimentConfig, find_sidecar
 from .model_description import STATE_NAMES, default_parameters
+from .markup import display
+from .outputs import OutputError, atomic_write, check_file
 
 __all__ = [
     "DEMO_FORMAT",
@@ -819,23 +820,8 @@ def _json_bytes(data: Mapping[str, Any]) -> bytes:
     return (json.dumps(data, indent=2) + "\n").encode("utf-8")
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write to a temporary file in the target folder, then rename over ``path``."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def truth_record(log: SynthLog, out: LogFormat, log_name: str, sidecar_name: str | None,
-                 log_bytes: bytes) -> dict[str, Any]:
+                 log_bytes: bytes, sidecar_bytes: bytes | None = None) -> dict[str, Any]:
     """Ground truth of a written log: spec, true parameter values, simulator, measurement."""
     spec = log.spec
     m = spec.measurement
@@ -846,6 +832,7 @@ def truth_record(log: SynthLog, out: LogFormat, log_name: str, sidecar_name: str
         "log": log_name,
         "log_sha256": hashlib.sha256(log_bytes).hexdigest(),
         "sidecar": sidecar_name,
+        **({"sidecar_sha256": hashlib.sha256(sidecar_bytes).hexdigest()} if sidecar_bytes is not None else {}),
         "spec": spec.to_dict(),
         "output": out.to_dict(),
         "simulator": log.simulator,
@@ -865,10 +852,52 @@ def truth_record(log: SynthLog, out: LogFormat, log_name: str, sidecar_name: str
     }
 
 
-def write_log(log: SynthLog, path: str | Path, out: LogFormat | None = None) -> WrittenLog:
+def _sha256(path: Path) -> str | None:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() and not path.is_symlink() else None
+    except OSError:
+        return None
+
+
+def _previous_truth(true_path: Path) -> dict[str, Any] | None:
+    """The truth file of an earlier ``write_log`` at the same path, if that is what is there."""
+    try:
+        data = json.loads(true_path.read_text(encoding="utf-8")) if true_path.is_file() else None
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and data.get("generator") == "trms.synth" else None
+
+
+def _owned(path: Path, side_path: Path, true_path: Path) -> dict[Path, bool]:
+    """Which of the three files a previous run wrote: a log or sidecar is ours when the previous
+    truth file holds its hash (so an edited log is no longer ours), the truth file when it says so."""
+    truth = _previous_truth(true_path)
+    if truth is None:
+        return {path: False, side_path: False, true_path: False}
+    return {path: truth.get("log") == path.name and truth.get("log_sha256") == _sha256(path),
+            side_path: truth.get("sidecar") == side_path.name and truth.get("sidecar_sha256") == _sha256(side_path),
+            true_path: True}
+
+
+def check_targets(path: str | Path, force: bool = False) -> None:
+    """Every file ``write_log(path)`` would write or remove is absent, ours, or ``force``;
+    OutputError otherwise. Cheap: call it before the work."""
+    path = Path(path)
+    side_path, true_path = sidecar_path(path), truth_path(path)
+    owned = _owned(path, side_path, true_path)
+    check_file(path, owned=owned[path], force=force, what="log")
+    check_file(true_path, owned=owned[true_path], force=force, what="truth file")
+    if os.path.lexists(side_path):
+        # replaced by the new sidecar, or (without one) removed: a stale one would be read with the log
+        check_file(side_path, owned=owned[side_path], force=force, what="sidecar")
+
+
+def write_log(log: SynthLog, path: str | Path, out: LogFormat | None = None, force: bool = False) -> WrittenLog:
     """Write the log, its loader sidecar (if needed) and the truth file; returns their paths.
 
     ``out`` defaults to SI units in the model's convention, as CSV or, for a ``.mat`` path, MAT.
+    An existing file is replaced only if an earlier ``write_log`` wrote it (its hash is in the
+    truth file beside it), or with ``force`` (:func:`trms.outputs.check_file`).
     """
     path = Path(path)
     is_mat = path.suffix.lower() == ".mat"
@@ -879,21 +908,21 @@ def write_log(log: SynthLog, path: str | Path, out: LogFormat | None = None) -> 
         raise SynthError(f"{path.parent} is not a folder: create it first")
     columns = _columns(log, out)
     sidecar = _sidecar(log, out, columns)
+    side_path, true_path = sidecar_path(path), truth_path(path)
+    check_targets(path, force)
     data = _mat_bytes(columns) if out.fmt == "mat" else _csv_bytes(columns, not out.units_in_sidecar)
-    _atomic_write(path, data)
-    side_path = sidecar_path(path)
-    if sidecar is not None:
-        _atomic_write(side_path, _json_bytes(sidecar))
-    else:
-        if side_path.is_file():
-            side_path.unlink()
-            logger.info("removed the stale sidecar %s", side_path)
-        other = find_sidecar(path)
-        if other is not None:
-            logger.warning("%s will be read as the sidecar of %s: remove it", other, path)
-    true_path = truth_path(path)
+    side_bytes = _json_bytes(sidecar) if sidecar is not None else None
+    atomic_write(path, data)
+    if side_bytes is not None:
+        atomic_write(side_path, side_bytes)
+    elif os.path.lexists(side_path):
+        side_path.unlink()  # checked above: ours, or --force
+        logger.info("removed the stale sidecar %s", side_path)
+    other = find_sidecar(path) if side_bytes is None else None
+    if other is not None:
+        logger.warning("%s will be read as the sidecar of %s: remove it", other, path)
     side_name = side_path.name if sidecar is not None else None
-    _atomic_write(true_path, _json_bytes(truth_record(log, out, path.name, side_name, data)))
+    atomic_write(true_path, _json_bytes(truth_record(log, out, path.name, side_name, data, side_bytes)))
     logger.info("wrote %s (%d samples), truth %s", path, log.time.size, true_path)
     return WrittenLog(path, true_path, side_path if sidecar is not None else None)
 
@@ -923,11 +952,11 @@ def default_log_path() -> Path:
     return Path(__file__).resolve().parent / "data" / DEMO_NAME
 
 
-def write_demo_log(directory: str | Path | None = None) -> WrittenLog:
+def write_demo_log(directory: str | Path | None = None, force: bool = False) -> WrittenLog:
     """(Re)generate the demo log deterministically, by default in place of the bundled one."""
     folder = Path(directory) if directory is not None else default_log_path().parent
     folder.mkdir(parents=True, exist_ok=True)
-    return write_log(synthesize(DEMO_SPEC), folder / DEMO_NAME, DEMO_FORMAT)
+    return write_log(synthesize(DEMO_SPEC), folder / DEMO_NAME, DEMO_FORMAT, force=force)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1003,6 +1032,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--rig-signs", action="store_true", help="write in the rig's sign convention (sidecar)")
     ap.add_argument("--declare-offsets", action="store_true", help="declare sensor offsets in the sidecar")
     ap.add_argument("--units-in-sidecar", action="store_true", help="units in the sidecar, not the CSV header")
+    ap.add_argument("--force", action="store_true",
+                    help="replace existing files that an earlier synth run did not write")
 
 
 def _load_spec_file(path: str) -> dict[str, Any]:
@@ -1061,7 +1092,7 @@ def run(args: argparse.Namespace) -> int:
         print("\n".join(_listing()))
         return 0
     if args.demo:
-        written = write_demo_log(args.out)
+        written = write_demo_log(args.out, force=args.force)
         log_len = DEMO_SPEC.n_samples
         spec = DEMO_SPEC
     else:
@@ -1069,12 +1100,13 @@ def run(args: argparse.Namespace) -> int:
             raise SynthError("give the log to write (OUT.csv or OUT.mat), or --demo or --list")
         spec = spec_from_args(args)
         out_path = Path(args.out)
+        check_targets(out_path, args.force)
         fmt = args.format or ("mat" if out_path.suffix.lower() == ".mat" else "csv")
         out = LogFormat(fmt=fmt, angle_unit="deg" if args.deg else "rad", speed_unit="rpm" if args.rpm else "rad/s",
                         rig_sign_convention=args.rig_signs, declare_offsets=args.declare_offsets,
                         units_in_sidecar=args.units_in_sidecar)
         synth = synthesize(spec)
-        written = write_log(synth, out_path, out)
+        written = write_log(synth, out_path, out, force=args.force)
         log_len = synth.time.size
     what = ", ".join([*spec.effects, *spec.structure]) or "no effects"
     sidecar = f", sidecar {written.sidecar.name}" if written.sidecar else ""
@@ -1090,6 +1122,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         return run(args)
-    except (SynthError, OSError) as exc:
-        print(f"trms synth: error: {exc}", file=sys.stderr)
+    except (SynthError, OutputError, OSError) as exc:
+        print(f"trms synth: error: {display(str(exc))}", file=sys.stderr)
         return 2
