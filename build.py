@@ -6,7 +6,8 @@
     python3 build.py test [ARGS] build, then run the test suite (pytest ARGS)
 
 The first run creates .venv/ beside this file and installs the project with its test
-dependencies into it; later runs reuse it (reinstalling when pyproject.toml changes).
+dependencies into it, at the versions pinned in .ci/constraints.txt; later runs reuse it
+(reinstalling when pyproject.toml or the constraints change).
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 VENV_PYTHON = VENV / "bin" / "python"
 STAMP = VENV / ".trms-installed"
+#: The exact versions CI and this script install (updated deliberately; pyproject.toml keeps ranges).
+CONSTRAINTS = ROOT / ".ci" / "constraints.txt"
 
 
 def _in_venv() -> bool:
@@ -29,7 +32,7 @@ def _in_venv() -> bool:
 
 
 def _requirements_hash() -> str:
-    return hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
+    return hashlib.sha256((ROOT / "pyproject.toml").read_bytes() + CONSTRAINTS.read_bytes()).hexdigest()
 
 
 def bootstrap() -> None:
@@ -41,14 +44,14 @@ def bootstrap() -> None:
         venv.EnvBuilder(with_pip=True).create(VENV)
     if not STAMP.exists() or STAMP.read_text() != _requirements_hash():
         print("installing trms and its dependencies into .venv", flush=True)
-        subprocess.run([str(VENV_PYTHON), "-m", "pip", "install", "--quiet", "-e", f"{ROOT}[test]"], check=True)
+        subprocess.run([str(VENV_PYTHON), "-m", "pip", "install", "--quiet", "-c", str(CONSTRAINTS),
+                        "-e", f"{ROOT}[test]"], check=True)
         STAMP.write_text(_requirements_hash())
     os.execv(str(VENV_PYTHON), [str(VENV_PYTHON), str(Path(__file__).resolve()), *sys.argv[1:]])
 
 
 def main(argv: list[str]) -> int:
     bootstrap()
-    sys.path.insert(0, str(ROOT / "python"))
     from trms.cli import main as cli_main
 
     command = argv[0] if argv else "build"

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from fmpy import extract
 
-from trms.fuzz import FMU_ENV, Binding
-from trms.packaging import BuildResult, build
+from trms.runtime.builder import BuildResult, build
+from trms.tools.fuzz import FMU_ENV, Binding
 
 
 @pytest.fixture(scope="session")

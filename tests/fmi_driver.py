@@ -8,8 +8,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from trms.fuzz import Spec
-from trms.model_description import REPO_ROOT
+from trms.model.description import SOURCE_ROOT
+from trms.tools.fuzz import Spec
 
 SOURCE = Path(__file__).with_name("fmu_driver.c")
 WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wshadow", "-Wconversion", "-Wno-sign-conversion")
@@ -22,7 +22,7 @@ def build(out_dir: Path) -> Path:
     assert gcc, "gcc not found"
     exe = out_dir / "fmu_driver"
     subprocess.run([gcc, "-std=c99", "-D_POSIX_C_SOURCE=200809L", "-O2", *WARNINGS,
-                    f"-I{REPO_ROOT / 'c_src' / 'fmi2'}", "-o", str(exe), str(SOURCE), "-ldl", "-lm"],
+                    f"-I{SOURCE_ROOT / 'c_src' / 'fmi2'}", "-o", str(exe), str(SOURCE), "-ldl", "-lm"],
                    check=True, capture_output=True, text=True)
     return exe
 

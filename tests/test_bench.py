@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trms import bench
-from trms.packaging import BuildResult
+from trms.runtime.builder import BuildResult
+from trms.tools import bench
 
 
 def _point(seconds: float, error: float, method: str = "m") -> bench.WorkPoint:
@@ -77,7 +77,7 @@ def test_table_columns_and_verdicts() -> None:
 def test_closed_loop_says_not_implemented_without_diagnose(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(bench.importlib.util, "find_spec", lambda name: None)
     result = bench.closed_loop(bench.BenchConfig.quick())
-    assert not result.available and result.reason == "not available: trms.diagnose not implemented"
+    assert not result.available and result.reason == "not available: trms.pipeline.diagnose not implemented"
     assert bench.closed_loop_rows(result, bench.BenchConfig.quick())[0].value == result.reason
 
 
@@ -98,10 +98,10 @@ def test_closed_loop_times_the_stages_diagnose_reports(built: BuildResult, monke
         seen["out"] = out
         return Result(Times(load=0.25, refit=0.5))
 
-    module = types.ModuleType("trms.diagnose")
-    module.__spec__ = importlib.machinery.ModuleSpec("trms.diagnose", None)
+    module = types.ModuleType("trms.pipeline.diagnose")
+    module.__spec__ = importlib.machinery.ModuleSpec("trms.pipeline.diagnose", None)
     module.diagnose = diagnose  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "trms.diagnose", module)
+    monkeypatch.setitem(sys.modules, "trms.pipeline.diagnose", module)
     config = bench.BenchConfig.quick()
     result = bench.closed_loop(config)
     assert result.available and result.stages == {"load": 0.25, "refit": 0.5}
@@ -117,7 +117,7 @@ def test_closed_loop_reports_a_diagnose_that_does_not_import(monkeypatch: pytest
     monkeypatch.setattr(bench.importlib.util, "find_spec", lambda name: object())
     monkeypatch.setattr(bench.importlib, "import_module", lambda name: 1 / 0)
     result = bench.closed_loop(bench.BenchConfig.quick())
-    assert not result.available and result.reason.startswith("not available: trms.diagnose does not import")
+    assert not result.available and result.reason.startswith("not available: trms.pipeline.diagnose does not import")
 
 
 def _options(ap: argparse.ArgumentParser) -> dict[str, object]:

@@ -1,4 +1,4 @@
-"""Tests of :mod:`trms.calibrate`: known parameters are recovered within their standard errors.
+"""Tests of :mod:`trms.identify.calibrate`: known parameters are recovered within their standard errors.
 
 Synthetic logs are made with the C core (rotor steps; pitch and yaw with a locked axis) or with
 the NumPy 1-DOF pitch model where the core lacks a term (cubic stiffness), plus noise.  The
@@ -12,20 +12,20 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from trms import calibrate as C
-from trms import core
-from trms.calibrate import CalibrationError, ExperimentError, SimulationFailedError
-from trms.replay import steady_rotor_speed
-from trms.diagnostics import is_consistent_with_noise
-from trms.logs import ExperimentConfig, Log, StaticThrust, load_log, tras_presets
-from trms.model_description import default_parameters
+from trms.data import TRAS_LOGS
+from trms.data.logs import ExperimentConfig, Log, StaticThrust, load_log, tras_presets
+from trms.identify import calibrate as C
+from trms.identify.calibrate import CalibrationError, ExperimentError, SimulationFailedError
+from trms.identify.diagnostics import is_consistent_with_noise
+from trms.identify.replay import steady_rotor_speed
+from trms.model.description import default_parameters
+from trms.runtime import core
 
-TRAS_DIR = Path(__file__).resolve().parent / "data" / "tras"  # bundled copy of ../shared/data/tras
+TRAS_DIR = TRAS_LOGS  # the package's copy of ../shared/data/tras
 needs_tras = pytest.mark.skipif(not TRAS_DIR.is_dir(), reason=f"shared TRAS logs not found at {TRAS_DIR}")
 ENCODER_QUANTUM = 2 * math.pi / 2048
 

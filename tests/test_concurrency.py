@@ -11,12 +11,12 @@ from ctypes import c_double, c_uint
 from typing import TypeVar
 
 import numpy as np
-import pytest
 
-from trms import core, scenarios
-from trms.fmu import OUTPUT_NAMES
-from trms.fuzz import OK, Binding, Instance, Spec
-from trms.model_description import INPUT_NAMES
+from trms.model import scenarios
+from trms.model.description import INPUT_NAMES
+from trms.runtime import core
+from trms.runtime.fmu import OUTPUT_NAMES
+from trms.tools.fuzz import OK, Binding, Instance, Spec
 
 N_THREADS = 8
 T = TypeVar("T")

@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from solver_bounds import error_bound
 
-from trms import core, reference, scenarios
-from trms.model_description import default_parameters
+from solver_bounds import error_bound
+from trms.model import reference, scenarios
+from trms.model.description import default_parameters
+from trms.runtime import core
 
 TIGHT = {"rel_tol": 1e-12, "abs_tol": 1e-14}
 CHANNELS = ("psi", "phi", "psi_dot", "phi_dot", "omega_m", "omega_t")

@@ -1,4 +1,4 @@
-"""The sympy derivation reproduces the printed eqs. (26)-(29), and trms.reference matches it."""
+"""The sympy derivation reproduces the printed eqs. (26)-(29), and trms.model.reference matches it."""
 
 from __future__ import annotations
 
@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from trms import derivation, reference
-from trms.model_description import default_parameters
+from trms.model import reference
+from trms.model.description import default_parameters
+from trms.tools import derivation
 
-# Symbols typed in independently of trms.derivation (same names, real=True, compare equal).
+# Symbols typed in independently of trms.tools.derivation (same names, real=True, compare equal).
 (
     psi, phi, psi_dot, phi_dot, psi_ddot, phi_ddot,
     omega_m, omega_t, omega_m_dot, omega_t_dot, i_m, i_t,
@@ -69,7 +70,7 @@ def test_euler_lagrange_reproduces_printed_equations(
     index: int, printed: tuple[sp.Expr, sp.Expr]
 ) -> None:
     # Eq. (4) applied to (21a) with the forces (22)-(25); (23) read with f_vphi, f_cphi, rho_t
-    # for the printed C_phi, C_phi0, rho_r (see trms.derivation, discrepancies 1-2).
+    # for the printed C_phi, C_phi0, rho_r (see trms.tools.derivation, discrepancies 1-2).
     derived = derivation.equations_of_motion()[index]
     lhs, rhs = printed
     assert sp.simplify(derived - (lhs - rhs)) == 0
@@ -85,7 +86,7 @@ def test_simplified_rotors_are_eqs_30_31() -> None:
 
 def test_eliminating_rotor_accelerations_reduces_inertias() -> None:
     # Substituting (28)-(29) into (26)-(27) leaves I_psi - I_t1 on psi_ddot and
-    # I_phi + (I_c - I_m1) cos^2 psi on phi_ddot, the reduced inertias trms.reference uses.
+    # I_phi + (I_c - I_m1) cos^2 psi on phi_ddot, the reduced inertias trms.model.reference uses.
     eq_psi, eq_phi, eq_m, eq_t = derivation.equations_of_motion()
     rotor = sp.solve([eq_m, eq_t], [omega_m_dot, omega_t_dot], dict=True)[0]
     reduced_psi = sp.expand(eq_psi.subs(rotor))

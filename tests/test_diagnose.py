@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trms import fmu, synth
-from trms.logs import load_log
-from trms.replay import make_replay
-from trms.report import metrics
+from trms.data import TRAS_LOGS, synth
+from trms.data.logs import load_log
+from trms.identify.replay import make_replay
+from trms.pipeline.report import metrics
+from trms.runtime import fmu
 
 CONTRACT = {"verdict", "effects", "candidates", "baseline", "augmented", "split", "fmu"}
 
@@ -101,7 +102,7 @@ def test_real_tras_pitch_shows_a_softening_stiffness(built, tmp_path: Path) -> N
     period falls with the amplitude faster than gravity alone allows, which the diagnosis must
     name as the pitch cubic stiffness with a softening (negative) coefficient, and which must
     at least halve the held-out error of the calibrated paper model."""
-    log = Path(__file__).resolve().parent / "data" / "tras" / "pitch_free_response.mat"
+    log = TRAS_LOGS / "pitch_free_response.mat"
     proc = run_cli("diagnose", str(log), "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     report = json.loads((tmp_path / "out" / "report.json").read_text())

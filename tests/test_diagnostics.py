@@ -1,4 +1,4 @@
-"""Tests of :mod:`trms.diagnostics` on residuals whose truth is known by construction.
+"""Tests of :mod:`trms.identify.diagnostics` on residuals whose truth is known by construction.
 
 White Gaussian noise must pass every check at about the nominal rate; a residual with a hidden
 sinusoid must fail whiteness, show the spectral peak at the right frequency and depend on the
@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from trms import diagnostics as D
-from trms.diagnostics import DiagnosticsError
+from trms.identify import diagnostics as D
+from trms.identify.diagnostics import DiagnosticsError
 
 N = 4000
 DT = 0.01

@@ -1,4 +1,4 @@
-"""Discovery of missing effects (trms.discovery) on synthetic logs (trms.sweep.synthetic_log).
+"""Discovery of missing effects (trms.identify.discovery) on synthetic logs (trms.tools.sweep.synthetic_log).
 
 Default run: every catalog effect once on a short log against a small rival set (the effect and
 the candidates most easily confused with it, plus the generic term), a clean log and a log with
@@ -15,12 +15,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trms import bench, discovery, scenarios, sweep
-from trms.discovery import Discovery, discover
-from trms.diagnose import nominal_parameters
-from trms.effects import CATALOG
-from trms.logs import load_log
-from trms.replay import make_replay
+from trms.data.logs import load_log
+from trms.identify import discovery
+from trms.identify.discovery import Discovery, discover
+from trms.identify.replay import make_replay
+from trms.model import scenarios
+from trms.model.effects import CATALOG
+from trms.pipeline.diagnose import nominal_parameters
+from trms.progress import ProgressEvent, Stage
+from trms.tools import bench, sweep
 
 #: Short logs keep the default run fast; the effects are sized to show clearly at this length.
 DURATION = 30.0
@@ -51,10 +54,11 @@ def _core(built: object) -> None:
 def _run(case: str, candidates: tuple[str, ...] | None, seed: int = 0, max_effects: int = 2) -> Discovery:
     c = sweep.CASES[case]
     replay = sweep.synthetic_replay(c, seed, NOISE, DURATION)
-    messages: list[str] = []
+    messages: list[ProgressEvent] = []
     disc = discover(replay, nominal=c.nominal, candidates=candidates, max_effects=max_effects,
                     progress=messages.append)
-    assert messages, "progress was never called"
+    assert messages and messages[0].stage is Stage.BASELINE, "progress starts with the baseline refit"
+    assert all(isinstance(m, ProgressEvent) for m in messages)
     json.dumps(disc.to_dict())
     return disc
 

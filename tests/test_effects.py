@@ -1,4 +1,4 @@
-"""The effect catalog (trms.effects) in the C core, the FMU and the NumPy reference.
+"""The effect catalog (trms.model.effects) in the C core, the FMU and the NumPy reference.
 
 For every effect, switched on at a plausible magnitude: the C core and the independent NumPy
 reference agree within solver tolerance, and the effect moves the trajectory far beyond that
@@ -18,8 +18,9 @@ from fmpy.fmi1 import FMICallException
 
 from fmi_util import FMU2LoggedSlave, unzip
 from solver_bounds import error_bound
-from trms import core, effects, reference, scenarios
-from trms.model_description import default_parameters, variables
+from trms.model import effects, reference, scenarios
+from trms.model.description import default_parameters, variables
+from trms.runtime import core
 
 PROVENANCE = "design choice (effect catalog, off by default)"
 OUTPUTS = ("psi", "phi", "psi_dot", "phi_dot", "omega_m", "omega_t", "i_m", "i_t")
@@ -168,7 +169,7 @@ def _golden_scenario() -> tuple[np.ndarray, np.ndarray]:
     return sc.t, u
 
 
-#: sha256 of the float64 outputs of trms.core.simulate on _golden_scenario() at commit 069d40c,
+#: sha256 of the float64 outputs of trms.runtime.core.simulate on _golden_scenario() at commit 069d40c,
 #: before the effect catalog (linux64, gcc, glibc libm).
 GOLDEN_CORE = {
     "dopri": ({}, "196e0aba432992bfd68bde168b499514efac802f78bb8ab46eb084049bbeb4df"),
@@ -181,6 +182,16 @@ GOLDEN_REFERENCE = ["-0x1.5a2f4e94c0f76p-1", "-0x1.c3c3b41d70ea3p-3", "-0x1.2ea8
                     "-0x1.b872170cfa99bp-2", "0x1.fb119ac73d370p+6", "-0x1.4e8cfaf0492e9p+6",
                     "0x1.2fa0147930eebp+0", "-0x1.09d7c4092dea4p-4"]
 REFERENCE_RTOL, REFERENCE_ATOL = 1e-11, 1e-12  # reference.simulate's defaults
+
+
+@pytest.mark.parametrize("variant", sorted(GOLDEN_CORE))
+def test_core_with_effects_off_is_bit_identical_to_before(built, variant: str) -> None:
+    t, u = _golden_scenario()
+    values, digest = GOLDEN_CORE[variant]
+    implicit = core.simulate(t, u, values)
+    explicit = core.simulate(t, u, {**effects.off_values(), **values})
+    assert implicit.y.tobytes() == explicit.y.tobytes()
+    assert hashlib.sha256(implicit.y.tobytes()).hexdigest() == digest
 
 
 def test_reference_with_effects_off_matches_the_model_before_the_catalog(monkeypatch: pytest.MonkeyPatch) -> None:

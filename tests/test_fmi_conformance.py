@@ -26,11 +26,24 @@ from fmpy.fmi2 import fmi2FMUstate
 from fmpy.util import read_csv
 
 import fmi_driver
-from trms import core, crosscheck, reference, scenarios
-from trms import fmu as trms_fmu
-from trms.fuzz import (ERROR, FMU_ENV, OK, QUIET_NAN, Binding, Instance, Spec, bad_instance, byte_buffer,
-                       forge, serialize)
-from trms.model_description import default_parameters
+from trms.model import reference, scenarios
+from trms.model.description import default_parameters
+from trms.runtime import core
+from trms.runtime import fmu as trms_fmu
+from trms.tools import crosscheck
+from trms.tools.fuzz import (
+    ERROR,
+    FMU_ENV,
+    OK,
+    QUIET_NAN,
+    Binding,
+    Instance,
+    Spec,
+    bad_instance,
+    byte_buffer,
+    forge,
+    serialize,
+)
 
 SPEC = Spec.load()
 OUTPUTS = trms_fmu.OUTPUT_NAMES

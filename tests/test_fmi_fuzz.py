@@ -1,7 +1,7 @@
-"""Random FMI 2.0 call sequences, legal and illegal, against the FMU (see trms.fuzz).
+"""Random FMI 2.0 call sequences, legal and illegal, against the FMU (see trms.tools.fuzz).
 
 A few hundred sequences run here, derandomized so that every run checks the same ones; the fuzz
-command (`python -m trms.fuzz --examples N`) explores many thousands more at random.
+command (`python -m trms.tools.fuzz --examples N`) explores many thousands more at random.
 """
 
 from __future__ import annotations
@@ -9,8 +9,21 @@ from __future__ import annotations
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from trms.fuzz import (OK, Action, Binding, Check, FuzzFailure, GetState, Instance, Progress, SetState, Spec,
-                       Step, run_sequence, strategies)
+from trms.tools.fuzz import (
+    OK,
+    Action,
+    Binding,
+    Check,
+    FuzzFailure,
+    GetState,
+    Instance,
+    Progress,
+    SetState,
+    Spec,
+    Step,
+    run_sequence,
+    strategies,
+)
 
 SPEC = Spec.load()
 CI_EXAMPLES = 300

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from solver_bounds import error_bound
 
-from trms import core, fmu, reference, scenarios
-from trms.model_description import default_parameters
+from solver_bounds import error_bound
+from trms.model import reference, scenarios
+from trms.model.description import default_parameters
+from trms.runtime import core, fmu
 
 DURATION = 20.0
 REFERENCE_RTOL, REFERENCE_ATOL = 1e-11, 1e-12

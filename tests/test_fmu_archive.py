@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from trms import fmu, scenarios
+from trms.model import scenarios
+from trms.runtime import fmu
 
 FMI2_CS_FUNCTIONS = """fmi2GetTypesPlatform fmi2GetVersion fmi2SetDebugLogging fmi2Instantiate fmi2FreeInstance
 fmi2SetupExperiment fmi2EnterInitializationMode fmi2ExitInitializationMode fmi2Terminate fmi2Reset
@@ -90,7 +91,7 @@ def test_fmpy_simulate_cli_falls_to_rest(fmu_copy, tmp_path) -> None:
 def test_build_names_a_missing_tool(monkeypatch, tmp_path, tool: str) -> None:
     import shutil as shutil_module
 
-    from trms import packaging
+    from trms.runtime import builder as packaging
 
     real_which = shutil_module.which
     monkeypatch.setattr(packaging.shutil, "which", lambda name, *a, **k: None if name == tool else real_which(name, *a, **k))
@@ -100,7 +101,7 @@ def test_build_names_a_missing_tool(monkeypatch, tmp_path, tool: str) -> None:
 
 
 def test_build_is_idempotent(built) -> None:
-    from trms import packaging
+    from trms.runtime import builder as packaging
 
     binary = (built.build_dir / "trms.so").read_bytes()
     again = packaging.build(built.build_dir)

@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from trms import core, fmu, scenarios
-from trms.model_description import default_parameters
+from trms.model import scenarios
+from trms.model.description import default_parameters
+from trms.runtime import core, fmu
 
 P = default_parameters()
 PSI_EQ = math.atan(P["G_s"] / P["G_c"])  # eq. (45); G_c < 0 puts it on the stable branch

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from trms import geometry
+from trms.model import geometry
 
 # Transcribed independently from the paper: Table 2, "est. value" column (psi_eq is psi_0).
 PRINTED_TABLE2_ESTIMATED = {

@@ -1,7 +1,7 @@
-"""Tests of the measured-log loader :mod:`trms.logs`.
+"""Tests of the measured-log loader :mod:`trms.data.logs`.
 
 Malformed inputs are generated in ``tmp_path`` so that each case documents exactly which byte is
-wrong; the real Inteco TRAS logs are read from the copy bundled in ``tests/data/tras``.
+wrong; the real Inteco TRAS logs are read from the copy bundled in ``python/trms/data/tras``.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 import scipy.io
 
-from trms import logs
-from trms.logs import (
+from trms.data import TRAS_LOGS, logs
+from trms.data.logs import (
     ExperimentConfig,
     LogConfigError,
     LogDataError,
@@ -30,7 +30,7 @@ from trms.logs import (
     tras_presets,
 )
 
-TRAS_DIR = Path(__file__).resolve().parent / "data" / "tras"  # bundled copy of ../shared/data/tras
+TRAS_DIR = TRAS_LOGS  # the package's copy of ../shared/data/tras
 ALL = ("time", "u_m", "u_t", "psi", "phi", "omega_m", "omega_t", "psi_dot", "phi_dot")
 
 

@@ -7,8 +7,9 @@ import re
 
 import pytest
 
-from trms import codegen, core
-from trms.model_description import REPO_ROOT, default_parameters, parameters, variables
+from trms.model import codegen
+from trms.model.description import SOURCE_ROOT, default_parameters, parameters, variables
+from trms.runtime import core
 
 REQUIRED_PARAMETERS = """I_m1 I_t1 I_psi I_phi I_c f_vpsi f_cpsi f_vphi f_cphi f_vm f_vt C_Tm_pos C_Tm_neg
 C_Rm_pos C_Rm_neg C_Qm_pos C_Qm_neg C_Tt_pos C_Tt_neg C_Rt C_Qt C_c phi_0 G_c G_s H_c H_s l_m l_t R_m R_t
@@ -43,7 +44,7 @@ def test_c_defaults_equal_xml_start_values(built) -> None:
 
 def test_guid_compiled_in(built) -> None:
     ffi, lib = core.library()
-    from trms.model_description import guid
+    from trms.model.description import guid
 
     assert ffi.string(lib.trms_guid).decode() == guid()
 
@@ -67,9 +68,9 @@ def test_required_names_units_and_documentation() -> None:
 
 
 def test_source_files_match_cmake() -> None:
-    xml = (REPO_ROOT / "modelDescription.xml").read_text()
+    xml = (SOURCE_ROOT / "modelDescription.xml").read_text()
     listed = re.findall(r'<File name="([^"]+)"/>', xml)
-    cmake = (REPO_ROOT / "CMakeLists.txt").read_text()
+    cmake = (SOURCE_ROOT / "CMakeLists.txt").read_text()
     model_sources = re.search(r"set\(TRMS_MODEL_SOURCES(.*?)\)", cmake, re.S).group(1).split()
     assert sorted(listed) == sorted([s.removeprefix("c_src/") for s in model_sources] + ["fmi2Functions.c"])
 

@@ -21,10 +21,11 @@ from pathlib import Path
 
 import pytest
 
-from trms import outputs, synth
+from trms import outputs
+from trms.data import synth
 from trms.markup import display, md_text
 from trms.outputs import MARKER, OutputError, atomic_folder, check_folder
-from trms.report import markdown
+from trms.pipeline.report import markdown
 
 DEMO = synth.default_log_path()
 

@@ -1,4 +1,4 @@
-"""Behaviour of the NumPy reference model trms.reference (paper section 2)."""
+"""Behaviour of the NumPy reference model trms.model.reference (paper section 2)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from trms import reference
-from trms.model_description import STATE_NAMES, default_parameters
+from trms.model import reference
+from trms.model.description import STATE_NAMES, default_parameters
 
 Params = dict[str, float | int | bool]
 

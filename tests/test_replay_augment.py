@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from trms import fmu, replay, synth
-from trms.augment import AugmentError, model_description_with, write_augmented_fmu
-from trms.logs import load_log
+from trms.data import synth
+from trms.data.logs import load_log
+from trms.identify import replay
+from trms.runtime import fmu
+from trms.runtime.augment import AugmentError, model_description_with, write_augmented_fmu
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from trms import core, reference
-from trms.model_description import default_parameters
+from trms.model import reference
+from trms.model.description import default_parameters
+from trms.runtime import core
 
 N_POINTS = 10_000
 # Both sides evaluate the same closed-form expressions in double precision; the only

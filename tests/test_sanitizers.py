@@ -20,9 +20,9 @@ import pytest
 from fmpy import extract
 
 import fmi_driver
-from trms.fuzz import FMU_ENV, Spec
-from trms.model_description import REPO_ROOT
-from trms.packaging import BUILD_DIR, BuildResult, build
+from trms.model.description import SOURCE_ROOT
+from trms.runtime.builder import BUILD_DIR, BuildResult, build
+from trms.tools.fuzz import FMU_ENV, Spec
 
 SPEC = Spec.load()
 ASAN_BUILD_DIR = BUILD_DIR / "asan"
@@ -70,7 +70,7 @@ def sanitized() -> BuildResult:
 def test_fmi_tests_under_address_and_undefined_behaviour_sanitizers(sanitized: BuildResult, tmp_path: Path) -> None:
     env = sanitizer_env(tmp_path, {FMU_ENV: str(sanitized.fmu)})
     proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *SANITIZED_TESTS,
-                           "-k", SANITIZED_SELECTION], cwd=REPO_ROOT, env=env, capture_output=True, text=True)
+                           "-k", SANITIZED_SELECTION], cwd=SOURCE_ROOT, env=env, capture_output=True, text=True)
     output = proc.stdout + proc.stderr
     assert not reports(tmp_path, output), "\n".join(reports(tmp_path, output))[:20000]
     assert proc.returncode == 0, output[-5000:]

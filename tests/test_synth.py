@@ -15,10 +15,13 @@ from typing import Any
 import numpy as np
 import pytest
 
-from trms import core, scenarios, synth
-from trms.logs import find_sidecar, load_log
-from trms.model_description import default_parameters
-from trms.synth import LogFormat, Measurement, SynthError, SynthSpec
+from trms.cli import synth as synth_cli
+from trms.data import synth
+from trms.data.logs import find_sidecar, load_log
+from trms.data.synth import LogFormat, Measurement, SynthError, SynthSpec
+from trms.model import scenarios
+from trms.model.description import default_parameters
+from trms.runtime import core
 
 Q4096 = 2.0 * math.pi / 4096
 
@@ -334,9 +337,9 @@ def test_bad_output_and_spec_keys() -> None:
 
 def test_bundled_demo_log_regenerates_identically(tmp_path: Path) -> None:
     bundled = synth.default_log_path()
-    assert bundled.is_file(), "bundled demo log missing: run python -m trms synth --demo"
+    assert bundled.is_file(), "bundled demo log missing: run python -m trms synth --demo python/trms/data"
     written = synth.write_demo_log(tmp_path)
-    assert written.log.read_bytes() == bundled.read_bytes(), "regenerate with python -m trms synth --demo"
+    assert written.log.read_bytes() == bundled.read_bytes(), "regenerate with python -m trms synth --demo python/trms/data"
     assert written.truth.read_bytes() == synth.truth_path(bundled).read_bytes()
     assert bundled.stat().st_size < 1_000_000
     log = load_log(bundled)
@@ -350,23 +353,23 @@ def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     argv = [str(out), "--duration", "5", "--excitation", "prbs", "--prbs-clock", "0.5", "--deg", "--rig-signs",
             "--effect", "pitch_quadratic_drag:c_dpsi=1e-3", "--structure", "input_backlash:b_m=0.05,b_t=0.05",
             "--cpr", "2000", "--tacho", "--rpm"]
-    assert synth.main(argv) == 0
+    assert synth_cli.main(argv) == 0
     assert "wrote" in capsys.readouterr().out
     truth = json.loads(synth.truth_path(out).read_text())
     assert truth["spec"]["measurement"]["cpr"] == 2000 and truth["output"]["rig_sign_convention"]
     assert set(load_log(out).channels) == {"u_m", "u_t", "psi", "phi", "omega_m", "omega_t"}
     again = tmp_path / "again.csv"
-    assert synth.main([str(again), "--spec", str(synth.truth_path(out)), "--deg", "--rig-signs", "--rpm"]) == 0
+    assert synth_cli.main([str(again), "--spec", str(synth.truth_path(out)), "--deg", "--rig-signs", "--rpm"]) == 0
     assert again.read_bytes() == out.read_bytes()
 
 
 def test_cli_errors_and_listing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert synth.main([str(tmp_path / "x.csv"), "--rate", "50"]) == 2
+    assert synth_cli.main([str(tmp_path / "x.csv"), "--rate", "50"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("trms synth: error: sample_rate 50 Hz") and err.count("\n") == 1
-    assert synth.main([str(tmp_path / "x.csv"), "--effect", "pitch_quadratic_drag:c_dpsi"]) == 2
+    assert synth_cli.main([str(tmp_path / "x.csv"), "--effect", "pitch_quadratic_drag:c_dpsi"]) == 2
     assert "expected PARAM=VALUE" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
-    assert synth.main(["--list"]) == 0
+    assert synth_cli.main(["--list"]) == 0
     listing = capsys.readouterr().out
     assert "pitch_quadratic_drag: c_dpsi" in listing and "periodic_disturbance" in listing

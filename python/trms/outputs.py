@@ -30,7 +30,9 @@ from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
-from .markup import display
+from trms.errors import TrmsError
+from trms.markup import display
+from trms.resources import in_checkout
 
 MARKER = ".trms-output.json"
 OWNER = ".trms-owner.json"
@@ -41,7 +43,7 @@ _OLD_PREFIX = ".trms-old."
 PROCESS_TMP_PREFIX = "trms-"
 
 
-class OutputError(ValueError):
+class OutputError(TrmsError, ValueError):
     """An output path that trms must not or cannot write; the message is one line for the user."""
 
 
@@ -89,7 +91,16 @@ def _protected(inputs: Iterable[str | os.PathLike[str]]) -> list[Path]:
     return [Path(os.path.realpath(p)) for p in places]
 
 
+def _check_not_in_package(path: Path) -> None:
+    """An installed package is never written to (a checkout's package folder holds the bundled
+    data, which its maintainers regenerate)."""
+    real, package = Path(os.path.realpath(path)), Path(__file__).resolve().parent
+    if (real == package or package in real.parents) and not in_checkout():
+        raise OutputError(f"{display(path)} is inside the installed trms package, which trms never writes to")
+
+
 def _check_not_protected(path: Path, inputs: Iterable[str | os.PathLike[str]]) -> None:
+    _check_not_in_package(path)
     real = Path(os.path.realpath(path))
     for place in _protected(inputs):
         if place == real or real in place.parents:
@@ -285,6 +296,7 @@ def check_file(target: str | os.PathLike[str], *, owned: bool = False, force: bo
         raise OutputError(f"the {what} path is empty")
     _representable(text, f"the {what}")
     path = Path(os.path.abspath(text))
+    _check_not_in_package(path)
     try:
         st = path.lstat()
     except FileNotFoundError:

@@ -1,0 +1,270 @@
+"""Command line: a thin layer over the library API.
+
+    python -m trms build                 build and validate build/trms.fmu
+    python -m trms demo [--out DIR]      the paper's four open-loop tests through fmpy
+    python -m trms params --from-geometry  parameters derived from Table 1, eqs. (33)-(44)
+    python -m trms diagnose LOG --out DIR  replay a rig log, find the missing effect, augmented FMU
+    python -m trms synth OUT.csv [...]   synthetic rig log with ground truth
+    python -m trms bench [--quick]       benchmark table, every figure against a baseline run
+    python -m trms fuzz [--examples N]   random FMI call sequences against the FMU
+    python -m trms sweep [--quick]       detection and false-discovery rates over seeds and noise
+    python -m trms calibrate-tras [DIR]  subsystem fits and static thrust on the Inteco TRAS logs
+    python -m trms codegen               regenerate c_src/trms_vars.[ch] and the README parameter table
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from types import FrameType
+
+from trms.data import TRAS_LOGS
+from trms.errors import TrmsError
+from trms.markup import display
+from trms.outputs import out_path
+from trms.progress import ProgressEvent
+
+log = logging.getLogger("trms")
+
+#: Exit codes of a run stopped by a signal: 128 + the signal number, as a shell reports it.
+EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` and context manager runs
+    (temporary folders removed) exactly as for Ctrl-C's KeyboardInterrupt."""
+
+
+@contextmanager
+def _terminate_as_exception() -> Iterator[None]:
+    def handler(signum: int, frame: FrameType | None) -> None:
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    from trms.runtime.builder import BUILD_DIR, build
+
+    result = build(BUILD_DIR / "asan" if args.sanitize else BUILD_DIR, sanitize=args.sanitize)
+    print(f"built and validated {result.fmu}")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from trms.pipeline.demo import run_demo
+
+    run_demo(out_path(args.out), duration=args.duration, force=args.force)
+    return 0
+
+
+def _cmd_params(args: argparse.Namespace) -> int:
+    if not args.from_geometry:
+        from trms.model.description import default_parameters
+
+        print(json.dumps(default_parameters(), indent=2))
+        return 0
+    from trms.model.geometry import from_geometry
+
+    print(json.dumps(from_geometry(as_published=not args.as_printed), indent=2))
+    return 0
+
+
+def _pairs(items: list[str] | None, what: str, number: bool = False) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"{what} {item!r} must look like NAME=VALUE")
+        out[name] = float(value) if number else value
+    return out
+
+
+def _experiment_config(args: argparse.Namespace) -> dict[str, object] | None:
+    """Sidecar (given or found beside the log) overlaid with the command-line options."""
+    from trms.data.logs import find_sidecar, load_sidecar
+
+    sidecar = Path(args.config) if args.config else find_sidecar(Path(args.log))
+    base = load_sidecar(sidecar).to_dict() if sidecar else {}
+    overlay: dict[str, object] = {}
+    if args.locked:
+        overlay["locked"] = args.locked
+    if args.rotors_off:
+        overlay["rotors_off"] = True
+    if args.rig_signs:
+        overlay["rig_sign_convention"] = True
+    if args.sample_time:
+        overlay["sample_time"] = args.sample_time
+    for key, items, number in (("offsets", args.offset, True), ("column_map", args.map, False),
+                               ("units", args.unit, False)):
+        if items:
+            overlay[key] = {**base.get(key, {}), **_pairs(items, f"--{key}", number)}  # type: ignore[dict-item]
+    return {**base, **overlay} if (base or overlay) else None
+
+
+def _cmd_diagnose(args: argparse.Namespace) -> int:
+    from trms.pipeline.diagnose import diagnose
+
+    def progress(event: ProgressEvent) -> None:
+        print(f"  ... {event}", file=sys.stderr, flush=True)
+
+    result = diagnose(Path(args.log), out_path(args.out), config=_experiment_config(args), force=args.force,
+                      fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=progress)
+    print(f"verdict: {result.verdict}")
+    for effect in result.summary["effects"]:  # type: ignore[union-attr]
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
+        print(f"effect: {effect['name']} ({params})")
+    print(result.table)
+    t = result.times
+    print(f"time: load {t.load:.2f} s, replay {t.replay:.2f} s, diagnostics {t.diagnostics:.2f} s, "
+          f"discovery {t.discovery:.2f} s, refit {t.refit:.2f} s, report {t.report:.2f} s")
+    print(f"wrote {display(result.out)}/report.json, report.md, trms_augmented.fmu")
+    return 0
+
+
+def _cmd_tras(args: argparse.Namespace) -> int:
+    from trms.identify.calibrate import calibrate_tras
+
+    print(calibrate_tras(Path(args.dir), compare=not args.no_compare).summary())
+    return 0
+
+
+def _cmd_synth(args: argparse.Namespace) -> int:
+    from trms.cli.synth import run
+
+    return run(args)
+
+
+def _cmd_codegen(args: argparse.Namespace) -> int:
+    from trms.model.codegen import write
+
+    for path in write():
+        print(f"wrote {path}")
+    return 0
+
+
+def _force_argument(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--force", action="store_true",
+                    help="replace an existing --out that trms did not write (never an input, a folder holding "
+                         "one, the working directory, nor what a link points to)")
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="trms", description="Twin Rotor MIMO System model, FMU and tools",
+                                 epilog="development tools: trms bench | sweep | fuzz (see python -m trms.tools)")
+    ap.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
+    sub = ap.add_subparsers(dest="command", required=True)
+    common = _common()
+    b = sub.add_parser("build", parents=[common], help="build and validate build/trms.fmu")
+    b.add_argument("--sanitize", action="store_true", help="compile with -fsanitize=address,undefined,float-cast-overflow, into build/asan")
+    b.set_defaults(func=_cmd_build)
+    d = sub.add_parser("demo", parents=[common], help="run the paper's four open-loop tests through fmpy")
+    d.add_argument("--out", default="out/demo", help="folder for the PNG plots (default out/demo)")
+    d.add_argument("--duration", type=float, default=60.0, help="simulated seconds per test")
+    _force_argument(d)
+    d.set_defaults(func=_cmd_demo)
+    p = sub.add_parser("params", parents=[common], help="print parameters as JSON")
+    p.add_argument("--from-geometry", action="store_true",
+                   help="derive I_m1, I_t1, I_psi, I_phi, I_c, G_c, G_s, H_c, H_s, psi_eq from Table 1")
+    p.add_argument("--as-printed", action="store_true",
+                   help="with --from-geometry: evaluate the equations exactly as printed, not as the authors computed")
+    p.set_defaults(func=_cmd_params)
+    g = sub.add_parser("diagnose", parents=[common], help="replay a rig log, find the missing effect, write an augmented FMU")
+    g.add_argument("log", help="CSV or MATLAB .mat log")
+    g.add_argument("--out", required=True,
+                   help="output folder (written atomically; an existing one is replaced only if trms wrote it)")
+    _force_argument(g)
+    g.add_argument("--config", help="JSON sidecar with the experiment configuration (default: LOG.json if present)")
+    g.add_argument("--locked", choices=["yaw", "pitch", "both"], help="axis held by a clamp during the experiment")
+    g.add_argument("--rotors-off", action="store_true", help="rotors were off (inputs are zero)")
+    g.add_argument("--rig-signs", action="store_true",
+                   help="yaw and tail rotor are logged in the rig's sign convention (paper section 4)")
+    g.add_argument("--offset", action="append", metavar="CHANNEL=VALUE",
+                   help="encoder zero offset in the channel's SI unit, subtracted on load")
+    g.add_argument("--map", action="append", metavar="CHANNEL=SOURCE",
+                   help="column map, e.g. psi=SD1.signals(2).values or u_m=Pitch_char[:,0]")
+    g.add_argument("--unit", action="append", metavar="CHANNEL=UNIT", help="unit override, e.g. psi=deg")
+    g.add_argument("--sample-time", type=float, help="sample time in s for logs without a time vector")
+    g.add_argument("--fit-fraction", type=float, default=0.6, help="fraction of the log fitted (rest held out)")
+    g.add_argument("--max-effects", type=int, default=3, help="most effects accepted")
+    g.set_defaults(func=_cmd_diagnose)
+    ct = sub.add_parser("calibrate-tras", parents=[common],
+                        help="section 3.5 subsystem fits and static thrust on the Inteco TRAS logs")
+    ct.add_argument("dir", nargs="?", default=str(TRAS_LOGS),
+                    help="folder with the TRAS .mat files (default: the copy bundled with trms)")
+    ct.add_argument("--no-compare", action="store_true", help="skip the held-out comparison of pitch candidates")
+    ct.set_defaults(func=_cmd_tras)
+    from trms.cli.synth import add_arguments as synth_arguments
+
+    sy = sub.add_parser("synth", parents=[common], help="write a synthetic rig log from the model (effects, encoders, noise)")
+    synth_arguments(sy)
+    sy.set_defaults(func=_cmd_synth)
+    c = sub.add_parser("codegen", parents=[common], help="regenerate the C variable table from modelDescription.xml")
+    c.set_defaults(func=_cmd_codegen)
+    return ap
+
+
+def _error_line(command: str, exc: BaseException) -> str:
+    """One line, whatever the message holds (a newline in a file name cannot start another)."""
+    return f"trms {command}: error: {display(str(exc))}"
+
+
+def _common() -> argparse.ArgumentParser:
+    """--debug also after the subcommand (`trms diagnose LOG --debug`)."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    return common
+
+
+def tool_argv(argv: list[str]) -> argparse.Namespace:
+    """Parse the arguments of a development tool (``trms bench ...``, :mod:`trms.tools`)."""
+    from trms.tools.__main__ import parser as tool_parser
+
+    debug = argv[0] == "--debug"
+    rest = argv[1:] if debug else argv
+    args = tool_parser(rest[0], _common()).parse_args(rest[1:])
+    args.debug = getattr(args, "debug", False) or debug
+    return args
+
+
+def run_parsed(args: argparse.Namespace) -> int:
+    """Run a parsed command: signals and errors become one line and an exit status."""
+    logging.basicConfig(level=logging.DEBUG if args.debug else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        with _terminate_as_exception():
+            return int(args.func(args))
+    except KeyboardInterrupt:
+        print(f"trms {args.command}: interrupted (SIGINT)", file=sys.stderr)
+        return EXIT_SIGINT
+    except Terminated:
+        print(f"trms {args.command}: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
+    except Exception as exc:  # one clear line for the user; the traceback only with --debug
+        if args.debug:
+            raise
+        print(_error_line(args.command, exc), file=sys.stderr)
+        return 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from trms.tools.__main__ import COMMANDS as TOOLS
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    first = next((a for a in args if a != "--debug"), None)
+    try:
+        parsed = tool_argv(args) if first in TOOLS else parser().parse_args(args)
+    except TrmsError as exc:  # a tool whose extra is missing
+        print(f"trms {first}: error: {exc}", file=sys.stderr)
+        return 2
+    return run_parsed(parsed)

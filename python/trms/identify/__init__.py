@@ -1,0 +1,1 @@
+"""Identification: output-error fitting, replay, residual diagnostics and effect discovery."""

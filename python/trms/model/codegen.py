@@ -1,0 +1,224 @@
+"""Generate the C variable table, the README parameter table and the FMU documentation from
+``modelDescription.xml``.
+
+The C side never spells a value reference, a default or a variable name by hand: it includes
+``c_src/trms_vars.h`` / ``trms_vars.c`` written here. The generated files are committed so that
+the FMU's ``sources/`` build without Python; ``tests/test_model_description.py`` regenerates
+them and fails if they drifted from the XML.
+"""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+from trms.errors import TrmsError
+from trms.model.description import MODEL_DESCRIPTION, SOURCE_ROOT, Variable, guid, variables
+from trms.resources import in_checkout
+
+C_SRC = SOURCE_ROOT / "c_src"
+HEADER = "/* Generated from modelDescription.xml by `python -m trms codegen`. Do not edit. */\n"
+
+
+class CodegenError(TrmsError):
+    """The generated files cannot be written here."""
+
+
+_C_TYPES = {"Real": "double", "Integer": "int", "Boolean": "int"}
+_KIND = {"Real": "TRMS_REAL", "Integer": "TRMS_INTEGER", "Boolean": "TRMS_BOOLEAN"}
+_CAUSALITY = {"input": "TRMS_INPUT", "output": "TRMS_OUTPUT", "parameter": "TRMS_PARAMETER"}
+
+
+def _c_literal(v: Variable) -> str:
+    if v.type == "Real":
+        return repr(float(v.start))
+    return str(int(v.start))
+
+
+def _comment(v: Variable) -> str:
+    unit = f" [{v.unit}]" if v.unit else ""
+    prov = f" ({v.provenance})" if v.provenance else ""
+    return f"/* {v.description}{unit}{prov} */"
+
+
+def _by_causality(vs: tuple[Variable, ...], causality: str) -> list[Variable]:
+    return [v for v in vs if v.causality == causality]
+
+
+def _check_contiguous(vs: tuple[Variable, ...]) -> None:
+    refs = [v.value_reference for v in vs]
+    if refs != list(range(len(vs))):
+        raise ValueError("value references must be 0..N-1 in file order; the C table indexes by them")
+
+
+def render_header(vs: tuple[Variable, ...]) -> str:
+    """The cffi-parsable part: enums and the parameter struct (no macros besides the guard)."""
+    _check_contiguous(vs)
+    inputs, outputs = _by_causality(vs, "input"), _by_causality(vs, "output")
+    params = _by_causality(vs, "parameter")
+    lines = [HEADER, "#ifndef TRMS_VARS_H", "#define TRMS_VARS_H", "", "#include <stddef.h>", ""]
+    lines.append(f"enum {{ TRMS_N_VARS = {len(vs)}, TRMS_NU = {len(inputs)}, TRMS_NY = {len(outputs)} }};")
+    lines.append("")
+    lines.append("/* Value references: the index of the variable in modelDescription.xml. */")
+    lines.append("typedef enum trms_vr {")
+    lines += [f"    TRMS_VR_{v.name} = {v.value_reference}," for v in vs]
+    lines.append("} trms_vr;\n")
+    lines.append("/* Positions in the input vector u[] and the output vector y[]. */")
+    lines.append("enum {")
+    lines += [f"    TRMS_U_{v.name} = {k}," for k, v in enumerate(inputs)]
+    lines += [f"    TRMS_Y_{v.name} = {k}," for k, v in enumerate(outputs)]
+    lines.append("};\n")
+    lines.append("/* Every parameter of the FMU; defaults in trms_default_params(). */")
+    lines.append("typedef struct trms_params {")
+    lines += [f"    {_C_TYPES[v.type]} {v.name}; {_comment(v)}" for v in params]
+    lines.append("} trms_params;\n")
+    lines.append("typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;")
+    lines.append("typedef enum trms_causality { TRMS_INPUT = 0, TRMS_OUTPUT = 1, TRMS_PARAMETER = 2 } trms_causality;")
+    lines.append("")
+    lines.append("typedef struct trms_var_info {")
+    lines.append("    const char *name;")
+    lines.append("    trms_kind kind;")
+    lines.append("    trms_causality causality;")
+    lines.append("    size_t index; /* byte offset in trms_params, or position in u[] / y[] */")
+    lines.append("} trms_var_info;\n")
+    lines.append("extern const trms_var_info trms_vars[TRMS_N_VARS];")
+    lines.append("extern const char trms_guid[];")
+    lines.append("void trms_default_params(trms_params *p);")
+    lines.append("\n#endif")
+    return "\n".join(lines) + "\n"
+
+
+def _info_row(v: Variable, inputs: list[str], outputs: list[str]) -> str:
+    if v.causality == "parameter":
+        index = f"offsetof(trms_params, {v.name})"
+    elif v.causality == "input":
+        index = str(inputs.index(v.name))
+    else:
+        index = str(outputs.index(v.name))
+    return f'    {{"{v.name}", {_KIND[v.type]}, {_CAUSALITY[v.causality]}, {index}}},'
+
+
+def render_source(vs: tuple[Variable, ...], model_guid: str) -> str:
+    inputs = [v.name for v in _by_causality(vs, "input")]
+    outputs = [v.name for v in _by_causality(vs, "output")]
+    lines = [HEADER, '#include "trms_vars.h"', "", f'const char trms_guid[] = "{model_guid}";', ""]
+    lines.append("const trms_var_info trms_vars[TRMS_N_VARS] = {")
+    lines += [_info_row(v, inputs, outputs) for v in vs]
+    lines.append("};\n")
+    lines.append("void trms_default_params(trms_params *p)")
+    lines.append("{")
+    lines += [f"    p->{v.name} = {_c_literal(v)};" for v in _by_causality(vs, "parameter")]
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def _doc_rows(vs: tuple[Variable, ...]) -> str:
+    rows = []
+    for v in vs:
+        cells = [v.name, str(v.value_reference), v.causality, v.type, v.unit or "", "" if v.start is None else str(v.start),
+                 v.description, v.provenance or ""]
+        rows.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+    return "\n".join(rows)
+
+
+_EQUATIONS = """
+<h2>Equations</h2>
+<p>State x = (psi, phi, psi_dot, phi_dot, omega_m, omega_t); inputs u_m, u_t clipped to [-u_max, u_max].</p>
+<pre>
+(3)   i = (k_u*u - k_v*omega)/R                                   (motor inductance neglected)
+(30)  I_m1*omega_m' = k_tm*i_m - f_vm*omega_m - C_Qm*omega_m*|omega_m|
+(31)  I_t1*omega_t' = k_tt*i_t - f_vt*omega_t - C_Qt*omega_t*|omega_t|
+(26)  I_psi*psi'' = -I_t1*omega_t' + H_c*phi''*cos(psi) + H_s*phi''*sin(psi)
+                    + G_c*sin(psi) - G_s*cos(psi) - 1/2*I_c*phi_dot^2*sin(2 psi)
+                    - I_m1*phi_dot*omega_m*sin(psi) + C_Tm*omega_m*|omega_m|*l_m
+                    - C_Rt*omega_t*|omega_t| - f_vpsi*psi_dot - f_cpsi*sgn(psi_dot)
+(27)  (I_phi + I_c*cos^2 psi)*phi'' = -I_m1*omega_m'*cos(psi) + H_c*psi''*cos(psi) + H_s*psi''*sin(psi)
+                    + H_s*psi_dot^2*cos(psi) - H_c*psi_dot^2*sin(psi) + I_c*sin(2 psi)*phi_dot*psi_dot
+                    + I_m1*omega_m*psi_dot*sin(psi) + C_Tt*omega_t*|omega_t|*l_t*cos(psi)
+                    - C_Rm*omega_m*|omega_m|*cos(psi) - f_vphi*phi_dot - f_cphi*sgn(phi_dot) - C_c*(phi - phi_0)
+</pre>
+<p>C_Tm, C_Rm, C_Qm and C_Tt take their _pos value for a non-negative rotor speed and their _neg value
+otherwise. sgn(q_dot) is evaluated as tanh(q_dot/v_c). With full_rotor_dynamics = true, eqs. (28)-(29)
+replace (30)-(31). Eqs. (26)-(27) are solved together as a 2x2 linear system in psi'' and phi''.</p>
+<h2>Effect catalog (all off by default)</h2>
+<pre>
+input_delay               u_d(t) = u_k on [t_k + T_d, t_k+1 + T_d), u_0 before t_0 + T_d
+input_deadzone/saturation u_c = clip(u, u_max); u_e = sign(u_c)*max(|u_c| - u_dz, 0); clip(u_e, u_sat) if u_sat > 0
+sensor_offset             outputs psi = psi_state + psi_offset, phi = phi_state + phi_offset
+rotor_inflow_thrust_loss  T_m = C_Tm*w_m|w_m| - k_inm*|w_m|*l_m*psi_dot
+                          T_t = C_Tt*w_t|w_t| - k_int*|w_t|*l_t*phi_dot*cos(psi)
+rotor_coulomb_friction    Q_m -= f_cm*tanh(w_m/v_c),  Q_t -= f_ct*tanh(w_t/v_c)
+F_psi += - c_dpsi*psi_dot|psi_dot| - S(f_spsi, f_cpsi, v_spsi, psi_dot)
+         + g_psi_psi*psi + g_psi_sinpsi*sin(psi) + g_psi_cospsi*cos(psi) + g_psi_psidot*psi_dot
+         + g_psi_psidot3*psi_dot^3 + g_psi_phi*phi
+F_phi += - c_dphi*phi_dot|phi_dot| - S(f_sphi, f_cphi, v_sphi, phi_dot) - C_c3*(phi - phi_0)^3
+         + g_phi_phi*phi + g_phi_sinphi*sin(phi) + g_phi_cosphi*cos(phi) + g_phi_phidot*phi_dot
+         + g_phi_phidot3*phi_dot^3 + g_phi_psi*psi
+S(f_s, f_c, v_s, q_dot) = (f_s - f_c)*exp(-(q_dot/v_s)^2)*tanh(q_dot/v_c), 0 when f_s = 0
+rotor_gyroscopic_coupling full_rotor_dynamics = true
+</pre>
+"""
+
+
+def render_documentation(vs: tuple[Variable, ...]) -> str:
+    head = "<tr>" + "".join(f"<th>{h}</th>" for h in
+                            ("name", "vr", "causality", "type", "unit", "start", "description", "provenance")) + "</tr>"
+    return (
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>trms FMU</title></head><body>\n"
+        "<h1>trms: Twin Rotor MIMO System</h1>\n"
+        "<p>FMI 2.0 Co-Simulation FMU of the Euler-Lagrange TRMS model, eqs. (3), (26)-(31).</p>\n"
+        + _EQUATIONS
+        + f"<h2>Variables</h2>\n<table border=\"1\">\n{head}\n{_doc_rows(vs)}\n</table>\n</body></html>\n"
+    )
+
+
+def render_parameter_table(vs: tuple[Variable, ...]) -> str:
+    """The README's parameter table (a test checks the README carries exactly this)."""
+    rows = ["| parameter | default | unit | description | provenance |", "|---|---|---|---|---|"]
+    for v in vs:
+        if v.causality == "parameter":
+            cells = [f"`{v.name}`", str(v.start), v.unit or "", v.description, v.provenance or ""]
+            rows.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(rows) + "\n"
+
+
+README = SOURCE_ROOT / "README.md"
+_TABLE_BEGIN, _TABLE_END = "<!-- parameter-table:begin -->\n", "<!-- parameter-table:end -->"
+
+
+def _readme_with_table(table: str) -> str:
+    text = README.read_text()
+    head, sep, rest = text.partition(_TABLE_BEGIN)
+    _, sep2, tail = rest.partition(_TABLE_END)
+    if not sep or not sep2:
+        raise ValueError(f"{README} lacks the {_TABLE_BEGIN.strip()} / {_TABLE_END} markers")
+    return head + _TABLE_BEGIN + table + _TABLE_END + tail
+
+
+def generated_files(path: Path = MODEL_DESCRIPTION) -> dict[Path, str]:
+    """Every generated file with its content; the source of both `write` and the drift test.
+    The documentation's table exists only in a checkout (an installed package has no docs)."""
+    vs = variables(path)
+    files = {
+        C_SRC / "trms_vars.h": render_header(vs),
+        C_SRC / "trms_vars.c": render_source(vs, guid(path)),
+    }
+    if in_checkout():
+        files[README] = _readme_with_table(render_parameter_table(vs))
+    return files
+
+
+def stale_files(path: Path = MODEL_DESCRIPTION) -> list[Path]:
+    return [target for target, text in generated_files(path).items()
+            if not target.exists() or target.read_text() != text]
+
+
+def write(path: Path = MODEL_DESCRIPTION) -> list[Path]:
+    """Regenerate the stale files; only in a checkout (an installed package is never written to)."""
+    if not in_checkout():
+        raise CodegenError("codegen regenerates a checkout's files: run it in a clone of the repository")
+    files = generated_files(path)
+    stale = stale_files(path)
+    for target in stale:
+        target.write_text(files[target])
+    return stale

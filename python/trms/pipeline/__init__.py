@@ -1,0 +1,1 @@
+"""The diagnose pipeline: stages, report, plots, and the demo."""

@@ -1,0 +1,344 @@
+"""``trms diagnose LOG --out DIR``: replay a rig log, calibrate, diagnose the residual, discover the
+missing effect, refit, and write the augmented FMU with a before/after report.
+
+Stages (timed separately, see :class:`StageTimes`):
+
+1. **load** the log (:mod:`trms.data.logs`): any problem is one clear line, nothing is written;
+2. **replay** on the measured inputs from the measured initial state (unmeasured initial states
+   fitted over the first seconds, :mod:`trms.identify.replay`);
+3. **discovery** of missing effects (:mod:`trms.identify.discovery`): the nominal parameters of the free
+   subsystems are refitted on the fitted part first (paper §3.5, output error: the baseline),
+   then candidates are tried; its last step is
+4. **refit** of the nominal parameters together with the accepted effects;
+5. **diagnostics** of the baseline and augmented residuals per channel (:mod:`trms.identify.diagnostics`);
+6. **report**: ``report.json``, ``report.md`` with PNG plots, and ``trms_augmented.fmu`` whose
+   start values carry the fitted parameters. The FMU is replayed through fmpy on the log and its
+   metrics are checked against the reported "after" numbers before anything is published.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from trms.data.logs import ExperimentConfig, Log, load_log
+from trms.errors import TrmsError
+from trms.identify import calibrate, discovery
+from trms.identify.discovery import Discovery, discover
+from trms.identify.replay import Replay, make_replay
+from trms.outputs import atomic_folder, check_folder
+from trms.pipeline.report import markdown, metrics, plot_autocorrelation, plot_residuals, plot_traces, table, write_json
+from trms.progress import ProgressEvent, Reporter, Stage, silent
+from trms.runtime import fmu
+from trms.runtime.augment import write_augmented_fmu
+
+log = logging.getLogger(__name__)
+
+#: The fmpy replay of the augmented FMU must reproduce the reported metrics: it runs the same
+#: compiled code on the same grid, so only the order of operations in the metric can differ.
+FMU_CHECK_RTOL = 1e-9
+AUTOCORRELATION_LAGS = 200
+
+
+class DiagnoseError(TrmsError, RuntimeError):
+    """The pipeline could not complete (e.g. the augmented FMU does not reproduce the numbers)."""
+
+
+@dataclass
+class StageTimes:
+    load: float = 0.0
+    replay: float = 0.0
+    diagnostics: float = 0.0
+    discovery: float = 0.0
+    refit: float = 0.0
+    report: float = 0.0
+
+    def total(self) -> float:
+        return sum(asdict(self).values())
+
+
+@dataclass
+class DiagnoseResult:
+    """What a diagnosis found.
+
+    Attributes
+    ----------
+    out : Path or None
+        The report folder, or None when no files were asked for.
+    verdict : str
+        ``effect_found``, ``no_significant_effect`` or ``unexplained_residual`` (docs/discovery.md).
+    table : str
+        The before/after metrics table as printed.
+    summary : dict
+        Everything report.json holds (the same dict, whether or not it was written).
+    times : StageTimes
+        Seconds spent in each stage.
+    """
+
+    out: Path | None
+    verdict: str
+    table: str
+    summary: dict[str, object]
+    times: StageTimes = field(default_factory=StageTimes)
+
+    @property
+    def effects(self) -> list[dict[str, object]]:
+        """The accepted effects, best first: name, parameters and evidence."""
+        return list(self.summary["effects"])  # type: ignore[call-overload]
+
+    @property
+    def metrics(self) -> dict[str, object]:
+        """RMSE and fit % per segment and channel, before (baseline) and after (augmented)."""
+        return {"baseline": self.summary["baseline"], "augmented": self.summary["augmented"]}
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Every parameter of the augmented model (the start values of its FMU)."""
+        return dict(self.summary["parameters"])  # type: ignore[call-overload]
+
+
+def nominal_parameters(replay: Replay) -> tuple[str, ...]:
+    """The paper's §3.5 parameters of every subsystem the log excites and measures.
+
+    A free response with the rotors off only fixes ratios to the inertia (every torque scales
+    with I), so I_psi / I_phi stay at their defaults there; the gravity terms G_c, G_s are
+    refitted on a pitch free response because the rest angle is what such a log measures best
+    and an encoder zero off the model's zero shifts it. A rotor driven by a PWM duty also needs
+    its drive gain k_u.
+    """
+    p, cfg, ch = replay.base, replay.log.config, replay.channels
+    names: list[str] = []
+    if "psi" in ch and not p["lock_psi"]:
+        names += ["f_vpsi", "f_cpsi"] + (["G_c", "G_s"] if cfg.rotors_off else [])
+    if "phi" in ch and not p["lock_phi"]:
+        names += ["f_vphi", "f_cphi"]
+    for rotor in ("m", "t"):
+        if f"omega_{rotor}" in ch:
+            names += [f"I_{rotor}1", f"f_v{rotor}"]
+            # a PWM duty is not the paper's control signal: the drive gain k_u is then unknown
+            names += [f"k_u{rotor}"] if calibrate.is_pwm(replay.log, f"u_{rotor}") else []
+    return tuple(names)
+
+
+def _channel_diagnostics(replay: Replay, predicted: np.ndarray, values: Mapping[str, float | int | bool],
+                         fitted: Sequence[str]) -> dict[str, dict[str, object]]:
+    """Held-out diagnostics of a prediction whose parameters ``fitted`` were estimated on the fit
+    segment (their estimation error is allowed for, as in the verdict)."""
+    reports = discovery.holdout_reports(replay, predicted,
+                                        discovery.prediction_sensitivities(replay, values, fitted))
+    return {rep.name: {"rmse": rep.metrics.rmse, "fit_percent": rep.metrics.fit_percent,
+                       "white": rep.whiteness.passed, "ljung_box_p": rep.whiteness.p_value,
+                       "whiteness_null": rep.whiteness.null,
+                       "consistent_with_noise": bool(verdict), "reasons": list(verdict.reasons)}
+            for rep, verdict in zip(reports, discovery.noise_verdicts(reports))}
+
+
+def _check_fmu(fmu_path: Path, replay: Replay, reported: Mapping[str, object]) -> float:
+    """Replay the augmented FMU through fmpy with its own start values; largest relative
+    deviation from the reported metrics."""
+    t0 = replay.t[0]
+    result = fmu.simulate(replay.t - t0, replay.u, {}, fmu=fmu_path, outputs=replay.channels)
+    predicted = np.column_stack([result[c] for c in replay.channels])
+    again = metrics(replay.measured, predicted, replay.channels, replay.split.holdout)
+    worst = 0.0
+    for segment, per_channel in again.items():
+        for name, vals in per_channel.items():
+            for key, value in vals.items():
+                ref = reported[segment][name][key]  # type: ignore[index]
+                worst = max(worst, abs(value - ref) / max(abs(ref), 1e-300))
+    return worst
+
+
+def _figures(out: Path, replay: Replay, before: np.ndarray, after: np.ndarray) -> list[str]:
+    boundary = float(replay.t[replay.split.boundary])
+    plot_traces(out / "traces.png", replay.t, replay.channels, replay.measured, before, after, boundary)
+    plot_residuals(out / "residuals.png", replay.t, replay.channels, replay.measured - before, replay.measured - after)
+    lags = min(AUTOCORRELATION_LAGS, replay.split.n - replay.split.boundary - 1)
+    hold = replay.split.holdout
+    plot_autocorrelation(out / "autocorrelation.png", replay.channels, (replay.measured - before)[hold],
+                         (replay.measured - after)[hold], lags)
+    return ["traces.png", "residuals.png", "autocorrelation.png"]
+
+
+def _trim_to_release(lg: Log) -> Log:
+    """A free response (rotors off) starts where the beam is let go; the part held by hand
+    before it is no free motion and is cut off, with a note."""
+    if not lg.config.rotors_off or "psi" not in lg.channels or lg.config.locked == "pitch":
+        return lg
+    start = calibrate.free_response_start(lg.time, lg.channels["psi"])
+    if start == 0:
+        return lg
+    trimmed = Log(lg.time[start:], {k: v[start:] for k, v in lg.channels.items()}, lg.source,
+                  [*lg.notes, f"free response: samples before t = {lg.time[start]:.3f} s (beam held) dropped"],
+                  lg.config)
+    return trimmed
+
+
+#: Logs sampled faster than this are averaged down to it before the replay: the beam's dynamics
+#: lie below a few Hz, and every output-error simulation costs at least one solver step per sample.
+MAX_RATE = 200.0  # Hz
+
+
+def _decimate(lg: Log) -> Log:
+    """Block means of k samples (a boxcar anti-alias filter, which also averages the encoder
+    quantisation), at the block's mean time; inputs are averaged too, so a command that switches
+    inside a block is smeared over one block (k/rate seconds), which the note states."""
+    k = int(math.floor((1.0 / lg.dt) / MAX_RATE))
+    if k < 2:
+        return lg
+    n = (len(lg) // k) * k
+
+    def blocks(x: np.ndarray) -> np.ndarray:
+        return x[:n].reshape(-1, k).mean(axis=1)
+
+    note = (f"sampled at {1.0 / lg.dt:.0f} Hz: averaged over blocks of {k} samples to {1.0 / (k * lg.dt):.0f} Hz "
+            f"for the replay (commands switching inside a block are smeared over {k * lg.dt:.3g} s)")
+    return Log(blocks(lg.time), {c: blocks(v) for c, v in lg.channels.items()}, lg.source, [*lg.notes, note], lg.config)
+
+
+def _summary(lg: Log, replay: Replay, disc: Discovery, nominal: tuple[str, ...],
+             base_m: Mapping[str, object], aug_m: Mapping[str, object], diag: Mapping[str, object],
+             fmu_path: Path | None, times: StageTimes) -> dict[str, object]:
+    d = disc.to_dict()
+    return {
+        "log": lg.source,
+        "verdict": disc.verdict,
+        "effects": d["effects"],
+        "candidates": d["candidates"],
+        "signature": disc.signature,
+        "baseline": base_m,
+        "augmented": aug_m,
+        "split": replay.split.to_dict(replay.t),
+        "fmu": None if fmu_path is None else str(fmu_path),
+        "channels": list(replay.channels),
+        "noise_sigma": dict(zip(replay.channels, map(float, replay.sigma))),
+        "nominal": {"refitted": list(nominal),
+                    "baseline": {n: replay.values(disc.baseline)[n] for n in nominal},
+                    "augmented": {n: replay.values(disc.values)[n] for n in nominal}},
+        "refit": disc.refit,
+        "diagnostics": diag,
+        "parameters": {k: v for k, v in replay.values(disc.values).items() if not isinstance(v, bool)},
+        "notes": list(lg.notes),
+        "stage_seconds": asdict(times),
+    }
+
+
+class _StageClock:
+    """Splits the discovery call's time into candidate search and the final joint refit, by the
+    stage of the events discovery reports."""
+
+    def __init__(self, emit: Reporter) -> None:
+        self.emit = emit
+        self.start = time.perf_counter()
+        self.refit_start: float | None = None
+
+    def __call__(self, event: ProgressEvent) -> None:
+        if event.stage is Stage.REFIT and self.refit_start is None:
+            self.refit_start = time.perf_counter()
+        self.emit(event)
+
+    def split(self, times: StageTimes) -> None:
+        end = time.perf_counter()
+        mark = self.refit_start or end
+        times.discovery, times.refit = mark - self.start, end - mark
+
+
+@dataclass
+class _Analysis:
+    """Everything a diagnosis computes before anything is written."""
+
+    log: Log
+    replay: Replay
+    discovery: Discovery
+    nominal: tuple[str, ...]
+    before: np.ndarray
+    after: np.ndarray
+    diagnostics: dict[str, object]
+    baseline_metrics: dict[str, object]
+    augmented_metrics: dict[str, object]
+
+    def summary(self, fmu_path: Path | None, times: StageTimes) -> dict[str, object]:
+        return _summary(self.log, self.replay, self.discovery, self.nominal, self.baseline_metrics,
+                        self.augmented_metrics, self.diagnostics, fmu_path, times)
+
+
+def run(lg: Log, out: Path | None = None, *, fit_fraction: float = 0.6, max_effects: int = 3,
+        progress: Reporter | None = None, times: StageTimes | None = None,
+        force: bool = False, inputs: Sequence[Path] = ()) -> DiagnoseResult:
+    """The whole loop on a loaded log. With ``out``, the report folder is written atomically
+    (:func:`trms.outputs.atomic_folder`: an existing ``out`` is replaced only if trms wrote it,
+    or with ``force``; ``inputs`` are never replaced or contained); without, nothing is written."""
+    times = times or StageTimes()
+    emit = progress or silent
+    if out is None:
+        analysis = _analyse(lg, fit_fraction, max_effects, emit, times)
+        summary = analysis.summary(None, times)
+        text = table(analysis.baseline_metrics, analysis.augmented_metrics)  # type: ignore[arg-type]
+        return DiagnoseResult(None, analysis.discovery.verdict, text, summary, times)
+    with atomic_folder(out, inputs=[*inputs, lg.source], force=force) as tmp:
+        analysis = _analyse(lg, fit_fraction, max_effects, emit, times)
+        return _write(analysis, out, tmp, emit, times)
+
+
+def _analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, times: StageTimes) -> _Analysis:
+    clock = time.perf_counter()
+    lg = _decimate(_trim_to_release(lg))
+    replay = make_replay(lg, fit_fraction=fit_fraction)
+    nominal_names = nominal_parameters(replay)
+    times.replay = time.perf_counter() - clock
+
+    clock_stages = _StageClock(emit)
+    disc = discover(replay, nominal=nominal_names, max_effects=max_effects, progress=clock_stages)
+    clock_stages.split(times)
+
+    clock = time.perf_counter()
+    emit(ProgressEvent(Stage.DIAGNOSTICS, "diagnostics of the baseline and augmented residuals"))
+    before = replay.simulate(disc.baseline)
+    after = replay.simulate(disc.values)
+    diag = {"baseline": _channel_diagnostics(replay, before, disc.baseline, disc.refit["baseline_parameters"]),
+            "augmented": _channel_diagnostics(replay, after, disc.values, disc.refit["parameters"])}
+    base_m = metrics(replay.measured, before, replay.channels, replay.split.holdout)
+    aug_m = metrics(replay.measured, after, replay.channels, replay.split.holdout)
+    times.diagnostics = time.perf_counter() - clock
+    return _Analysis(lg, replay, disc, nominal_names, before, after, diag, base_m, aug_m)  # type: ignore[arg-type]
+
+
+def _write(a: _Analysis, out: Path, tmp: Path, emit: Reporter, times: StageTimes) -> DiagnoseResult:
+    """The report stage: the augmented FMU (checked against the metrics), plots, JSON, Markdown."""
+    clock = time.perf_counter()
+    emit(ProgressEvent(Stage.REPORT, "writing the report and the augmented FMU"))
+    replay = a.replay
+    fmu_path = write_augmented_fmu(replay.values(a.discovery.values), a.log.source, tmp / "trms_augmented.fmu")
+    deviation = _check_fmu(fmu_path, replay, a.augmented_metrics)
+    if deviation > FMU_CHECK_RTOL:
+        raise DiagnoseError(f"the augmented FMU replayed through fmpy deviates by {deviation:.3g} (relative) "
+                            "from the reported metrics")
+    figures = _figures(tmp, replay, a.before, a.after)
+    times.report = time.perf_counter() - clock
+    summary = a.summary(Path(os.path.abspath(out)) / "trms_augmented.fmu", times)
+    summary["fmu_check"] = {"max_relative_deviation": deviation, "tolerance": FMU_CHECK_RTOL}
+    text = table(a.baseline_metrics, a.augmented_metrics)  # type: ignore[arg-type]
+    write_json(tmp / "report.json", summary)
+    (tmp / "report.md").write_text(markdown(summary, text, figures), encoding="utf-8")
+    return DiagnoseResult(out, a.discovery.verdict, text, summary, times)
+
+
+def diagnose(path: Path, out: Path | None = None, config: ExperimentConfig | Mapping[str, object] | None = None,
+             sidecar: Path | None = None, force: bool = False, **kw: object) -> DiagnoseResult:
+    """Load ``path`` (CSV or .mat) and run :func:`run`; a bad log or a bad ``out`` raises (LogError,
+    OutputError) before any work is done or anything is written."""
+    inputs = [p for p in (path, sidecar) if p is not None]
+    if out is not None:
+        check_folder(out, inputs=inputs, force=force)
+    times = StageTimes()
+    clock = time.perf_counter()
+    lg = load_log(path, config=config, sidecar=sidecar)
+    times.load = time.perf_counter() - clock
+    return run(lg, out, times=times, force=force, inputs=inputs, **kw)  # type: ignore[arg-type]

@@ -1,0 +1,150 @@
+"""Configure, compile and pack ``trms.fmu`` (and the cffi core library) with CMake and gcc.
+
+Only the standard library is needed to build; validation uses fmpy. Every step is idempotent:
+CMake rebuilds what changed, and the archive is written to a temporary file, then renamed.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from trms.errors import TrmsError
+from trms.model import codegen
+from trms.model.description import MODEL_DESCRIPTION, SOURCE_ROOT
+from trms.resources import build_root
+
+log = logging.getLogger(__name__)
+
+#: build/ in a checkout, the per-user cache folder otherwise (:func:`trms.resources.build_root`).
+BUILD_DIR = build_root()
+FMU_PATH = BUILD_DIR / "trms.fmu"
+CORE_LIBRARY = BUILD_DIR / "libtrms_core.so"
+PLATFORM = "linux64"
+
+#: Files shipped in the FMU's sources/ so that `fmpy compile` can rebuild it elsewhere.
+SOURCE_FILES = (
+    "trms_vars.h", "trms_vars.c", "trms_core.h", "trms_core.c", "trms_solver.h", "trms_solver.c",
+    "trms_model.h", "trms_model.c", "fmi2Functions.c", "fmi2/fmi2Functions.h", "fmi2/fmi2FunctionTypes.h",
+    "fmi2/fmi2TypesPlatform.h",
+)
+
+
+class BuildError(TrmsError, RuntimeError):
+    """A tool is missing or a build step failed; the message says which and how to fix it."""
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    fmu: Path
+    core_library: Path
+    build_dir: Path
+
+
+def _require(tool: str, hint: str) -> str:
+    path = shutil.which(tool)
+    if path is None:
+        raise BuildError(f"{tool} not found on PATH: {hint}")
+    return path
+
+
+def _run(cmd: list[str], what: str) -> None:
+    log.info("%s: %s", what, " ".join(cmd))
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-30:])
+        raise BuildError(f"{what} failed (exit {proc.returncode}):\n{tail}")
+
+
+def compile_libraries(build_dir: Path = BUILD_DIR, sanitize: bool = False, build_type: str = "Release") -> None:
+    """CMake configure + build of trms.so and libtrms_core.so with the system gcc."""
+    cmake = _require("cmake", "install it with `apt-get install cmake`")
+    gcc = _require("gcc", "install it with `apt-get install gcc`")
+    stale = codegen.stale_files()
+    if stale:
+        names = ", ".join(p.name for p in stale)
+        raise BuildError(f"{names} out of date with modelDescription.xml: run `python -m trms codegen`")
+    build_dir.mkdir(parents=True, exist_ok=True)
+    _run([cmake, "-S", str(SOURCE_ROOT), "-B", str(build_dir), f"-DCMAKE_C_COMPILER={gcc}",
+          f"-DCMAKE_BUILD_TYPE={build_type}", f"-DTRMS_SANITIZE={'ON' if sanitize else 'OFF'}"],
+         "cmake configure")
+    _run([cmake, "--build", str(build_dir), "--parallel", str(os.cpu_count() or 1)], "cmake build")
+
+
+def _archive_members(binary: Path, model_description: Path, sources: Path) -> dict[str, Path | str]:
+    members: dict[str, Path | str] = {
+        "modelDescription.xml": model_description,
+        f"binaries/{PLATFORM}/trms.so": binary,
+        "documentation/index.html": codegen.render_documentation(codegen.variables(model_description)),
+    }
+    for name in SOURCE_FILES:
+        members[f"sources/{Path(name).name}"] = sources / name
+    return members
+
+
+def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTION,
+             sources: Path = codegen.C_SRC) -> Path:
+    """Zip the FMU atomically: a reader never sees a half-written archive. ``sources`` is the
+    folder holding SOURCE_FILES (the repository's c_src/, or a generated copy)."""
+    members = _archive_members(binary, model_description, sources)
+    fmu.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=fmu.parent, suffix=".fmu.tmp")
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+            for arcname, src in sorted(members.items()):
+                if isinstance(src, Path):
+                    zf.write(src, arcname)
+                else:
+                    zf.writestr(arcname, src)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; an FMU is an ordinary file
+        os.replace(tmp, fmu)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return fmu
+
+
+def compile_fmu_binary(sources: Path, target: Path) -> Path:
+    """Compile SOURCE_FILES in ``sources`` into an FMU binary with gcc directly (the same flags
+    as CMakeLists.txt's trms target), for FMUs generated at run time such as augmented ones."""
+    gcc = _require("gcc", "install it with `apt-get install gcc`")
+    c_files = [str(sources / name) for name in SOURCE_FILES if name.endswith(".c")]
+    _run([gcc, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-fno-fast-math",
+          "-Wall", "-Wextra", "-Wpedantic", "-Werror", f"-I{sources}", f"-I{sources / 'fmi2'}", *c_files,
+          "-lm", "-Wl,--no-undefined", "-o", str(target)], "gcc (FMU binary)")
+    return target
+
+
+def validate_fmu(fmu: Path) -> None:
+    """fmpy's validation (schema, variables, model structure); raises BuildError on problems."""
+    from fmpy.validation import validate_fmu as fmpy_validate
+
+    problems = fmpy_validate(str(fmu))
+    if problems:
+        raise BuildError(f"fmpy validate found {len(problems)} problem(s) in {fmu}:\n" + "\n".join(problems))
+
+
+def build(build_dir: Path = BUILD_DIR, validate: bool = True, sanitize: bool = False) -> BuildResult:
+    compile_libraries(build_dir, sanitize=sanitize)
+    fmu = pack_fmu(build_dir / "trms.so", build_dir / "trms.fmu")
+    if validate:
+        validate_fmu(fmu)
+    return BuildResult(fmu=fmu, core_library=build_dir / "libtrms_core.so", build_dir=build_dir)
+
+
+def ensure_built(build_dir: Path = BUILD_DIR) -> BuildResult:
+    """The default build, made on first use (an installed trms builds into the user cache)."""
+    result = BuildResult(fmu=build_dir / "trms.fmu", core_library=build_dir / "libtrms_core.so", build_dir=build_dir)
+    if result.fmu.is_file() and result.core_library.is_file():
+        return result
+    log.warning("building the trms FMU and core library into %s (first use; CMake and gcc, about 20 s)", build_dir)
+    return build(build_dir)

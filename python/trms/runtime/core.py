@@ -1,0 +1,151 @@
+"""The C physics core through cffi: fast batch simulation and direct right-hand-side checks.
+
+This is the same code the FMU runs (``c_src/trms_core.c``, ``trms_solver.c`` and the model
+layer ``trms_model.c``, which carries the input delay), loaded from ``build/libtrms_core.so``
+without the FMI layer. The declarations are read from the C headers
+themselves, so Python cannot drift from them.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from cffi import FFI
+
+from trms.errors import TrmsError
+from trms.model.description import SOURCE_ROOT, parameters
+from trms.runtime.builder import CORE_LIBRARY
+
+HEADERS = ("trms_vars.h", "trms_core.h", "trms_solver.h", "trms_sim.h")
+NX, NU, NY = 6, 2, 8
+
+
+class CoreError(TrmsError, RuntimeError):
+    """The C core rejected the parameters or the solver failed; ``status`` is the trms_status."""
+
+    def __init__(self, message: str, status: int, rows_done: int = 0) -> None:
+        super().__init__(message)
+        self.status = status
+        self.rows_done = rows_done
+
+
+class CoreNotBuiltError(TrmsError, FileNotFoundError):
+    """build/libtrms_core.so is missing."""
+
+
+def _declarations() -> str:
+    text = "\n".join((SOURCE_ROOT / "c_src" / h).read_text() for h in HEADERS)
+    text = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+    return "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("#"))
+
+
+@functools.lru_cache(maxsize=None)
+def _load(path: Path) -> tuple[FFI, object]:
+    if not path.is_file():
+        raise CoreNotBuiltError(f"{path} not found: run `python3 build.py` first")
+    ffi = FFI()
+    ffi.cdef(_declarations())
+    return ffi, ffi.dlopen(str(path))
+
+
+def library(path: Path = CORE_LIBRARY) -> tuple[FFI, object]:
+    """The core library through cffi; the default one is built on first use."""
+    if path == CORE_LIBRARY and not path.is_file():
+        from trms.runtime.builder import ensure_built
+
+        ensure_built()
+    return _load(path)
+
+
+def make_params(values: Mapping[str, float | int | bool] | None = None, path: Path = CORE_LIBRARY):
+    """A trms_params struct with the C defaults, overridden by ``values`` (names as in the XML)."""
+    ffi, lib = library(path)
+    p = ffi.new("trms_params *")
+    lib.trms_default_params(p)
+    known = {v.name for v in parameters()}
+    for name, value in (values or {}).items():
+        if name not in known:
+            raise KeyError(f"unknown parameter {name!r}; see modelDescription.xml")
+        setattr(p, name, value)
+    return p
+
+
+def _message(ffi: FFI, buf) -> str:
+    return ffi.string(buf).decode("utf-8", "replace")
+
+
+def check_params(values: Mapping[str, float | int | bool] | None = None) -> None:
+    ffi, lib = library()
+    p = make_params(values)
+    msg = ffi.new("char[512]")
+    status = lib.trms_check_params(p, msg, 512)
+    if status != 0:
+        raise CoreError(_message(ffi, msg), status)
+
+
+def rhs(x: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bool] | None = None) -> np.ndarray:
+    """dx = f(x, u) from the C core; x (6,) or (N, 6), u (2,) or (N, 2)."""
+    ffi, lib = library()
+    p = make_params(values)
+    xs = np.ascontiguousarray(np.atleast_2d(x), dtype=np.float64)
+    us = np.ascontiguousarray(np.broadcast_to(np.atleast_2d(u), (xs.shape[0], NU)), dtype=np.float64)
+    out = np.empty_like(xs)
+    for k in range(xs.shape[0]):
+        status = lib.trms_rhs(p, ffi.from_buffer("double[]", xs[k]), ffi.from_buffer("double[]", us[k]),
+                              ffi.from_buffer("double[]", out[k]))
+        if status != 0:
+            raise CoreError(f"trms_rhs failed with status {status} at row {k}", status, k)
+    return out[0] if np.ndim(x) == 1 else out
+
+
+@dataclass(frozen=True)
+class SolverStats:
+    n_steps: int
+    n_rejected: int
+    n_rhs: int
+
+
+@dataclass(frozen=True)
+class CoreResult:
+    t: np.ndarray
+    y: np.ndarray  # (len(t), 8): psi, phi, psi_dot, phi_dot, omega_m, omega_t, i_m, i_t
+    stats: SolverStats
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        from trms.runtime.fmu import OUTPUT_NAMES
+
+        return self.y[:, OUTPUT_NAMES.index(name)]
+
+
+def simulate(t: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bool] | None = None, *,
+             dense: bool = False) -> CoreResult:
+    """Simulate on the grid t with u[k] held on [t_k, t_k+1), as the FMU under an FMI master.
+
+    ``dense=False`` steps exactly as the FMU does (one solver call per interval; bit-identical
+    to it).  ``dense=True`` integrates each run of intervals with an unchanged input in one
+    adaptive pass and reads the states at the grid points from the Dormand-Prince continuous
+    extension: the same tolerance at a fraction of the steps when the grid is fine (batch
+    sweeps); it needs ``solver = 0`` and ``T_d = 0``.
+    """
+    ffi, lib = library()
+    p = make_params(values)
+    ts = np.ascontiguousarray(t, dtype=np.float64)
+    us = np.ascontiguousarray(u, dtype=np.float64)
+    if us.shape != (ts.size, NU):
+        raise ValueError(f"u must have shape ({ts.size}, {NU}), got {us.shape}")
+    if ts.size > 1 and not np.all(np.diff(ts) > 0):
+        raise ValueError("t must be strictly increasing")
+    y = np.empty((ts.size, NY))
+    solver = ffi.new("trms_solver *")
+    done = ffi.new("size_t *")
+    msg = ffi.new("char[512]")
+    status = lib.trms_simulate(p, ts.size, ffi.from_buffer("double[]", ts), ffi.from_buffer("double[]", us),
+                               int(dense), ffi.from_buffer("double[]", y), done, solver, msg, 512)
+    if status != 0:
+        raise CoreError(_message(ffi, msg), status, int(done[0]))
+    return CoreResult(ts, y, SolverStats(solver.n_steps, solver.n_rejected, solver.n_rhs))

@@ -1,0 +1,311 @@
+"""Detection-rate and false-discovery sweep of :func:`trms.identify.discovery.discover`.
+
+For every catalog effect (and clean logs) and two noise levels, synthetic logs over many seeds
+are generated with :func:`synthetic_log` (the C core, encoder quantisation and white noise) and
+discovered; the table gives, per effect and noise level, how often the effect is named first
+(detection rate), how often a clean log is reported with an effect (false-discovery rate), and
+the median relative held-out RMSE improvement of the accepted model.
+
+    python -m trms sweep [--seeds N] [--jobs N] [--quick] [--effects NAME ...]
+    python -m trms sweep --null-size [--seeds N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import math
+import os
+import statistics
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from trms.data.logs import ExperimentConfig, Log
+from trms.errors import TrmsError
+from trms.identify.discovery import VERDICT_ALPHA, Discovery, discover, holdout_reports, noise_verdicts
+from trms.identify.replay import Replay, make_replay, steady_rotor_speed
+from trms.model import scenarios
+from trms.runtime import core
+
+#: Encoder resolution of the synthetic logs (counts per revolution) and the two noise levels [rad].
+CPR = 4096
+NOISE_LEVELS = (2e-4, 1e-3)
+#: Length of the synthetic logs [s].
+DURATION = 30.0
+CLEAN = "clean"
+OUT_OF_CATALOG = "pitch_spring"
+
+
+@dataclass(frozen=True)
+class Case:
+    """A synthetic experiment: the true parameters beyond the defaults, the clamp, the input."""
+
+    name: str
+    values: Mapping[str, float | int | bool]
+    locked: str | None = None
+    excitation: str = "multisine"
+    nominal: tuple[str, ...] = ("f_vpsi", "f_vphi")
+    expected: str | None = None  # effect the discovery should name first
+    extra: Mapping[str, float] = field(default_factory=dict)
+
+
+#: One observable configuration per catalog effect (axis, input and magnitude chosen so that the
+#: effect shows above the encoder quantum), a clean log and a structure outside the catalog
+#: (a linear pitch spring: only the generic term g_psi_psi represents it).
+CASES: dict[str, Case] = {c.name: c for c in (
+    Case(CLEAN, {}),
+    Case("input_delay", {"T_d": 0.08, "n_delay_max": 50}, expected="input_delay"),
+    Case("input_deadzone", {"u_dz_m": 0.25, "u_dz_t": 0.25}, expected="input_deadzone"),
+    Case("input_saturation", {"u_sat_m": 1.3, "u_sat_t": 0.6}, expected="input_saturation"),
+    Case("sensor_offset", {"psi_offset": 0.05, "phi_offset": 0.08}, expected="sensor_offset"),
+    Case("pitch_quadratic_drag", {"c_dpsi": 3e-3}, locked="yaw", nominal=("f_vpsi",),
+         expected="pitch_quadratic_drag"),
+    Case("yaw_quadratic_drag", {"c_dphi": 8e-3}, locked="pitch", excitation="square_yaw", nominal=("f_vphi",),
+         expected="yaw_quadratic_drag"),
+    Case("cable_cubic_stiffness", {"C_c3": 5e-3}, locked="pitch", nominal=("f_vphi",),
+         expected="cable_cubic_stiffness"),
+    Case("pitch_cubic_stiffness", {"C_psi3": -0.03}, locked="yaw", nominal=("f_vpsi",),
+         expected="pitch_cubic_stiffness"),
+    Case("rotor_inflow_thrust_loss", {"k_inm": 3e-3, "k_int": 1.5e-3}, expected="rotor_inflow_thrust_loss"),
+    Case("rotor_gyroscopic_coupling", {"full_rotor_dynamics": True}, locked="yaw", excitation="square_yaw",
+         nominal=("f_vpsi",), expected="rotor_gyroscopic_coupling"),
+    Case("rotor_coulomb_friction", {"f_cm": 2e-3, "f_ct": 2e-3}, expected="rotor_coulomb_friction"),
+    Case("stribeck_friction", {"f_sphi": 4e-3, "v_sphi": 0.05}, locked="pitch", nominal=("f_vphi",),
+         expected="stribeck_friction"),
+    Case(OUT_OF_CATALOG, {"g_psi_psi": -0.03}, locked="yaw", nominal=("f_vpsi",)),
+)}
+
+
+class SweepError(TrmsError, ValueError):
+    """A sweep option is invalid."""
+
+
+def _inputs(excitation: str, duration: float, dt: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    if excitation == "multisine":
+        sc = scenarios.multisine(duration, dt, seed=seed + 1)
+    else:
+        sc = getattr(scenarios, excitation)(duration, dt)
+    return sc.t, sc.u
+
+
+def true_run(case: Case, seed: int, duration: float = DURATION,
+             dt: float = 0.01) -> tuple[np.ndarray, core.CoreResult]:
+    """The inputs and the noise-free C-core simulation behind :func:`synthetic_log` (rotors at
+    steady state for the first command, as the replay assumes)."""
+    t, u = _inputs(case.excitation, duration, dt, seed)
+    return u, simulate_truth(case, t, u)
+
+
+def simulate_truth(case: Case, t: np.ndarray, u: np.ndarray) -> core.CoreResult:
+    """The case's true model on the inputs ``u`` held on the grid ``t``."""
+    locks = {"lock_psi": case.locked in ("pitch", "both"), "lock_phi": case.locked in ("yaw", "both")}
+    truth: dict[str, float | int | bool] = {**locks, **case.values}
+    truth["omega_m_start"] = steady_rotor_speed(truth, float(u[0, 0]), "m")
+    truth["omega_t_start"] = steady_rotor_speed(truth, float(u[0, 1]), "t")
+    return core.simulate(t, u, truth)
+
+
+def synthetic_log(case: Case, seed: int, noise: float, duration: float = DURATION, dt: float = 0.01) -> Log:
+    """A log of ``case``: C-core simulation, white noise of ``noise`` rad, CPR quantisation."""
+    return measured_log(case, seed, noise, *true_run(case, seed, duration, dt))
+
+
+def measured_log(case: Case, seed: int, noise: float, u: np.ndarray, result: core.CoreResult) -> Log:
+    """The log a rig would record of the run ``true_run`` gave: noise, then the encoder."""
+    t = result.t
+    rng = np.random.default_rng(seed)
+    q = 2.0 * math.pi / CPR
+    channels: dict[str, np.ndarray] = {"u_m": u[:, 0].copy(), "u_t": u[:, 1].copy()}
+    for angle, held in (("psi", "pitch"), ("phi", "yaw")):
+        if case.locked in (held, "both"):
+            continue
+        channels[angle] = q * np.round((result[angle] + noise * rng.standard_normal(t.size)) / q)
+    return Log(t, channels, f"synthetic:{case.name}:seed{seed}:noise{noise:g}",
+               config=ExperimentConfig(locked=case.locked))
+
+
+def synthetic_replay(case: Case, seed: int, noise: float, duration: float = DURATION) -> Replay:
+    return make_replay(synthetic_log(case, seed, noise, duration))
+
+
+NULL_LEVELS = (0.05, 0.01, 0.001)
+
+
+def null_size(seeds: int, noise: float, duration: float = DURATION) -> dict[str, list[float]]:
+    """How often each residual test rejects a residual that *is* measurement error: clean logs
+    diagnosed with their true model (no fit), so every rejection is a false alarm.  Per test,
+    the fraction of p-values below each of NULL_LEVELS over all channels; under "verdict", the
+    fraction of logs the family-wise verdict test (``discovery.VERDICT_ALPHA``) calls
+    inconsistent."""
+    case = CASES[CLEAN]
+    p_values: dict[str, list[float]] = {}
+    inconsistent = 0
+    for seed in range(seeds):
+        u, result = true_run(case, seed, duration)
+        replay = make_replay(measured_log(case, seed, noise, u, result))
+        reports = holdout_reports(replay, np.column_stack([result[c] for c in replay.channels]))
+        inconsistent += not all(noise_verdicts(reports))
+        for rep in reports:
+            p_values.setdefault("whiteness", []).append(rep.whiteness.p_value)
+            for c in rep.cross_correlations.values():
+                p_values.setdefault(f"cross-correlation with {c.name}", []).append(c.p_value)
+            for b in rep.binned.values():
+                p_values.setdefault(f"binned vs {b.name}", []).append(b.p_zero)
+    out = {name: [float(np.mean(np.array(ps) < a)) for a in NULL_LEVELS] for name, ps in p_values.items()}
+    out["verdict"] = [inconsistent / seeds]
+    return out
+
+
+def null_table(sizes: Mapping[float, Mapping[str, Sequence[float]]], seeds: int) -> str:
+    head = " | ".join(f"p < {a:g}" for a in NULL_LEVELS)
+    lines = [f"| test | noise [rad] | logs | {head} |", "|---|---|---|" + "---|" * len(NULL_LEVELS)]
+    for noise, rows in sizes.items():
+        for name, fractions in rows.items():
+            if name == "verdict":
+                name = f"verdict test (family-wise {100 * VERDICT_ALPHA:g} %)"
+            cells = " | ".join([f"{100 * f:.1f} %" for f in fractions] + ["-"] * (len(NULL_LEVELS) - len(fractions)))
+            lines.append(f"| {name} | {noise:g} | {seeds} | {cells} |")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    case: str
+    noise: float
+    seed: int
+    verdict: str
+    first: str | None
+    improvement: float
+    seconds: float
+
+
+def run_case(case: Case, seed: int, noise: float, duration: float = DURATION) -> tuple[Outcome, Discovery]:
+    replay = synthetic_replay(case, seed, noise, duration)
+    clock = time.perf_counter()
+    disc = discover(replay, nominal=case.nominal)
+    seconds = time.perf_counter() - clock
+    first = disc.effects[0].name if disc.effects else None
+    improvement = _improvement(disc)
+    return Outcome(case.name, noise, seed, disc.verdict, first, improvement, seconds), disc
+
+
+def _improvement(disc: Discovery) -> float:
+    """Relative held-out RMSE improvement of the refitted model over the baseline (pooled)."""
+    before = disc.refit.get("holdout_rmse_baseline")
+    after = disc.refit.get("holdout_rmse")
+    if not isinstance(before, Mapping) or not isinstance(after, Mapping):
+        return 0.0
+    b = math.sqrt(sum(v * v for v in before.values()))
+    a = math.sqrt(sum(v * v for v in after.values()))
+    return 1.0 - a / b if b > 0 else 0.0
+
+
+@dataclass(frozen=True)
+class Row:
+    effect: str
+    noise: float
+    runs: int
+    detection_rate: float | None
+    false_discovery_rate: float
+    median_improvement: float
+    median_seconds: float
+
+
+def summarise(outcomes: Sequence[Outcome]) -> list[Row]:
+    rows = []
+    keys = sorted({(o.case, o.noise) for o in outcomes}, key=lambda k: (list(CASES).index(k[0]), k[1]))
+    for name, noise in keys:
+        group = [o for o in outcomes if o.case == name and o.noise == noise]
+        expected = CASES[name].expected
+        detection = (sum(o.first == expected for o in group) / len(group)) if expected else None
+        false = sum(_false_discovery(CASES[name], o) for o in group) / len(group)
+        rows.append(Row(name, noise, len(group), detection, false,
+                        statistics.median(o.improvement for o in group),
+                        statistics.median(o.seconds for o in group)))
+    return rows
+
+
+def _false_discovery(case: Case, o: Outcome) -> bool:
+    """A clean log reported with an effect; an out-of-catalog log reported as a catalog effect;
+    a catalog log whose first effect is another catalog name."""
+    if case.name == CLEAN:
+        return o.verdict != "no_significant_effect"
+    if case.expected is None:
+        return o.first is not None and o.first != "generic_term"
+    return o.first is not None and o.first != case.expected
+
+
+def table(rows: Sequence[Row]) -> str:
+    lines = ["| effect | noise [rad] | runs | detection rate | false-discovery rate "
+             "| median held-out improvement | median time [s] |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        det = "-" if r.detection_rate is None else f"{100 * r.detection_rate:.0f} %"
+        lines.append(f"| {r.effect} | {r.noise:g} | {r.runs} | {det} | {100 * r.false_discovery_rate:.0f} % | "
+                     f"{100 * r.median_improvement:.0f} % | {r.median_seconds:.1f} |")
+    return "\n".join(lines)
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The sweep's options, for ``python -m trms sweep`` (see :func:`run`)."""
+    ap.add_argument("--seeds", type=int, default=20, help="seeds per effect and noise level (default 20)")
+    ap.add_argument("--effects", nargs="*", default=None, help=f"cases (default all): {', '.join(CASES)}")
+    ap.add_argument("--noise", type=float, nargs="*", default=list(NOISE_LEVELS), help="noise levels [rad]")
+    ap.add_argument("--duration", type=float, default=DURATION, help=f"log length [s] (default {DURATION:g})")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="worker processes (default: one per core)")
+    ap.add_argument("--null-size", action="store_true",
+                    help="instead: how often each residual test rejects clean logs against their true model")
+    ap.add_argument("--quick", action="store_true",
+                    help="tiny run: 2 seeds, clean and one 1-DOF effect, one noise level, 20 s logs")
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="trms sweep", description=__doc__.split("\n\n")[0])
+    add_arguments(ap)
+    return ap
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the sweep the options describe and print the table; 0 on success."""
+    names = args.effects or list(CASES)
+    seeds, noises, duration = args.seeds, args.noise, args.duration
+    if args.quick:
+        names, seeds, noises, duration = [CLEAN, "stribeck_friction"], 2, noises[:1], 20.0
+    unknown = [n for n in names if n not in CASES]
+    if unknown:
+        raise SweepError(f"unknown case {unknown[0]!r}; cases: {', '.join(CASES)}")
+    if seeds < 1:
+        raise SweepError(f"--seeds must be >= 1, got {seeds}")
+    if args.null_size:
+        print(null_table({noise: null_size(seeds, noise, duration) for noise in noises}, seeds))
+        return 0
+    if args.jobs < 1:
+        raise SweepError(f"--jobs must be >= 1, got {args.jobs}")
+    runs = [(name, seed, noise, duration) for name in names for noise in noises for seed in range(seeds)]
+    outcomes = []
+    with concurrent.futures.ProcessPoolExecutor(args.jobs) as pool:
+        for k, outcome in enumerate(pool.map(_outcome, runs), 1):
+            print(f"  [{k}/{len(runs)}] {outcome.case} noise {outcome.noise:g} seed {outcome.seed}: "
+                  f"{outcome.verdict}{' (' + outcome.first + ')' if outcome.first else ''}, "
+                  f"{outcome.seconds:.1f} s", file=sys.stderr, flush=True)
+            outcomes.append(outcome)
+    print(table(summarise(outcomes)))
+    return 0
+
+
+def _outcome(run: tuple[str, int, float, float]) -> Outcome:
+    name, seed, noise, duration = run
+    return run_case(CASES[name], seed, noise, duration)[0]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run(parser().parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
