@@ -17,41 +17,18 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import signal
 import sys
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
-from types import FrameType
 
+from trms.cli.runner import common, run_parsed
 from trms.data import TRAS_LOGS
-from trms.errors import TrmsError
 from trms.markup import display
 from trms.outputs import out_path
 from trms.progress import ProgressEvent
+from trms.tools import COMMANDS as TOOLS
 
 log = logging.getLogger("trms")
-
-#: Exit codes of a run stopped by a signal: 128 + the signal number, as a shell reports it.
-EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
-
-
-class Terminated(BaseException):
-    """SIGTERM, raised in the main thread so that every ``finally`` and context manager runs
-    (temporary folders removed) exactly as for Ctrl-C's KeyboardInterrupt."""
-
-
-@contextmanager
-def _terminate_as_exception() -> Iterator[None]:
-    def handler(signum: int, frame: FrameType | None) -> None:
-        raise Terminated()
-
-    previous = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
 
 def _cmd_build(args: argparse.Namespace) -> int:
     from trms.runtime.builder import BUILD_DIR, build
@@ -164,22 +141,22 @@ def parser() -> argparse.ArgumentParser:
                                  epilog="development tools: trms bench | sweep | fuzz (see python -m trms.tools)")
     ap.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
     sub = ap.add_subparsers(dest="command", required=True)
-    common = _common()
-    b = sub.add_parser("build", parents=[common], help="build and validate build/trms.fmu")
+    shared = common()
+    b = sub.add_parser("build", parents=[shared], help="build and validate build/trms.fmu")
     b.add_argument("--sanitize", action="store_true", help="compile with -fsanitize=address,undefined,float-cast-overflow, into build/asan")
     b.set_defaults(func=_cmd_build)
-    d = sub.add_parser("demo", parents=[common], help="run the paper's four open-loop tests through fmpy")
+    d = sub.add_parser("demo", parents=[shared], help="run the paper's four open-loop tests through fmpy")
     d.add_argument("--out", default="out/demo", help="folder for the PNG plots (default out/demo)")
     d.add_argument("--duration", type=float, default=60.0, help="simulated seconds per test")
     _force_argument(d)
     d.set_defaults(func=_cmd_demo)
-    p = sub.add_parser("params", parents=[common], help="print parameters as JSON")
+    p = sub.add_parser("params", parents=[shared], help="print parameters as JSON")
     p.add_argument("--from-geometry", action="store_true",
                    help="derive I_m1, I_t1, I_psi, I_phi, I_c, G_c, G_s, H_c, H_s, psi_eq from Table 1")
     p.add_argument("--as-printed", action="store_true",
                    help="with --from-geometry: evaluate the equations exactly as printed, not as the authors computed")
     p.set_defaults(func=_cmd_params)
-    g = sub.add_parser("diagnose", parents=[common], help="replay a rig log, find the missing effect, write an augmented FMU")
+    g = sub.add_parser("diagnose", parents=[shared], help="replay a rig log, find the missing effect, write an augmented FMU")
     g.add_argument("log", help="CSV or MATLAB .mat log")
     g.add_argument("--out", required=True,
                    help="output folder (written atomically; an existing one is replaced only if trms wrote it)")
@@ -198,7 +175,7 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--fit-fraction", type=float, default=0.6, help="fraction of the log fitted (rest held out)")
     g.add_argument("--max-effects", type=int, default=3, help="most effects accepted")
     g.set_defaults(func=_cmd_diagnose)
-    ct = sub.add_parser("calibrate-tras", parents=[common],
+    ct = sub.add_parser("calibrate-tras", parents=[shared],
                         help="section 3.5 subsystem fits and static thrust on the Inteco TRAS logs")
     ct.add_argument("dir", nargs="?", default=str(TRAS_LOGS),
                     help="folder with the TRAS .mat files (default: the copy bundled with trms)")
@@ -206,65 +183,19 @@ def parser() -> argparse.ArgumentParser:
     ct.set_defaults(func=_cmd_tras)
     from trms.cli.synth import add_arguments as synth_arguments
 
-    sy = sub.add_parser("synth", parents=[common], help="write a synthetic rig log from the model (effects, encoders, noise)")
+    sy = sub.add_parser("synth", parents=[shared], help="write a synthetic rig log from the model (effects, encoders, noise)")
     synth_arguments(sy)
     sy.set_defaults(func=_cmd_synth)
-    c = sub.add_parser("codegen", parents=[common], help="regenerate the C variable table from modelDescription.xml")
+    c = sub.add_parser("codegen", parents=[shared], help="regenerate the C variable table from modelDescription.xml")
     c.set_defaults(func=_cmd_codegen)
     return ap
 
 
-def _error_line(command: str, exc: BaseException) -> str:
-    """One line, whatever the message holds (a newline in a file name cannot start another)."""
-    return f"trms {command}: error: {display(str(exc))}"
-
-
-def _common() -> argparse.ArgumentParser:
-    """--debug also after the subcommand (`trms diagnose LOG --debug`)."""
-    common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
-    return common
-
-
-def tool_argv(argv: list[str]) -> argparse.Namespace:
-    """Parse the arguments of a development tool (``trms bench ...``, :mod:`trms.tools`)."""
-    from trms.tools.__main__ import parser as tool_parser
-
-    debug = argv[0] == "--debug"
-    rest = argv[1:] if debug else argv
-    args = tool_parser(rest[0], _common()).parse_args(rest[1:])
-    args.debug = getattr(args, "debug", False) or debug
-    return args
-
-
-def run_parsed(args: argparse.Namespace) -> int:
-    """Run a parsed command: signals and errors become one line and an exit status."""
-    logging.basicConfig(level=logging.DEBUG if args.debug else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
-    try:
-        with _terminate_as_exception():
-            return int(args.func(args))
-    except KeyboardInterrupt:
-        print(f"trms {args.command}: interrupted (SIGINT)", file=sys.stderr)
-        return EXIT_SIGINT
-    except Terminated:
-        print(f"trms {args.command}: terminated (SIGTERM)", file=sys.stderr)
-        return EXIT_SIGTERM
-    except Exception as exc:  # one clear line for the user; the traceback only with --debug
-        if args.debug:
-            raise
-        print(_error_line(args.command, exc), file=sys.stderr)
-        return 2
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    from trms.tools.__main__ import COMMANDS as TOOLS
-
     args = list(sys.argv[1:] if argv is None else argv)
     first = next((a for a in args if a != "--debug"), None)
-    try:
-        parsed = tool_argv(args) if first in TOOLS else parser().parse_args(args)
-    except TrmsError as exc:  # a tool whose extra is missing
-        print(f"trms {first}: error: {exc}", file=sys.stderr)
-        return 2
-    return run_parsed(parsed)
+    if first in TOOLS:  # forwarded to the development tools, imported only then
+        from trms.tools.__main__ import main as tools_main
+
+        return tools_main(args)
+    return run_parsed(parser().parse_args(args))

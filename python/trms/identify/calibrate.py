@@ -78,7 +78,7 @@ from trms.identify.diagnostics import (
     noise_sigma,
 )
 from trms.identify.replay import initial_rate
-from trms.model.description import default_parameters
+from trms.model.description import Values, default_parameters
 from trms.runtime import core
 
 __all__ = [
@@ -142,7 +142,6 @@ _NULL_SPACE_RTOL = 1e-10
 ODE_RTOL = 1e-8
 ODE_ATOL = 1e-10
 
-Values = Mapping[str, float | int | bool]
 Simulator = Callable[[Mapping[str, float]], np.ndarray]
 
 

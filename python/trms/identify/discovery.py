@@ -60,6 +60,7 @@ from trms.identify.diagnostics import (
 )
 from trms.identify.replay import Replay
 from trms.model import effects
+from trms.model.description import Value, Values
 from trms.progress import ProgressEvent, Reporter, Stage, silent
 from trms.runtime import core
 
@@ -142,7 +143,6 @@ SHOOTING_INTERVAL = 5.0  # s, length of a multiple-shooting interval
 #: Delay capacity for fits of T_d (samples of history at the log's step).
 MAX_DELAY = 0.4  # s
 
-Values = dict[str, float | int | bool]
 Progress = Callable[[str], None]
 
 
@@ -1395,7 +1395,7 @@ def discover(replay: Replay, *, nominal: Sequence[str] = (), candidates: Sequenc
     setting = _setting(replay)
     nominal = (*nominal, *(n for n in _nuisance(setting) if n not in nominal))
     say(f"baseline: refitting {', '.join(nominal) or 'nothing'}", Stage.BASELINE)
-    current: Values = dict(replay.base)
+    current: dict[str, Value] = dict(replay.base)
     nominal_params = [_nominal_param(n, float(current[n])) for n in nominal]
     try:
         baseline = _converged_fit(replay, current, nominal_params)

@@ -19,12 +19,11 @@ import numpy as np
 from trms.data.logs import Log
 from trms.errors import TrmsError
 from trms.identify.diagnostics import noise_sigma
-from trms.model.description import default_parameters
+from trms.model.description import Value, Values, default_parameters
 from trms.runtime import core
 
 log = logging.getLogger(__name__)
 
-Values = dict[str, float | int | bool]
 
 #: Output channels a replay can compare, in the order of the core's output vector.
 COMPARABLE = ("psi", "phi", "psi_dot", "phi_dot", "omega_m", "omega_t")
@@ -222,7 +221,7 @@ def make_replay(lg: Log, parameters: Mapping[str, float | int | bool] | None = N
                 channels: tuple[str, ...] | None = None) -> Replay:
     """Defaults, the experiment's clamps, the given parameters, then the initial state from the log
     (measured where it is, fitted over the first seconds where it is not)."""
-    p: Values = {**default_parameters(), **lock_parameters(lg.config.locked), **(parameters or {})}
+    p: dict[str, Value] = {**default_parameters(), **lock_parameters(lg.config.locked), **(parameters or {})}
     p.update(initial_state(lg, p))
     split = split_log(len(lg), fit_fraction)
     replay = Replay(lg, p, split, _channels(lg, channels))

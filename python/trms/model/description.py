@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +19,11 @@ from trms.resources import source_root
 #: The folder with modelDescription.xml, CMakeLists.txt and c_src/ (:mod:`trms.resources`).
 SOURCE_ROOT = source_root()
 MODEL_DESCRIPTION = SOURCE_ROOT / "modelDescription.xml"
+
+#: A value of an FMU variable, and values by variable name (parameters, start values): the one
+#: mapping type of the project; a function that builds values returns a ``dict[str, Value]``.
+Value = float | int | bool
+Values = Mapping[str, Value]
 
 #: Order of the continuous states in every state vector of the project (C core, NumPy, FMU state).
 STATE_NAMES = ("psi", "phi", "psi_dot", "phi_dot", "omega_m", "omega_t")

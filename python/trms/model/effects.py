@@ -13,10 +13,9 @@ an effect on the motor commands acts on rho_m, rho_t, a sensor offset on the mea
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 
-Values = Mapping[str, float | int | bool]
+from trms.model.description import Values
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,6 @@ from trms.outputs import process_tmpdir
 from trms.runtime.builder import FMU_PATH, ensure_built
 
 
-
 class FMUSimulationError(TrmsError, RuntimeError):
     """fmpy reported an FMI error while simulating the FMU."""
 

@@ -16,14 +16,9 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
+from trms.cli.runner import common, run_parsed
 from trms.errors import TrmsError
-
-#: command -> (module, one-line help, the package of the ``dev`` extra it needs, if any)
-COMMANDS: dict[str, tuple[str, str, str | None]] = {
-    "bench": ("trms.tools.bench", "benchmark table: work-precision, throughput, FMU overhead, memory", None),
-    "sweep": ("trms.tools.sweep", "detection and false-discovery rates of diagnose over seeds and effects", None),
-    "fuzz": ("trms.tools.fuzz", "random FMI 2.0 call sequences, legal and illegal, against the FMU", "hypothesis"),
-}
+from trms.tools import COMMANDS
 
 
 class MissingExtraError(TrmsError):
@@ -50,15 +45,24 @@ def parser(command: str, common: argparse.ArgumentParser | None = None) -> argpa
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    from trms.cli.main import run_parsed, tool_argv
+def parse(argv: Sequence[str]) -> argparse.Namespace:
+    """``[--debug] COMMAND [options]`` of a tool, as parsed options."""
+    debug = bool(argv) and argv[0] == "--debug"
+    rest = list(argv[1:] if debug else argv)
+    args = parser(rest[0], common()).parse_args(rest[1:])
+    args.debug = getattr(args, "debug", False) or debug
+    return args
 
+
+def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
-    if not args or args[0] not in COMMANDS:
+    command = next((a for a in args if a != "--debug"), None)
+    if command not in COMMANDS:
         print(__doc__, file=sys.stderr)
         return 2
-    return run_parsed(tool_argv(args))
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        parsed = parse(args)
+    except MissingExtraError as exc:
+        print(f"trms {command}: error: {exc}", file=sys.stderr)
+        return 2
+    return run_parsed(parsed)

@@ -87,7 +87,7 @@ import numpy as np
 
 from trms.errors import TrmsError
 from trms.model import reference, scenarios
-from trms.model.description import INPUT_NAMES, SOURCE_ROOT, default_parameters
+from trms.model.description import INPUT_NAMES, SOURCE_ROOT, Values, default_parameters
 from trms.outputs import atomic_folder, out_path
 from trms.runtime import core
 from trms.runtime.builder import BUILD_DIR, FMU_PATH, PLATFORM
@@ -95,7 +95,6 @@ from trms.runtime.fmu import OUTPUT_NAMES
 
 log = logging.getLogger(__name__)
 
-Values = Mapping[str, float | int | bool]
 
 TRIVIAL_SOURCE = Path(__file__).with_name("trivial_fmu")
 TRIVIAL_FMU = BUILD_DIR / "bench" / "trivial.fmu"
