@@ -9,7 +9,7 @@
     python -m trms fuzz [--examples N]   random FMI call sequences against the FMU
     python -m trms sweep [--quick]       detection and false-discovery rates over seeds and noise
     python -m trms calibrate-tras [DIR]  subsystem fits and static thrust on the Inteco TRAS logs
-    python -m trms codegen               regenerate c_src/trms_vars.[ch] and the README parameter table
+    python -m trms codegen               regenerate c_src/trms_vars.[ch] and docs/parameters.md
 """
 
 from __future__ import annotations
@@ -145,7 +145,7 @@ def parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", parents=[shared], help="build and validate build/trms.fmu")
     b.add_argument("--sanitize", action="store_true", help="compile with -fsanitize=address,undefined,float-cast-overflow, into build/asan")
     b.set_defaults(func=_cmd_build)
-    d = sub.add_parser("demo", parents=[shared], help="run the paper's four open-loop tests through fmpy")
+    d = sub.add_parser("demo", parents=[shared], help="run the paper's four open-loop tests through fmpy, then diagnose the bundled demo log")
     d.add_argument("--out", default="out/demo", help="folder for the PNG plots (default out/demo)")
     d.add_argument("--duration", type=float, default=60.0, help="simulated seconds per test")
     _force_argument(d)
@@ -186,7 +186,7 @@ def parser() -> argparse.ArgumentParser:
     sy = sub.add_parser("synth", parents=[shared], help="write a synthetic rig log from the model (effects, encoders, noise)")
     synth_arguments(sy)
     sy.set_defaults(func=_cmd_synth)
-    c = sub.add_parser("codegen", parents=[shared], help="regenerate the C variable table from modelDescription.xml")
+    c = sub.add_parser("codegen", parents=[shared], help="regenerate the C variable table and docs/parameters.md from modelDescription.xml")
     c.set_defaults(func=_cmd_codegen)
     return ap
 

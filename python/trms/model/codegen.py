@@ -1,4 +1,4 @@
-"""Generate the C variable table, the README parameter table and the FMU documentation from
+"""Generate the C variable table, the parameter table of docs/parameters.md and the FMU documentation from
 ``modelDescription.xml``.
 
 The C side never spells a value reference, a default or a variable name by hand: it includes
@@ -173,7 +173,7 @@ def render_documentation(vs: tuple[Variable, ...]) -> str:
 
 
 def render_parameter_table(vs: tuple[Variable, ...]) -> str:
-    """The README's parameter table (a test checks the README carries exactly this)."""
+    """The parameter table of docs/parameters.md (a test checks the file carries exactly this)."""
     rows = ["| parameter | default | unit | description | provenance |", "|---|---|---|---|---|"]
     for v in vs:
         if v.causality == "parameter":
@@ -182,16 +182,16 @@ def render_parameter_table(vs: tuple[Variable, ...]) -> str:
     return "\n".join(rows) + "\n"
 
 
-README = SOURCE_ROOT / "README.md"
+PARAMETER_TABLE = SOURCE_ROOT / "docs" / "parameters.md"
 _TABLE_BEGIN, _TABLE_END = "<!-- parameter-table:begin -->\n", "<!-- parameter-table:end -->"
 
 
-def _readme_with_table(table: str) -> str:
-    text = README.read_text()
+def _docs_with_table(table: str) -> str:
+    text = PARAMETER_TABLE.read_text()
     head, sep, rest = text.partition(_TABLE_BEGIN)
     _, sep2, tail = rest.partition(_TABLE_END)
     if not sep or not sep2:
-        raise ValueError(f"{README} lacks the {_TABLE_BEGIN.strip()} / {_TABLE_END} markers")
+        raise ValueError(f"{PARAMETER_TABLE} lacks the {_TABLE_BEGIN.strip()} / {_TABLE_END} markers")
     return head + _TABLE_BEGIN + table + _TABLE_END + tail
 
 
@@ -204,7 +204,7 @@ def generated_files(path: Path = MODEL_DESCRIPTION) -> dict[Path, str]:
         C_SRC / "trms_vars.c": render_source(vs, guid(path)),
     }
     if in_checkout():
-        files[README] = _readme_with_table(render_parameter_table(vs))
+        files[PARAMETER_TABLE] = _docs_with_table(render_parameter_table(vs))
     return files
 
 
