@@ -24,6 +24,7 @@ from trms.logs import (
     LogError,
     LogFileError,
     LogFormatError,
+    display_path,
     load_log,
     load_sidecar,
     load_static_thrust,
@@ -866,3 +867,23 @@ def test_ten_million_rows(tmp_path: Path, request: pytest.FixtureRequest) -> Non
     assert len(log) == 10_000_000
     assert log.duration == pytest.approx(9999.999)
     assert elapsed < 120.0, f"1e7 rows took {elapsed:.1f} s"
+
+
+# ----------------------------------------------------------------------------------------------
+# messages show paths and quoted data safely (one line, no control characters)
+# ----------------------------------------------------------------------------------------------
+
+
+def test_display_path() -> None:
+    assert display_path("/data/run 1/Messung_ψ.csv") == "/data/run 1/Messung_ψ.csv"
+    assert display_path(Path("a\nb")) == "a\\nb"
+    assert display_path(b"log\xff.csv") == "log\\xff.csv"
+    assert display_path(os.fsdecode(b"log\xff.csv")) == "log\\xff.csv"
+    assert display_path("a\\b\x00\x7f\x85\u2028\ufeff\U000e0001") == "a\\\\b\\x00\\x7f\\x85\\u2028\\ufeff\\U000e0001"
+    assert display_path("*/ \"'<>&") == "*/ \"'<>&"
+
+
+def test_log_error_message_has_no_control_characters() -> None:
+    err = LogError("bad\x1b[2J cell\u2028second\nthird\x00", path="x\ny.csv")
+    assert str(err) == "x\\ny.csv: bad\\x1b[2J cell second third\\x00"
+    assert err.path == "x\ny.csv"

@@ -22,6 +22,8 @@ TRAS logs, by :func:`tras_presets`.
 
 Decisions (documented here because they define what "valid" means):
 
+* **Messages.** Paths in messages are shown by :func:`display_path` (control characters and
+  undecodable bytes escaped), so that a file name cannot break a message into several lines.
 * **CSV dialect.** One header row (optionally preceded by ``#`` comment lines).  The delimiter is
   detected from the header: ``,`` (preferred), ``;`` or TAB are accepted, a non-comma delimiter is
   recorded in :attr:`Log.notes`.  A header without any of them is rejected.  Decimal commas are
@@ -61,6 +63,7 @@ import csv
 import json
 import logging
 import math
+import os
 import re
 import unicodedata
 import warnings
@@ -90,6 +93,7 @@ __all__ = [
     "LogFormatError",
     "StaticThrust",
     "Unit",
+    "display_path",
     "find_sidecar",
     "known_units",
     "load_log",
@@ -150,6 +154,51 @@ _BLOCK_BYTES = 1 << 24
 
 
 # --------------------------------------------------------------------------------------------
+# Safe display of paths and text in one-line messages
+# --------------------------------------------------------------------------------------------
+
+#: Unicode categories shown as escapes: controls (C0, DEL, C1), format characters (e.g. the
+#: bidirectional overrides that reorder what a terminal shows), surrogates, unassigned code
+#: points and the line and paragraph separators (str.splitlines breaks lines at them).
+_UNSAFE_CATEGORIES = frozenset({"Cc", "Cf", "Cs", "Cn", "Zl", "Zp"})
+_SHORT_ESCAPES = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def _escape_char(char: str) -> str:
+    """One character as shown in a message: itself if printable, else a Python-style escape."""
+    code = ord(char)
+    if 0xDC80 <= code <= 0xDCFF:  # an undecodable byte kept by os.fsdecode (surrogateescape)
+        return f"\\x{code - 0xDC00:02x}"
+    if char in _SHORT_ESCAPES:
+        return _SHORT_ESCAPES[char]
+    if unicodedata.category(char) not in _UNSAFE_CATEGORIES:
+        return char
+    if code < 0x100:
+        return f"\\x{code:02x}"
+    return f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}"
+
+
+def _escape_text(text: str) -> str:
+    """``text`` with control and other invisible characters escaped (one line, safe to print)."""
+    return text if text.isprintable() else "".join(map(_escape_char, text))
+
+
+def display_path(path: str | bytes | os.PathLike[str] | os.PathLike[bytes]) -> str:
+    """A path as it may be shown in a one-line message or report.
+
+    Printable characters (also non-ASCII ones, ``*/``, quotes, ``<>&``) are shown as they are;
+    control characters (a newline in a file name must not start a second output line), invisible
+    format characters and bytes that are not valid in the file system encoding are shown as
+    Python-style escapes (``\\n``, ``\\x1b``, ``\\xff``, ``\\u202e``), and a backslash as ``\\\\``, so
+    that the rendering is unambiguous.  Ordinary paths are returned unchanged.
+    """
+    text = os.fsdecode(path)
+    if text.isprintable() and "\\" not in text:
+        return text
+    return "".join("\\\\" if c == "\\" else _escape_char(c) for c in text)
+
+
+# --------------------------------------------------------------------------------------------
 # Errors
 # --------------------------------------------------------------------------------------------
 
@@ -158,7 +207,9 @@ class LogError(ValueError):
     """A log (or its configuration) cannot be used; the message is one line naming where.
 
     ``path``, ``column`` and ``row`` are kept as attributes so that a CLI can format or test
-    them without parsing the message.
+    them without parsing the message.  ``path`` is the path as given; the message shows it with
+    :func:`display_path` and the problem with its control characters escaped, so that neither a
+    file name nor data quoted from the file can break the message into several lines.
     """
 
     def __init__(
@@ -169,11 +220,12 @@ class LogError(ValueError):
         column: str | None = None,
         row: int | None = None,
     ) -> None:
-        self.problem = " ".join(str(problem).split())
-        self.path = str(path) if path is not None else None
+        self.problem = _escape_text(" ".join(str(problem).split()))
+        self.path = os.fsdecode(path) if path is not None else None
         self.column = column
         self.row = row
-        super().__init__(f"{self.path}: {self.problem}" if self.path else self.problem)
+        where = display_path(self.path) if self.path is not None else ""
+        super().__init__(f"{where}: {self.problem}" if where else self.problem)
 
 
 class LogFileError(LogError):
@@ -1408,7 +1460,7 @@ def _regularise_time(
     message = (f"sampling jitter up to {relative:.2%} of dt = {nominal:.6g} s: all channels "
                f"linearly resampled onto a regular grid of {grid[1] - grid[0]:.6g} s")
     notes.append(message)
-    logger.warning("%s: %s", path, message)
+    logger.warning("%s: %s", display_path(path), message)
     return grid
 
 
@@ -1461,7 +1513,7 @@ def _resolve_config(
         sidecar = find_sidecar(path)
         if sidecar is None:
             return ExperimentConfig()
-    notes.append(f"config from sidecar {sidecar}")
+    notes.append(f"config from sidecar {display_path(sidecar)}")
     return load_sidecar(sidecar)
 
 
@@ -1504,10 +1556,11 @@ def load_log(
     _fill_defaults(si, cfg, t.size, notes)
     ordered = {ch: si[ch] for ch in CHANNELS if ch in si}
     log = Log(time=t, channels=ordered, source=str(path), notes=notes, config=cfg)
-    logger.info("loaded %s: %d samples, dt=%.6g s, channels %s", path, len(log), log.dt,
+    shown = display_path(path)
+    logger.info("loaded %s: %d samples, dt=%.6g s, channels %s", shown, len(log), log.dt,
                 ", ".join(ordered))
     for note in notes:
-        logger.debug("%s: %s", path, note)
+        logger.debug("%s: %s", shown, note)
     return log
 
 
