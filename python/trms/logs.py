@@ -22,8 +22,11 @@ TRAS logs, by :func:`tras_presets`.
 
 Decisions (documented here because they define what "valid" means):
 
-* **Messages.** Paths in messages are shown by :func:`display_path` (control characters and
-  undecodable bytes escaped), so that a file name cannot break a message into several lines.
+* **Files.** Only a regular file (after following symbolic links) is opened: a FIFO, socket,
+  device, directory, broken or looping link is refused before ``open()``, so nothing can block.
+  The size is checked with ``os.stat`` first (``max_file_bytes``, default 2 GiB).  The same holds
+  for sidecars (1 MiB) and static thrust files.  Paths in messages are shown by
+  :func:`display_path` (control characters and undecodable bytes escaped).
 * **CSV dialect.** One header row (optionally preceded by ``#`` comment lines).  The delimiter is
   detected from the header: ``,`` (preferred), ``;`` or TAB are accepted, a non-comma delimiter is
   recorded in :attr:`Log.notes`.  A header without any of them is rejected.  Decimal commas are
@@ -60,17 +63,19 @@ from __future__ import annotations
 
 import codecs
 import csv
+import errno
 import json
 import logging
 import math
 import os
 import re
+import stat
 import unicodedata
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import scipy.io
@@ -78,9 +83,11 @@ import scipy.io
 __all__ = [
     "ANGLE_LIMIT_RAD",
     "CHANNELS",
+    "DEFAULT_MAX_FILE_BYTES",
     "DEFAULT_MAX_ROWS",
     "DEFAULT_MIN_SAMPLES",
     "LOCKED_VALUES",
+    "MAX_SIDECAR_BYTES",
     "RESAMPLE_JITTER_LIMIT",
     "SIGN_FLIPPED_CHANNELS",
     "SI_UNITS",
@@ -142,6 +149,12 @@ LOCKED_VALUES: tuple[str | None, ...] = (None, "yaw", "pitch", "both")
 
 DEFAULT_MIN_SAMPLES = 200
 DEFAULT_MAX_ROWS = 20_000_000
+#: Largest log file, checked with ``os.stat`` before the file is opened: 20 M rows of the five
+#: required columns take about 0.6 GB as CSV (30 bytes a row); 2 GiB leaves room for the wider
+#: logs with rates and rotor speeds (9 columns of 8 significant digits: about 1.9 GB).
+DEFAULT_MAX_FILE_BYTES = 2 * 2**30
+#: Largest sidecar file: a complete ExperimentConfig is under 2 KB as JSON.
+MAX_SIDECAR_BYTES = 2**20
 #: Largest step deviation (fraction of the median step) that is still repaired by resampling.
 RESAMPLE_JITTER_LIMIT = 0.10
 #: Step deviations below this fraction of the median step are float noise: grid replaced exactly.
@@ -229,7 +242,8 @@ class LogError(ValueError):
 
 
 class LogFileError(LogError):
-    """The file is missing, a directory or empty."""
+    """The file is missing, not a regular file (directory, FIFO, socket, device, broken or looping
+    symbolic link), larger than the size limit or empty."""
 
 
 class LogFormatError(LogError):
@@ -548,15 +562,20 @@ def _unit_for(channel: str, unit_name: Any) -> Unit:
     return unit
 
 
-def load_sidecar(path: str | Path) -> ExperimentConfig:
-    """Read an :class:`ExperimentConfig` from a JSON file (keys are the dataclass fields)."""
-    path = Path(path)
-    if not path.is_file():
-        raise LogFileError("sidecar file not found", path=path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise LogConfigError(f"cannot read sidecar: {exc}", path=path) from exc
+def load_sidecar(path: str | bytes | os.PathLike[str]) -> ExperimentConfig:
+    """Read an :class:`ExperimentConfig` from a JSON file (keys are the dataclass fields).
+
+    Only a regular file of at most MAX_SIDECAR_BYTES is read (see :func:`load_log`)."""
+    path = _as_path(path)
+    with _open_regular(path, MAX_SIDECAR_BYTES, "MAX_SIDECAR_BYTES", what="sidecar file") as fh:
+        try:
+            text = fh.read(MAX_SIDECAR_BYTES + 1).decode("utf-8-sig")
+        except OSError as exc:
+            raise LogConfigError(f"cannot read sidecar: {exc.strerror or exc}",
+                                 path=path) from exc
+        except UnicodeDecodeError as exc:
+            raise LogConfigError(f"sidecar is not UTF-8: byte 0x{exc.object[exc.start]:02x} at "
+                                 f"offset {exc.start}", path=path) from exc
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -566,13 +585,22 @@ def load_sidecar(path: str | Path) -> ExperimentConfig:
     return ExperimentConfig.from_dict(data, source=str(path))
 
 
-def find_sidecar(log_path: str | Path) -> Path | None:
-    """The sidecar of a log: ``run.csv.json`` if it exists, else ``run.json``, else None."""
-    log_path = Path(log_path)
+def find_sidecar(log_path: str | bytes | os.PathLike[str]) -> Path | None:
+    """The sidecar of a log: ``run.csv.json`` if it exists, else ``run.json``, else None.
+
+    A candidate that exists but is not a regular file (a directory, FIFO, broken or looping
+    symbolic link...) is refused with a LogFileError rather than skipped: the configuration
+    the user put next to the log must not be silently ignored.
+    """
+    log_path = _as_path(log_path)
     candidates = [log_path.with_name(log_path.name + ".json")]
     if log_path.suffix and log_path.suffix.lower() != ".json":
         candidates.append(log_path.with_suffix(".json"))
-    return next((c for c in candidates if c.is_file()), None)
+    for candidate in candidates:
+        if os.path.lexists(candidate):
+            _stat_regular(candidate, "sidecar file")
+            return candidate
+    return None
 
 
 # --------------------------------------------------------------------------------------------
@@ -680,15 +708,114 @@ def _why_required(name: str, config: ExperimentConfig) -> str:
 # --------------------------------------------------------------------------------------------
 
 
-def _check_file(path: Path) -> bytes:
-    """Existence, type and non-emptiness; returns the first bytes for format sniffing."""
-    if not path.exists():
-        raise LogFileError("file not found", path=path)
-    if path.is_dir():
-        raise LogFileError("is a directory, not a log file", path=path)
+#: What a path that is not a regular file is, for the message (checked in this order).
+_FILE_KINDS: tuple[tuple[Callable[[int], bool], str], ...] = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISSOCK, "a socket"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+)
+_STAT_ERRORS: dict[int, str] = {
+    errno.ELOOP: "symbolic link loop (too many levels of symbolic links)",
+    errno.ENOTDIR: "not found: a component of the path is not a directory",
+    errno.EACCES: "permission denied",
+    errno.ENAMETOOLONG: "file name too long",
+}
+
+
+def _as_path(path: str | bytes | os.PathLike[str] | os.PathLike[bytes]) -> Path:
+    """A Path from str, bytes (undecodable bytes kept as surrogate escapes) or PathLike."""
+    return Path(os.fsdecode(path))
+
+
+def _stat_regular(path: Path, what: str = "file") -> os.stat_result:
+    """``os.stat`` of a regular file (symbolic links followed), else a one-line LogFileError.
+
+    Run before a file is opened: opening a FIFO blocks until a writer appears, a socket cannot be
+    opened, and a character device such as /dev/zero never ends.
+    """
     try:
-        with path.open("rb") as fh:
-            head = fh.read(_HEAD_BYTES)
+        info = os.stat(path)
+    except FileNotFoundError:
+        if os.path.lexists(path):
+            raise LogFileError(f"broken symbolic link: its target {_link_target(path)} does not "
+                               "exist", path=path) from None
+        raise LogFileError(f"{what} not found", path=path) from None
+    except ValueError:  # os.stat refuses a NUL byte in the name
+        raise LogFileError("invalid file name: it contains a NUL byte", path=path) from None
+    except OSError as exc:
+        problem = _STAT_ERRORS.get(exc.errno or 0, f"cannot access {what}: {exc.strerror or exc}")
+        raise LogFileError(problem, path=path) from None
+    if not stat.S_ISREG(info.st_mode):
+        kind = next((k for test, k in _FILE_KINDS if test(info.st_mode)), "a special file")
+        raise LogFileError(f"is {kind}, not a regular file", path=path)
+    return info
+
+
+def _link_target(path: Path) -> str:
+    """The target of a symbolic link, for messages."""
+    try:
+        return display_path(os.readlink(path))
+    except OSError:
+        return "(unreadable)"
+
+
+def _size_text(n_bytes: int) -> str:
+    """Bytes in binary units for messages: 3 GiB, 512 MiB, 64 KiB, 100 bytes."""
+    for unit, size in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n_bytes >= size:
+            return f"{n_bytes / size:.4g} {unit}"
+    return f"{n_bytes} bytes"
+
+
+def _open_regular(path: Path, max_bytes: int, limit_name: str, what: str = "file") -> BinaryIO:
+    """Open a regular, non-empty file of at most ``max_bytes`` for binary reading.
+
+    The type and size are checked with ``os.stat`` before opening; the file is then opened
+    non-blocking (a FIFO swapped in after the check cannot block) and checked again on the open
+    descriptor, so that what is read is the file that was checked.
+    """
+    info = _stat_regular(path, what)
+    _check_size(path, info.st_size, max_bytes, limit_name)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(path, flags | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise LogFileError(f"cannot open {what}: {exc.strerror or exc}", path=path) from None
+    try:
+        opened = os.fstat(fd)
+        if (opened.st_dev, opened.st_ino) != (info.st_dev, info.st_ino) or not stat.S_ISREG(
+            opened.st_mode
+        ):
+            raise LogFileError(f"{what} was replaced while being opened", path=path)
+        _check_size(path, opened.st_size, max_bytes, limit_name)
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def _check_size(path: Path, size: int, max_bytes: int, limit_name: str) -> None:
+    """Empty and oversized files are refused before anything is read."""
+    if size == 0:
+        raise LogFileError("empty file (0 bytes)", path=path)
+    if size > max_bytes:
+        raise LogFileError(
+            f"file is {_size_text(size)} ({size} bytes), above the limit of "
+            f"{_size_text(max_bytes)} ({limit_name} = {max_bytes} bytes); split the file or "
+            "raise the limit",
+            path=path,
+        )
+
+
+def _read_head(path: Path, fh: BinaryIO) -> bytes:
+    """The first bytes, for format sniffing (the file is rewound for the reader)."""
+    try:
+        head = fh.read(_HEAD_BYTES)
+        fh.seek(0)
     except OSError as exc:
         raise LogFileError(f"cannot read file: {exc.strerror or exc}", path=path) from exc
     if not head:
@@ -1044,8 +1171,8 @@ _MAT_TOKEN = re.compile(
 _MAT_NAME = re.compile(r"\s*(?P<name>[A-Za-z_]\w*)")
 
 
-def _loadmat(path: Path, head: bytes) -> dict[str, Any]:
-    """scipy.io.loadmat with every failure turned into a one-line LogFormatError."""
+def _loadmat(path: Path, fh: BinaryIO, head: bytes) -> dict[str, Any]:
+    """scipy.io.loadmat of the opened file, every failure turned into a one-line LogFormatError."""
     if _is_hdf5_mat(head):
         raise LogFormatError(
             "MATLAB v7.3 (HDF5) .mat files are not supported (h5py is not a dependency): "
@@ -1053,7 +1180,7 @@ def _loadmat(path: Path, head: bytes) -> dict[str, Any]:
             path=path,
         )
     try:
-        data = scipy.io.loadmat(str(path), squeeze_me=False, struct_as_record=True)
+        data = scipy.io.loadmat(fh, squeeze_me=False, struct_as_record=True)
     except NotImplementedError as exc:
         raise LogFormatError(
             f"unsupported .mat version ({exc}): re-save in MATLAB with save(file, '-v7')",
@@ -1295,9 +1422,11 @@ def _mat_paths(variables: Mapping[str, Any], config: ExperimentConfig) -> dict[s
     return paths
 
 
-def _read_mat(path: Path, head: bytes, config: ExperimentConfig, max_rows: int) -> _RawLog:
+def _read_mat(
+    path: Path, fh: BinaryIO, head: bytes, config: ExperimentConfig, max_rows: int
+) -> _RawLog:
     """Read channels from a .mat file through column_map paths (see ExperimentConfig)."""
-    variables = _loadmat(path, head)
+    variables = _loadmat(path, fh, head)
     paths = _mat_paths(variables, config)
     listing = _describe_mat(variables)
     if not any(ch != TIME for ch in paths):
@@ -1518,29 +1647,29 @@ def _resolve_config(
 
 
 def load_log(
-    path: str | Path,
+    path: str | bytes | os.PathLike[str],
     config: ExperimentConfig | Mapping[str, Any] | None = None,
     sidecar: str | Path | None = None,
     *,
     min_samples: int = DEFAULT_MIN_SAMPLES,
     max_rows: int = DEFAULT_MAX_ROWS,
+    max_file_bytes: int | None = None,
 ) -> Log:
     """Read a CSV or .mat log and return it validated, in SI units and model convention.
 
     The config comes from ``config`` (object or dict), else the JSON ``sidecar``, else a
     sidecar found next to the log (:func:`find_sidecar`), else defaults (free 2-DOF, plain SI
     names).  Raises :class:`LogError` (one line: problem, file, column, row) on any bad input.
+    ``max_file_bytes`` raises (or lowers) the size limit for this call; None means the module's
+    ``DEFAULT_MAX_FILE_BYTES``.
     """
-    path = Path(path)
+    path = _as_path(path)
+    file_limit = DEFAULT_MAX_FILE_BYTES if max_file_bytes is None else max_file_bytes
     notes: list[str] = []
-    head = _check_file(path)
-    cfg = _resolve_config(path, config, sidecar, notes)
-    if path.suffix.lower() == ".mat" or _is_mat(head) or _is_hdf5_mat(head):
-        if path.suffix.lower() != ".mat":
-            notes.append("file content is a MATLAB .mat file despite its suffix")
-        raw = _read_mat(path, head, cfg, max_rows)
-    else:
-        raw = _read_csv(path, head, cfg, max_rows)
+    with _open_regular(path, file_limit, "max_file_bytes") as fh:
+        head = _read_head(path, fh)
+        cfg = _resolve_config(path, config, sidecar, notes)
+        raw = _read_raw(path, fh, head, cfg, max_rows, notes)
     notes += raw.notes
     if raw.n_rows < max(min_samples, 2):
         raise LogDataError(
@@ -1564,20 +1693,32 @@ def load_log(
     return log
 
 
+def _read_raw(
+    path: Path, fh: BinaryIO, head: bytes, cfg: ExperimentConfig, max_rows: int,
+    notes: list[str],
+) -> _RawLog:
+    """Dispatch on content and suffix: MATLAB .mat or CSV."""
+    if path.suffix.lower() == ".mat" or _is_mat(head) or _is_hdf5_mat(head):
+        if path.suffix.lower() != ".mat":
+            notes.append("file content is a MATLAB .mat file despite its suffix")
+        return _read_mat(path, fh, head, cfg, max_rows)
+    return _read_csv(path, head, cfg, max_rows)
+
+
 # --------------------------------------------------------------------------------------------
 # Static thrust and TRAS presets
 # --------------------------------------------------------------------------------------------
 
 
-def load_static_thrust(path: str | Path, *, rpm_column: int = 1) -> StaticThrust:
+def load_static_thrust(path: str | bytes | os.PathLike[str], *, rpm_column: int = 1) -> StaticThrust:
     """Read a static thrust .mat file (variables ``rpm`` N x 2 and ``force`` N x 1).
 
     ``rpm_column`` (0-based) selects this rotor's speed; in the shared TRAS files column 1
     (MATLAB column 2) is the tested rotor and column 0 the other one (about zero).
     """
-    path = Path(path)
-    head = _check_file(path)
-    variables = _loadmat(path, head)
+    path = _as_path(path)
+    with _open_regular(path, DEFAULT_MAX_FILE_BYTES, "DEFAULT_MAX_FILE_BYTES") as fh:
+        variables = _loadmat(path, fh, _read_head(path, fh))
     for name in ("rpm", "force"):
         if name not in variables:
             raise LogFormatError(
