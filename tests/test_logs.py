@@ -887,3 +887,41 @@ def test_log_error_message_has_no_control_characters() -> None:
     err = LogError("bad\x1b[2J cell\u2028second\nthird\x00", path="x\ny.csv")
     assert str(err) == "x\\ny.csv: bad\\x1b[2J cell second third\\x00"
     assert err.path == "x\ny.csv"
+
+
+# ----------------------------------------------------------------------------------------------
+# field counts: every data row has the header's number of fields
+# ----------------------------------------------------------------------------------------------
+
+
+def test_row_with_more_fields_than_header_is_refused(tmp_path: Path) -> None:
+    lines = csv_lines()
+    lines[40] += ",7"
+    err = error_of(write_lines(tmp_path / "wide.csv", lines))
+    assert "row 40 (line 41) has 6 fields but the header has 5" in str(err) and err.row == 40
+
+
+def test_short_row_missing_only_an_unused_cell_is_refused(tmp_path: Path) -> None:
+    lines = [line + ",1" for line in csv_lines()]
+    lines[0] += "extra"
+    lines[0] = lines[0].replace(",1extra", ",extra")
+    lines[60] = lines[60].rsplit(",", 1)[0]
+    err = error_of(write_lines(tmp_path / "short.csv", lines))
+    assert "row 60 (line 61) has 5 field(s) but the header has 6" in str(err)
+
+
+def test_trailing_empty_header_cell_allows_rows_with_or_without_it(tmp_path: Path) -> None:
+    lines = csv_lines()
+    lines[0] += ","
+    lines[1:150] = [line + "," for line in lines[1:150]]
+    log = load_log(write_lines(tmp_path / "trailing.csv", lines))
+    assert len(log) == 300
+
+
+def test_quoted_delimiter_is_one_cell(tmp_path: Path) -> None:
+    lines = csv_lines()
+    cells = lines[9].split(",")
+    cells[3] = '"0,5"'
+    lines[9] = ",".join(cells)
+    err = error_of(write_lines(tmp_path / "quoted.csv", lines))
+    assert "non-numeric value '0,5' (decimal comma" in str(err) and "row 9 (line 10)" in str(err)

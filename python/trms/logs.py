@@ -31,9 +31,13 @@ Decisions (documented here because they define what "valid" means):
   detected from the header: ``,`` (preferred), ``;`` or TAB are accepted, a non-comma delimiter is
   recorded in :attr:`Log.notes`.  A header without any of them is rejected.  Decimal commas are
   not accepted (reported as a non-numeric cell with a hint).  Cells may be quoted with ``"``.
+  Every data row has the header's number of fields (more or fewer is an error naming the row).
   Blank lines are allowed only at the end of the file, so that row numbers in messages are exact.
+  LF, CRLF and a lone CR (old Mac) each end a line, also mixed within one file, as in Python's
+  universal newlines; the header, the row count and the numbers come from this one split.
   The header is decoded as UTF-8 (BOM allowed, names NFKC-normalised, matched case-insensitively);
-  if that fails it is decoded as Windows-1252 with a note.  UTF-16 and binary files are rejected.
+  if that fails it is decoded as Windows-1252 with a note.  UTF-16 and binary files (any NUL or
+  other control byte, anywhere in the file) are rejected.
 * **Units** are given in brackets in the header (``psi[deg]``, ``omega_m[rpm]``, ``time[ms]``) or
   in ``ExperimentConfig.units`` (which overrides the header, with a note).  Without a unit the
   channel's SI unit is assumed.  Known units: see :func:`known_units`; new ones (including
@@ -49,9 +53,11 @@ Decisions (documented here because they define what "valid" means):
   with a warning note.  Otherwise the log is rejected, naming the largest gap.
 * **Size.** At least ``min_samples`` (default 200) samples, so that the log can be split into
   estimation and validation parts.  At most ``max_rows`` (default 20 000 000, about 5.5 h at
-  1 kHz) data rows; the row count is checked before parsing.  Parsing uses numpy's C reader and
-  keeps only the used columns: peak memory is about 2.5 x 8 bytes x rows x used columns
-  (10^7 rows x 5 columns: about 1 GB).
+  1 kHz) data rows, lines of at most ``max_line_bytes`` (64 KiB) and ``max_columns`` (256)
+  columns; each limit is a ``DEFAULT_MAX_*`` module constant, read at every call, and a keyword
+  option of :func:`load_log`.  The CSV is read in one streaming pass of 4 MiB blocks, parsed by
+  numpy's C reader keeping only the used columns: peak memory is about 2 x 8 bytes x rows x used
+  columns plus some 50 MB (10^7 rows x 5 columns: about 0.85 GB), whatever the file holds.
 * **Offsets and sign.** For every channel ``x_model = s * (x_SI - offset)`` where ``x_SI`` is the
   logged value converted to SI units, ``offset`` is ``ExperimentConfig.offsets[channel]`` (in the
   channel's SI unit, in the *rig's* frame, i.e. the value the log shows at the model's zero) and
@@ -64,6 +70,7 @@ from __future__ import annotations
 import codecs
 import csv
 import errno
+import itertools
 import json
 import logging
 import math
@@ -71,8 +78,7 @@ import os
 import re
 import stat
 import unicodedata
-import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -83,7 +89,9 @@ import scipy.io
 __all__ = [
     "ANGLE_LIMIT_RAD",
     "CHANNELS",
+    "DEFAULT_MAX_COLUMNS",
     "DEFAULT_MAX_FILE_BYTES",
+    "DEFAULT_MAX_LINE_BYTES",
     "DEFAULT_MAX_ROWS",
     "DEFAULT_MIN_SAMPLES",
     "LOCKED_VALUES",
@@ -148,11 +156,20 @@ SIGN_FLIPPED_CHANNELS: tuple[str, ...] = ("phi", "phi_dot", "omega_t", "u_t")
 LOCKED_VALUES: tuple[str | None, ...] = (None, "yaw", "pitch", "both")
 
 DEFAULT_MIN_SAMPLES = 200
+#: Limits of :func:`load_log`; each is read when a log is loaded, so assigning a new value to the
+#: module constant raises it for every later call, and the keyword options of :func:`load_log`
+#: raise it for one call.  20 M rows are 5.5 h at 1 kHz.
 DEFAULT_MAX_ROWS = 20_000_000
 #: Largest log file, checked with ``os.stat`` before the file is opened: 20 M rows of the five
 #: required columns take about 0.6 GB as CSV (30 bytes a row); 2 GiB leaves room for the wider
 #: logs with rates and rotor speeds (9 columns of 8 significant digits: about 1.9 GB).
 DEFAULT_MAX_FILE_BYTES = 2 * 2**30
+#: Longest line of a CSV log (without its line terminator), in bytes: a row of DEFAULT_MAX_COLUMNS
+#: cells of 17 significant digits with sign and exponent is 256 x 25 = 6.4 KB, a tenth of it.
+#: Also the most memory one line may hold while the reader looks for its end.
+DEFAULT_MAX_LINE_BYTES = 64 * 2**10
+#: Most columns in a CSV header: the model has 9 channels; 256 admits wide DAQ exports.
+DEFAULT_MAX_COLUMNS = 256
 #: Largest sidecar file: a complete ExperimentConfig is under 2 KB as JSON.
 MAX_SIDECAR_BYTES = 2**20
 #: Largest step deviation (fraction of the median step) that is still repaired by resampling.
@@ -163,7 +180,10 @@ _EXACT_JITTER = 1e-6
 ANGLE_LIMIT_RAD = 2.0 * math.pi
 
 _HEAD_BYTES = 65536
-_BLOCK_BYTES = 1 << 24
+#: Bytes read at a time by the CSV reader: large enough that numpy's parser dominates the cost
+#: (per-block overhead about 40 ms per 4 MiB), small enough that a block and its transient arrays
+#: (about 10x the block) stay well below 100 MB.
+_BLOCK_BYTES = 1 << 22
 
 
 # --------------------------------------------------------------------------------------------
@@ -708,6 +728,39 @@ def _why_required(name: str, config: ExperimentConfig) -> str:
 # --------------------------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class _Limits:
+    """The limits of one :func:`load_log` call (see the ``DEFAULT_MAX_*`` constants)."""
+
+    rows: int
+    file_bytes: int
+    line_bytes: int
+    columns: int
+
+    @classmethod
+    def resolve(
+        cls,
+        max_rows: int | None = None,
+        max_file_bytes: int | None = None,
+        max_line_bytes: int | None = None,
+        max_columns: int | None = None,
+    ) -> _Limits:
+        """Given values, else the module constants as they are now; each a positive integer."""
+        given = {
+            "max_rows": (max_rows, DEFAULT_MAX_ROWS),
+            "max_file_bytes": (max_file_bytes, DEFAULT_MAX_FILE_BYTES),
+            "max_line_bytes": (max_line_bytes, DEFAULT_MAX_LINE_BYTES),
+            "max_columns": (max_columns, DEFAULT_MAX_COLUMNS),
+        }
+        values: list[int] = []
+        for name, (value, default) in given.items():
+            chosen = default if value is None else value
+            if isinstance(chosen, bool) or not isinstance(chosen, int) or chosen < 1:
+                raise LogConfigError(f"{name} must be a positive integer, got {chosen!r}")
+            values.append(chosen)
+        return cls(*values)
+
+
 #: What a path that is not a regular file is, for the message (checked in this order).
 _FILE_KINDS: tuple[tuple[Callable[[int], bool], str], ...] = (
     (stat.S_ISDIR, "a directory"),
@@ -835,22 +888,164 @@ def _is_hdf5_mat(head: bytes) -> bool:
     )
 
 
-_BINARY_BYTE = re.compile(rb"[\x00-\x08\x0b\x0e-\x1f\x7f]")
+#: Bytes that do not occur in a text CSV (NUL and the other C0 controls except TAB, LF, FF, CR;
+#: DEL): a NUL is also what a hole of a sparse or preallocated file reads as.
+_BINARY_BYTES = bytes([*range(0x00, 0x09), 0x0B, *range(0x0E, 0x20), 0x7F])
+_BINARY_BYTE = re.compile(b"[" + re.escape(_BINARY_BYTES) + b"]")
 
 
-def _reject_non_text(path: Path, head: bytes) -> None:
-    """Binary data or UTF-16 would otherwise surface as baffling parse errors."""
+def _reject_utf16(path: Path, head: bytes) -> None:
+    """UTF-16 would otherwise surface as a binary NUL byte, without the hint how to fix it."""
     if head.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
         raise LogFormatError(
             "file is UTF-16 encoded (e.g. Excel 'Unicode text'): re-save the CSV as UTF-8",
             path=path,
         )
-    binary = _BINARY_BYTE.search(head)
-    if binary is not None:
+
+
+# --------------------------------------------------------------------------------------------
+# Line reader: the one place where a CSV log is split into lines
+# --------------------------------------------------------------------------------------------
+
+
+def _normalise_newlines(data: bytes) -> bytes:
+    """CRLF and lone CR to LF, as Python's universal newlines split lines."""
+    if b"\r" not in data:
+        return data
+    return data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+
+
+@dataclass(frozen=True)
+class _Chunk:
+    """Consecutive complete lines of a file, normalised to LF, with their positions."""
+
+    first_line: int  # file line number (1-based) of the first line
+    data: bytes  # the lines, each ending with b"\n"
+    ends: np.ndarray  # offset of the b"\n" that ends each line
+    last: bool = False  # no lines follow in the file
+
+    def __len__(self) -> int:
+        return int(self.ends.size)
+
+    def start(self, k: int) -> int:
+        """Offset of line k (0-based within the chunk)."""
+        return int(self.ends[k - 1]) + 1 if k > 0 else 0
+
+    def line(self, k: int) -> bytes:
+        """Line k without its terminator."""
+        return self.data[self.start(k) : int(self.ends[k])]
+
+    def tail(self, k: int) -> _Chunk:
+        """The lines from line k on."""
+        offset = self.start(k)
+        return _Chunk(self.first_line + k, self.data[offset:], self.ends[k:] - offset, self.last)
+
+
+def _chunk(first_line: int, data: bytes) -> _Chunk:
+    """A chunk of normalised complete lines starting at file line ``first_line``."""
+    ends = np.flatnonzero(np.frombuffer(data, dtype=np.uint8) == ord("\n"))
+    return _Chunk(first_line, data, ends)
+
+
+class _LineReader:
+    """Splits a binary file into lines in blocks of bounded size.
+
+    LF, CRLF and a lone CR each end a line (Python's universal newlines), also mixed in one file;
+    a last line without terminator is a line.  This reader is the only one that sees a CSV log:
+    the header, the row count and the parsed numbers all come from its split, so they cannot
+    disagree.  Every block is checked for binary bytes and every line against the length limit
+    while it is read, so memory stays about one block plus one line whatever the file holds.
+    """
+
+    def __init__(self, fh: BinaryIO, path: Path, limits: _Limits) -> None:
+        self._fh = fh
+        self._path = path
+        self._limits = limits
+        self._carry = b""  # the unfinished line after the last terminator (raw bytes)
+        self._offset = 0  # bytes read from the file
+        self._next_line = 1  # line number of the first line of the next chunk
+        self._done = False
+
+    @property
+    def lines(self) -> int:
+        """Number of lines read so far."""
+        return self._next_line - 1
+
+    def chunks(self) -> Iterator[_Chunk]:
+        """All lines of the file in chunks; one chunk is read ahead to mark the last one."""
+        pending: _Chunk | None = None
+        while (chunk := self._read_chunk()) is not None:
+            if not len(chunk):
+                continue
+            if pending is not None:
+                yield pending
+            pending = chunk
+        if pending is not None:
+            yield _Chunk(pending.first_line, pending.data, pending.ends, last=True)
+
+    def _read_chunk(self) -> _Chunk | None:
+        """The complete lines of the next block (None after the end of the file)."""
+        if self._done:
+            return None
+        try:
+            block = self._fh.read(_BLOCK_BYTES)
+        except OSError as exc:
+            raise LogFileError(f"cannot read file: {exc.strerror or exc}",
+                               path=self._path) from exc
+        self._check_block(block)
+        raw = self._carry + block
+        if block:
+            # a CR at the end of the block may be the first half of a CRLF: keep it for later
+            cut = len(raw) - 1 if raw.endswith(b"\r") else len(raw)
+            text = _normalise_newlines(raw[:cut])
+            end = text.rfind(b"\n") + 1
+            data, self._carry = text[:end], text[end:] + raw[cut:]
+        else:
+            self._done = True
+            data = _normalise_newlines(raw)
+            if data and not data.endswith(b"\n"):
+                data += b"\n"  # a last line without terminator
+            self._carry = b""
+        chunk = _chunk(self._next_line, data)
+        self._check_line_lengths(chunk)
+        self._next_line += len(chunk)
+        if len(self._carry.rstrip(b"\r")) > self._limits.line_bytes:
+            self._line_too_long(self._next_line)
+        return chunk
+
+    def _check_block(self, block: bytes) -> None:
+        """Binary bytes and growth beyond the size limit, as soon as the block is read."""
+        if len(block.translate(None, _BINARY_BYTES)) != len(block):
+            match = _BINARY_BYTE.search(block)
+            assert match is not None
+            before = _normalise_newlines(self._carry + block[: match.start()])
+            line_no = self._next_line + before.count(b"\n")
+            raise LogFormatError(
+                f"not a text CSV file: binary byte 0x{match.group()[0]:02x} at offset "
+                f"{self._offset + match.start()} (line {line_no})",
+                path=self._path,
+            )
+        self._offset += len(block)
+        if self._offset > self._limits.file_bytes:
+            raise LogFileError(
+                f"file grew beyond the limit of {_size_text(self._limits.file_bytes)} "
+                "(max_file_bytes) while being read",
+                path=self._path,
+            )
+
+    def _check_line_lengths(self, chunk: _Chunk) -> None:
+        if not len(chunk):
+            return
+        lengths = np.diff(chunk.ends, prepend=-1) - 1
+        longest = int(np.argmax(lengths))
+        if lengths[longest] > self._limits.line_bytes:
+            self._line_too_long(chunk.first_line + longest)
+
+    def _line_too_long(self, line_no: int) -> None:
         raise LogFormatError(
-            f"not a text CSV file: binary byte 0x{binary.group()[0]:02x} at offset "
-            f"{binary.start()}",
-            path=path,
+            f"line {line_no} is longer than the limit of {self._limits.line_bytes} bytes "
+            "(max_line_bytes): not a line-oriented CSV log, or raise the limit",
+            path=self._path,
         )
 
 
@@ -874,24 +1069,41 @@ class _HeaderCell:
         return f"column {self.index + 1} {self.text!r}"
 
 
-def _read_header(path: Path) -> tuple[int, str, list[str]]:
-    """Skip leading '#' comment lines; return (lines up to header, header text, notes)."""
+#: Most '#' comment lines before the header: a recorder writes a handful; the bound keeps a
+#: file of millions of comment lines from being decoded line by line in Python.
+_MAX_PREAMBLE_LINES = 10_000
+
+
+def _decode_line(raw: bytes, line_no: int, notes: list[str]) -> str:
+    """A header or comment line: UTF-8 (BOM allowed on line 1), else Windows-1252 with a note."""
+    try:
+        return raw.decode("utf-8-sig" if line_no == 1 else "utf-8").lstrip("\ufeff")
+    except UnicodeDecodeError:
+        notes.append(f"line {line_no} is not UTF-8; decoded as Windows-1252")
+        return raw.decode("cp1252", errors="replace")
+
+
+def _read_header(
+    path: Path, chunks: Iterator[_Chunk]
+) -> tuple[int, str, list[str], Iterator[_Chunk]]:
+    """Skip leading '#' comment lines; return (header line number, header text, notes, the
+    chunks of the lines after the header)."""
     notes: list[str] = []
-    with path.open("rb") as fh:
-        for line_no, raw in enumerate(fh, start=1):
-            try:
-                text = raw.decode("utf-8-sig" if line_no == 1 else "utf-8")
-            except UnicodeDecodeError:
-                text = raw.decode("cp1252", errors="replace")
-                notes.append(f"line {line_no} is not UTF-8; decoded as Windows-1252")
-            text = text.lstrip("\ufeff").rstrip("\r\n")
+    for chunk in chunks:
+        for k in range(len(chunk)):
+            line_no = chunk.first_line + k
+            if line_no > _MAX_PREAMBLE_LINES:
+                raise LogFormatError(
+                    f"no header row in the first {_MAX_PREAMBLE_LINES} lines (only comment "
+                    "lines)", path=path)
+            text = _decode_line(chunk.line(k), line_no, notes)
             if text.lstrip().startswith("#"):
                 continue
             if not text.strip():
                 raise LogFormatError(
                     f"line {line_no} is blank where the header row was expected", path=path
                 )
-            return line_no, text, notes
+            return line_no, text, notes, itertools.chain([chunk.tail(k + 1)], chunks)
     raise LogFormatError("no header row (only comment lines)", path=path)
 
 
@@ -914,9 +1126,17 @@ def _shorten(text: str, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def _parse_header(path: Path, header: str, delimiter: str, line_no: int) -> list[_HeaderCell]:
+def _parse_header(
+    path: Path, header: str, delimiter: str, line_no: int, max_columns: int
+) -> list[_HeaderCell]:
     """Split and normalise header cells; units stay as written (validated when used)."""
-    cells = next(csv.reader([header], delimiter=delimiter, quotechar='"'))
+    cells = _split_row(path, header, delimiter, line_no)
+    if len(cells) > max_columns:
+        raise LogFormatError(
+            f"header line {line_no} has {len(cells)} columns, above the limit of {max_columns} "
+            "(max_columns): not a rig log, or raise the limit",
+            path=path,
+        )
     parsed: list[_HeaderCell] = []
     for index, raw in enumerate(cells):
         text = unicodedata.normalize("NFKC", raw).strip().strip('"').strip()
@@ -981,38 +1201,49 @@ def _header_listing(cells: list[_HeaderCell]) -> str:
     return ", ".join(repr(c.text) for c in cells) or "no columns"
 
 
-def _count_lines(path: Path) -> tuple[int, int]:
-    """(number of lines, number of trailing blank lines), counted on bytes: fast for 10^7 rows."""
-    lines = 0
-    last = b""
-    with path.open("rb") as fh:
-        while block := fh.read(_BLOCK_BYTES):
-            lines += block.count(b"\n")
-            last = block
-    if last and not last.endswith(b"\n"):
-        lines += 1
-    with path.open("rb") as fh:
-        size = fh.seek(0, 2)
-        fh.seek(max(0, size - 4096))
-        tail = fh.read()
-    stripped = tail.rstrip()
-    trailing = tail[len(stripped):].count(b"\n") - (1 if tail.endswith(b"\n") else 0)
-    return lines, max(trailing, 0)
+#: What bytes.strip() removes: a line of only these is blank.
+_BLANK_BYTES = b" \t\n\r\x0b\x0c"
 
 
-def _read_csv(path: Path, head: bytes, config: ExperimentConfig, max_rows: int) -> _RawLog:
-    """Parse a CSV log with numpy's C reader, keeping only the mapped columns."""
-    _reject_non_text(path, head)
-    if b"\n" not in head and b"\r" in head:
-        raise LogFormatError("file uses old Mac (CR-only) line endings: convert to LF", path=path)
-    if b"\n" not in head and len(head) == _HEAD_BYTES:
-        raise LogFormatError(
-            f"no line break in the first {_HEAD_BYTES} bytes: not a line-oriented CSV", path=path
-        )
-    header_line, header, notes = _read_header(path)
+def _split_row(path: Path, line: str, delimiter: str, line_no: int) -> list[str]:
+    """Split one CSV line (quotes honoured) with a one-line error on a malformed one."""
+    try:
+        return next(csv.reader([line], delimiter=delimiter, quotechar='"'), [])
+    except csv.Error as exc:
+        raise LogFormatError(f"line {line_no} cannot be split into cells: {exc}",
+                             path=path) from None
+
+
+@dataclass(frozen=True)
+class _CsvLayout:
+    """What the data rows are checked and parsed against."""
+
+    delimiter: str
+    cells: list[_HeaderCell]
+    usecols: list[int]  # 0-based indices of the columns kept, in channel order
+    header_line: int
+
+    @property
+    def min_fields(self) -> int:
+        """Fields a row needs: up to the last named header cell (trailing empty cells optional)."""
+        named = [c.index for c in self.cells if c.text]
+        return (max(named) + 1) if named else len(self.cells)
+
+    @property
+    def max_fields(self) -> int:
+        return len(self.cells)
+
+
+def _read_csv(
+    path: Path, fh: BinaryIO, head: bytes, config: ExperimentConfig, limits: _Limits
+) -> _RawLog:
+    """Read a CSV log in one streaming pass, keeping only the mapped columns."""
+    _reject_utf16(path, head)
+    reader = _LineReader(fh, path, limits)
+    header_line, header, notes, data_chunks = _read_header(path, reader.chunks())
     delimiter, delimiter_notes = _detect_delimiter(path, header, header_line)
     notes += delimiter_notes
-    cells = _parse_header(path, header, delimiter, header_line)
+    cells = _parse_header(path, header, delimiter, header_line, limits.columns)
     mapping, map_notes = _map_csv_columns(path, cells, config)
     notes += map_notes
     _check_required(path, config, set(mapping), _header_listing(cells))
@@ -1022,110 +1253,192 @@ def _read_csv(path: Path, head: bytes, config: ExperimentConfig, max_rows: int) 
             f"expected some of {', '.join(CHANNELS)}",
             path=path,
         )
-    n_lines, trailing_blank = _count_lines(path)
-    n_data = n_lines - header_line - trailing_blank
-    if n_data <= 0:
-        raise LogDataError(f"no data rows after the header (line {header_line})", path=path)
-    if n_data > max_rows:
-        raise LogDataError(
-            f"too many rows: {n_data} data rows exceed max_rows={max_rows}; "
-            "split the log or raise max_rows",
-            path=path,
-        )
     channels = list(mapping)
-    usecols = [mapping[ch].index for ch in channels]
-    data = _loadtxt(path, header_line, delimiter, usecols, cells, n_data)
-    _check_last_row(path, delimiter, cells, header_line + n_data)
+    layout = _CsvLayout(delimiter, cells, [mapping[ch].index for ch in channels], header_line)
+    rows = _CsvRows(path, layout, limits.rows)
+    for chunk in data_chunks:
+        rows.feed(chunk)
+    data = rows.columns(reader.lines)
     columns = {
-        ch: _Column(values=np.ascontiguousarray(data[:, k]), where=mapping[ch].label,
-                    unit=mapping[ch].unit)
+        ch: _Column(values=data[k], where=mapping[ch].label, unit=mapping[ch].unit)
         for k, ch in enumerate(channels)
     }
-    del data
-    return _RawLog(columns=columns, n_rows=n_data, first_line=header_line + 1, notes=notes)
+    return _RawLog(columns=columns, n_rows=rows.count, first_line=header_line + 1, notes=notes)
 
 
-def _loadtxt(
-    path: Path,
-    header_line: int,
-    delimiter: str,
-    usecols: list[int],
-    cells: list[_HeaderCell],
-    n_data: int,
-) -> np.ndarray:
-    """Run numpy's reader; on any failure locate the exact cell with a slow Python scan."""
-    try:
-        with path.open("r", encoding="utf-8", errors="replace", newline=None) as fh, \
-                warnings.catch_warnings():
-            # numpy warns when it skips a blank line; blank lines are reported precisely below.
-            warnings.filterwarnings("ignore", message=".*contained no data", category=UserWarning)
-            data = np.loadtxt(
-                fh,
-                dtype=np.float64,
-                delimiter=delimiter,
-                skiprows=header_line,
-                usecols=usecols,
-                ndmin=2,
-                comments=None,
-                quotechar='"',
-                max_rows=n_data,
+class _CsvRows:
+    """Checks and parses the data lines chunk by chunk with numpy's C reader.
+
+    Every data line must be a row with as many fields as the header (more fields would shift
+    cells between columns, fewer mean a damaged row); blank lines are allowed only at the end,
+    so that row numbers are line numbers; every row read is parsed, and a chunk that parses to a
+    different number of rows than it has lines is an error, never a silently shorter log.
+    """
+
+    def __init__(self, path: Path, layout: _CsvLayout, max_rows: int) -> None:
+        self._path = path
+        self._layout = layout
+        self._max_rows = max_rows
+        self._parts: list[np.ndarray] = []
+        self.count = 0  # data rows so far
+        self._trailing_blank = 0  # blank lines since the last data row
+        self._blank_at: int | None = None  # line number of the first blank line after the data
+
+    def feed(self, chunk: _Chunk) -> None:
+        """Check, count and parse one chunk of data lines."""
+        if not len(chunk):
+            return
+        if self._blank_at is not None and not chunk.data.translate(None, _BLANK_BYTES):
+            self._trailing_blank += len(chunk)  # more trailing blank lines: nothing to split
+            return
+        fields = self._field_counts(chunk)
+        blank = self._blank_lines(chunk, fields)
+        n_rows = self._rows_before_blank(chunk, blank)
+        self._trailing_blank += len(chunk) - n_rows
+        if not n_rows:
+            return
+        self._check_fields(chunk, fields[:n_rows], n_rows)
+        self.count += n_rows
+        if self.count > self._max_rows:
+            self._parts.clear()  # keep counting (for the message), stop parsing
+            return
+        self._parts.append(self._parse(chunk, n_rows))
+
+    def columns(self, lines_read: int) -> list[np.ndarray]:
+        """The used columns of all rows (contiguous float64), after the last chunk."""
+        layout = self._layout
+        if self.count == 0:
+            raise LogDataError(f"no data rows after the header (line {layout.header_line})",
+                               path=self._path)
+        if self.count > self._max_rows:
+            raise LogDataError(
+                f"too many rows: {self.count} data rows exceed max_rows={self._max_rows}; "
+                "split the log or raise max_rows",
+                path=self._path,
             )
-    except ValueError as exc:
-        raise _locate_csv_problem(path, header_line, delimiter, usecols, cells, str(exc)) from exc
-    if data.shape[0] != n_data:
-        raise _locate_csv_problem(
-            path, header_line, delimiter, usecols, cells,
-            f"expected {n_data} data rows, parsed {data.shape[0]}",
-        )
-    return data
+        if layout.header_line + self.count + self._trailing_blank != lines_read:
+            raise LogFormatError(  # cannot happen by construction; refuse rather than guess
+                f"read {lines_read} lines but accounted for {layout.header_line} header and "
+                f"{self.count} data rows and {self._trailing_blank} blank lines",
+                path=self._path,
+            )
+        parts, self._parts = self._parts, []
+        out = [np.concatenate([p[:, k] for p in parts]) for k in range(len(layout.usecols))]
+        del parts
+        return out
 
+    def _field_counts(self, chunk: _Chunk) -> np.ndarray:
+        """Fields per line: delimiters + 1, counted on bytes; lines with quotes split exactly."""
+        data = np.frombuffer(chunk.data, dtype=np.uint8)
+        is_delimiter = (data == ord(self._layout.delimiter)).view(np.uint8)
+        starts = np.concatenate(([0], chunk.ends[:-1] + 1))  # strictly increasing: exact sums
+        count_type = np.int32 if len(data) < 2**31 else np.int64  # int32 sums 3x faster
+        fields = np.add.reduceat(is_delimiter, starts, dtype=count_type) + 1
+        if b'"' in chunk.data:  # a quoted cell may hold the delimiter
+            quoted = np.unique(np.searchsorted(chunk.ends, np.flatnonzero(data == ord('"'))))
+            for k in quoted.tolist():
+                line = chunk.line(k).decode("utf-8", errors="replace")
+                fields[k] = len(_split_row(self._path, line, self._layout.delimiter,
+                                           chunk.first_line + k))
+        return fields
 
-def _locate_csv_problem(
-    path: Path,
-    header_line: int,
-    delimiter: str,
-    usecols: list[int],
-    cells: list[_HeaderCell],
-    fallback: str,
-) -> LogError:
-    """Find the first bad row/cell (only run after a failure, so speed does not matter)."""
-    need = max(usecols) + 1
-    with path.open("r", encoding="utf-8", errors="replace", newline="") as fh:
-        lines = iter(fh)
-        for _ in range(header_line):
-            next(lines, None)
-        reader = csv.reader(lines, delimiter=delimiter, quotechar='"')
-        blank_at: int | None = None
-        for row_index, row in enumerate(reader):
-            line_no = header_line + 1 + row_index
-            where = f"row {row_index + 1} (line {line_no})"
-            if not row or (len(row) == 1 and not row[0].strip()):
-                blank_at = blank_at or line_no
-                continue
-            if blank_at is not None:
-                return LogFormatError(
-                    f"blank line {blank_at} inside the data (before line {line_no}): "
-                    "blank lines are only allowed at the end",
-                    path=path,
-                    row=blank_at - header_line,
-                )
-            if len(row) < need:
-                return LogFormatError(
-                    f"{where} has {len(row)} field(s) but the header has {len(cells)} "
-                    f"(wrong delimiter or truncated row?)",
-                    path=path,
-                    row=row_index + 1,
-                )
-            for col in usecols:
-                problem = _cell_problem(row[col])
+    @staticmethod
+    def _blank_lines(chunk: _Chunk, fields: np.ndarray) -> np.ndarray:
+        """Lines holding only blanks (vectorised: a file may hold millions of blank lines).
+
+        Only a line without delimiter can be blank; a header has at least two cells, so such a
+        line is an error unless it is blank."""
+        single = fields == 1
+        if not single.any():
+            return single
+        data = np.frombuffer(chunk.data, dtype=np.uint8)
+        visible = (~np.isin(data, np.frombuffer(_BLANK_BYTES, dtype=np.uint8))).view(np.uint8)
+        starts = np.concatenate(([0], chunk.ends[:-1] + 1))
+        return single & (np.add.reduceat(visible, starts, dtype=np.int64) == 0)
+
+    def _rows_before_blank(self, chunk: _Chunk, blank: np.ndarray) -> int:
+        """Number of data rows in the chunk; blank lines must be followed only by blank lines."""
+        if self._blank_at is None:
+            first_blank = np.flatnonzero(blank)
+            if not first_blank.size:
+                return len(chunk)
+            start = int(first_blank[0])
+            self._blank_at = chunk.first_line + start
+        else:
+            start = 0
+        data_after = np.flatnonzero(~blank[start:])
+        if data_after.size:
+            line_no = chunk.first_line + start + int(data_after[0])
+            raise LogFormatError(
+                f"blank line {self._blank_at} inside the data (before line {line_no}): "
+                "blank lines are only allowed at the end",
+                path=self._path,
+                row=self._blank_at - self._layout.header_line,
+            )
+        return start
+
+    def _check_fields(self, chunk: _Chunk, fields: np.ndarray, n_rows: int) -> None:
+        """Every row has the header's number of fields."""
+        layout = self._layout
+        bad = np.flatnonzero((fields < layout.min_fields) | (fields > layout.max_fields))
+        if not bad.size:
+            return
+        k = int(bad[0])
+        line_no = chunk.first_line + k
+        row = line_no - layout.header_line
+        n = int(fields[k])
+        if n > layout.max_fields:
+            problem = (f"row {row} (line {line_no}) has {n} fields but the header has "
+                       f"{layout.max_fields}: more fields than columns (a decimal comma or an "
+                       "unquoted delimiter in a cell?)")
+        elif chunk.last and k == n_rows - 1:
+            problem = (f"last line {line_no} has {n} field(s) but the header has "
+                       f"{layout.min_fields} (file truncated while writing?)")
+        else:
+            problem = (f"row {row} (line {line_no}) has {n} field(s) but the header has "
+                       f"{layout.min_fields} (wrong delimiter or truncated row?)")
+        raise LogFormatError(problem, path=self._path, row=row)
+
+    def _parse(self, chunk: _Chunk, n_rows: int) -> np.ndarray:
+        """numpy's C parser on the rows of one chunk; on failure, locate the bad cell."""
+        layout = self._layout
+        text = chunk.data[: int(chunk.ends[n_rows - 1])].decode("utf-8", errors="replace")
+        lines = text.split("\n")
+        try:
+            data = np.loadtxt(lines, dtype=np.float64, delimiter=layout.delimiter,
+                              usecols=layout.usecols, ndmin=2, comments=None, quotechar='"')
+        except ValueError as exc:
+            raise self._locate_problem(chunk.first_line, lines, str(exc)) from exc
+        if data.shape[0] != len(lines):
+            raise LogFormatError(
+                f"lines {chunk.first_line}-{chunk.first_line + len(lines) - 1}: parsed "
+                f"{data.shape[0]} rows from {len(lines)} data lines",
+                path=self._path,
+            )
+        return data
+
+    def _locate_problem(self, first_line: int, lines: list[str], fallback: str) -> LogError:
+        """Find the first bad cell of a chunk (run only after a failure, on one chunk)."""
+        layout = self._layout
+        for k, line in enumerate(lines):
+            line_no = first_line + k
+            row_no = line_no - layout.header_line
+            row = _split_row(self._path, line, layout.delimiter, line_no)
+            for col in layout.usecols:
+                problem = _cell_problem(row[col]) if col < len(row) else "missing cell"
                 if problem:
                     return LogFormatError(
-                        f"{problem} in {cells[col].label} at {where}",
-                        path=path,
-                        column=cells[col].text,
-                        row=row_index + 1,
+                        f"{problem} in {layout.cells[col].label} at row {row_no} "
+                        f"(line {line_no})",
+                        path=self._path,
+                        column=layout.cells[col].text,
+                        row=row_no,
                     )
-    return LogFormatError(f"cannot parse numbers: {fallback}", path=path)
+        last = first_line + len(lines) - 1
+        return LogFormatError(
+            f"cannot parse numbers in lines {first_line}-{last}: {_shorten(fallback, 120)}",
+            path=self._path,
+        )
 
 
 def _cell_problem(cell: str) -> str | None:
@@ -1141,24 +1454,6 @@ def _cell_problem(cell: str) -> str | None:
             hint = " (decimal comma: use '.' as decimal separator)"
         return f"non-numeric value {_shorten(text, 30)!r}{hint}"
     return None
-
-
-def _check_last_row(path: Path, delimiter: str, cells: list[_HeaderCell], last_line: int) -> None:
-    """A log cut mid-write has a short last row; numpy ignores missing *unused* fields."""
-    with path.open("rb") as fh:
-        size = fh.seek(0, 2)
-        fh.seek(max(0, size - 65536))
-        tail = fh.read().rstrip()
-    last = tail.rsplit(b"\n", 1)[-1].decode("utf-8", errors="replace")
-    n_last = len(next(csv.reader([last], delimiter=delimiter, quotechar='"'), []))
-    named = [c.index for c in cells if c.text]
-    n_header = (max(named) + 1) if named else len(cells)
-    if n_last < n_header:
-        raise LogFormatError(
-            f"last line {last_line} has {n_last} field(s) but the header has {n_header} "
-            "(file truncated while writing?)",
-            path=path,
-        )
 
 
 # --------------------------------------------------------------------------------------------
@@ -1652,24 +1947,25 @@ def load_log(
     sidecar: str | Path | None = None,
     *,
     min_samples: int = DEFAULT_MIN_SAMPLES,
-    max_rows: int = DEFAULT_MAX_ROWS,
+    max_rows: int | None = None,
     max_file_bytes: int | None = None,
+    max_line_bytes: int | None = None,
+    max_columns: int | None = None,
 ) -> Log:
     """Read a CSV or .mat log and return it validated, in SI units and model convention.
 
     The config comes from ``config`` (object or dict), else the JSON ``sidecar``, else a
     sidecar found next to the log (:func:`find_sidecar`), else defaults (free 2-DOF, plain SI
     names).  Raises :class:`LogError` (one line: problem, file, column, row) on any bad input.
-    ``max_file_bytes`` raises (or lowers) the size limit for this call; None means the module's
-    ``DEFAULT_MAX_FILE_BYTES``.
+    ``max_*`` raise (or lower) a limit for this call; None means the module's ``DEFAULT_MAX_*``.
     """
     path = _as_path(path)
-    file_limit = DEFAULT_MAX_FILE_BYTES if max_file_bytes is None else max_file_bytes
+    limits = _Limits.resolve(max_rows, max_file_bytes, max_line_bytes, max_columns)
     notes: list[str] = []
-    with _open_regular(path, file_limit, "max_file_bytes") as fh:
+    with _open_regular(path, limits.file_bytes, "max_file_bytes") as fh:
         head = _read_head(path, fh)
         cfg = _resolve_config(path, config, sidecar, notes)
-        raw = _read_raw(path, fh, head, cfg, max_rows, notes)
+        raw = _read_raw(path, fh, head, cfg, limits, notes)
     notes += raw.notes
     if raw.n_rows < max(min_samples, 2):
         raise LogDataError(
@@ -1694,15 +1990,15 @@ def load_log(
 
 
 def _read_raw(
-    path: Path, fh: BinaryIO, head: bytes, cfg: ExperimentConfig, max_rows: int,
+    path: Path, fh: BinaryIO, head: bytes, cfg: ExperimentConfig, limits: _Limits,
     notes: list[str],
 ) -> _RawLog:
     """Dispatch on content and suffix: MATLAB .mat or CSV."""
     if path.suffix.lower() == ".mat" or _is_mat(head) or _is_hdf5_mat(head):
         if path.suffix.lower() != ".mat":
             notes.append("file content is a MATLAB .mat file despite its suffix")
-        return _read_mat(path, fh, head, cfg, max_rows)
-    return _read_csv(path, head, cfg, max_rows)
+        return _read_mat(path, fh, head, cfg, limits.rows)
+    return _read_csv(path, fh, head, cfg, limits)
 
 
 # --------------------------------------------------------------------------------------------
