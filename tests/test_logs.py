@@ -925,3 +925,112 @@ def test_quoted_delimiter_is_one_cell(tmp_path: Path) -> None:
     lines[9] = ",".join(cells)
     err = error_of(write_lines(tmp_path / "quoted.csv", lines))
     assert "non-numeric value '0,5' (decimal comma" in str(err) and "row 9 (line 10)" in str(err)
+
+
+# ----------------------------------------------------------------------------------------------
+# sample rate and span plausibility (after units): a time unit mix-up is named, with the fix
+# ----------------------------------------------------------------------------------------------
+
+DEMO_LOG = Path(logs.__file__).resolve().parent / "data" / "demo_log.csv"
+
+
+def time_csv(path: Path, t: np.ndarray, name: str = "time") -> Path:
+    sig = clean_signals(t.size)
+    cols = {name: t, **{k: sig[k] for k in ("u_m", "u_t", "psi", "phi")}}
+    return write_csv(path, cols)
+
+
+@pytest.mark.parametrize(
+    "t,unit,words",
+    [
+        (np.arange(1000) * 10.0, "ms", "milliseconds: use time[ms] in the header or --unit time=ms"),
+        (np.arange(1000) * 1000.0, "us", "microseconds: use time[us] in the header or --unit time=us"),
+        (np.arange(1000) * 1e-3 / 60, "min", "minutes: use time[min] in the header or --unit time=min"),
+    ],
+    ids=["ms_as_s", "us_as_s", "min_as_s"],
+)
+def test_time_in_other_unit_labelled_seconds(tmp_path: Path, t: np.ndarray, unit: str, words: str) -> None:
+    err = error_of(time_csv(tmp_path / "t.csv", t))
+    assert isinstance(err, LogDataError) and err.column == "column 1 'time'"
+    assert "implausible for a rig log (20 Hz to 20 kHz)" in str(err)
+    assert f"time looks like {words}" in str(err)
+    cols = {f"time[{unit}]": t, **{k: clean_signals(t.size)[k] for k in ("u_m", "u_t", "psi", "phi")}}
+    assert load_log(write_csv(tmp_path / "fixed.csv", cols)).dt == pytest.approx(0.01 if unit == "ms" else 0.001)
+
+
+def test_time_interval_message_names_interval_and_rate(tmp_path: Path) -> None:
+    err = error_of(time_csv(tmp_path / "t.csv", np.arange(1000) * 10.0))
+    assert "time column 1 'time': sample interval 10 s (0.1 Hz) is implausible" in str(err)
+
+
+def test_seconds_labelled_milliseconds(tmp_path: Path) -> None:
+    path = time_csv(tmp_path / "t.csv", np.arange(1000) * 0.01, name="time[ms]")
+    err = error_of(path)
+    assert "sample interval 1e-05 s (1e+05 Hz)" in str(err)
+    assert "time looks like seconds: use time[s] in the header or --unit time=s" in str(err)
+
+
+def test_mapped_time_column_hint_uses_its_header_name(tmp_path: Path) -> None:
+    path = time_csv(tmp_path / "t.csv", np.arange(1000) * 10.0, name="t_stamp")
+    err = error_of(path, config=ExperimentConfig(column_map={"time": "t_stamp"}))
+    assert "use t_stamp[ms] in the header or --unit time=ms" in str(err)
+
+
+def test_time_unit_from_config_hint_names_the_config(tmp_path: Path) -> None:
+    path = time_csv(tmp_path / "t.csv", np.arange(1000) * 10.0, name="time[ms]")
+    err = error_of(path, config=ExperimentConfig(units={"time": "s"}))
+    assert 'set units {"time": "ms"} in the sidecar or --unit time=ms' in str(err)
+
+
+def test_no_unit_makes_it_plausible(tmp_path: Path) -> None:
+    err = error_of(time_csv(tmp_path / "t.csv", np.arange(1000) * 1e-12))
+    assert "no time unit makes it plausible" in str(err)
+
+
+@pytest.mark.parametrize("rate,ok", [(20.0, True), (19.9, False), (20_000.0, True), (20_100.0, False)])
+def test_rate_band_edges(tmp_path: Path, rate: float, ok: bool) -> None:
+    path = time_csv(tmp_path / "t.csv", np.arange(400) / rate)
+    if ok:
+        assert load_log(path).dt == pytest.approx(1 / rate)
+    else:
+        assert "implausible for a rig log" in str(error_of(path))
+
+
+def test_mat_time_in_milliseconds(tmp_path: Path) -> None:
+    data = structure_with_time()
+    data["SD1"]["time"] = data["SD1"]["time"] * 1000.0  # 1 kHz logged in ms
+    path = tmp_path / "ms.mat"
+    scipy.io.savemat(path, data)
+    err = error_of(path, config=ExperimentConfig.from_dict(SWT_CONFIG))
+    assert "time SD1.time: sample interval 1 s (1 Hz)" in str(err)
+    assert 'milliseconds: set units {"time": "ms"} in the sidecar or --unit time=ms' in str(err)
+    fixed = dict(SWT_CONFIG, units={**SWT_CONFIG["units"], "time": "ms"})
+    assert load_log(path, ExperimentConfig.from_dict(fixed)).dt == pytest.approx(0.001)
+
+
+@pytest.mark.parametrize("value,words", [(10.0, "milliseconds: sample_time is in seconds, e.g. 0.01"),
+                                         (1e-7, "sample interval 1e-07 s (1e+07 Hz)")])
+def test_sample_time_option_is_checked(value: float, words: str) -> None:
+    with pytest.raises(LogConfigError) as info:
+        ExperimentConfig(locked="both", rotors_off=True, sample_time=value)
+    assert "sample_time: sample interval" in str(info.value) and words in str(info.value)
+
+
+def test_span_over_a_day_is_refused(tmp_path: Path) -> None:
+    """1.8e6 samples at 20 Hz (plausible rate) span 25 h."""
+    path = tmp_path / "long.mat"
+    scipy.io.savemat(path, {"w": np.zeros(1_800_000)})
+    cfg = ExperimentConfig(locked="both", rotors_off=True, sample_time=0.05, column_map={"omega_m": "w"})
+    err = error_of(path, config=cfg)
+    assert isinstance(err, LogConfigError)
+    assert "time built from sample_time: spans 9e+04 s (1.04 days): more than 1 day" in str(err)
+
+
+def test_bundled_demo_log_passes_the_checks() -> None:
+    log = load_log(DEMO_LOG)
+    assert log.dt == pytest.approx(0.01) and len(log) == 6001
+
+
+def test_minutes_are_a_time_unit() -> None:
+    assert {"s", "ms", "us", "min"} <= set(logs.known_units("time"))
+

@@ -47,10 +47,13 @@ Decisions (documented here because they define what "valid" means):
   that travel, a reading in rad cannot exceed 2*pi in magnitude.  A rad column with
   ``max |x| > 2*pi`` is therefore rejected as "looks like degrees"; a deg column beyond +-360 deg
   is rejected as implausible.  Small motions logged in degrees but labelled rad cannot be detected.
-* **Sampling.** Let ``dt`` be the median step.  If every step is within ``1e-6*dt`` of it the time
-  vector is replaced by the exact regular grid (float noise).  If every step is within 10 % of
-  ``dt`` (jitter, no gaps) all channels are linearly interpolated onto ``linspace(t0, t1, n)``
-  with a warning note.  Otherwise the log is rejected, naming the largest gap.
+* **Sampling.** Let ``dt`` be the median step.  A rate ``1/dt`` outside 20 Hz .. 20 kHz or a span
+  over a day (:data:`SAMPLE_RATE_RANGE_HZ`, :data:`MAX_LOG_SPAN_S`) is refused, naming the time
+  unit (ms, us, min) that would make it plausible; the same holds for ``sample_time``.  If every
+  step is within ``1e-6*dt`` of it the time vector is replaced by the exact regular grid (float
+  noise).  If every step is within 10 % of ``dt`` (jitter, no gaps) all channels are linearly
+  interpolated onto ``linspace(t0, t1, n)`` with a warning note.  Otherwise the log is rejected,
+  naming the largest gap.
 * **Size.** At least ``min_samples`` (default 200) samples, so that the log can be split into
   estimation and validation parts.  At most ``max_rows`` (default 20 000 000, about 5.5 h at
   1 kHz) data rows, lines of at most ``max_line_bytes`` (64 KiB) and ``max_columns`` (256)
@@ -95,8 +98,10 @@ __all__ = [
     "DEFAULT_MAX_ROWS",
     "DEFAULT_MIN_SAMPLES",
     "LOCKED_VALUES",
+    "MAX_LOG_SPAN_S",
     "MAX_SIDECAR_BYTES",
     "RESAMPLE_JITTER_LIMIT",
+    "SAMPLE_RATE_RANGE_HZ",
     "SIGN_FLIPPED_CHANNELS",
     "SI_UNITS",
     "ExperimentConfig",
@@ -172,6 +177,15 @@ DEFAULT_MAX_LINE_BYTES = 64 * 2**10
 DEFAULT_MAX_COLUMNS = 256
 #: Largest sidecar file: a complete ExperimentConfig is under 2 KB as JSON.
 MAX_SIDECAR_BYTES = 2**20
+#: Plausible sample rates of a rig log, Hz.  Low end: the fastest modelled dynamics, the tail
+#: rotor's speed time constant of 0.27 s (README, TRAS rotor steps), must span at least about 5
+#: samples to be fitted.  High end: the rig's DAQs log at 1 kHz (TRAS) to a few kHz; above 20 kHz
+#: the samples resolve nothing the model has (it drops the armature's 1.1e-4 s time constant).
+#: The band is a factor 1000 wide, so reading seconds as ms (or ms as us) moves a log sampled
+#: inside it out of the band.
+SAMPLE_RATE_RANGE_HZ = (20.0, 20_000.0)
+#: Longest plausible rig log, s: experiments last minutes to hours, never days.
+MAX_LOG_SPAN_S = 86_400.0
 #: Largest step deviation (fraction of the median step) that is still repaired by resampling.
 RESAMPLE_JITTER_LIMIT = 0.10
 #: Step deviations below this fraction of the median step are float noise: grid replaced exactly.
@@ -371,6 +385,7 @@ def _register_default_units() -> None:
     register_unit("s", "time", 1.0, aliases=("sec",))
     register_unit("ms", "time", 1e-3)
     register_unit("us", "time", 1e-6, aliases=("µs", "μs"))
+    register_unit("min", "time", 60.0)
     register_unit("rad", "angle", 1.0)
     register_unit("deg", "angle", math.pi / 180.0, aliases=("°", "degree", "degrees"))
     register_unit("rad/s", "angular_rate", 1.0)
@@ -443,6 +458,7 @@ class ExperimentConfig:
         Channel -> unit name overriding the header unit (or the SI default).
     sample_time
         Step in s for logs without a time vector (plain matrices); ignored if time is present.
+        Like a time vector it must give a rate in SAMPLE_RATE_RANGE_HZ (20 Hz to 20 kHz).
     defaults
         Constant values (SI, model convention) for channels absent from the log, e.g.
         ``{"u_t": 0.0}`` when only the main rotor was driven; such channels are not required.
@@ -501,6 +517,12 @@ class ExperimentConfig:
             if self.sample_time <= 0:
                 raise LogConfigError(f"sample_time must be > 0 s, got {self.sample_time}",
                                      path=source)
+            problem = _time_scale_problem(self.sample_time, 0.0)
+            if problem is not None:
+                raise LogConfigError(
+                    f"sample_time: {problem}{_sample_time_hint(self.sample_time, 0.0)}",
+                    path=source,
+                )
         if self.rotors_off:
             for u in ("u_m", "u_t"):
                 if self.defaults.get(u, 0.0) != 0.0:
@@ -681,6 +703,7 @@ class _Column:
     values: np.ndarray
     where: str  # e.g. "column 3 'psi[deg]'" or "SD1.signals(2).values"
     unit: str | None  # unit declared in the file (header bracket), None if none
+    header_name: str | None = None  # CSV: the header name without unit, for hints
 
 
 @dataclass
@@ -1260,7 +1283,8 @@ def _read_csv(
         rows.feed(chunk)
     data = rows.columns(reader.lines)
     columns = {
-        ch: _Column(values=data[k], where=mapping[ch].label, unit=mapping[ch].unit)
+        ch: _Column(values=data[k], where=mapping[ch].label, unit=mapping[ch].unit,
+                    header_name=mapping[ch].name)
         for k, ch in enumerate(channels)
     }
     return _RawLog(columns=columns, n_rows=rows.count, first_line=header_line + 1, notes=notes)
@@ -1779,7 +1803,7 @@ def _convert_units(
     """Convert every column to SI, applying config.units overrides and the degrees rule."""
     out: dict[str, np.ndarray] = {}
     for channel, col in raw.columns.items():
-        unit_name = config.units.get(channel) or col.unit or SI_UNITS[channel]
+        unit_name = _unit_name(channel, col, config)
         if channel in config.units and col.unit and _lookup_unit(col.unit) != _lookup_unit(
             config.units[channel]
         ):
@@ -1799,6 +1823,11 @@ def _convert_units(
             notes.append(f"{channel}: converted {unit.name} -> {SI_UNITS[channel]}"
                          + (f": {unit.note}" if unit.note else ""))
     return out
+
+
+def _unit_name(channel: str, col: _Column, config: ExperimentConfig) -> str:
+    """The unit a column is read in: config override, else header bracket, else SI."""
+    return config.units.get(channel) or col.unit or SI_UNITS[channel]
 
 
 def _check_angle_range(path: Path, raw: _RawLog, channel: str, col: _Column, unit: Unit) -> None:
@@ -1846,11 +1875,12 @@ def _time_vector(
     return np.arange(raw.n_rows, dtype=np.float64) * config.sample_time
 
 
-def _regularise_time(
-    path: Path, raw: _RawLog, t: np.ndarray, si: dict[str, np.ndarray], notes: list[str]
-) -> np.ndarray:
-    """Enforce strictly increasing, regular sampling; repair small jitter by interpolation."""
-    where = raw.columns[TIME].where if TIME in raw.columns else "time"
+def _time_where(raw: _RawLog) -> str:
+    return raw.columns[TIME].where if TIME in raw.columns else "time"
+
+
+def _check_increasing(path: Path, raw: _RawLog, t: np.ndarray) -> None:
+    """Time must be strictly increasing (duplicates and steps back named by row)."""
     step = np.diff(t)
     bad = np.flatnonzero(step <= 0)
     if bad.size:
@@ -1860,7 +1890,94 @@ def _regularise_time(
         else:
             problem = (f"time not strictly increasing at {raw.row(i)}: t={t[i]:.9g} s after "
                        f"t={t[i - 1]:.9g} s")
-        raise LogDataError(problem, path=path, column=where, row=i + 1)
+        raise LogDataError(problem, path=path, column=_time_where(raw), row=i + 1)
+
+
+def _time_scale_problem(step: float, span: float) -> str | None:
+    """Why a median step and a span (in s) are implausible for a rig log, or None.
+
+    The rate band is inclusive up to float noise of the time stamps (_EXACT_JITTER)."""
+    low, high = SAMPLE_RATE_RANGE_HZ
+    rate = 1.0 / step
+    if not low * (1.0 - _EXACT_JITTER) <= rate <= high * (1.0 + _EXACT_JITTER):
+        return (f"sample interval {step:.3g} s ({rate:.3g} Hz) is implausible for a rig log "
+                f"({low:g} Hz to {high / 1000:g} kHz)")
+    if span > MAX_LOG_SPAN_S:
+        return (f"spans {span:.4g} s ({span / 86_400:.3g} days): more than "
+                f"{MAX_LOG_SPAN_S / 86_400:g} day is implausible for a rig log")
+    return None
+
+
+def _plausible_time_unit(raw_step: float, raw_span: float, current: Unit) -> Unit | None:
+    """The registered time unit that makes a raw step and span plausible, nearest (on a log
+    scale) to the middle of the rate band; None if there is none."""
+    low, high = SAMPLE_RATE_RANGE_HZ
+    centre = math.sqrt(low * high)
+    best: tuple[float, Unit] | None = None
+    for name in known_units("time"):
+        unit = _lookup_unit(name)
+        if unit is None or unit is current:
+            continue
+        zero, step, span = (float(v) for v in unit.convert(np.array([0.0, raw_step, raw_span])))
+        step, span = step - zero, span - zero
+        if step <= 0 or _time_scale_problem(step, span) is not None:
+            continue
+        distance = abs(math.log(1.0 / (step * centre)))
+        if best is None or distance < best[0]:
+            best = (distance, unit)
+    return best[1] if best else None
+
+
+_UNIT_WORDS = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "min": "minutes"}
+
+
+def _check_time_scale(path: Path, raw: _RawLog, cfg: ExperimentConfig, t: np.ndarray) -> None:
+    """Sample rate and span must be those of a rig log (SAMPLE_RATE_RANGE_HZ, MAX_LOG_SPAN_S):
+    a time column in ms read as s would otherwise be fitted, slowly, to absurd values."""
+    step = float(np.median(np.diff(t)))
+    span = float(t[-1] - t[0])
+    problem = _time_scale_problem(step, span)
+    if problem is None:
+        return
+    if TIME not in raw.columns:
+        raise LogConfigError(f"time built from sample_time: {problem}"
+                             f"{_sample_time_hint(step, span)}", path=path)
+    col = raw.columns[TIME]
+    unit_name = _unit_name(TIME, col, cfg)
+    unit = _unit_for(TIME, unit_name)
+    raw_step = float(np.median(np.diff(col.values)))
+    raw_span = float(col.values[-1] - col.values[0])
+    better = _plausible_time_unit(raw_step, raw_span, unit)
+    if better is None:
+        hint = "; no time unit makes it plausible: check the time column"
+    else:
+        hint = f"; time looks like {_UNIT_WORDS.get(better.name, better.name)}: " + (
+            f"use {col.header_name}[{better.name}] in the header or --unit time={better.name}"
+            if col.header_name is not None and TIME not in cfg.units
+            else f"set units {{\"time\": \"{better.name}\"}} in the sidecar or --unit "
+            f"time={better.name}"
+        )
+    raise LogDataError(f"time {col.where}: {problem}{hint}", path=path, column=col.where)
+
+
+def _sample_time_hint(step: float, span: float) -> str:
+    """For sample_time (always in s): the value it would have if it was given in another unit."""
+    s_unit = _lookup_unit("s")
+    assert s_unit is not None
+    better = _plausible_time_unit(step, span, s_unit)
+    if better is None:
+        return ""
+    value = float(better.convert(np.array([step]))[0])
+    return (f"; it looks like {_UNIT_WORDS.get(better.name, better.name)}: sample_time is in "
+            f"seconds, e.g. {value:.6g}")
+
+
+def _regularise_time(
+    path: Path, raw: _RawLog, t: np.ndarray, si: dict[str, np.ndarray], notes: list[str]
+) -> np.ndarray:
+    """Enforce regular sampling; repair small jitter by interpolation (t strictly increasing)."""
+    where = _time_where(raw)
+    step = np.diff(t)
     nominal = float(np.median(step))
     deviation = np.abs(step - nominal)
     worst = int(np.argmax(deviation))
@@ -1976,6 +2093,8 @@ def load_log(
     _check_finite(path, raw)
     si = _convert_units(path, raw, cfg, notes)
     t = _time_vector(path, raw, cfg, si, notes)
+    _check_increasing(path, raw, t)
+    _check_time_scale(path, raw, cfg, t)
     t = _regularise_time(path, raw, t, si, notes)
     _apply_offsets_and_sign(si, cfg, notes)
     _fill_defaults(si, cfg, t.size, notes)
