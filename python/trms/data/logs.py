@@ -22,13 +22,22 @@ TRAS logs, by :func:`tras_presets`.
 
 Decisions (documented here because they define what "valid" means):
 
+* **Files.** Only a regular file (after following symbolic links) is opened: a FIFO, socket,
+  device, directory, broken or looping link is refused before ``open()``, so nothing can block.
+  The size is checked with ``os.stat`` first (``max_file_bytes``, default 2 GiB).  The same holds
+  for sidecars (1 MiB) and static thrust files.  Paths in messages are shown by
+  :func:`display_path` (control characters and undecodable bytes escaped).
 * **CSV dialect.** One header row (optionally preceded by ``#`` comment lines).  The delimiter is
   detected from the header: ``,`` (preferred), ``;`` or TAB are accepted, a non-comma delimiter is
   recorded in :attr:`Log.notes`.  A header without any of them is rejected.  Decimal commas are
   not accepted (reported as a non-numeric cell with a hint).  Cells may be quoted with ``"``.
+  Every data row has the header's number of fields (more or fewer is an error naming the row).
   Blank lines are allowed only at the end of the file, so that row numbers in messages are exact.
+  LF, CRLF and a lone CR (old Mac) each end a line, also mixed within one file, as in Python's
+  universal newlines; the header, the row count and the numbers come from this one split.
   The header is decoded as UTF-8 (BOM allowed, names NFKC-normalised, matched case-insensitively);
-  if that fails it is decoded as Windows-1252 with a note.  UTF-16 and binary files are rejected.
+  if that fails it is decoded as Windows-1252 with a note.  UTF-16 and binary files (any NUL or
+  other control byte, anywhere in the file) are rejected.
 * **Units** are given in brackets in the header (``psi[deg]``, ``omega_m[rpm]``, ``time[ms]``) or
   in ``ExperimentConfig.units`` (which overrides the header, with a note).  Without a unit the
   channel's SI unit is assumed.  Known units: see :func:`known_units`; new ones (including
@@ -38,15 +47,20 @@ Decisions (documented here because they define what "valid" means):
   that travel, a reading in rad cannot exceed 2*pi in magnitude.  A rad column with
   ``max |x| > 2*pi`` is therefore rejected as "looks like degrees"; a deg column beyond +-360 deg
   is rejected as implausible.  Small motions logged in degrees but labelled rad cannot be detected.
-* **Sampling.** Let ``dt`` be the median step.  If every step is within ``1e-6*dt`` of it the time
-  vector is replaced by the exact regular grid (float noise).  If every step is within 10 % of
-  ``dt`` (jitter, no gaps) all channels are linearly interpolated onto ``linspace(t0, t1, n)``
-  with a warning note.  Otherwise the log is rejected, naming the largest gap.
+* **Sampling.** Let ``dt`` be the median step.  A rate ``1/dt`` outside 20 Hz .. 20 kHz or a span
+  over a day (:data:`SAMPLE_RATE_RANGE_HZ`, :data:`MAX_LOG_SPAN_S`) is refused, naming the time
+  unit (ms, us, min) that would make it plausible; the same holds for ``sample_time``.  If every
+  step is within ``1e-6*dt`` of it the time vector is replaced by the exact regular grid (float
+  noise).  If every step is within 10 % of ``dt`` (jitter, no gaps) all channels are linearly
+  interpolated onto ``linspace(t0, t1, n)`` with a warning note.  Otherwise the log is rejected,
+  naming the largest gap.
 * **Size.** At least ``min_samples`` (default 200) samples, so that the log can be split into
   estimation and validation parts.  At most ``max_rows`` (default 20 000 000, about 5.5 h at
-  1 kHz) data rows; the row count is checked before parsing.  Parsing uses numpy's C reader and
-  keeps only the used columns: peak memory is about 2.5 x 8 bytes x rows x used columns
-  (10^7 rows x 5 columns: about 1 GB).
+  1 kHz) data rows, lines of at most ``max_line_bytes`` (64 KiB) and ``max_columns`` (256)
+  columns; each limit is a ``DEFAULT_MAX_*`` module constant, read at every call, and a keyword
+  option of :func:`load_log`.  The CSV is read in one streaming pass of 4 MiB blocks, parsed by
+  numpy's C reader keeping only the used columns: peak memory is about 2 x 8 bytes x rows x used
+  columns plus some 50 MB (10^7 rows x 5 columns: about 0.85 GB), whatever the file holds.
 * **Offsets and sign.** For every channel ``x_model = s * (x_SI - offset)`` where ``x_SI`` is the
   logged value converted to SI units, ``offset`` is ``ExperimentConfig.offsets[channel]`` (in the
   channel's SI unit, in the *rig's* frame, i.e. the value the log shows at the model's zero) and
@@ -58,16 +72,19 @@ from __future__ import annotations
 
 import codecs
 import csv
+import errno
+import itertools
 import json
 import logging
 import math
+import os
 import re
+import stat
 import unicodedata
-import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import scipy.io
@@ -77,10 +94,16 @@ from trms.errors import TrmsError
 __all__ = [
     "ANGLE_LIMIT_RAD",
     "CHANNELS",
+    "DEFAULT_MAX_COLUMNS",
+    "DEFAULT_MAX_FILE_BYTES",
+    "DEFAULT_MAX_LINE_BYTES",
     "DEFAULT_MAX_ROWS",
     "DEFAULT_MIN_SAMPLES",
     "LOCKED_VALUES",
+    "MAX_LOG_SPAN_S",
+    "MAX_SIDECAR_BYTES",
     "RESAMPLE_JITTER_LIMIT",
+    "SAMPLE_RATE_RANGE_HZ",
     "SIGN_FLIPPED_CHANNELS",
     "SI_UNITS",
     "ExperimentConfig",
@@ -92,6 +115,7 @@ __all__ = [
     "LogFormatError",
     "StaticThrust",
     "Unit",
+    "display_path",
     "find_sidecar",
     "known_units",
     "load_log",
@@ -139,7 +163,31 @@ SIGN_FLIPPED_CHANNELS: tuple[str, ...] = ("phi", "phi_dot", "omega_t", "u_t")
 LOCKED_VALUES: tuple[str | None, ...] = (None, "yaw", "pitch", "both")
 
 DEFAULT_MIN_SAMPLES = 200
+#: Limits of :func:`load_log`; each is read when a log is loaded, so assigning a new value to the
+#: module constant raises it for every later call, and the keyword options of :func:`load_log`
+#: raise it for one call.  20 M rows are 5.5 h at 1 kHz.
 DEFAULT_MAX_ROWS = 20_000_000
+#: Largest log file, checked with ``os.stat`` before the file is opened: 20 M rows of the five
+#: required columns take about 0.6 GB as CSV (30 bytes a row); 2 GiB leaves room for the wider
+#: logs with rates and rotor speeds (9 columns of 8 significant digits: about 1.9 GB).
+DEFAULT_MAX_FILE_BYTES = 2 * 2**30
+#: Longest line of a CSV log (without its line terminator), in bytes: a row of DEFAULT_MAX_COLUMNS
+#: cells of 17 significant digits with sign and exponent is 256 x 25 = 6.4 KB, a tenth of it.
+#: Also the most memory one line may hold while the reader looks for its end.
+DEFAULT_MAX_LINE_BYTES = 64 * 2**10
+#: Most columns in a CSV header: the model has 9 channels; 256 admits wide DAQ exports.
+DEFAULT_MAX_COLUMNS = 256
+#: Largest sidecar file: a complete ExperimentConfig is under 2 KB as JSON.
+MAX_SIDECAR_BYTES = 2**20
+#: Plausible sample rates of a rig log, Hz.  Low end: the fastest modelled dynamics, the tail
+#: rotor's speed time constant of 0.27 s (README, TRAS rotor steps), must span at least about 5
+#: samples to be fitted.  High end: the rig's DAQs log at 1 kHz (TRAS) to a few kHz; above 20 kHz
+#: the samples resolve nothing the model has (it drops the armature's 1.1e-4 s time constant).
+#: The band is a factor 1000 wide, so reading seconds as ms (or ms as us) moves a log sampled
+#: inside it out of the band.
+SAMPLE_RATE_RANGE_HZ = (20.0, 20_000.0)
+#: Longest plausible rig log, s: experiments last minutes to hours, never days.
+MAX_LOG_SPAN_S = 86_400.0
 #: Largest step deviation (fraction of the median step) that is still repaired by resampling.
 RESAMPLE_JITTER_LIMIT = 0.10
 #: Step deviations below this fraction of the median step are float noise: grid replaced exactly.
@@ -148,7 +196,55 @@ _EXACT_JITTER = 1e-6
 ANGLE_LIMIT_RAD = 2.0 * math.pi
 
 _HEAD_BYTES = 65536
-_BLOCK_BYTES = 1 << 24
+#: Bytes read at a time by the CSV reader: large enough that numpy's parser dominates the cost
+#: (per-block overhead about 40 ms per 4 MiB), small enough that a block and its transient arrays
+#: (about 10x the block) stay well below 100 MB.
+_BLOCK_BYTES = 1 << 22
+
+
+# --------------------------------------------------------------------------------------------
+# Safe display of paths and text in one-line messages
+# --------------------------------------------------------------------------------------------
+
+#: Unicode categories shown as escapes: controls (C0, DEL, C1), format characters (e.g. the
+#: bidirectional overrides that reorder what a terminal shows), surrogates, unassigned code
+#: points and the line and paragraph separators (str.splitlines breaks lines at them).
+_UNSAFE_CATEGORIES = frozenset({"Cc", "Cf", "Cs", "Cn", "Zl", "Zp"})
+_SHORT_ESCAPES = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def _escape_char(char: str) -> str:
+    """One character as shown in a message: itself if printable, else a Python-style escape."""
+    code = ord(char)
+    if 0xDC80 <= code <= 0xDCFF:  # an undecodable byte kept by os.fsdecode (surrogateescape)
+        return f"\\x{code - 0xDC00:02x}"
+    if char in _SHORT_ESCAPES:
+        return _SHORT_ESCAPES[char]
+    if unicodedata.category(char) not in _UNSAFE_CATEGORIES:
+        return char
+    if code < 0x100:
+        return f"\\x{code:02x}"
+    return f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}"
+
+
+def _escape_text(text: str) -> str:
+    """``text`` with control and other invisible characters escaped (one line, safe to print)."""
+    return text if text.isprintable() else "".join(map(_escape_char, text))
+
+
+def display_path(path: str | bytes | os.PathLike[str] | os.PathLike[bytes]) -> str:
+    """A path as it may be shown in a one-line message or report.
+
+    Printable characters (also non-ASCII ones, ``*/``, quotes, ``<>&``) are shown as they are;
+    control characters (a newline in a file name must not start a second output line), invisible
+    format characters and bytes that are not valid in the file system encoding are shown as
+    Python-style escapes (``\\n``, ``\\x1b``, ``\\xff``, ``\\u202e``), and a backslash as ``\\\\``, so
+    that the rendering is unambiguous.  Ordinary paths are returned unchanged.
+    """
+    text = os.fsdecode(path)
+    if text.isprintable() and "\\" not in text:
+        return text
+    return "".join("\\\\" if c == "\\" else _escape_char(c) for c in text)
 
 
 # --------------------------------------------------------------------------------------------
@@ -160,7 +256,9 @@ class LogError(TrmsError, ValueError):
     """A log (or its configuration) cannot be used; the message is one line naming where.
 
     ``path``, ``column`` and ``row`` are kept as attributes so that a CLI can format or test
-    them without parsing the message.
+    them without parsing the message.  ``path`` is the path as given; the message shows it with
+    :func:`display_path` and the problem with its control characters escaped, so that neither a
+    file name nor data quoted from the file can break the message into several lines.
     """
 
     def __init__(
@@ -171,15 +269,17 @@ class LogError(TrmsError, ValueError):
         column: str | None = None,
         row: int | None = None,
     ) -> None:
-        self.problem = " ".join(str(problem).split())
-        self.path = str(path) if path is not None else None
+        self.problem = _escape_text(" ".join(str(problem).split()))
+        self.path = os.fsdecode(path) if path is not None else None
         self.column = column
         self.row = row
-        super().__init__(f"{self.path}: {self.problem}" if self.path else self.problem)
+        where = display_path(self.path) if self.path is not None else ""
+        super().__init__(f"{where}: {self.problem}" if where else self.problem)
 
 
 class LogFileError(LogError):
-    """The file is missing, a directory or empty."""
+    """The file is missing, not a regular file (directory, FIFO, socket, device, broken or looping
+    symbolic link), larger than the size limit or empty."""
 
 
 class LogFormatError(LogError):
@@ -287,6 +387,7 @@ def _register_default_units() -> None:
     register_unit("s", "time", 1.0, aliases=("sec",))
     register_unit("ms", "time", 1e-3)
     register_unit("us", "time", 1e-6, aliases=("µs", "μs"))
+    register_unit("min", "time", 60.0)
     register_unit("rad", "angle", 1.0)
     register_unit("deg", "angle", math.pi / 180.0, aliases=("°", "degree", "degrees"))
     register_unit("rad/s", "angular_rate", 1.0)
@@ -359,6 +460,7 @@ class ExperimentConfig:
         Channel -> unit name overriding the header unit (or the SI default).
     sample_time
         Step in s for logs without a time vector (plain matrices); ignored if time is present.
+        Like a time vector it must give a rate in SAMPLE_RATE_RANGE_HZ (20 Hz to 20 kHz).
     defaults
         Constant values (SI, model convention) for channels absent from the log, e.g.
         ``{"u_t": 0.0}`` when only the main rotor was driven; such channels are not required.
@@ -417,6 +519,12 @@ class ExperimentConfig:
             if self.sample_time <= 0:
                 raise LogConfigError(f"sample_time must be > 0 s, got {self.sample_time}",
                                      path=source)
+            problem = _time_scale_problem(self.sample_time, 0.0)
+            if problem is not None:
+                raise LogConfigError(
+                    f"sample_time: {problem}{_sample_time_hint(self.sample_time, 0.0)}",
+                    path=source,
+                )
         if self.rotors_off:
             for u in ("u_m", "u_t"):
                 if self.defaults.get(u, 0.0) != 0.0:
@@ -498,15 +606,20 @@ def _unit_for(channel: str, unit_name: Any) -> Unit:
     return unit
 
 
-def load_sidecar(path: str | Path) -> ExperimentConfig:
-    """Read an :class:`ExperimentConfig` from a JSON file (keys are the dataclass fields)."""
-    path = Path(path)
-    if not path.is_file():
-        raise LogFileError("sidecar file not found", path=path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise LogConfigError(f"cannot read sidecar: {exc}", path=path) from exc
+def load_sidecar(path: str | bytes | os.PathLike[str]) -> ExperimentConfig:
+    """Read an :class:`ExperimentConfig` from a JSON file (keys are the dataclass fields).
+
+    Only a regular file of at most MAX_SIDECAR_BYTES is read (see :func:`load_log`)."""
+    path = _as_path(path)
+    with _open_regular(path, MAX_SIDECAR_BYTES, "MAX_SIDECAR_BYTES", what="sidecar file") as fh:
+        try:
+            text = fh.read(MAX_SIDECAR_BYTES + 1).decode("utf-8-sig")
+        except OSError as exc:
+            raise LogConfigError(f"cannot read sidecar: {exc.strerror or exc}",
+                                 path=path) from exc
+        except UnicodeDecodeError as exc:
+            raise LogConfigError(f"sidecar is not UTF-8: byte 0x{exc.object[exc.start]:02x} at "
+                                 f"offset {exc.start}", path=path) from exc
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -516,13 +629,22 @@ def load_sidecar(path: str | Path) -> ExperimentConfig:
     return ExperimentConfig.from_dict(data, source=str(path))
 
 
-def find_sidecar(log_path: str | Path) -> Path | None:
-    """The sidecar of a log: ``run.csv.json`` if it exists, else ``run.json``, else None."""
-    log_path = Path(log_path)
+def find_sidecar(log_path: str | bytes | os.PathLike[str]) -> Path | None:
+    """The sidecar of a log: ``run.csv.json`` if it exists, else ``run.json``, else None.
+
+    A candidate that exists but is not a regular file (a directory, FIFO, broken or looping
+    symbolic link...) is refused with a LogFileError rather than skipped: the configuration
+    the user put next to the log must not be silently ignored.
+    """
+    log_path = _as_path(log_path)
     candidates = [log_path.with_name(log_path.name + ".json")]
     if log_path.suffix and log_path.suffix.lower() != ".json":
         candidates.append(log_path.with_suffix(".json"))
-    return next((c for c in candidates if c.is_file()), None)
+    for candidate in candidates:
+        if os.path.lexists(candidate):
+            _stat_regular(candidate, "sidecar file")
+            return candidate
+    return None
 
 
 # --------------------------------------------------------------------------------------------
@@ -583,6 +705,7 @@ class _Column:
     values: np.ndarray
     where: str  # e.g. "column 3 'psi[deg]'" or "SD1.signals(2).values"
     unit: str | None  # unit declared in the file (header bracket), None if none
+    header_name: str | None = None  # CSV: the header name without unit, for hints
 
 
 @dataclass
@@ -630,15 +753,147 @@ def _why_required(name: str, config: ExperimentConfig) -> str:
 # --------------------------------------------------------------------------------------------
 
 
-def _check_file(path: Path) -> bytes:
-    """Existence, type and non-emptiness; returns the first bytes for format sniffing."""
-    if not path.exists():
-        raise LogFileError("file not found", path=path)
-    if path.is_dir():
-        raise LogFileError("is a directory, not a log file", path=path)
+@dataclass(frozen=True)
+class _Limits:
+    """The limits of one :func:`load_log` call (see the ``DEFAULT_MAX_*`` constants)."""
+
+    rows: int
+    file_bytes: int
+    line_bytes: int
+    columns: int
+
+    @classmethod
+    def resolve(
+        cls,
+        max_rows: int | None = None,
+        max_file_bytes: int | None = None,
+        max_line_bytes: int | None = None,
+        max_columns: int | None = None,
+    ) -> _Limits:
+        """Given values, else the module constants as they are now; each a positive integer."""
+        given = {
+            "max_rows": (max_rows, DEFAULT_MAX_ROWS),
+            "max_file_bytes": (max_file_bytes, DEFAULT_MAX_FILE_BYTES),
+            "max_line_bytes": (max_line_bytes, DEFAULT_MAX_LINE_BYTES),
+            "max_columns": (max_columns, DEFAULT_MAX_COLUMNS),
+        }
+        values: list[int] = []
+        for name, (value, default) in given.items():
+            chosen = default if value is None else value
+            if isinstance(chosen, bool) or not isinstance(chosen, int) or chosen < 1:
+                raise LogConfigError(f"{name} must be a positive integer, got {chosen!r}")
+            values.append(chosen)
+        return cls(*values)
+
+
+#: What a path that is not a regular file is, for the message (checked in this order).
+_FILE_KINDS: tuple[tuple[Callable[[int], bool], str], ...] = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISSOCK, "a socket"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+)
+_STAT_ERRORS: dict[int, str] = {
+    errno.ELOOP: "symbolic link loop (too many levels of symbolic links)",
+    errno.ENOTDIR: "not found: a component of the path is not a directory",
+    errno.EACCES: "permission denied",
+    errno.ENAMETOOLONG: "file name too long",
+}
+
+
+def _as_path(path: str | bytes | os.PathLike[str] | os.PathLike[bytes]) -> Path:
+    """A Path from str, bytes (undecodable bytes kept as surrogate escapes) or PathLike."""
+    return Path(os.fsdecode(path))
+
+
+def _stat_regular(path: Path, what: str = "file") -> os.stat_result:
+    """``os.stat`` of a regular file (symbolic links followed), else a one-line LogFileError.
+
+    Run before a file is opened: opening a FIFO blocks until a writer appears, a socket cannot be
+    opened, and a character device such as /dev/zero never ends.
+    """
     try:
-        with path.open("rb") as fh:
-            head = fh.read(_HEAD_BYTES)
+        info = os.stat(path)
+    except FileNotFoundError:
+        if os.path.lexists(path):
+            raise LogFileError(f"broken symbolic link: its target {_link_target(path)} does not "
+                               "exist", path=path) from None
+        raise LogFileError(f"{what} not found", path=path) from None
+    except ValueError:  # os.stat refuses a NUL byte in the name
+        raise LogFileError("invalid file name: it contains a NUL byte", path=path) from None
+    except OSError as exc:
+        problem = _STAT_ERRORS.get(exc.errno or 0, f"cannot access {what}: {exc.strerror or exc}")
+        raise LogFileError(problem, path=path) from None
+    if not stat.S_ISREG(info.st_mode):
+        kind = next((k for test, k in _FILE_KINDS if test(info.st_mode)), "a special file")
+        raise LogFileError(f"is {kind}, not a regular file", path=path)
+    return info
+
+
+def _link_target(path: Path) -> str:
+    """The target of a symbolic link, for messages."""
+    try:
+        return display_path(os.readlink(path))
+    except OSError:
+        return "(unreadable)"
+
+
+def _size_text(n_bytes: int) -> str:
+    """Bytes in binary units for messages: 3 GiB, 512 MiB, 64 KiB, 100 bytes."""
+    for unit, size in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n_bytes >= size:
+            return f"{n_bytes / size:.4g} {unit}"
+    return f"{n_bytes} bytes"
+
+
+def _open_regular(path: Path, max_bytes: int, limit_name: str, what: str = "file") -> BinaryIO:
+    """Open a regular, non-empty file of at most ``max_bytes`` for binary reading.
+
+    The type and size are checked with ``os.stat`` before opening; the file is then opened
+    non-blocking (a FIFO swapped in after the check cannot block) and checked again on the open
+    descriptor, so that what is read is the file that was checked.
+    """
+    info = _stat_regular(path, what)
+    _check_size(path, info.st_size, max_bytes, limit_name)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(path, flags | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise LogFileError(f"cannot open {what}: {exc.strerror or exc}", path=path) from None
+    try:
+        opened = os.fstat(fd)
+        if (opened.st_dev, opened.st_ino) != (info.st_dev, info.st_ino) or not stat.S_ISREG(
+            opened.st_mode
+        ):
+            raise LogFileError(f"{what} was replaced while being opened", path=path)
+        _check_size(path, opened.st_size, max_bytes, limit_name)
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def _check_size(path: Path, size: int, max_bytes: int, limit_name: str) -> None:
+    """Empty and oversized files are refused before anything is read."""
+    if size == 0:
+        raise LogFileError("empty file (0 bytes)", path=path)
+    if size > max_bytes:
+        raise LogFileError(
+            f"file is {_size_text(size)} ({size} bytes), above the limit of "
+            f"{_size_text(max_bytes)} ({limit_name} = {max_bytes} bytes); split the file or "
+            "raise the limit",
+            path=path,
+        )
+
+
+def _read_head(path: Path, fh: BinaryIO) -> bytes:
+    """The first bytes, for format sniffing (the file is rewound for the reader)."""
+    try:
+        head = fh.read(_HEAD_BYTES)
+        fh.seek(0)
     except OSError as exc:
         raise LogFileError(f"cannot read file: {exc.strerror or exc}", path=path) from exc
     if not head:
@@ -658,22 +913,164 @@ def _is_hdf5_mat(head: bytes) -> bool:
     )
 
 
-_BINARY_BYTE = re.compile(rb"[\x00-\x08\x0b\x0e-\x1f\x7f]")
+#: Bytes that do not occur in a text CSV (NUL and the other C0 controls except TAB, LF, FF, CR;
+#: DEL): a NUL is also what a hole of a sparse or preallocated file reads as.
+_BINARY_BYTES = bytes([*range(0x00, 0x09), 0x0B, *range(0x0E, 0x20), 0x7F])
+_BINARY_BYTE = re.compile(b"[" + re.escape(_BINARY_BYTES) + b"]")
 
 
-def _reject_non_text(path: Path, head: bytes) -> None:
-    """Binary data or UTF-16 would otherwise surface as baffling parse errors."""
+def _reject_utf16(path: Path, head: bytes) -> None:
+    """UTF-16 would otherwise surface as a binary NUL byte, without the hint how to fix it."""
     if head.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
         raise LogFormatError(
             "file is UTF-16 encoded (e.g. Excel 'Unicode text'): re-save the CSV as UTF-8",
             path=path,
         )
-    binary = _BINARY_BYTE.search(head)
-    if binary is not None:
+
+
+# --------------------------------------------------------------------------------------------
+# Line reader: the one place where a CSV log is split into lines
+# --------------------------------------------------------------------------------------------
+
+
+def _normalise_newlines(data: bytes) -> bytes:
+    """CRLF and lone CR to LF, as Python's universal newlines split lines."""
+    if b"\r" not in data:
+        return data
+    return data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+
+
+@dataclass(frozen=True)
+class _Chunk:
+    """Consecutive complete lines of a file, normalised to LF, with their positions."""
+
+    first_line: int  # file line number (1-based) of the first line
+    data: bytes  # the lines, each ending with b"\n"
+    ends: np.ndarray  # offset of the b"\n" that ends each line
+    last: bool = False  # no lines follow in the file
+
+    def __len__(self) -> int:
+        return int(self.ends.size)
+
+    def start(self, k: int) -> int:
+        """Offset of line k (0-based within the chunk)."""
+        return int(self.ends[k - 1]) + 1 if k > 0 else 0
+
+    def line(self, k: int) -> bytes:
+        """Line k without its terminator."""
+        return self.data[self.start(k) : int(self.ends[k])]
+
+    def tail(self, k: int) -> _Chunk:
+        """The lines from line k on."""
+        offset = self.start(k)
+        return _Chunk(self.first_line + k, self.data[offset:], self.ends[k:] - offset, self.last)
+
+
+def _chunk(first_line: int, data: bytes) -> _Chunk:
+    """A chunk of normalised complete lines starting at file line ``first_line``."""
+    ends = np.flatnonzero(np.frombuffer(data, dtype=np.uint8) == ord("\n"))
+    return _Chunk(first_line, data, ends)
+
+
+class _LineReader:
+    """Splits a binary file into lines in blocks of bounded size.
+
+    LF, CRLF and a lone CR each end a line (Python's universal newlines), also mixed in one file;
+    a last line without terminator is a line.  This reader is the only one that sees a CSV log:
+    the header, the row count and the parsed numbers all come from its split, so they cannot
+    disagree.  Every block is checked for binary bytes and every line against the length limit
+    while it is read, so memory stays about one block plus one line whatever the file holds.
+    """
+
+    def __init__(self, fh: BinaryIO, path: Path, limits: _Limits) -> None:
+        self._fh = fh
+        self._path = path
+        self._limits = limits
+        self._carry = b""  # the unfinished line after the last terminator (raw bytes)
+        self._offset = 0  # bytes read from the file
+        self._next_line = 1  # line number of the first line of the next chunk
+        self._done = False
+
+    @property
+    def lines(self) -> int:
+        """Number of lines read so far."""
+        return self._next_line - 1
+
+    def chunks(self) -> Iterator[_Chunk]:
+        """All lines of the file in chunks; one chunk is read ahead to mark the last one."""
+        pending: _Chunk | None = None
+        while (chunk := self._read_chunk()) is not None:
+            if not len(chunk):
+                continue
+            if pending is not None:
+                yield pending
+            pending = chunk
+        if pending is not None:
+            yield _Chunk(pending.first_line, pending.data, pending.ends, last=True)
+
+    def _read_chunk(self) -> _Chunk | None:
+        """The complete lines of the next block (None after the end of the file)."""
+        if self._done:
+            return None
+        try:
+            block = self._fh.read(_BLOCK_BYTES)
+        except OSError as exc:
+            raise LogFileError(f"cannot read file: {exc.strerror or exc}",
+                               path=self._path) from exc
+        self._check_block(block)
+        raw = self._carry + block
+        if block:
+            # a CR at the end of the block may be the first half of a CRLF: keep it for later
+            cut = len(raw) - 1 if raw.endswith(b"\r") else len(raw)
+            text = _normalise_newlines(raw[:cut])
+            end = text.rfind(b"\n") + 1
+            data, self._carry = text[:end], text[end:] + raw[cut:]
+        else:
+            self._done = True
+            data = _normalise_newlines(raw)
+            if data and not data.endswith(b"\n"):
+                data += b"\n"  # a last line without terminator
+            self._carry = b""
+        chunk = _chunk(self._next_line, data)
+        self._check_line_lengths(chunk)
+        self._next_line += len(chunk)
+        if len(self._carry.rstrip(b"\r")) > self._limits.line_bytes:
+            self._line_too_long(self._next_line)
+        return chunk
+
+    def _check_block(self, block: bytes) -> None:
+        """Binary bytes and growth beyond the size limit, as soon as the block is read."""
+        if len(block.translate(None, _BINARY_BYTES)) != len(block):
+            match = _BINARY_BYTE.search(block)
+            assert match is not None
+            before = _normalise_newlines(self._carry + block[: match.start()])
+            line_no = self._next_line + before.count(b"\n")
+            raise LogFormatError(
+                f"not a text CSV file: binary byte 0x{match.group()[0]:02x} at offset "
+                f"{self._offset + match.start()} (line {line_no})",
+                path=self._path,
+            )
+        self._offset += len(block)
+        if self._offset > self._limits.file_bytes:
+            raise LogFileError(
+                f"file grew beyond the limit of {_size_text(self._limits.file_bytes)} "
+                "(max_file_bytes) while being read",
+                path=self._path,
+            )
+
+    def _check_line_lengths(self, chunk: _Chunk) -> None:
+        if not len(chunk):
+            return
+        lengths = np.diff(chunk.ends, prepend=-1) - 1
+        longest = int(np.argmax(lengths))
+        if lengths[longest] > self._limits.line_bytes:
+            self._line_too_long(chunk.first_line + longest)
+
+    def _line_too_long(self, line_no: int) -> None:
         raise LogFormatError(
-            f"not a text CSV file: binary byte 0x{binary.group()[0]:02x} at offset "
-            f"{binary.start()}",
-            path=path,
+            f"line {line_no} is longer than the limit of {self._limits.line_bytes} bytes "
+            "(max_line_bytes): not a line-oriented CSV log, or raise the limit",
+            path=self._path,
         )
 
 
@@ -697,24 +1094,41 @@ class _HeaderCell:
         return f"column {self.index + 1} {self.text!r}"
 
 
-def _read_header(path: Path) -> tuple[int, str, list[str]]:
-    """Skip leading '#' comment lines; return (lines up to header, header text, notes)."""
+#: Most '#' comment lines before the header: a recorder writes a handful; the bound keeps a
+#: file of millions of comment lines from being decoded line by line in Python.
+_MAX_PREAMBLE_LINES = 10_000
+
+
+def _decode_line(raw: bytes, line_no: int, notes: list[str]) -> str:
+    """A header or comment line: UTF-8 (BOM allowed on line 1), else Windows-1252 with a note."""
+    try:
+        return raw.decode("utf-8-sig" if line_no == 1 else "utf-8").lstrip("\ufeff")
+    except UnicodeDecodeError:
+        notes.append(f"line {line_no} is not UTF-8; decoded as Windows-1252")
+        return raw.decode("cp1252", errors="replace")
+
+
+def _read_header(
+    path: Path, chunks: Iterator[_Chunk]
+) -> tuple[int, str, list[str], Iterator[_Chunk]]:
+    """Skip leading '#' comment lines; return (header line number, header text, notes, the
+    chunks of the lines after the header)."""
     notes: list[str] = []
-    with path.open("rb") as fh:
-        for line_no, raw in enumerate(fh, start=1):
-            try:
-                text = raw.decode("utf-8-sig" if line_no == 1 else "utf-8")
-            except UnicodeDecodeError:
-                text = raw.decode("cp1252", errors="replace")
-                notes.append(f"line {line_no} is not UTF-8; decoded as Windows-1252")
-            text = text.lstrip("\ufeff").rstrip("\r\n")
+    for chunk in chunks:
+        for k in range(len(chunk)):
+            line_no = chunk.first_line + k
+            if line_no > _MAX_PREAMBLE_LINES:
+                raise LogFormatError(
+                    f"no header row in the first {_MAX_PREAMBLE_LINES} lines (only comment "
+                    "lines)", path=path)
+            text = _decode_line(chunk.line(k), line_no, notes)
             if text.lstrip().startswith("#"):
                 continue
             if not text.strip():
                 raise LogFormatError(
                     f"line {line_no} is blank where the header row was expected", path=path
                 )
-            return line_no, text, notes
+            return line_no, text, notes, itertools.chain([chunk.tail(k + 1)], chunks)
     raise LogFormatError("no header row (only comment lines)", path=path)
 
 
@@ -737,9 +1151,17 @@ def _shorten(text: str, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def _parse_header(path: Path, header: str, delimiter: str, line_no: int) -> list[_HeaderCell]:
+def _parse_header(
+    path: Path, header: str, delimiter: str, line_no: int, max_columns: int
+) -> list[_HeaderCell]:
     """Split and normalise header cells; units stay as written (validated when used)."""
-    cells = next(csv.reader([header], delimiter=delimiter, quotechar='"'))
+    cells = _split_row(path, header, delimiter, line_no)
+    if len(cells) > max_columns:
+        raise LogFormatError(
+            f"header line {line_no} has {len(cells)} columns, above the limit of {max_columns} "
+            "(max_columns): not a rig log, or raise the limit",
+            path=path,
+        )
     parsed: list[_HeaderCell] = []
     for index, raw in enumerate(cells):
         text = unicodedata.normalize("NFKC", raw).strip().strip('"').strip()
@@ -804,38 +1226,49 @@ def _header_listing(cells: list[_HeaderCell]) -> str:
     return ", ".join(repr(c.text) for c in cells) or "no columns"
 
 
-def _count_lines(path: Path) -> tuple[int, int]:
-    """(number of lines, number of trailing blank lines), counted on bytes: fast for 10^7 rows."""
-    lines = 0
-    last = b""
-    with path.open("rb") as fh:
-        while block := fh.read(_BLOCK_BYTES):
-            lines += block.count(b"\n")
-            last = block
-    if last and not last.endswith(b"\n"):
-        lines += 1
-    with path.open("rb") as fh:
-        size = fh.seek(0, 2)
-        fh.seek(max(0, size - 4096))
-        tail = fh.read()
-    stripped = tail.rstrip()
-    trailing = tail[len(stripped):].count(b"\n") - (1 if tail.endswith(b"\n") else 0)
-    return lines, max(trailing, 0)
+#: What bytes.strip() removes: a line of only these is blank.
+_BLANK_BYTES = b" \t\n\r\x0b\x0c"
 
 
-def _read_csv(path: Path, head: bytes, config: ExperimentConfig, max_rows: int) -> _RawLog:
-    """Parse a CSV log with numpy's C reader, keeping only the mapped columns."""
-    _reject_non_text(path, head)
-    if b"\n" not in head and b"\r" in head:
-        raise LogFormatError("file uses old Mac (CR-only) line endings: convert to LF", path=path)
-    if b"\n" not in head and len(head) == _HEAD_BYTES:
-        raise LogFormatError(
-            f"no line break in the first {_HEAD_BYTES} bytes: not a line-oriented CSV", path=path
-        )
-    header_line, header, notes = _read_header(path)
+def _split_row(path: Path, line: str, delimiter: str, line_no: int) -> list[str]:
+    """Split one CSV line (quotes honoured) with a one-line error on a malformed one."""
+    try:
+        return next(csv.reader([line], delimiter=delimiter, quotechar='"'), [])
+    except csv.Error as exc:
+        raise LogFormatError(f"line {line_no} cannot be split into cells: {exc}",
+                             path=path) from None
+
+
+@dataclass(frozen=True)
+class _CsvLayout:
+    """What the data rows are checked and parsed against."""
+
+    delimiter: str
+    cells: list[_HeaderCell]
+    usecols: list[int]  # 0-based indices of the columns kept, in channel order
+    header_line: int
+
+    @property
+    def min_fields(self) -> int:
+        """Fields a row needs: up to the last named header cell (trailing empty cells optional)."""
+        named = [c.index for c in self.cells if c.text]
+        return (max(named) + 1) if named else len(self.cells)
+
+    @property
+    def max_fields(self) -> int:
+        return len(self.cells)
+
+
+def _read_csv(
+    path: Path, fh: BinaryIO, head: bytes, config: ExperimentConfig, limits: _Limits
+) -> _RawLog:
+    """Read a CSV log in one streaming pass, keeping only the mapped columns."""
+    _reject_utf16(path, head)
+    reader = _LineReader(fh, path, limits)
+    header_line, header, notes, data_chunks = _read_header(path, reader.chunks())
     delimiter, delimiter_notes = _detect_delimiter(path, header, header_line)
     notes += delimiter_notes
-    cells = _parse_header(path, header, delimiter, header_line)
+    cells = _parse_header(path, header, delimiter, header_line, limits.columns)
     mapping, map_notes = _map_csv_columns(path, cells, config)
     notes += map_notes
     _check_required(path, config, set(mapping), _header_listing(cells))
@@ -845,110 +1278,193 @@ def _read_csv(path: Path, head: bytes, config: ExperimentConfig, max_rows: int) 
             f"expected some of {', '.join(CHANNELS)}",
             path=path,
         )
-    n_lines, trailing_blank = _count_lines(path)
-    n_data = n_lines - header_line - trailing_blank
-    if n_data <= 0:
-        raise LogDataError(f"no data rows after the header (line {header_line})", path=path)
-    if n_data > max_rows:
-        raise LogDataError(
-            f"too many rows: {n_data} data rows exceed max_rows={max_rows}; "
-            "split the log or raise max_rows",
-            path=path,
-        )
     channels = list(mapping)
-    usecols = [mapping[ch].index for ch in channels]
-    data = _loadtxt(path, header_line, delimiter, usecols, cells, n_data)
-    _check_last_row(path, delimiter, cells, header_line + n_data)
+    layout = _CsvLayout(delimiter, cells, [mapping[ch].index for ch in channels], header_line)
+    rows = _CsvRows(path, layout, limits.rows)
+    for chunk in data_chunks:
+        rows.feed(chunk)
+    data = rows.columns(reader.lines)
     columns = {
-        ch: _Column(values=np.ascontiguousarray(data[:, k]), where=mapping[ch].label,
-                    unit=mapping[ch].unit)
+        ch: _Column(values=data[k], where=mapping[ch].label, unit=mapping[ch].unit,
+                    header_name=mapping[ch].name)
         for k, ch in enumerate(channels)
     }
-    del data
-    return _RawLog(columns=columns, n_rows=n_data, first_line=header_line + 1, notes=notes)
+    return _RawLog(columns=columns, n_rows=rows.count, first_line=header_line + 1, notes=notes)
 
 
-def _loadtxt(
-    path: Path,
-    header_line: int,
-    delimiter: str,
-    usecols: list[int],
-    cells: list[_HeaderCell],
-    n_data: int,
-) -> np.ndarray:
-    """Run numpy's reader; on any failure locate the exact cell with a slow Python scan."""
-    try:
-        with path.open("r", encoding="utf-8", errors="replace", newline=None) as fh, \
-                warnings.catch_warnings():
-            # numpy warns when it skips a blank line; blank lines are reported precisely below.
-            warnings.filterwarnings("ignore", message=".*contained no data", category=UserWarning)
-            data = np.loadtxt(
-                fh,
-                dtype=np.float64,
-                delimiter=delimiter,
-                skiprows=header_line,
-                usecols=usecols,
-                ndmin=2,
-                comments=None,
-                quotechar='"',
-                max_rows=n_data,
+class _CsvRows:
+    """Checks and parses the data lines chunk by chunk with numpy's C reader.
+
+    Every data line must be a row with as many fields as the header (more fields would shift
+    cells between columns, fewer mean a damaged row); blank lines are allowed only at the end,
+    so that row numbers are line numbers; every row read is parsed, and a chunk that parses to a
+    different number of rows than it has lines is an error, never a silently shorter log.
+    """
+
+    def __init__(self, path: Path, layout: _CsvLayout, max_rows: int) -> None:
+        self._path = path
+        self._layout = layout
+        self._max_rows = max_rows
+        self._parts: list[np.ndarray] = []
+        self.count = 0  # data rows so far
+        self._trailing_blank = 0  # blank lines since the last data row
+        self._blank_at: int | None = None  # line number of the first blank line after the data
+
+    def feed(self, chunk: _Chunk) -> None:
+        """Check, count and parse one chunk of data lines."""
+        if not len(chunk):
+            return
+        if self._blank_at is not None and not chunk.data.translate(None, _BLANK_BYTES):
+            self._trailing_blank += len(chunk)  # more trailing blank lines: nothing to split
+            return
+        fields = self._field_counts(chunk)
+        blank = self._blank_lines(chunk, fields)
+        n_rows = self._rows_before_blank(chunk, blank)
+        self._trailing_blank += len(chunk) - n_rows
+        if not n_rows:
+            return
+        self._check_fields(chunk, fields[:n_rows], n_rows)
+        self.count += n_rows
+        if self.count > self._max_rows:
+            self._parts.clear()  # keep counting (for the message), stop parsing
+            return
+        self._parts.append(self._parse(chunk, n_rows))
+
+    def columns(self, lines_read: int) -> list[np.ndarray]:
+        """The used columns of all rows (contiguous float64), after the last chunk."""
+        layout = self._layout
+        if self.count == 0:
+            raise LogDataError(f"no data rows after the header (line {layout.header_line})",
+                               path=self._path)
+        if self.count > self._max_rows:
+            raise LogDataError(
+                f"too many rows: {self.count} data rows exceed max_rows={self._max_rows}; "
+                "split the log or raise max_rows",
+                path=self._path,
             )
-    except ValueError as exc:
-        raise _locate_csv_problem(path, header_line, delimiter, usecols, cells, str(exc)) from exc
-    if data.shape[0] != n_data:
-        raise _locate_csv_problem(
-            path, header_line, delimiter, usecols, cells,
-            f"expected {n_data} data rows, parsed {data.shape[0]}",
-        )
-    return data
+        if layout.header_line + self.count + self._trailing_blank != lines_read:
+            raise LogFormatError(  # cannot happen by construction; refuse rather than guess
+                f"read {lines_read} lines but accounted for {layout.header_line} header and "
+                f"{self.count} data rows and {self._trailing_blank} blank lines",
+                path=self._path,
+            )
+        parts, self._parts = self._parts, []
+        out = [np.concatenate([p[:, k] for p in parts]) for k in range(len(layout.usecols))]
+        del parts
+        return out
 
+    def _field_counts(self, chunk: _Chunk) -> np.ndarray:
+        """Fields per line: delimiters + 1, counted on bytes; lines with quotes split exactly."""
+        data = np.frombuffer(chunk.data, dtype=np.uint8)
+        is_delimiter = (data == ord(self._layout.delimiter)).view(np.uint8)
+        starts = np.concatenate(([0], chunk.ends[:-1] + 1))  # strictly increasing: exact sums
+        count_type = np.int32 if len(data) < 2**31 else np.int64  # int32 sums 3x faster
+        fields = np.add.reduceat(is_delimiter, starts, dtype=count_type) + 1
+        if b'"' in chunk.data:  # a quoted cell may hold the delimiter
+            quoted = np.unique(np.searchsorted(chunk.ends, np.flatnonzero(data == ord('"'))))
+            for k in quoted.tolist():
+                line = chunk.line(k).decode("utf-8", errors="replace")
+                fields[k] = len(_split_row(self._path, line, self._layout.delimiter,
+                                           chunk.first_line + k))
+        return fields
 
-def _locate_csv_problem(
-    path: Path,
-    header_line: int,
-    delimiter: str,
-    usecols: list[int],
-    cells: list[_HeaderCell],
-    fallback: str,
-) -> LogError:
-    """Find the first bad row/cell (only run after a failure, so speed does not matter)."""
-    need = max(usecols) + 1
-    with path.open("r", encoding="utf-8", errors="replace", newline="") as fh:
-        lines = iter(fh)
-        for _ in range(header_line):
-            next(lines, None)
-        reader = csv.reader(lines, delimiter=delimiter, quotechar='"')
-        blank_at: int | None = None
-        for row_index, row in enumerate(reader):
-            line_no = header_line + 1 + row_index
-            where = f"row {row_index + 1} (line {line_no})"
-            if not row or (len(row) == 1 and not row[0].strip()):
-                blank_at = blank_at or line_no
-                continue
-            if blank_at is not None:
-                return LogFormatError(
-                    f"blank line {blank_at} inside the data (before line {line_no}): "
-                    "blank lines are only allowed at the end",
-                    path=path,
-                    row=blank_at - header_line,
-                )
-            if len(row) < need:
-                return LogFormatError(
-                    f"{where} has {len(row)} field(s) but the header has {len(cells)} "
-                    f"(wrong delimiter or truncated row?)",
-                    path=path,
-                    row=row_index + 1,
-                )
-            for col in usecols:
-                problem = _cell_problem(row[col])
+    @staticmethod
+    def _blank_lines(chunk: _Chunk, fields: np.ndarray) -> np.ndarray:
+        """Lines holding only blanks (vectorised: a file may hold millions of blank lines).
+
+        Only a line without delimiter can be blank; a header has at least two cells, so such a
+        line is an error unless it is blank."""
+        single = fields == 1
+        if not single.any():
+            return single
+        data = np.frombuffer(chunk.data, dtype=np.uint8)
+        visible = (~np.isin(data, np.frombuffer(_BLANK_BYTES, dtype=np.uint8))).view(np.uint8)
+        starts = np.concatenate(([0], chunk.ends[:-1] + 1))
+        return single & (np.add.reduceat(visible, starts, dtype=np.int64) == 0)
+
+    def _rows_before_blank(self, chunk: _Chunk, blank: np.ndarray) -> int:
+        """Number of data rows in the chunk; blank lines must be followed only by blank lines."""
+        if self._blank_at is None:
+            first_blank = np.flatnonzero(blank)
+            if not first_blank.size:
+                return len(chunk)
+            start = int(first_blank[0])
+            self._blank_at = chunk.first_line + start
+        else:
+            start = 0
+        data_after = np.flatnonzero(~blank[start:])
+        if data_after.size:
+            line_no = chunk.first_line + start + int(data_after[0])
+            raise LogFormatError(
+                f"blank line {self._blank_at} inside the data (before line {line_no}): "
+                "blank lines are only allowed at the end",
+                path=self._path,
+                row=self._blank_at - self._layout.header_line,
+            )
+        return start
+
+    def _check_fields(self, chunk: _Chunk, fields: np.ndarray, n_rows: int) -> None:
+        """Every row has the header's number of fields."""
+        layout = self._layout
+        bad = np.flatnonzero((fields < layout.min_fields) | (fields > layout.max_fields))
+        if not bad.size:
+            return
+        k = int(bad[0])
+        line_no = chunk.first_line + k
+        row = line_no - layout.header_line
+        n = int(fields[k])
+        if n > layout.max_fields:
+            problem = (f"row {row} (line {line_no}) has {n} fields but the header has "
+                       f"{layout.max_fields}: more fields than columns (a decimal comma or an "
+                       "unquoted delimiter in a cell?)")
+        elif chunk.last and k == n_rows - 1:
+            problem = (f"last line {line_no} has {n} field(s) but the header has "
+                       f"{layout.min_fields} (file truncated while writing?)")
+        else:
+            problem = (f"row {row} (line {line_no}) has {n} field(s) but the header has "
+                       f"{layout.min_fields} (wrong delimiter or truncated row?)")
+        raise LogFormatError(problem, path=self._path, row=row)
+
+    def _parse(self, chunk: _Chunk, n_rows: int) -> np.ndarray:
+        """numpy's C parser on the rows of one chunk; on failure, locate the bad cell."""
+        layout = self._layout
+        text = chunk.data[: int(chunk.ends[n_rows - 1])].decode("utf-8", errors="replace")
+        lines = text.split("\n")
+        try:
+            data = np.loadtxt(lines, dtype=np.float64, delimiter=layout.delimiter,
+                              usecols=layout.usecols, ndmin=2, comments=None, quotechar='"')
+        except ValueError as exc:
+            raise self._locate_problem(chunk.first_line, lines, str(exc)) from exc
+        if data.shape[0] != len(lines):
+            raise LogFormatError(
+                f"lines {chunk.first_line}-{chunk.first_line + len(lines) - 1}: parsed "
+                f"{data.shape[0]} rows from {len(lines)} data lines",
+                path=self._path,
+            )
+        return data
+
+    def _locate_problem(self, first_line: int, lines: list[str], fallback: str) -> LogError:
+        """Find the first bad cell of a chunk (run only after a failure, on one chunk)."""
+        layout = self._layout
+        for k, line in enumerate(lines):
+            line_no = first_line + k
+            row_no = line_no - layout.header_line
+            row = _split_row(self._path, line, layout.delimiter, line_no)
+            for col in layout.usecols:
+                problem = _cell_problem(row[col]) if col < len(row) else "missing cell"
                 if problem:
                     return LogFormatError(
-                        f"{problem} in {cells[col].label} at {where}",
-                        path=path,
-                        column=cells[col].text,
-                        row=row_index + 1,
+                        f"{problem} in {layout.cells[col].label} at row {row_no} "
+                        f"(line {line_no})",
+                        path=self._path,
+                        column=layout.cells[col].text,
+                        row=row_no,
                     )
-    return LogFormatError(f"cannot parse numbers: {fallback}", path=path)
+        last = first_line + len(lines) - 1
+        return LogFormatError(
+            f"cannot parse numbers in lines {first_line}-{last}: {_shorten(fallback, 120)}",
+            path=self._path,
+        )
 
 
 def _cell_problem(cell: str) -> str | None:
@@ -966,24 +1482,6 @@ def _cell_problem(cell: str) -> str | None:
     return None
 
 
-def _check_last_row(path: Path, delimiter: str, cells: list[_HeaderCell], last_line: int) -> None:
-    """A log cut mid-write has a short last row; numpy ignores missing *unused* fields."""
-    with path.open("rb") as fh:
-        size = fh.seek(0, 2)
-        fh.seek(max(0, size - 65536))
-        tail = fh.read().rstrip()
-    last = tail.rsplit(b"\n", 1)[-1].decode("utf-8", errors="replace")
-    n_last = len(next(csv.reader([last], delimiter=delimiter, quotechar='"'), []))
-    named = [c.index for c in cells if c.text]
-    n_header = (max(named) + 1) if named else len(cells)
-    if n_last < n_header:
-        raise LogFormatError(
-            f"last line {last_line} has {n_last} field(s) but the header has {n_header} "
-            "(file truncated while writing?)",
-            path=path,
-        )
-
-
 # --------------------------------------------------------------------------------------------
 # MAT reader
 # --------------------------------------------------------------------------------------------
@@ -994,8 +1492,8 @@ _MAT_TOKEN = re.compile(
 _MAT_NAME = re.compile(r"\s*(?P<name>[A-Za-z_]\w*)")
 
 
-def _loadmat(path: Path, head: bytes) -> dict[str, Any]:
-    """scipy.io.loadmat with every failure turned into a one-line LogFormatError."""
+def _loadmat(path: Path, fh: BinaryIO, head: bytes) -> dict[str, Any]:
+    """scipy.io.loadmat of the opened file, every failure turned into a one-line LogFormatError."""
     if _is_hdf5_mat(head):
         raise LogFormatError(
             "MATLAB v7.3 (HDF5) .mat files are not supported (h5py is not a dependency): "
@@ -1003,7 +1501,7 @@ def _loadmat(path: Path, head: bytes) -> dict[str, Any]:
             path=path,
         )
     try:
-        data = scipy.io.loadmat(str(path), squeeze_me=False, struct_as_record=True)
+        data = scipy.io.loadmat(fh, squeeze_me=False, struct_as_record=True)
     except NotImplementedError as exc:
         raise LogFormatError(
             f"unsupported .mat version ({exc}): re-save in MATLAB with save(file, '-v7')",
@@ -1245,9 +1743,11 @@ def _mat_paths(variables: Mapping[str, Any], config: ExperimentConfig) -> dict[s
     return paths
 
 
-def _read_mat(path: Path, head: bytes, config: ExperimentConfig, max_rows: int) -> _RawLog:
+def _read_mat(
+    path: Path, fh: BinaryIO, head: bytes, config: ExperimentConfig, max_rows: int
+) -> _RawLog:
     """Read channels from a .mat file through column_map paths (see ExperimentConfig)."""
-    variables = _loadmat(path, head)
+    variables = _loadmat(path, fh, head)
     paths = _mat_paths(variables, config)
     listing = _describe_mat(variables)
     if not any(ch != TIME for ch in paths):
@@ -1305,7 +1805,7 @@ def _convert_units(
     """Convert every column to SI, applying config.units overrides and the degrees rule."""
     out: dict[str, np.ndarray] = {}
     for channel, col in raw.columns.items():
-        unit_name = config.units.get(channel) or col.unit or SI_UNITS[channel]
+        unit_name = _unit_name(channel, col, config)
         if channel in config.units and col.unit and _lookup_unit(col.unit) != _lookup_unit(
             config.units[channel]
         ):
@@ -1325,6 +1825,11 @@ def _convert_units(
             notes.append(f"{channel}: converted {unit.name} -> {SI_UNITS[channel]}"
                          + (f": {unit.note}" if unit.note else ""))
     return out
+
+
+def _unit_name(channel: str, col: _Column, config: ExperimentConfig) -> str:
+    """The unit a column is read in: config override, else header bracket, else SI."""
+    return config.units.get(channel) or col.unit or SI_UNITS[channel]
 
 
 def _check_angle_range(path: Path, raw: _RawLog, channel: str, col: _Column, unit: Unit) -> None:
@@ -1372,11 +1877,12 @@ def _time_vector(
     return np.arange(raw.n_rows, dtype=np.float64) * config.sample_time
 
 
-def _regularise_time(
-    path: Path, raw: _RawLog, t: np.ndarray, si: dict[str, np.ndarray], notes: list[str]
-) -> np.ndarray:
-    """Enforce strictly increasing, regular sampling; repair small jitter by interpolation."""
-    where = raw.columns[TIME].where if TIME in raw.columns else "time"
+def _time_where(raw: _RawLog) -> str:
+    return raw.columns[TIME].where if TIME in raw.columns else "time"
+
+
+def _check_increasing(path: Path, raw: _RawLog, t: np.ndarray) -> None:
+    """Time must be strictly increasing (duplicates and steps back named by row)."""
     step = np.diff(t)
     bad = np.flatnonzero(step <= 0)
     if bad.size:
@@ -1386,7 +1892,94 @@ def _regularise_time(
         else:
             problem = (f"time not strictly increasing at {raw.row(i)}: t={t[i]:.9g} s after "
                        f"t={t[i - 1]:.9g} s")
-        raise LogDataError(problem, path=path, column=where, row=i + 1)
+        raise LogDataError(problem, path=path, column=_time_where(raw), row=i + 1)
+
+
+def _time_scale_problem(step: float, span: float) -> str | None:
+    """Why a median step and a span (in s) are implausible for a rig log, or None.
+
+    The rate band is inclusive up to float noise of the time stamps (_EXACT_JITTER)."""
+    low, high = SAMPLE_RATE_RANGE_HZ
+    rate = 1.0 / step
+    if not low * (1.0 - _EXACT_JITTER) <= rate <= high * (1.0 + _EXACT_JITTER):
+        return (f"sample interval {step:.3g} s ({rate:.3g} Hz) is implausible for a rig log "
+                f"({low:g} Hz to {high / 1000:g} kHz)")
+    if span > MAX_LOG_SPAN_S:
+        return (f"spans {span:.4g} s ({span / 86_400:.3g} days): more than "
+                f"{MAX_LOG_SPAN_S / 86_400:g} day is implausible for a rig log")
+    return None
+
+
+def _plausible_time_unit(raw_step: float, raw_span: float, current: Unit) -> Unit | None:
+    """The registered time unit that makes a raw step and span plausible, nearest (on a log
+    scale) to the middle of the rate band; None if there is none."""
+    low, high = SAMPLE_RATE_RANGE_HZ
+    centre = math.sqrt(low * high)
+    best: tuple[float, Unit] | None = None
+    for name in known_units("time"):
+        unit = _lookup_unit(name)
+        if unit is None or unit is current:
+            continue
+        zero, step, span = (float(v) for v in unit.convert(np.array([0.0, raw_step, raw_span])))
+        step, span = step - zero, span - zero
+        if step <= 0 or _time_scale_problem(step, span) is not None:
+            continue
+        distance = abs(math.log(1.0 / (step * centre)))
+        if best is None or distance < best[0]:
+            best = (distance, unit)
+    return best[1] if best else None
+
+
+_UNIT_WORDS = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "min": "minutes"}
+
+
+def _check_time_scale(path: Path, raw: _RawLog, cfg: ExperimentConfig, t: np.ndarray) -> None:
+    """Sample rate and span must be those of a rig log (SAMPLE_RATE_RANGE_HZ, MAX_LOG_SPAN_S):
+    a time column in ms read as s would otherwise be fitted, slowly, to absurd values."""
+    step = float(np.median(np.diff(t)))
+    span = float(t[-1] - t[0])
+    problem = _time_scale_problem(step, span)
+    if problem is None:
+        return
+    if TIME not in raw.columns:
+        raise LogConfigError(f"time built from sample_time: {problem}"
+                             f"{_sample_time_hint(step, span)}", path=path)
+    col = raw.columns[TIME]
+    unit_name = _unit_name(TIME, col, cfg)
+    unit = _unit_for(TIME, unit_name)
+    raw_step = float(np.median(np.diff(col.values)))
+    raw_span = float(col.values[-1] - col.values[0])
+    better = _plausible_time_unit(raw_step, raw_span, unit)
+    if better is None:
+        hint = "; no time unit makes it plausible: check the time column"
+    else:
+        hint = f"; time looks like {_UNIT_WORDS.get(better.name, better.name)}: " + (
+            f"use {col.header_name}[{better.name}] in the header or --unit time={better.name}"
+            if col.header_name is not None and TIME not in cfg.units
+            else f"set units {{\"time\": \"{better.name}\"}} in the sidecar or --unit "
+            f"time={better.name}"
+        )
+    raise LogDataError(f"time {col.where}: {problem}{hint}", path=path, column=col.where)
+
+
+def _sample_time_hint(step: float, span: float) -> str:
+    """For sample_time (always in s): the value it would have if it was given in another unit."""
+    s_unit = _lookup_unit("s")
+    assert s_unit is not None
+    better = _plausible_time_unit(step, span, s_unit)
+    if better is None:
+        return ""
+    value = float(better.convert(np.array([step]))[0])
+    return (f"; it looks like {_UNIT_WORDS.get(better.name, better.name)}: sample_time is in "
+            f"seconds, e.g. {value:.6g}")
+
+
+def _regularise_time(
+    path: Path, raw: _RawLog, t: np.ndarray, si: dict[str, np.ndarray], notes: list[str]
+) -> np.ndarray:
+    """Enforce regular sampling; repair small jitter by interpolation (t strictly increasing)."""
+    where = _time_where(raw)
+    step = np.diff(t)
     nominal = float(np.median(step))
     deviation = np.abs(step - nominal)
     worst = int(np.argmax(deviation))
@@ -1410,7 +2003,7 @@ def _regularise_time(
     message = (f"sampling jitter up to {relative:.2%} of dt = {nominal:.6g} s: all channels "
                f"linearly resampled onto a regular grid of {grid[1] - grid[0]:.6g} s")
     notes.append(message)
-    logger.warning("%s: %s", path, message)
+    logger.warning("%s: %s", display_path(path), message)
     return grid
 
 
@@ -1463,34 +2056,35 @@ def _resolve_config(
         sidecar = find_sidecar(path)
         if sidecar is None:
             return ExperimentConfig()
-    notes.append(f"config from sidecar {sidecar}")
+    notes.append(f"config from sidecar {display_path(sidecar)}")
     return load_sidecar(sidecar)
 
 
 def load_log(
-    path: str | Path,
+    path: str | bytes | os.PathLike[str],
     config: ExperimentConfig | Mapping[str, Any] | None = None,
     sidecar: str | Path | None = None,
     *,
     min_samples: int = DEFAULT_MIN_SAMPLES,
-    max_rows: int = DEFAULT_MAX_ROWS,
+    max_rows: int | None = None,
+    max_file_bytes: int | None = None,
+    max_line_bytes: int | None = None,
+    max_columns: int | None = None,
 ) -> Log:
     """Read a CSV or .mat log and return it validated, in SI units and model convention.
 
     The config comes from ``config`` (object or dict), else the JSON ``sidecar``, else a
     sidecar found next to the log (:func:`find_sidecar`), else defaults (free 2-DOF, plain SI
     names).  Raises :class:`LogError` (one line: problem, file, column, row) on any bad input.
+    ``max_*`` raise (or lower) a limit for this call; None means the module's ``DEFAULT_MAX_*``.
     """
-    path = Path(path)
+    path = _as_path(path)
+    limits = _Limits.resolve(max_rows, max_file_bytes, max_line_bytes, max_columns)
     notes: list[str] = []
-    head = _check_file(path)
-    cfg = _resolve_config(path, config, sidecar, notes)
-    if path.suffix.lower() == ".mat" or _is_mat(head) or _is_hdf5_mat(head):
-        if path.suffix.lower() != ".mat":
-            notes.append("file content is a MATLAB .mat file despite its suffix")
-        raw = _read_mat(path, head, cfg, max_rows)
-    else:
-        raw = _read_csv(path, head, cfg, max_rows)
+    with _open_regular(path, limits.file_bytes, "max_file_bytes") as fh:
+        head = _read_head(path, fh)
+        cfg = _resolve_config(path, config, sidecar, notes)
+        raw = _read_raw(path, fh, head, cfg, limits, notes)
     notes += raw.notes
     if raw.n_rows < max(min_samples, 2):
         raise LogDataError(
@@ -1501,16 +2095,31 @@ def load_log(
     _check_finite(path, raw)
     si = _convert_units(path, raw, cfg, notes)
     t = _time_vector(path, raw, cfg, si, notes)
+    _check_increasing(path, raw, t)
+    _check_time_scale(path, raw, cfg, t)
     t = _regularise_time(path, raw, t, si, notes)
     _apply_offsets_and_sign(si, cfg, notes)
     _fill_defaults(si, cfg, t.size, notes)
     ordered = {ch: si[ch] for ch in CHANNELS if ch in si}
     log = Log(time=t, channels=ordered, source=str(path), notes=notes, config=cfg)
-    logger.info("loaded %s: %d samples, dt=%.6g s, channels %s", path, len(log), log.dt,
+    shown = display_path(path)
+    logger.info("loaded %s: %d samples, dt=%.6g s, channels %s", shown, len(log), log.dt,
                 ", ".join(ordered))
     for note in notes:
-        logger.debug("%s: %s", path, note)
+        logger.debug("%s: %s", shown, note)
     return log
+
+
+def _read_raw(
+    path: Path, fh: BinaryIO, head: bytes, cfg: ExperimentConfig, limits: _Limits,
+    notes: list[str],
+) -> _RawLog:
+    """Dispatch on content and suffix: MATLAB .mat or CSV."""
+    if path.suffix.lower() == ".mat" or _is_mat(head) or _is_hdf5_mat(head):
+        if path.suffix.lower() != ".mat":
+            notes.append("file content is a MATLAB .mat file despite its suffix")
+        return _read_mat(path, fh, head, cfg, limits.rows)
+    return _read_csv(path, fh, head, cfg, limits)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1518,15 +2127,15 @@ def load_log(
 # --------------------------------------------------------------------------------------------
 
 
-def load_static_thrust(path: str | Path, *, rpm_column: int = 1) -> StaticThrust:
+def load_static_thrust(path: str | bytes | os.PathLike[str], *, rpm_column: int = 1) -> StaticThrust:
     """Read a static thrust .mat file (variables ``rpm`` N x 2 and ``force`` N x 1).
 
     ``rpm_column`` (0-based) selects this rotor's speed; in the shared TRAS files column 1
     (MATLAB column 2) is the tested rotor and column 0 the other one (about zero).
     """
-    path = Path(path)
-    head = _check_file(path)
-    variables = _loadmat(path, head)
+    path = _as_path(path)
+    with _open_regular(path, DEFAULT_MAX_FILE_BYTES, "DEFAULT_MAX_FILE_BYTES") as fh:
+        variables = _loadmat(path, fh, _read_head(path, fh))
     for name in ("rpm", "force"):
         if name not in variables:
             raise LogFormatError(
