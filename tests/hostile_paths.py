@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from trms.logs import LogError, LogFileError, LogFormatError
+from trms.data.logs import LogError, LogFileError, LogFormatError
 
 HEADER = "time,u_m,u_t,psi,phi"
 #: Data rows of the line-ending cases: the report of the truncation bug used 1001-row files.

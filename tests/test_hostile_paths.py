@@ -16,11 +16,24 @@ from typing import Any
 import numpy as np
 import pytest
 
-from hostile_paths import (HUGE, LINE_ENDINGS, N_ROWS, NAMES, SPARSE_BYTES, SPECIAL_FILES, Case, _sparse,
-                           good_csv, joined, named, psi, tree_digest)
-from trms import logs
+from hostile_paths import (
+    HUGE,
+    LINE_ENDINGS,
+    N_ROWS,
+    NAMES,
+    SPARSE_BYTES,
+    SPECIAL_FILES,
+    Case,
+    _sparse,
+    good_csv,
+    joined,
+    named,
+    psi,
+    tree_digest,
+)
 from trms.cli import main
-from trms.logs import LogConfigError, LogDataError, LogError, LogFileError, LogFormatError, display_path, load_log
+from trms.data import logs
+from trms.data.logs import LogConfigError, LogDataError, LogError, LogFileError, LogFormatError, display_path, load_log
 
 #: Every case is answered in well under a second; an open() blocked on a FIFO never returns.
 TIMEOUT_S = 10.0
@@ -144,7 +157,7 @@ def test_invalid_limits_are_refused(tmp_path: Path, limit: object) -> None:
 # RSS of its only child, so the figure is not the maximum over every earlier child of pytest.
 _CHILD = """
 import sys, time
-from trms.logs import LogError, load_log
+from trms.data.logs import LogError, load_log
 start = time.perf_counter()
 try:
     load_log(sys.argv[1])
