@@ -120,93 +120,94 @@ enum {
     TRMS_Y_i_t = 7,
 };
 
-/* Every parameter of the FMU; defaults in trms_default_params(). */
+/* Every parameter of the FMU; defaults in trms_default_params(), descriptions in
+ * modelDescription.xml. */
 typedef struct trms_params {
-    double psi_start; /* Initial pitch angle [rad] (design choice: horizontal) */
-    double phi_start; /* Initial yaw angle [rad] (design choice) */
-    double psi_dot_start; /* Initial pitch rate [rad/s] (design choice) */
-    double phi_dot_start; /* Initial yaw rate [rad/s] (design choice) */
-    double omega_m_start; /* Initial main rotor speed [rad/s] (design choice) */
-    double omega_t_start; /* Initial tail rotor speed [rad/s] (design choice) */
-    double I_m1; /* Main rotor moment of inertia about its spin axis [kg.m2] (Table 2 tuned) */
-    double I_t1; /* Tail rotor moment of inertia about its spin axis [kg.m2] (Table 2 tuned) */
-    double I_psi; /* Pitch moment of inertia, eq. (21h) [kg.m2] (Table 2 tuned) */
-    double I_phi; /* Yaw moment of inertia, constant part, eq. (21f) [kg.m2] (Table 2 tuned) */
-    double I_c; /* Yaw moment of inertia, cos^2(psi) part, eq. (21g) [kg.m2] (Table 2 estimated) */
-    double f_vpsi; /* Pitch viscous friction coefficient [N.m.s/rad] (Table 2 tuned) */
-    double f_cpsi; /* Pitch Coulomb friction torque [N.m] (Table 2 tuned) */
-    double f_vphi; /* Yaw viscous friction coefficient [N.m.s/rad] (Table 2 tuned) */
-    double f_cphi; /* Yaw Coulomb friction torque [N.m] (Table 2 tuned) */
-    double f_vm; /* Main rotor viscous friction coefficient [N.m.s/rad] (Table 2 tuned) */
-    double f_vt; /* Tail rotor viscous friction coefficient [N.m.s/rad] (Table 2 tuned) */
-    double C_Tm_pos; /* Main rotor thrust coefficient, omega_m >= 0 [N.s2/rad2] (Table 2 estimated) */
-    double C_Tm_neg; /* Main rotor thrust coefficient, omega_m < 0 [N.s2/rad2] (Table 2 estimated) */
-    double C_Rm_pos; /* Main rotor reaction torque coefficient on yaw, omega_m >= 0 [N.m.s2/rad2] (Table 2 estimated) */
-    double C_Rm_neg; /* Main rotor reaction torque coefficient on yaw, omega_m < 0 [N.m.s2/rad2] (Table 2 estimated) */
-    double C_Qm_pos; /* Main rotor aerodynamic drag torque coefficient, omega_m >= 0 [N.m.s2/rad2] (Table 2 estimated) */
-    double C_Qm_neg; /* Main rotor aerodynamic drag torque coefficient, omega_m < 0 [N.m.s2/rad2] (Table 2 estimated) */
-    double C_Tt_pos; /* Tail rotor thrust coefficient, omega_t >= 0 [N.s2/rad2] (Table 2 estimated) */
-    double C_Tt_neg; /* Tail rotor thrust coefficient, omega_t < 0 [N.s2/rad2] (Table 2 estimated) */
-    double C_Rt; /* Tail rotor reaction torque coefficient on pitch [N.m.s2/rad2] (Table 2 estimated) */
-    double C_Qt; /* Tail rotor aerodynamic drag torque coefficient [N.m.s2/rad2] (Table 2 estimated) */
-    double C_c; /* Flat-cable spring constant on yaw [N.m/rad] (Table 2 estimated (section 3.3 cable experiment)) */
-    double phi_0; /* Cable rest yaw angle [rad] (Table 2 estimated (section 3.3)) */
-    double G_c; /* Gravity torque coefficient M_a*g*z_Ga, eq. (21b) [N.m] (Table 2 tuned (section 3.5, from psi_0 = -0.5093 rad)) */
-    double G_s; /* Gravity torque coefficient M_a*g*y_Ga, eq. (21c) [N.m] (Table 2 estimated) */
-    double H_c; /* Pitch-yaw coupling inertia M_b*h*z_Gb, eq. (21d) [kg.m2] (Table 2 estimated) */
-    double H_s; /* Pitch-yaw coupling inertia M_b*h*y_Gb, eq. (21e) [kg.m2] (Table 2 estimated) */
-    double l_m; /* Main beam length (pivot to main rotor) [m] (Table 1) */
-    double l_t; /* Tail beam length (pivot to tail rotor) [m] (Table 1) */
-    double R_m; /* Main motor armature resistance [Ohm] (Table 1) */
-    double R_t; /* Tail motor armature resistance [Ohm] (Table 1) */
-    double k_vm; /* Main motor back-EMF constant [V.s/rad] (Table 1) */
-    double k_vt; /* Tail motor back-EMF constant [V.s/rad] (Table 1) */
-    double k_tm; /* Main motor torque constant [N.m/A] (Table 1) */
-    double k_tt; /* Tail motor torque constant [N.m/A] (Table 1) */
-    double k_um; /* Main drive gain from control signal to motor voltage [1] (Table 1) */
-    double k_ut; /* Tail drive gain from control signal to motor voltage [1] (Table 1) */
-    double u_max; /* Control signal limit; inputs are clipped to [-u_max, u_max] [V] (rig control range) */
-    double v_c; /* Velocity scale of the smoothed Coulomb friction f_c*tanh(q_dot/v_c) [rad/s] (design choice (friction treatment)) */
-    double rel_tol; /* Relative tolerance of the adaptive Dormand-Prince 5(4) solver [1] (design choice (solver)) */
-    double abs_tol; /* Absolute tolerance of the adaptive Dormand-Prince 5(4) solver [1] (design choice (solver)) */
-    double h_fixed; /* Largest sub-step of the fixed-step RK4 solver (solver = 1) [s] (design choice (solver)) */
-    int solver; /* 0 = adaptive Dormand-Prince 5(4), 1 = fixed-step RK4 (design choice (solver)) */
-    int max_steps; /* Most solver steps allowed in one communication step (design choice (solver)) */
-    int full_rotor_dynamics; /* Use the full rotor equations (28)-(29) instead of (30)-(31) (design choice (paper default: off)) */
-    double T_d; /* Input delay (effect input_delay): transport delay of both motor commands u_m, u_t; 0 = off [s] (design choice (effect catalog, off by default)) */
-    int n_delay_max; /* Input delay: capacity of the input history, the most held input samples within T_d (needs T_d/communication step + 2) (design choice (effect catalog, off by default)) */
-    double u_dz_m; /* Input dead zone (effect input_deadzone) of the main motor command, applied after the clip to u_max; 0 = off [V] (design choice (effect catalog, off by default)) */
-    double u_dz_t; /* Input dead zone (effect input_deadzone) of the tail motor command, applied after the clip to u_max; 0 = off [V] (design choice (effect catalog, off by default)) */
-    double u_sat_m; /* Input saturation (effect input_saturation) of the main motor command after the dead zone, abs(u) <= u_sat_m; 0 = off [V] (design choice (effect catalog, off by default)) */
-    double u_sat_t; /* Input saturation (effect input_saturation) of the tail motor command after the dead zone, abs(u) <= u_sat_t; 0 = off [V] (design choice (effect catalog, off by default)) */
-    double psi_offset; /* Sensor offset (effect sensor_offset): output psi = pitch state + psi_offset [rad] (design choice (effect catalog, off by default)) */
-    double phi_offset; /* Sensor offset (effect sensor_offset): output phi = yaw state + phi_offset [rad] (design choice (effect catalog, off by default)) */
-    double c_dpsi; /* Pitch quadratic drag (effect pitch_quadratic_drag): torque -c_dpsi*psi_dot*abs(psi_dot) [N.m.s2/rad2] (design choice (effect catalog, off by default)) */
-    double c_dphi; /* Yaw quadratic drag (effect yaw_quadratic_drag): torque -c_dphi*phi_dot*abs(phi_dot) [N.m.s2/rad2] (design choice (effect catalog, off by default)) */
-    double C_c3; /* Cable cubic stiffness (effect cable_cubic_stiffness): yaw torque -C_c3*(phi - phi_0)^3 [N.m/rad3] (design choice (effect catalog, off by default)) */
-    double k_inm; /* Main rotor inflow thrust loss (effect rotor_inflow_thrust_loss): T_m = C_Tm*omega_m*abs(omega_m) - k_inm*abs(omega_m)*l_m*psi_dot [N.s2/(m.rad)] (design choice (effect catalog, off by default)) */
-    double k_int; /* Tail rotor inflow thrust loss (effect rotor_inflow_thrust_loss): T_t = C_Tt*omega_t*abs(omega_t) - k_int*abs(omega_t)*l_t*phi_dot*cos(psi) [N.s2/(m.rad)] (design choice (effect catalog, off by default)) */
-    double f_cm; /* Main rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_cm*tanh(omega_m/v_c) [N.m] (design choice (effect catalog, off by default)) */
-    double f_ct; /* Tail rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_ct*tanh(omega_t/v_c) [N.m] (design choice (effect catalog, off by default)) */
-    double f_spsi; /* Pitch static friction (effect stribeck_friction): peak (f_spsi - f_cpsi)*exp(-(psi_dot/v_spsi)^2) over the Coulomb level; 0 = off, else >= f_cpsi [N.m] (design choice (effect catalog, off by default)) */
-    double v_spsi; /* Pitch Stribeck velocity (effect stribeck_friction): the static peak fades over |psi_dot| ~ v_spsi [rad/s] (design choice (effect catalog, off by default)) */
-    double f_sphi; /* Yaw static friction (effect stribeck_friction): peak (f_sphi - f_cphi)*exp(-(phi_dot/v_sphi)^2) over the Coulomb level; 0 = off, else >= f_cphi [N.m] (design choice (effect catalog, off by default)) */
-    double v_sphi; /* Yaw Stribeck velocity (effect stribeck_friction): the static peak fades over |phi_dot| ~ v_sphi [rad/s] (design choice (effect catalog, off by default)) */
-    double g_psi_psi; /* Generic pitch torque (effect generic_term): coefficient of psi (linear stiffness) [N.m/rad] (design choice (effect catalog, off by default)) */
-    double g_psi_sinpsi; /* Generic pitch torque (effect generic_term): coefficient of sin(psi) (gravity, centre-of-mass height) [N.m] (design choice (effect catalog, off by default)) */
-    double g_psi_cospsi; /* Generic pitch torque (effect generic_term): coefficient of cos(psi) (gravity, centre-of-mass offset along the beam) [N.m] (design choice (effect catalog, off by default)) */
-    double g_psi_psidot; /* Generic pitch torque (effect generic_term): coefficient of psi_dot (viscous) [N.m.s/rad] (design choice (effect catalog, off by default)) */
-    double g_psi_psidot3; /* Generic pitch torque (effect generic_term): coefficient of psi_dot^3 (cubic damping) [N.m.s3/rad3] (design choice (effect catalog, off by default)) */
-    double g_psi_phi; /* Generic pitch torque (effect generic_term): coefficient of phi (cable twist coupling into pitch) [N.m/rad] (design choice (effect catalog, off by default)) */
-    double g_phi_phi; /* Generic yaw torque (effect generic_term): coefficient of phi (linear stiffness) [N.m/rad] (design choice (effect catalog, off by default)) */
-    double g_phi_sinphi; /* Generic yaw torque (effect generic_term): coefficient of sin(phi) (gravity of a tilted base) [N.m] (design choice (effect catalog, off by default)) */
-    double g_phi_cosphi; /* Generic yaw torque (effect generic_term): coefficient of cos(phi) (gravity of a tilted base) [N.m] (design choice (effect catalog, off by default)) */
-    double g_phi_phidot; /* Generic yaw torque (effect generic_term): coefficient of phi_dot (viscous) [N.m.s/rad] (design choice (effect catalog, off by default)) */
-    double g_phi_phidot3; /* Generic yaw torque (effect generic_term): coefficient of phi_dot^3 (cubic damping) [N.m.s3/rad3] (design choice (effect catalog, off by default)) */
-    double g_phi_psi; /* Generic yaw torque (effect generic_term): coefficient of psi (cable coupling of pitch into yaw) [N.m/rad] (design choice (effect catalog, off by default)) */
-    int lock_psi; /* Pitch axis held by a clamp: psi stays at psi_start, psi_dot at 0 (1-DOF yaw experiments) (experiment configuration (off: both axes free)) */
-    int lock_phi; /* Yaw axis held by a clamp: phi stays at phi_start, phi_dot at 0 (1-DOF pitch experiments, section 3.5) (experiment configuration (off: both axes free)) */
-    double C_psi3; /* Pitch cubic stiffness (effect pitch_cubic_stiffness): pitch torque -C_psi3*(psi - psi_g)^3 about the gravity rest angle psi_g = atan2(-G_s, -G_c); negative = softening, as the measured TRAS pitch free response shows [N.m/rad3] (design choice (effect catalog, off by default)) */
+    double psi_start; /* [rad] */
+    double phi_start; /* [rad] */
+    double psi_dot_start; /* [rad/s] */
+    double phi_dot_start; /* [rad/s] */
+    double omega_m_start; /* [rad/s] */
+    double omega_t_start; /* [rad/s] */
+    double I_m1; /* [kg.m2] */
+    double I_t1; /* [kg.m2] */
+    double I_psi; /* [kg.m2] */
+    double I_phi; /* [kg.m2] */
+    double I_c; /* [kg.m2] */
+    double f_vpsi; /* [N.m.s/rad] */
+    double f_cpsi; /* [N.m] */
+    double f_vphi; /* [N.m.s/rad] */
+    double f_cphi; /* [N.m] */
+    double f_vm; /* [N.m.s/rad] */
+    double f_vt; /* [N.m.s/rad] */
+    double C_Tm_pos; /* [N.s2/rad2] */
+    double C_Tm_neg; /* [N.s2/rad2] */
+    double C_Rm_pos; /* [N.m.s2/rad2] */
+    double C_Rm_neg; /* [N.m.s2/rad2] */
+    double C_Qm_pos; /* [N.m.s2/rad2] */
+    double C_Qm_neg; /* [N.m.s2/rad2] */
+    double C_Tt_pos; /* [N.s2/rad2] */
+    double C_Tt_neg; /* [N.s2/rad2] */
+    double C_Rt; /* [N.m.s2/rad2] */
+    double C_Qt; /* [N.m.s2/rad2] */
+    double C_c; /* [N.m/rad] */
+    double phi_0; /* [rad] */
+    double G_c; /* [N.m] */
+    double G_s; /* [N.m] */
+    double H_c; /* [kg.m2] */
+    double H_s; /* [kg.m2] */
+    double l_m; /* [m] */
+    double l_t; /* [m] */
+    double R_m; /* [Ohm] */
+    double R_t; /* [Ohm] */
+    double k_vm; /* [V.s/rad] */
+    double k_vt; /* [V.s/rad] */
+    double k_tm; /* [N.m/A] */
+    double k_tt; /* [N.m/A] */
+    double k_um; /* [1] */
+    double k_ut; /* [1] */
+    double u_max; /* [V] */
+    double v_c; /* [rad/s] */
+    double rel_tol; /* [1] */
+    double abs_tol; /* [1] */
+    double h_fixed; /* [s] */
+    int solver;
+    int max_steps;
+    int full_rotor_dynamics;
+    double T_d; /* [s] */
+    int n_delay_max;
+    double u_dz_m; /* [V] */
+    double u_dz_t; /* [V] */
+    double u_sat_m; /* [V] */
+    double u_sat_t; /* [V] */
+    double psi_offset; /* [rad] */
+    double phi_offset; /* [rad] */
+    double c_dpsi; /* [N.m.s2/rad2] */
+    double c_dphi; /* [N.m.s2/rad2] */
+    double C_c3; /* [N.m/rad3] */
+    double k_inm; /* [N.s2/(m.rad)] */
+    double k_int; /* [N.s2/(m.rad)] */
+    double f_cm; /* [N.m] */
+    double f_ct; /* [N.m] */
+    double f_spsi; /* [N.m] */
+    double v_spsi; /* [rad/s] */
+    double f_sphi; /* [N.m] */
+    double v_sphi; /* [rad/s] */
+    double g_psi_psi; /* [N.m/rad] */
+    double g_psi_sinpsi; /* [N.m] */
+    double g_psi_cospsi; /* [N.m] */
+    double g_psi_psidot; /* [N.m.s/rad] */
+    double g_psi_psidot3; /* [N.m.s3/rad3] */
+    double g_psi_phi; /* [N.m/rad] */
+    double g_phi_phi; /* [N.m/rad] */
+    double g_phi_sinphi; /* [N.m] */
+    double g_phi_cosphi; /* [N.m] */
+    double g_phi_phidot; /* [N.m.s/rad] */
+    double g_phi_phidot3; /* [N.m.s3/rad3] */
+    double g_phi_psi; /* [N.m/rad] */
+    int lock_psi;
+    int lock_phi;
+    double C_psi3; /* [N.m/rad3] */
 } trms_params;
 
 typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;
@@ -217,6 +218,8 @@ typedef struct trms_var_info {
     trms_kind kind;
     trms_causality causality;
     size_t index; /* byte offset in trms_params, or position in u[] / y[] */
+    double min;   /* the min and max of modelDescription.xml; -HUGE_VAL, HUGE_VAL when */
+    double max;   /* it declares none (and for Booleans) */
 } trms_var_info;
 
 extern const trms_var_info trms_vars[TRMS_N_VARS];

@@ -5,14 +5,26 @@ The C side never spells a value reference, a default or a variable name by hand:
 ``c_src/trms_vars.h`` / ``trms_vars.c`` written here. The generated files are committed so that
 the FMU's ``sources/`` build without Python; ``tests/test_model_description.py`` regenerates
 them and fails if they drifted from the XML.
+
+The XML is data: an augmented FMU's modelDescription.xml carries fitted values and a provenance
+naming the log it came from, and a path is whatever its owner typed. Nothing from it reaches the
+generated C except through :func:`c_token`, which emits only identifiers of declared variables,
+finite numbers, a checked GUID, and comment text that cannot end the comment or start a line.
+Descriptions and provenances stay out of the C altogether (the XML and the HTML documentation
+carry them). The HTML cells and the Markdown table cells are escaped by :func:`html_cell` and
+:func:`markdown_cell`.
 """
 
 from __future__ import annotations
 
 import html
+import math
+import re
+import string
 from pathlib import Path
+from typing import Literal
 
-from .model_description import MODEL_DESCRIPTION, REPO_ROOT, Variable, guid, variables
+from .model_description import MODEL_DESCRIPTION, REPO_ROOT, ModelDescriptionError, Variable, guid, variables
 
 C_SRC = REPO_ROOT / "c_src"
 HEADER = "/* Generated from modelDescription.xml by `python -m trms codegen`. Do not edit. */\n"
@@ -21,17 +33,104 @@ _C_TYPES = {"Real": "double", "Integer": "int", "Boolean": "int"}
 _KIND = {"Real": "TRMS_REAL", "Integer": "TRMS_INTEGER", "Boolean": "TRMS_BOOLEAN"}
 _CAUSALITY = {"input": "TRMS_INPUT", "output": "TRMS_OUTPUT", "parameter": "TRMS_PARAMETER"}
 
+# ---- the one gate from XML data to C text ------------------------------------------------------
+
+CKind = Literal["identifier", "real", "integer", "guid", "comment"]
+
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_C_KEYWORDS = frozenset("""auto break case char const continue default do double else enum extern float for goto
+if inline int long register restrict return short signed sizeof static struct switch typedef union unsigned
+void volatile while _Bool _Complex _Imaginary""".split())
+_GUID = re.compile(r"\{[0-9A-Fa-f]{8}-[0-9A-Fa-f]{4}-[0-9A-Fa-f]{4}-[0-9A-Fa-f]{4}-[0-9A-Fa-f]{12}\}")
+#: repr() of a finite Python float: digits, one optional fraction, one optional exponent
+_REAL = re.compile(r"-?[0-9]+(\.[0-9]+)?(e[+-][0-9]+)?")
+_INT_MIN, _INT_MAX = -2**31, 2**31 - 1
+#: Printable ASCII that can neither close a /* */ comment nor start one: no '*' at all, no
+#: backslash (line splice), no quotes, no '?' (the C99 trigraph ??/ is a backslash), no '#'.
+COMMENT_CHARACTERS = frozenset(string.ascii_letters + string.digits + " .,:;()[]+-=^_<>%/")
+COMMENT_MAX = 120
+
+
+def c_token(kind: CKind, value: object, declared: frozenset[str] = frozenset()) -> str:
+    """The text that ``value`` may become in generated C, or ModelDescriptionError.
+
+    * ``identifier``: ``[A-Za-z_][A-Za-z0-9_]*``, not a C keyword, and one of ``declared``;
+    * ``real``: a finite float as ``repr`` prints it (round-trips like ``%.17g``);
+    * ``integer``: a Python int within C's 32-bit int;
+    * ``guid``: ``{8-4-4-4-12 hex digits}``;
+    * ``comment``: printable ASCII from :data:`COMMENT_CHARACTERS` only (others become ``_``),
+      no ``//``, at most :data:`COMMENT_MAX` characters: text for inside ``/* */``.
+    """
+    if kind == "identifier":
+        return _identifier(value, declared)
+    if kind == "real":
+        return _real(value)
+    if kind == "integer":
+        return _integer(value)
+    if kind == "guid":
+        if isinstance(value, str) and _GUID.fullmatch(value):
+            return value
+        raise ModelDescriptionError(f"GUID {value!r} is not of the form {{xxxxxxxx-xxxx-xxxx-xxxx-xxxxxxxxxxxx}}")
+    if kind == "comment":
+        return _comment_text(str(value))
+    raise ValueError(f"unknown kind {kind!r}")
+
+
+def _identifier(value: object, declared: frozenset[str]) -> str:
+    if not (isinstance(value, str) and _IDENTIFIER.fullmatch(value)) or value in _C_KEYWORDS:
+        raise ModelDescriptionError(f"variable name {value!r} is not a C identifier")
+    if value not in declared:
+        raise ModelDescriptionError(f"{value!r} is not a declared variable")
+    return value
+
+
+def _real(value: object) -> str:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ModelDescriptionError(f"{value!r} is not a number")
+    number = float(value)
+    text = repr(number)
+    if not math.isfinite(number) or not _REAL.fullmatch(text):
+        raise ModelDescriptionError(f"{value!r} is not a finite number")
+    return text
+
+
+def _integer(value: object) -> str:
+    if isinstance(value, bool) or not isinstance(value, int) or not _INT_MIN <= value <= _INT_MAX:
+        raise ModelDescriptionError(f"{value!r} is not an integer within C's int")
+    return str(value)
+
+
+def _comment_text(text: str) -> str:
+    out = "".join(c if c in COMMENT_CHARACTERS else "_" for c in text[:COMMENT_MAX])
+    while "//" in out:
+        out = out.replace("//", "/_")
+    return out
+
+
+def _declared(vs: tuple[Variable, ...]) -> frozenset[str]:
+    names = [v.name for v in vs]
+    if len(set(names)) != len(names):
+        raise ModelDescriptionError("variable names must be unique")
+    return frozenset(names)
+
 
 def _c_literal(v: Variable) -> str:
     if v.type == "Real":
-        return repr(float(v.start))
-    return str(int(v.start))
+        return c_token("real", v.start)
+    return c_token("integer", int(v.start))
+
+
+def _c_bound(v: Variable, which: str) -> str:
+    """A min or max of the bounds table; +-HUGE_VAL where the XML declares none."""
+    value = v.min if which == "min" else v.max
+    if value is None or v.type == "Boolean":
+        return "-HUGE_VAL" if which == "min" else "HUGE_VAL"
+    return c_token("real", value)
 
 
 def _comment(v: Variable) -> str:
-    unit = f" [{v.unit}]" if v.unit else ""
-    prov = f" ({v.provenance})" if v.provenance else ""
-    return f"/* {v.description}{unit}{prov} */"
+    """The unit of a parameter as a C comment (descriptions and provenances stay in the XML)."""
+    return f" /* [{c_token('comment', v.unit)}] */" if v.unit else ""
 
 
 def _by_causality(vs: tuple[Variable, ...], causality: str) -> list[Variable]:
@@ -47,23 +146,33 @@ def _check_contiguous(vs: tuple[Variable, ...]) -> None:
 def render_header(vs: tuple[Variable, ...]) -> str:
     """The cffi-parsable part: enums and the parameter struct (no macros besides the guard)."""
     _check_contiguous(vs)
+    declared = _declared(vs)
+
+    def name(v: Variable) -> str:
+        return c_token("identifier", v.name, declared)
+
+    def number(k: int) -> str:
+        return c_token("integer", k)
+
     inputs, outputs = _by_causality(vs, "input"), _by_causality(vs, "output")
     params = _by_causality(vs, "parameter")
     lines = [HEADER, "#ifndef TRMS_VARS_H", "#define TRMS_VARS_H", "", "#include <stddef.h>", ""]
-    lines.append(f"enum {{ TRMS_N_VARS = {len(vs)}, TRMS_NU = {len(inputs)}, TRMS_NY = {len(outputs)} }};")
+    lines.append(f"enum {{ TRMS_N_VARS = {number(len(vs))}, TRMS_NU = {number(len(inputs))}, "
+                 f"TRMS_NY = {number(len(outputs))} }};")
     lines.append("")
     lines.append("/* Value references: the index of the variable in modelDescription.xml. */")
     lines.append("typedef enum trms_vr {")
-    lines += [f"    TRMS_VR_{v.name} = {v.value_reference}," for v in vs]
+    lines += [f"    TRMS_VR_{name(v)} = {number(v.value_reference)}," for v in vs]
     lines.append("} trms_vr;\n")
     lines.append("/* Positions in the input vector u[] and the output vector y[]. */")
     lines.append("enum {")
-    lines += [f"    TRMS_U_{v.name} = {k}," for k, v in enumerate(inputs)]
-    lines += [f"    TRMS_Y_{v.name} = {k}," for k, v in enumerate(outputs)]
+    lines += [f"    TRMS_U_{name(v)} = {number(k)}," for k, v in enumerate(inputs)]
+    lines += [f"    TRMS_Y_{name(v)} = {number(k)}," for k, v in enumerate(outputs)]
     lines.append("};\n")
-    lines.append("/* Every parameter of the FMU; defaults in trms_default_params(). */")
+    lines.append("/* Every parameter of the FMU; defaults in trms_default_params(), descriptions in")
+    lines.append(" * modelDescription.xml. */")
     lines.append("typedef struct trms_params {")
-    lines += [f"    {_C_TYPES[v.type]} {v.name}; {_comment(v)}" for v in params]
+    lines += [f"    {_C_TYPES[v.type]} {name(v)};{_comment(v)}" for v in params]
     lines.append("} trms_params;\n")
     lines.append("typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;")
     lines.append("typedef enum trms_causality { TRMS_INPUT = 0, TRMS_OUTPUT = 1, TRMS_PARAMETER = 2 } trms_causality;")
@@ -73,6 +182,8 @@ def render_header(vs: tuple[Variable, ...]) -> str:
     lines.append("    trms_kind kind;")
     lines.append("    trms_causality causality;")
     lines.append("    size_t index; /* byte offset in trms_params, or position in u[] / y[] */")
+    lines.append("    double min;   /* the min and max of modelDescription.xml; -HUGE_VAL, HUGE_VAL when */")
+    lines.append("    double max;   /* it declares none (and for Booleans) */")
     lines.append("} trms_var_info;\n")
     lines.append("extern const trms_var_info trms_vars[TRMS_N_VARS];")
     lines.append("extern const char trms_guid[];")
@@ -81,37 +192,71 @@ def render_header(vs: tuple[Variable, ...]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _info_row(v: Variable, inputs: list[str], outputs: list[str]) -> str:
+def _info_row(v: Variable, inputs: list[str], outputs: list[str], declared: frozenset[str]) -> str:
+    name = c_token("identifier", v.name, declared)
     if v.causality == "parameter":
-        index = f"offsetof(trms_params, {v.name})"
+        index = f"offsetof(trms_params, {name})"
     elif v.causality == "input":
-        index = str(inputs.index(v.name))
+        index = c_token("integer", inputs.index(v.name))
     else:
-        index = str(outputs.index(v.name))
-    return f'    {{"{v.name}", {_KIND[v.type]}, {_CAUSALITY[v.causality]}, {index}}},'
+        index = c_token("integer", outputs.index(v.name))
+    return (f'    {{"{name}", {_KIND[v.type]}, {_CAUSALITY[v.causality]}, {index}, '
+            f'{_c_bound(v, "min")}, {_c_bound(v, "max")}}},')
 
 
 def render_source(vs: tuple[Variable, ...], model_guid: str) -> str:
+    declared = _declared(vs)
     inputs = [v.name for v in _by_causality(vs, "input")]
     outputs = [v.name for v in _by_causality(vs, "output")]
-    lines = [HEADER, '#include "trms_vars.h"', "", f'const char trms_guid[] = "{model_guid}";', ""]
+    lines = [HEADER, "#include <math.h>", "", '#include "trms_vars.h"', "",
+             f'const char trms_guid[] = "{c_token("guid", model_guid)}";', ""]
     lines.append("const trms_var_info trms_vars[TRMS_N_VARS] = {")
-    lines += [_info_row(v, inputs, outputs) for v in vs]
+    lines += [_info_row(v, inputs, outputs, declared) for v in vs]
     lines.append("};\n")
     lines.append("void trms_default_params(trms_params *p)")
     lines.append("{")
-    lines += [f"    p->{v.name} = {_c_literal(v)};" for v in _by_causality(vs, "parameter")]
+    lines += [f"    p->{c_token('identifier', v.name, declared)} = {_c_literal(v)};"
+              for v in _by_causality(vs, "parameter")]
     lines.append("}")
     return "\n".join(lines) + "\n"
+
+
+# ---- HTML and Markdown cells ---------------------------------------------------------------------
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+
+def html_cell(text: str) -> str:
+    """Text for an HTML element or attribute: ``& < > " '`` escaped, control characters (NUL,
+    newlines, escapes) replaced by U+FFFD."""
+    return html.escape(_CONTROL.sub("\ufffd", text), quote=True)
+
+
+def markdown_cell(text: str) -> str:
+    """Text for one cell of a GitHub Markdown table: backslashes and ``|`` escaped (a ``|``
+    would end the cell), ``& < >`` as entities (no HTML reaches the page), line breaks and other
+    control characters as spaces (a newline would end the table)."""
+    text = _CONTROL.sub(" ", text)
+    text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return text.replace("\\", "\\\\").replace("|", "\\|")
 
 
 def _doc_rows(vs: tuple[Variable, ...]) -> str:
     rows = []
     for v in vs:
         cells = [v.name, str(v.value_reference), v.causality, v.type, v.unit or "", "" if v.start is None else str(v.start),
-                 v.description, v.provenance or ""]
-        rows.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+                 _range_text(v), v.description, v.provenance or ""]
+        rows.append("<tr>" + "".join(f"<td>{html_cell(c)}</td>" for c in cells) + "</tr>")
     return "\n".join(rows)
+
+
+def _range_text(v: Variable) -> str:
+    """The declared [min, max] of a variable, empty when it has none."""
+    if v.min is None and v.max is None:
+        return ""
+    lo = "-inf" if v.min is None else f"{v.min:g}"
+    hi = "inf" if v.max is None else f"{v.max:g}"
+    return f"[{lo}, {hi}]"
 
 
 _EQUATIONS = """
@@ -153,9 +298,11 @@ rotor_gyroscopic_coupling full_rotor_dynamics = true
 """
 
 
+_DOC_COLUMNS = ("name", "vr", "causality", "type", "unit", "start", "range", "description", "provenance")
+
+
 def render_documentation(vs: tuple[Variable, ...]) -> str:
-    head = "<tr>" + "".join(f"<th>{h}</th>" for h in
-                            ("name", "vr", "causality", "type", "unit", "start", "description", "provenance")) + "</tr>"
+    head = "<tr>" + "".join(f"<th>{html_cell(h)}</th>" for h in _DOC_COLUMNS) + "</tr>"
     return (
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>trms FMU</title></head><body>\n"
         "<h1>trms: Twin Rotor MIMO System</h1>\n"
@@ -167,11 +314,13 @@ def render_documentation(vs: tuple[Variable, ...]) -> str:
 
 def render_parameter_table(vs: tuple[Variable, ...]) -> str:
     """The README's parameter table (a test checks the README carries exactly this)."""
-    rows = ["| parameter | default | unit | description | provenance |", "|---|---|---|---|---|"]
+    rows = ["| parameter | default | range | unit | description | provenance |", "|---|---|---|---|---|---|"]
+    declared = _declared(vs)
     for v in vs:
         if v.causality == "parameter":
-            cells = [f"`{v.name}`", str(v.start), v.unit or "", v.description, v.provenance or ""]
-            rows.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+            cells = [str(v.start), _range_text(v), v.unit or "", v.description, v.provenance or ""]
+            name = f"`{c_token('identifier', v.name, declared)}`"
+            rows.append("| " + " | ".join([name, *map(markdown_cell, cells)]) + " |")
     return "\n".join(rows) + "\n"
 
 

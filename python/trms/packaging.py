@@ -11,6 +11,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -85,6 +86,22 @@ def _archive_members(binary: Path, model_description: Path, sources: Path) -> di
     return members
 
 
+#: Mode of every archive entry: a regular file readable by all (an FMU is unpacked by whoever
+#: imports it; the entries' modes on the build machine, e.g. 0600 of a temporary file, say nothing).
+ENTRY_MODE = 0o100644
+
+
+def _entry(arcname: str, src: Path | str) -> zipfile.ZipInfo:
+    """The archive entry: compressed, mode ENTRY_MODE, the source file's time (now for generated text)."""
+    if isinstance(src, Path):
+        info = zipfile.ZipInfo.from_file(src, arcname)
+    else:
+        info = zipfile.ZipInfo(arcname, time.localtime()[:6])
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = ENTRY_MODE << 16
+    return info
+
+
 def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTION,
              sources: Path = codegen.C_SRC) -> Path:
     """Zip the FMU atomically: a reader never sees a half-written archive. ``sources`` is the
@@ -96,10 +113,7 @@ def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTIO
     try:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
             for arcname, src in sorted(members.items()):
-                if isinstance(src, Path):
-                    zf.write(src, arcname)
-                else:
-                    zf.writestr(arcname, src)
+                zf.writestr(_entry(arcname, src), src.read_bytes() if isinstance(src, Path) else src)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; an FMU is an ordinary file
