@@ -36,15 +36,28 @@ static const char *const CATEGORIES[N_CATEGORIES] = {
 /* Everything an FMU state must restore to continue bit-identically. The model owns its input
  * history (input delay), so snapshots are copied with copy_snapshot, never by assignment. */
 typedef struct {
-    uint32_t magic;
     machine_state state;
     trms_model m;
     double master_tolerance; /* from fmi2SetupExperiment, 0 when not given */
     int rel_tol_set;         /* rel_tol was set explicitly: it wins over the master's tolerance */
 } snapshot;
 
-typedef struct {
+struct instance;
+
+/* An FMU state handed to the master: a snapshot in the registry of the instance that made it.
+ * The master's pointer is only ever compared with the registry's entries (find_state); a
+ * pointer that is not there (another instance's state, one freed already, garbage) is refused
+ * without being dereferenced. The magic and the owner are checked as well, against corruption. */
+typedef struct held_state {
+    uint32_t magic;
+    const struct instance *owner;
+    struct held_state *next;
     snapshot s;
+} held_state;
+
+typedef struct instance {
+    snapshot s;
+    held_state *states; /* live FMU states of this instance, newest first; freed with it */
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
     char *name;
@@ -356,17 +369,23 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     for (int k = 0; k < N_CATEGORIES; ++k) {
         in->log_on[k] = loggingOn || k == LOG_ERROR || k == LOG_WARNING;
     }
-    in->s.magic = SNAPSHOT_MAGIC;
     set_start_values(in);
     in->s.state = Instantiated;
     log_message(in, LOG_EVENTS, fmi2OK, "fmi2Instantiate: GUID %s", fmuGUID);
     return in;
 }
 
+static void free_held(held_state *h);
+
 void fmi2FreeInstance(fmi2Component c)
 {
     instance *in = (instance *)c;
     if (in) {
+        while (in->states) { /* FMU states the master did not free end with their instance */
+            held_state *h = in->states;
+            in->states = h->next;
+            free_held(h);
+        }
         trms_model_free(&in->s.m);
         free(in->name);
         free(in);
@@ -556,19 +575,67 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 /* Deep copy into an existing (or zeroed) snapshot; fails only when out of memory. */
 static int copy_snapshot(snapshot *dst, const snapshot *src)
 {
-    dst->magic = src->magic;
     dst->state = src->state;
     dst->master_tolerance = src->master_tolerance;
     dst->rel_tol_set = src->rel_tol_set;
     return trms_model_copy(&dst->m, &src->m) == TRMS_OK;
 }
 
-static void free_snapshot(snapshot *s)
+/* A new, zeroed FMU state in the instance's registry; NULL when out of memory. */
+static held_state *new_held(instance *in)
 {
-    if (s) {
-        trms_model_free(&s->m);
-        free(s);
+    held_state *h = calloc(1, sizeof *h);
+    if (h) {
+        h->magic = SNAPSHOT_MAGIC;
+        h->owner = in;
+        h->next = in->states;
+        in->states = h;
     }
+    return h;
+}
+
+/* Frees an FMU state already taken out of its registry; the magic is cleared first. */
+static void free_held(held_state *h)
+{
+    h->magic = 0;
+    h->owner = NULL;
+    trms_model_free(&h->s.m);
+    free(h);
+}
+
+/* Takes h out of the instance's registry and frees it. */
+static void drop_held(instance *in, held_state *h)
+{
+    for (held_state **link = &in->states; *link; link = &(*link)->next) {
+        if (*link == h) {
+            *link = h->next;
+            free_held(h);
+            return;
+        }
+    }
+}
+
+/* The live FMU state of this instance that `state` points to, or NULL (after logging why) when it
+ * is not one: `state` is compared with the registry's entries and dereferenced only if found. */
+static held_state *find_state(instance *in, const char *function, fmi2FMUstate state)
+{
+    if (!state) {
+        error(in, function, "FMUstate is NULL");
+        return NULL;
+    }
+    for (held_state *h = in->states; h; h = h->next) {
+        if ((void *)h == state) {
+            if (h->magic != SNAPSHOT_MAGIC || h->owner != in) {
+                error(in, function, "FMUstate of instance \"%s\" is corrupted", in->name);
+                return NULL;
+            }
+            return h;
+        }
+    }
+    error(in, function, "FMUstate is not a live FMU state of instance \"%s\": it was freed already, made by "
+          "another instance (an FMU state belongs to the instance that made it; fmi2SerializeFMUstate and "
+          "fmi2DeSerializeFMUstate carry it to another), or never made by this FMU; nothing was done", in->name);
+    return NULL;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
@@ -577,37 +644,47 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     if (!FMUstate) {
         return error(in, "fmi2GetFMUstate", "FMUstate pointer is NULL");
     }
-    snapshot *s = *FMUstate ? (snapshot *)*FMUstate : calloc(1, sizeof *s);
-    if (!s || !copy_snapshot(s, &in->s)) {
-        if (s != *FMUstate) {
-            free_snapshot(s);
+    /* a non-NULL *FMUstate is one this instance returned before, to be overwritten */
+    held_state *h = *FMUstate ? find_state(in, "fmi2GetFMUstate", *FMUstate) : new_held(in);
+    if (*FMUstate && !h) {
+        return fmi2Error;
+    }
+    if (!h || !copy_snapshot(&h->s, &in->s)) {
+        if (h && !*FMUstate) {
+            drop_held(in, h);
         }
         return error(in, "fmi2GetFMUstate", "out of memory");
     }
-    *FMUstate = s;
+    *FMUstate = h;
     return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
     CHECK(c, MASK_FMUstate, "fmi2SetFMUstate")
-    const snapshot *s = (const snapshot *)FMUstate;
-    if (!s || s->magic != SNAPSHOT_MAGIC) {
-        return error(in, "fmi2SetFMUstate", "FMUstate is NULL or was not made by this FMU");
+    const held_state *h = find_state(in, "fmi2SetFMUstate", FMUstate);
+    if (!h) {
+        return fmi2Error;
     }
-    if (!copy_snapshot(&in->s, s)) {
+    if (!copy_snapshot(&in->s, &h->s)) {
         return error(in, "fmi2SetFMUstate", "out of memory");
     }
     return fmi2OK;
 }
 
+/* NULL, or a NULL *FMUstate, is ignored (FMI 2.0 section 2.1.8). */
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     CHECK(c, MASK_FMUstate, "fmi2FreeFMUstate")
-    if (FMUstate) {
-        free_snapshot((snapshot *)*FMUstate);
-        *FMUstate = NULL;
+    if (!FMUstate || !*FMUstate) {
+        return fmi2OK;
     }
+    held_state *h = find_state(in, "fmi2FreeFMUstate", *FMUstate);
+    if (!h) {
+        return fmi2Error;
+    }
+    drop_held(in, h);
+    *FMUstate = NULL;
     return fmi2OK;
 }
 
@@ -779,21 +856,28 @@ static void field_sample(cursor *c, trms_input_sample *sample)
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
     CHECK(c, MASK_FMUstate, "fmi2SerializedFMUstateSize")
-    const snapshot *s = (const snapshot *)FMUstate;
-    if (!s || s->magic != SNAPSHOT_MAGIC || !size) {
-        return error(in, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL, or FMUstate was not made by this FMU");
+    if (!size) {
+        return error(in, "fmi2SerializedFMUstateSize", "size is NULL");
     }
-    *size = serial_size(s->m.count);
+    const held_state *h = find_state(in, "fmi2SerializedFMUstateSize", FMUstate);
+    if (!h) {
+        return fmi2Error;
+    }
+    *size = serial_size(h->s.m.count);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
 {
     CHECK(c, MASK_FMUstate, "fmi2SerializeFMUstate")
-    const snapshot *s = (const snapshot *)FMUstate;
-    if (!s || s->magic != SNAPSHOT_MAGIC || !serializedState) {
-        return error(in, "fmi2SerializeFMUstate", "FMUstate or buffer is NULL, or FMUstate was not made by this FMU");
+    if (!serializedState) {
+        return error(in, "fmi2SerializeFMUstate", "serializedState is NULL");
     }
+    const held_state *h = find_state(in, "fmi2SerializeFMUstate", FMUstate);
+    if (!h) {
+        return fmi2Error;
+    }
+    const snapshot *s = &h->s;
     const size_t total = serial_size(s->m.count);
     if (size < total) {
         return error(in, "fmi2SerializeFMUstate", "buffer of %zu bytes is smaller than %zu", size, total);
@@ -834,6 +918,11 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     CHECK(c, MASK_FMUstate, "fmi2DeSerializeFMUstate")
     if (!serializedState || !FMUstate) {
         return error(in, "fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
+    }
+    /* a non-NULL *FMUstate is one this instance returned before, to be overwritten */
+    held_state *target = NULL;
+    if (*FMUstate && !(target = find_state(in, "fmi2DeSerializeFMUstate", *FMUstate))) {
+        return fmi2Error;
     }
     if (size < FIXED_SIZE) {
         return error(in, "fmi2DeSerializeFMUstate", "expected at least %d bytes, got %zu", (int)FIXED_SIZE, size);
@@ -878,14 +967,13 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
         field_sample(&load, &sample);
         trms_model_push(&s.m, sample.t, sample.u);
     }
-    snapshot *out = *FMUstate ? (snapshot *)*FMUstate : calloc(1, sizeof *out);
+    held_state *out = target ? target : new_held(in);
     if (!out) {
         trms_model_free(&s.m);
         return error(in, "fmi2DeSerializeFMUstate", "out of memory");
     }
-    trms_model_free(&out->m);
-    s.magic = SNAPSHOT_MAGIC;
-    *out = s; /* hands the history over to out */
+    trms_model_free(&out->s.m);
+    out->s = s; /* hands the history over to out */
     *FMUstate = out;
     return fmi2OK;
 }

@@ -3,8 +3,9 @@
  *
  *   fmu_driver cycles <trms.so> <guid> <vrs> <n> [leak]
  *       n instantiate/initialize/step/free cycles with FMU-state get/set/serialize/deserialize,
- *       corrupted byte strings, an illegal call and fmi2Reset on the way; with `leak` the driver
- *       forgets to free one FMU state per cycle (to show that valgrind notices)
+ *       corrupted byte strings, an illegal call and fmi2Reset on the way; every third cycle
+ *       leaves an FMU state to fmi2FreeInstance; with `leak` the driver forgets to free the
+ *       instance (and its FMU states) in every cycle (to show that valgrind notices)
  *   fmu_driver run <trms.so> <guid> <vrs> <duration> <h> <u_m mean> <u_m amplitude> <u_t mean>
  *                  <u_t amplitude> <period> [r:<vr>=<value> | i:<vr>=<value> ...]
  *       one simulation at the communication step h with square inputs (mean +- amplitude, starting
@@ -215,11 +216,13 @@ static int cycle(const api *a, const char *guid, int i, const refs *vr, log_coun
         failed += !steps(a, c, &t, 2, vr, y);
     }
     free(bytes);
-    if (!leak) {
-        a->free_state(c, &state);
+    if (i % 3 != 0) {
+        a->free_state(c, &state); /* else fmi2FreeInstance frees it */
     }
     a->free_state(c, &restored);
-    a->free_instance(c);
+    if (!leak) {
+        a->free_instance(c);
+    }
     return failed;
 }
 

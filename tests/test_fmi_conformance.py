@@ -7,6 +7,7 @@ Tests named test_importer_* run external tools; test_long_run_* take seconds. Th
 
 from __future__ import annotations
 
+import ctypes
 import math
 import os
 import re
@@ -601,6 +602,117 @@ def test_a_stored_state_recovers_from_the_error_state(inst: Instance) -> None:
     assert inst.call("fmi2SetFMUstate", state) == OK
     assert drive(inst, 0.1, 10) == continued
     inst.call("fmi2FreeFMUstate", byref(state))
+
+
+# ---- FMU state pointers: only the instance's own live states are ever dereferenced ---------------
+
+NOT_LIVE = "is not a live FMU state of instance"
+
+
+def garbage() -> object:
+    """A buffer of 0xA5 bytes the size of a page, passed where an FMU state is expected."""
+    return ctypes.create_string_buffer(b"\xa5" * 4096, 4096)
+
+
+def assert_recovers(i: Instance, own: fmi2FMUstate, continued: list[list[float]], t: float) -> None:
+    """After a refused state pointer the instance is in the Error state (every fmi2Error puts it
+    there): getters work, and its own earlier state takes it back to stepping as before."""
+    get_reals(i, *OUTPUTS)
+    assert "Illegal call sequence" in refused(i, "fmi2DoStep", t, 0.01, 1)
+    assert i.call("fmi2SetFMUstate", own) == OK
+    assert drive(i, t, len(continued)) == continued
+
+
+@pytest.fixture()
+def stepping(inst: Instance) -> Iterator[tuple[Instance, fmi2FMUstate, list[list[float]]]]:
+    """An instance at t = 0.1 with a state taken there and the 10 steps that follow it."""
+    start(inst, {"T_d": 0.03})  # with an input history, so that a state owns heap memory
+    drive(inst, 0.0, 10)
+    own = new_state(inst)
+    continued = drive(inst, 0.1, 10)
+    assert inst.call("fmi2SetFMUstate", own) == OK
+    yield inst, own, continued
+    assert inst.call("fmi2FreeFMUstate", byref(own)) == OK
+
+
+def test_double_free_of_a_state_is_refused(stepping) -> None:
+    i, own, continued = stepping
+    state = new_state(i)
+    stale = fmi2FMUstate(state.value)
+    assert i.call("fmi2FreeFMUstate", byref(state)) == OK and not state
+    assert NOT_LIVE in refused(i, "fmi2FreeFMUstate", byref(stale))
+    assert stale.value is not None  # a refused pointer is left as it was
+    assert_recovers(i, own, continued, 0.1)
+
+
+def test_freed_state_is_refused_by_every_state_function(stepping) -> None:
+    i, own, continued = stepping
+    state = new_state(i)
+    stale = fmi2FMUstate(state.value)
+    assert i.call("fmi2FreeFMUstate", byref(state)) == OK
+    size = c_size_t()
+    for function, args in [("fmi2SetFMUstate", (stale,)), ("fmi2SerializedFMUstateSize", (stale, byref(size))),
+                           ("fmi2SerializeFMUstate", (stale, ctypes.create_string_buffer(4096), 4096)),
+                           ("fmi2GetFMUstate", (byref(stale),))]:
+        assert NOT_LIVE in refused(i, function, *args)
+    assert_recovers(i, own, continued, 0.1)
+
+
+def test_foreign_pointer_is_never_freed_or_written(stepping) -> None:
+    i, own, continued = stepping
+    buffer = garbage()
+    before = buffer.raw
+    foreign = fmi2FMUstate(ctypes.addressof(buffer))
+    assert NOT_LIVE in refused(i, "fmi2FreeFMUstate", byref(foreign))
+    assert NOT_LIVE in refused(i, "fmi2GetFMUstate", byref(foreign))  # Get would overwrite *FMUstate
+    data = serialize(i, own)
+    status = i.call("fmi2DeSerializeFMUstate", byte_buffer(data), len(data), byref(foreign))
+    assert status == ERROR and NOT_LIVE in last_error(i)
+    assert NOT_LIVE in refused(i, "fmi2SetFMUstate", foreign)
+    assert buffer.raw == before and foreign.value == ctypes.addressof(buffer)
+    assert_recovers(i, own, continued, 0.1)
+
+
+def test_state_of_one_instance_is_refused_by_another(binding: Binding) -> None:
+    """FMI 2.0 gives an FMU state to the instance that made it; it reaches another instance only
+    serialized. Instance b refuses a's state in every function and a can still use it."""
+    a, b = Instance(binding, "a"), Instance(binding, "b")
+    try:
+        start(a, {"psi_start": 0.2})
+        start(b)
+        drive(a, 0.0, 10)
+        state = new_state(a)
+        continued = drive(a, 0.1, 10)
+        size = c_size_t()
+        for function, args in [("fmi2SetFMUstate", (state,)), ("fmi2SerializedFMUstateSize", (state, byref(size))),
+                               ("fmi2SerializeFMUstate", (state, ctypes.create_string_buffer(4096), 4096)),
+                               ("fmi2GetFMUstate", (byref(state),)), ("fmi2FreeFMUstate", (byref(state),))]:
+            message = refused(b, function, *args)
+            assert NOT_LIVE in message and '"b"' in message and "another instance" in message
+            assert b.call("fmi2Reset") == OK
+        assert state.value is not None
+        assert a.call("fmi2SetFMUstate", state) == OK and drive(a, 0.1, 10) == continued
+        # serialized, the state does reach b, which then continues as a did
+        status, restored = deserialize(b, serialize(a, state))
+        assert status == OK and b.call("fmi2SetFMUstate", restored) == OK
+        assert drive(b, 0.1, 10) == continued
+        assert a.call("fmi2FreeFMUstate", byref(state)) == OK
+        assert b.call("fmi2FreeFMUstate", byref(restored)) == OK
+    finally:
+        a.free()
+        b.free()
+
+
+def test_states_left_to_free_instance_are_freed_with_it(binding: Binding) -> None:
+    """Not freeing FMU states is no leak: fmi2FreeInstance frees them (the sanitizer run and
+    valgrind's instance cycles check that nothing is lost)."""
+    i = Instance(binding, "leaves states")
+    start(i, {"T_d": 0.05})
+    drive(i, 0.0, 10)
+    states = [new_state(i) for _ in range(3)]
+    status, restored = deserialize(i, serialize(i, states[0]))
+    assert status == OK and all(s.value for s in (*states, restored))
+    i.free()
 
 
 @pytest.mark.parametrize("stage", ["instantiated", "initialization", "stepping", "terminated", "error"])

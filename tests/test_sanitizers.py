@@ -138,7 +138,9 @@ def test_valgrind_instance_cycles_leak_nothing(driver: Path, plain: tuple[Path, 
     assert "ERROR SUMMARY: 0 errors" in run.stderr and "All heap blocks were freed" in run.stderr
 
 
-def test_control_valgrind_sees_a_leaked_fmu_state(driver: Path, plain: tuple[Path, str]) -> None:
+def test_control_valgrind_sees_a_leaked_instance(driver: Path, plain: tuple[Path, str]) -> None:
+    """An FMU state left unfreed is freed with its instance (the cycles above leave one every
+    third cycle), so the planted leak is an instance never freed, with its FMU states."""
     run = valgrind(driver, plain, "3", "leak")
     assert run.returncode == 99 and "definitely lost" in run.stderr
 
