@@ -134,13 +134,13 @@
     <!-- index 11 -->
     <ScalarVariable name="psi_start" valueReference="10" causality="parameter" variability="fixed" initial="exact"
       description="Initial pitch angle">
-      <Real unit="rad" displayUnit="deg" start="0.0"/>
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice: horizontal"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 12 -->
     <ScalarVariable name="phi_start" valueReference="11" causality="parameter" variability="fixed" initial="exact"
       description="Initial yaw angle">
-      <Real unit="rad" displayUnit="deg" start="0.0"/>
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 13 -->
@@ -170,25 +170,25 @@
     <!-- index 17 -->
     <ScalarVariable name="I_m1" valueReference="16" causality="parameter" variability="fixed" initial="exact"
       description="Main rotor moment of inertia about its spin axis">
-      <Real unit="kg.m2" start="0.000172"/>
+      <Real unit="kg.m2" min="0" start="0.000172"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 18 -->
     <ScalarVariable name="I_t1" valueReference="17" causality="parameter" variability="fixed" initial="exact"
       description="Tail rotor moment of inertia about its spin axis">
-      <Real unit="kg.m2" start="3.24e-05"/>
+      <Real unit="kg.m2" min="0" start="3.24e-05"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 19 -->
     <ScalarVariable name="I_psi" valueReference="18" causality="parameter" variability="fixed" initial="exact"
       description="Pitch moment of inertia, eq. (21h)">
-      <Real unit="kg.m2" start="0.0656"/>
+      <Real unit="kg.m2" min="0" start="0.0656"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 20 -->
     <ScalarVariable name="I_phi" valueReference="19" causality="parameter" variability="fixed" initial="exact"
       description="Yaw moment of inertia, constant part, eq. (21f)">
-      <Real unit="kg.m2" start="0.0113"/>
+      <Real unit="kg.m2" min="0" start="0.0113"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 21 -->
@@ -200,109 +200,109 @@
     <!-- index 22 -->
     <ScalarVariable name="f_vpsi" valueReference="21" causality="parameter" variability="fixed" initial="exact"
       description="Pitch viscous friction coefficient">
-      <Real unit="N.m.s/rad" start="0.0024"/>
+      <Real unit="N.m.s/rad" min="0" start="0.0024"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 23 -->
     <ScalarVariable name="f_cpsi" valueReference="22" causality="parameter" variability="fixed" initial="exact"
       description="Pitch Coulomb friction torque">
-      <Real unit="N.m" start="0.000569"/>
+      <Real unit="N.m" min="0" start="0.000569"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 24 -->
     <ScalarVariable name="f_vphi" valueReference="23" causality="parameter" variability="fixed" initial="exact"
       description="Yaw viscous friction coefficient">
-      <Real unit="N.m.s/rad" start="0.03"/>
+      <Real unit="N.m.s/rad" min="0" start="0.03"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 25 -->
     <ScalarVariable name="f_cphi" valueReference="24" causality="parameter" variability="fixed" initial="exact"
       description="Yaw Coulomb friction torque">
-      <Real unit="N.m" start="0.0003"/>
+      <Real unit="N.m" min="0" start="0.0003"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 26 -->
     <ScalarVariable name="f_vm" valueReference="25" causality="parameter" variability="fixed" initial="exact"
       description="Main rotor viscous friction coefficient">
-      <Real unit="N.m.s/rad" start="3.89e-06"/>
+      <Real unit="N.m.s/rad" min="0" start="3.89e-06"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 27 -->
     <ScalarVariable name="f_vt" valueReference="26" causality="parameter" variability="fixed" initial="exact"
       description="Tail rotor viscous friction coefficient">
-      <Real unit="N.m.s/rad" start="3.43e-06"/>
+      <Real unit="N.m.s/rad" min="0" start="3.43e-06"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 tuned"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 28 -->
     <ScalarVariable name="C_Tm_pos" valueReference="27" causality="parameter" variability="fixed" initial="exact"
       description="Main rotor thrust coefficient, omega_m &gt;= 0">
-      <Real unit="N.s2/rad2" start="1.53e-05"/>
+      <Real unit="N.s2/rad2" min="0" start="1.53e-05"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 29 -->
     <ScalarVariable name="C_Tm_neg" valueReference="28" causality="parameter" variability="fixed" initial="exact"
       description="Main rotor thrust coefficient, omega_m &lt; 0">
-      <Real unit="N.s2/rad2" start="8.8e-06"/>
+      <Real unit="N.s2/rad2" min="0" start="8.8e-06"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 30 -->
     <ScalarVariable name="C_Rm_pos" valueReference="29" causality="parameter" variability="fixed" initial="exact"
       description="Main rotor reaction torque coefficient on yaw, omega_m &gt;= 0">
-      <Real unit="N.m.s2/rad2" start="4.9e-07"/>
+      <Real unit="N.m.s2/rad2" min="0" start="4.9e-07"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 31 -->
     <ScalarVariable name="C_Rm_neg" valueReference="30" causality="parameter" variability="fixed" initial="exact"
       description="Main rotor reaction torque coefficient on yaw, omega_m &lt; 0">
-      <Real unit="N.m.s2/rad2" start="4.1e-07"/>
+      <Real unit="N.m.s2/rad2" min="0" start="4.1e-07"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 32 -->
     <ScalarVariable name="C_Qm_pos" valueReference="31" causality="parameter" variability="fixed" initial="exact"
       description="Main rotor aerodynamic drag torque coefficient, omega_m &gt;= 0">
-      <Real unit="N.m.s2/rad2" start="4.9e-07"/>
+      <Real unit="N.m.s2/rad2" min="0" start="4.9e-07"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 33 -->
     <ScalarVariable name="C_Qm_neg" valueReference="32" causality="parameter" variability="fixed" initial="exact"
       description="Main rotor aerodynamic drag torque coefficient, omega_m &lt; 0">
-      <Real unit="N.m.s2/rad2" start="4.1e-07"/>
+      <Real unit="N.m.s2/rad2" min="0" start="4.1e-07"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 34 -->
     <ScalarVariable name="C_Tt_pos" valueReference="33" causality="parameter" variability="fixed" initial="exact"
       description="Tail rotor thrust coefficient, omega_t &gt;= 0">
-      <Real unit="N.s2/rad2" start="3.25e-06"/>
+      <Real unit="N.s2/rad2" min="0" start="3.25e-06"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 35 -->
     <ScalarVariable name="C_Tt_neg" valueReference="34" causality="parameter" variability="fixed" initial="exact"
       description="Tail rotor thrust coefficient, omega_t &lt; 0">
-      <Real unit="N.s2/rad2" start="1.72e-06"/>
+      <Real unit="N.s2/rad2" min="0" start="1.72e-06"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 36 -->
     <ScalarVariable name="C_Rt" valueReference="35" causality="parameter" variability="fixed" initial="exact"
       description="Tail rotor reaction torque coefficient on pitch">
-      <Real unit="N.m.s2/rad2" start="9.7e-08"/>
+      <Real unit="N.m.s2/rad2" min="0" start="9.7e-08"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 37 -->
     <ScalarVariable name="C_Qt" valueReference="36" causality="parameter" variability="fixed" initial="exact"
       description="Tail rotor aerodynamic drag torque coefficient">
-      <Real unit="N.m.s2/rad2" start="9.7e-08"/>
+      <Real unit="N.m.s2/rad2" min="0" start="9.7e-08"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 38 -->
     <ScalarVariable name="C_c" valueReference="37" causality="parameter" variability="fixed" initial="exact"
       description="Flat-cable spring constant on yaw">
-      <Real unit="N.m/rad" start="0.016"/>
+      <Real unit="N.m/rad" min="0" start="0.016"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated (section 3.3 cable experiment)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 39 -->
     <ScalarVariable name="phi_0" valueReference="38" causality="parameter" variability="fixed" initial="exact"
       description="Cable rest yaw angle">
-      <Real unit="rad" displayUnit="deg" start="-0.4602"/>
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="-0.4602"/>
       <Annotations><Tool name="trms"><Provenance source="Table 2 estimated (section 3.3)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 40 -->
@@ -332,49 +332,49 @@
     <!-- index 44 -->
     <ScalarVariable name="l_m" valueReference="43" causality="parameter" variability="fixed" initial="exact"
       description="Main beam length (pivot to main rotor)">
-      <Real unit="m" start="0.246"/>
+      <Real unit="m" min="0" start="0.246"/>
       <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 45 -->
     <ScalarVariable name="l_t" valueReference="44" causality="parameter" variability="fixed" initial="exact"
       description="Tail beam length (pivot to tail rotor)">
-      <Real unit="m" start="0.282"/>
+      <Real unit="m" min="0" start="0.282"/>
       <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 46 -->
     <ScalarVariable name="R_m" valueReference="45" causality="parameter" variability="fixed" initial="exact"
       description="Main motor armature resistance">
-      <Real unit="Ohm" start="8.0"/>
+      <Real unit="Ohm" min="0" start="8.0"/>
       <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 47 -->
     <ScalarVariable name="R_t" valueReference="46" causality="parameter" variability="fixed" initial="exact"
       description="Tail motor armature resistance">
-      <Real unit="Ohm" start="8.0"/>
+      <Real unit="Ohm" min="0" start="8.0"/>
       <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 48 -->
     <ScalarVariable name="k_vm" valueReference="47" causality="parameter" variability="fixed" initial="exact"
       description="Main motor back-EMF constant">
-      <Real unit="V.s/rad" start="0.0202"/>
+      <Real unit="V.s/rad" min="0" start="0.0202"/>
       <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 49 -->
     <ScalarVariable name="k_vt" valueReference="48" causality="parameter" variability="fixed" initial="exact"
       description="Tail motor back-EMF constant">
-      <Real unit="V.s/rad" start="0.0202"/>
+      <Real unit="V.s/rad" min="0" start="0.0202"/>
       <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 50 -->
     <ScalarVariable name="k_tm" valueReference="49" causality="parameter" variability="fixed" initial="exact"
       description="Main motor torque constant">
-      <Real unit="N.m/A" start="0.0202"/>
+      <Real unit="N.m/A" min="0" start="0.0202"/>
       <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 51 -->
     <ScalarVariable name="k_tt" valueReference="50" causality="parameter" variability="fixed" initial="exact"
       description="Tail motor torque constant">
-      <Real unit="N.m/A" start="0.0202"/>
+      <Real unit="N.m/A" min="0" start="0.0202"/>
       <Annotations><Tool name="trms"><Provenance source="Table 1"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 52 -->
@@ -392,31 +392,31 @@
     <!-- index 54 -->
     <ScalarVariable name="u_max" valueReference="53" causality="parameter" variability="fixed" initial="exact"
       description="Control signal limit; inputs are clipped to [-u_max, u_max]">
-      <Real unit="V" start="2.5"/>
+      <Real unit="V" min="0" start="2.5"/>
       <Annotations><Tool name="trms"><Provenance source="rig control range"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 55 -->
     <ScalarVariable name="v_c" valueReference="54" causality="parameter" variability="fixed" initial="exact"
       description="Velocity scale of the smoothed Coulomb friction f_c*tanh(q_dot/v_c)">
-      <Real unit="rad/s" start="0.001"/>
+      <Real unit="rad/s" min="0" start="0.001"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (friction treatment)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 56 -->
     <ScalarVariable name="rel_tol" valueReference="55" causality="parameter" variability="fixed" initial="exact"
       description="Relative tolerance of the adaptive Dormand-Prince 5(4) solver">
-      <Real unit="1" start="1e-08"/>
+      <Real unit="1" min="0" max="1" start="1e-08"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (solver)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 57 -->
     <ScalarVariable name="abs_tol" valueReference="56" causality="parameter" variability="fixed" initial="exact"
       description="Absolute tolerance of the adaptive Dormand-Prince 5(4) solver">
-      <Real unit="1" start="1e-10"/>
+      <Real unit="1" min="0" start="1e-10"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (solver)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 58 -->
     <ScalarVariable name="h_fixed" valueReference="57" causality="parameter" variability="fixed" initial="exact"
       description="Largest sub-step of the fixed-step RK4 solver (solver = 1)">
-      <Real unit="s" start="0.001"/>
+      <Real unit="s" min="0" start="0.001"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (solver)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 59 -->
@@ -440,115 +440,115 @@
     <!-- index 62 -->
     <ScalarVariable name="T_d" valueReference="61" causality="parameter" variability="fixed" initial="exact"
       description="Input delay (effect input_delay): transport delay of both motor commands u_m, u_t; 0 = off">
-      <Real unit="s" start="0.0"/>
+      <Real unit="s" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 63 -->
     <ScalarVariable name="n_delay_max" valueReference="62" causality="parameter" variability="fixed" initial="exact"
       description="Input delay: capacity of the input history, the most held input samples within T_d (needs T_d/communication step + 2)">
-      <Integer min="1" start="1000"/>
+      <Integer min="1" max="1000000" start="1000"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 64 -->
     <ScalarVariable name="u_dz_m" valueReference="63" causality="parameter" variability="fixed" initial="exact"
       description="Input dead zone (effect input_deadzone) of the main motor command, applied after the clip to u_max; 0 = off">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 65 -->
     <ScalarVariable name="u_dz_t" valueReference="64" causality="parameter" variability="fixed" initial="exact"
       description="Input dead zone (effect input_deadzone) of the tail motor command, applied after the clip to u_max; 0 = off">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 66 -->
     <ScalarVariable name="u_sat_m" valueReference="65" causality="parameter" variability="fixed" initial="exact"
       description="Input saturation (effect input_saturation) of the main motor command after the dead zone, abs(u) &lt;= u_sat_m; 0 = off">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 67 -->
     <ScalarVariable name="u_sat_t" valueReference="66" causality="parameter" variability="fixed" initial="exact"
       description="Input saturation (effect input_saturation) of the tail motor command after the dead zone, abs(u) &lt;= u_sat_t; 0 = off">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 68 -->
     <ScalarVariable name="psi_offset" valueReference="67" causality="parameter" variability="fixed" initial="exact"
       description="Sensor offset (effect sensor_offset): output psi = pitch state + psi_offset">
-      <Real unit="rad" displayUnit="deg" start="0.0"/>
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 69 -->
     <ScalarVariable name="phi_offset" valueReference="68" causality="parameter" variability="fixed" initial="exact"
       description="Sensor offset (effect sensor_offset): output phi = yaw state + phi_offset">
-      <Real unit="rad" displayUnit="deg" start="0.0"/>
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 70 -->
     <ScalarVariable name="c_dpsi" valueReference="69" causality="parameter" variability="fixed" initial="exact"
       description="Pitch quadratic drag (effect pitch_quadratic_drag): torque -c_dpsi*psi_dot*abs(psi_dot)">
-      <Real unit="N.m.s2/rad2" start="0.0"/>
+      <Real unit="N.m.s2/rad2" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 71 -->
     <ScalarVariable name="c_dphi" valueReference="70" causality="parameter" variability="fixed" initial="exact"
       description="Yaw quadratic drag (effect yaw_quadratic_drag): torque -c_dphi*phi_dot*abs(phi_dot)">
-      <Real unit="N.m.s2/rad2" start="0.0"/>
+      <Real unit="N.m.s2/rad2" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 72 -->
     <ScalarVariable name="C_c3" valueReference="71" causality="parameter" variability="fixed" initial="exact"
       description="Cable cubic stiffness (effect cable_cubic_stiffness): yaw torque -C_c3*(phi - phi_0)^3">
-      <Real unit="N.m/rad3" start="0.0"/>
+      <Real unit="N.m/rad3" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 73 -->
     <ScalarVariable name="k_inm" valueReference="72" causality="parameter" variability="fixed" initial="exact"
       description="Main rotor inflow thrust loss (effect rotor_inflow_thrust_loss): T_m = C_Tm*omega_m*abs(omega_m) - k_inm*abs(omega_m)*l_m*psi_dot">
-      <Real unit="N.s2/(m.rad)" start="0.0"/>
+      <Real unit="N.s2/(m.rad)" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 74 -->
     <ScalarVariable name="k_int" valueReference="73" causality="parameter" variability="fixed" initial="exact"
       description="Tail rotor inflow thrust loss (effect rotor_inflow_thrust_loss): T_t = C_Tt*omega_t*abs(omega_t) - k_int*abs(omega_t)*l_t*phi_dot*cos(psi)">
-      <Real unit="N.s2/(m.rad)" start="0.0"/>
+      <Real unit="N.s2/(m.rad)" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 75 -->
     <ScalarVariable name="f_cm" valueReference="74" causality="parameter" variability="fixed" initial="exact"
       description="Main rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_cm*tanh(omega_m/v_c)">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 76 -->
     <ScalarVariable name="f_ct" valueReference="75" causality="parameter" variability="fixed" initial="exact"
       description="Tail rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_ct*tanh(omega_t/v_c)">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 77 -->
     <ScalarVariable name="f_spsi" valueReference="76" causality="parameter" variability="fixed" initial="exact"
       description="Pitch static friction (effect stribeck_friction): peak (f_spsi - f_cpsi)*exp(-(psi_dot/v_spsi)^2) over the Coulomb level; 0 = off, else &gt;= f_cpsi">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 78 -->
     <ScalarVariable name="v_spsi" valueReference="77" causality="parameter" variability="fixed" initial="exact"
       description="Pitch Stribeck velocity (effect stribeck_friction): the static peak fades over |psi_dot| ~ v_spsi">
-      <Real unit="rad/s" start="0.05"/>
+      <Real unit="rad/s" min="0" start="0.05"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 79 -->
     <ScalarVariable name="f_sphi" valueReference="78" causality="parameter" variability="fixed" initial="exact"
       description="Yaw static friction (effect stribeck_friction): peak (f_sphi - f_cphi)*exp(-(phi_dot/v_sphi)^2) over the Coulomb level; 0 = off, else &gt;= f_cphi">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 80 -->
     <ScalarVariable name="v_sphi" valueReference="79" causality="parameter" variability="fixed" initial="exact"
       description="Yaw Stribeck velocity (effect stribeck_friction): the static peak fades over |phi_dot| ~ v_sphi">
-      <Real unit="rad/s" start="0.05"/>
+      <Real unit="rad/s" min="0" start="0.05"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 81 -->

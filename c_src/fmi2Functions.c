@@ -198,6 +198,18 @@ static int settable(instance *in, const char *function, const trms_var_info *v)
     return 1;
 }
 
+/* A value outside the variable's [min, max] of modelDescription.xml is refused when it is set:
+ * FMI 2.0 (section 2.2.7) declares min and max the region the FMU is designed for and lets it
+ * refuse values outside where that matters; here the bounds are the physics' signs and ranges. */
+static int within_bounds(instance *in, const char *function, const trms_var_info *v, double value)
+{
+    if (trms_check_bound(v, value, in->msg, sizeof in->msg) != TRMS_OK) {
+        error(in, function, "%s; nothing was set", in->msg);
+        return 0;
+    }
+    return 1;
+}
+
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     CHECK(c, MASK_GetValue, "fmi2GetReal")
@@ -230,6 +242,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         }
         if (!isfinite(value[k])) {
             return error(in, "fmi2SetReal", "value %g for %s is not finite; nothing was set", value[k], v->name);
+        }
+        if (!within_bounds(in, "fmi2SetReal", v, value[k])) {
+            return fmi2Error;
         }
     }
     for (size_t k = 0; k < nvr; ++k) {
@@ -268,7 +283,7 @@ static fmi2Status set_ints(fmi2Component c, const char *function, trms_kind kind
     CHECK_ARRAYS(function, vr, nvr, value)
     for (size_t k = 0; k < nvr; ++k) {
         const trms_var_info *v = lookup(in, function, vr[k], kind);
-        if (!v || !settable(in, function, v)) {
+        if (!v || !settable(in, function, v) || (kind == TRMS_INTEGER && !within_bounds(in, function, v, value[k]))) {
             return fmi2Error;
         }
     }
@@ -795,16 +810,23 @@ static int valid_state(int64_t state)
 static void field_parameter(cursor *c, trms_params *p, const trms_var_info *v)
 {
     char *addr = (char *)p + v->index;
+    /* every parameter within the bounds fmi2SetReal and fmi2SetInteger enforce */
     if (v->kind == TRMS_REAL) {
         double d;
         memcpy(&d, addr, sizeof d);
         field_double(c, &d, -HUGE_VAL, v->name);
+        if (trms_check_bound(v, d, NULL, 0) != TRMS_OK) {
+            reject(c, v->name);
+        }
         memcpy(addr, &d, sizeof d);
     } else {
         int i;
         memcpy(&i, addr, sizeof i);
         const int boolean = v->kind == TRMS_BOOLEAN;
         i = (int)field_int(c, i, boolean ? 0 : INT_MIN, boolean ? 1 : INT_MAX, v->name);
+        if (!boolean && trms_check_bound(v, (double)i, NULL, 0) != TRMS_OK) {
+            reject(c, v->name);
+        }
         memcpy(addr, &i, sizeof i);
     }
 }

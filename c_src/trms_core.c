@@ -2,6 +2,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 static double clip(double u, double u_max)
 {
@@ -209,8 +210,6 @@ trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double
 
 typedef struct { const char *name; double value; } named;
 
-enum { TRMS_DELAY_MAX = 1000000 };
-
 static trms_status fail(char *msg, size_t len, const char *what, const char *name, double value)
 {
     if (msg && len) {
@@ -219,17 +218,60 @@ static trms_status fail(char *msg, size_t len, const char *what, const char *nam
     return TRMS_ERR_PARAMETER;
 }
 
-static trms_status check_all(const named *v, size_t n, int positive, char *msg, size_t len)
+static trms_status check_positive(const named *v, size_t n, char *msg, size_t len)
 {
     for (size_t k = 0; k < n; ++k) {
-        if (!isfinite(v[k].value)) {
-            return fail(msg, len, "is not finite", v[k].name, v[k].value);
-        }
-        if (positive > 0 && !(v[k].value > 0.0)) {
+        if (!(v[k].value > 0.0)) {
             return fail(msg, len, "must be positive", v[k].name, v[k].value);
         }
-        if (positive == 0 && v[k].value < 0.0) {
-            return fail(msg, len, "must not be negative", v[k].name, v[k].value);
+    }
+    return TRMS_OK;
+}
+
+trms_status trms_check_bound(const trms_var_info *v, double value, char *msg, size_t len)
+{
+    const char *what = !isfinite(value) ? "is not finite"
+                       : value < v->min ? "is below its minimum"
+                       : value > v->max ? "is above its maximum" : NULL;
+    if (!what) {
+        return TRMS_OK;
+    }
+    if (msg && len) {
+        if (isfinite(value)) {
+            snprintf(msg, len, "parameter %s = %.17g %s %.17g (modelDescription.xml)", v->name, value, what,
+                     value < v->min ? v->min : v->max);
+        } else {
+            snprintf(msg, len, "parameter %s = %g %s", v->name, value, what);
+        }
+    }
+    return TRMS_ERR_PARAMETER;
+}
+
+/* The parameter's value as a double (Integer parameters are exact in a double). */
+static double param_value(const trms_params *p, const trms_var_info *v)
+{
+    const char *addr = (const char *)p + v->index;
+    if (v->kind == TRMS_REAL) {
+        double d;
+        memcpy(&d, addr, sizeof d);
+        return d;
+    }
+    int i;
+    memcpy(&i, addr, sizeof i);
+    return (double)i;
+}
+
+/* Every Real and Integer parameter against its min and max in modelDescription.xml, the one
+ * source of the physical signs and ranges (trms_vars[], generated from it). */
+static trms_status check_bounds(const trms_params *p, char *msg, size_t len)
+{
+    for (int k = 0; k < TRMS_N_VARS; ++k) {
+        const trms_var_info *v = &trms_vars[k];
+        if (v->causality == TRMS_PARAMETER && v->kind != TRMS_BOOLEAN) {
+            const trms_status st = trms_check_bound(v, param_value(p, v), msg, len);
+            if (st != TRMS_OK) {
+                return st;
+            }
         }
     }
     return TRMS_OK;
@@ -254,49 +296,24 @@ static void mass_matrix_margin(const trms_params *p, double *lambda_min, double 
 
 trms_status trms_check_params(const trms_params *p, char *msg, size_t len)
 {
+    /* The bounds first: signs and ranges (inertias, lengths, resistances, friction, drag and
+     * thrust coefficients >= 0, angles within one turn, the solver settings); then what a bound
+     * cannot say. Where a quantity divides (inertias, lengths, resistances, the velocity scales,
+     * the tolerances and step), min = 0 is not enough: it must be positive. */
     const named positive[] = {
         NAMED(I_m1), NAMED(I_t1), NAMED(I_psi), NAMED(I_phi), NAMED(l_m), NAMED(l_t),
         NAMED(R_m), NAMED(R_t), NAMED(u_max), NAMED(v_c), NAMED(rel_tol), NAMED(abs_tol),
         NAMED(h_fixed), NAMED(v_spsi), NAMED(v_sphi),
     };
-    /* friction, drag and stiffness only take energy out or store it; delay and dead zone are
-     * magnitudes; a saturation limit of 0 means off */
-    const named non_negative[] = {
-        NAMED(f_vpsi), NAMED(f_cpsi), NAMED(f_vphi), NAMED(f_cphi), NAMED(f_vm), NAMED(f_vt),
-        NAMED(C_Qm_pos), NAMED(C_Qm_neg), NAMED(C_Qt), NAMED(C_c), NAMED(k_vm), NAMED(k_vt),
-        NAMED(k_tm), NAMED(k_tt), NAMED(T_d), NAMED(u_dz_m), NAMED(u_dz_t), NAMED(u_sat_m),
-        NAMED(u_sat_t), NAMED(c_dpsi), NAMED(c_dphi), NAMED(C_c3), NAMED(k_inm), NAMED(k_int),
-        NAMED(f_cm), NAMED(f_ct), NAMED(f_spsi), NAMED(f_sphi),
-    };
-    const named finite[] = {
-        NAMED(psi_start), NAMED(phi_start), NAMED(psi_dot_start), NAMED(phi_dot_start),
-        NAMED(omega_m_start), NAMED(omega_t_start), NAMED(I_c), NAMED(C_Tm_pos), NAMED(C_Tm_neg),
-        NAMED(C_Rm_pos), NAMED(C_Rm_neg), NAMED(C_Tt_pos), NAMED(C_Tt_neg), NAMED(C_Rt),
-        NAMED(phi_0), NAMED(G_c), NAMED(G_s), NAMED(H_c), NAMED(H_s), NAMED(k_um), NAMED(k_ut), NAMED(C_psi3),
-        NAMED(psi_offset), NAMED(phi_offset), NAMED(g_psi_psi), NAMED(g_psi_sinpsi),
-        NAMED(g_psi_cospsi), NAMED(g_psi_psidot), NAMED(g_psi_psidot3), NAMED(g_psi_phi),
-        NAMED(g_phi_phi), NAMED(g_phi_sinphi), NAMED(g_phi_cosphi), NAMED(g_phi_phidot),
-        NAMED(g_phi_phidot3), NAMED(g_phi_psi),
-    };
     trms_status st;
-    if ((st = check_all(positive, sizeof positive / sizeof *positive, 1, msg, len)) != TRMS_OK ||
-        (st = check_all(non_negative, sizeof non_negative / sizeof *non_negative, 0, msg, len)) != TRMS_OK ||
-        (st = check_all(finite, sizeof finite / sizeof *finite, -1, msg, len)) != TRMS_OK) {
+    if ((st = check_bounds(p, msg, len)) != TRMS_OK ||
+        (st = check_positive(positive, sizeof positive / sizeof *positive, msg, len)) != TRMS_OK) {
         return st;
     }
     if (!(p->rel_tol < 1.0)) {
         return fail(msg, len, "must be below 1", "rel_tol", p->rel_tol);
     }
-    if (p->solver != 0 && p->solver != 1) {
-        return fail(msg, len, "must be 0 (Dormand-Prince 5(4)) or 1 (RK4)", "solver", p->solver);
-    }
-    if (p->max_steps < 1) {
-        return fail(msg, len, "must be at least 1", "max_steps", p->max_steps);
-    }
-    if (p->n_delay_max < 1 || p->n_delay_max > TRMS_DELAY_MAX) {
-        /* the bound keeps a typo from allocating gigabytes at initialization (24 bytes each) */
-        return fail(msg, len, "must lie in [1, 1000000]", "n_delay_max", p->n_delay_max);
-    }
+    /* Stribeck: a static level below the Coulomb level would make friction grow with speed */
     if (p->f_spsi > 0.0 && p->f_spsi < p->f_cpsi) {
         return fail(msg, len, "must be 0 (off) or at least the Coulomb level f_cpsi", "f_spsi", p->f_spsi);
     }

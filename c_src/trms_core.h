@@ -29,9 +29,15 @@ typedef enum trms_status {
     TRMS_ERR_DELAY_BUFFER = 8 /* more held inputs within T_d than n_delay_max */
 } trms_status;
 
-/* Checks every parameter, including positive definiteness of the mass matrix for all psi.
- * On failure writes a message naming the parameter into msg. */
+/* Checks every parameter: its min and max of modelDescription.xml (trms_check_bound), the rules
+ * a bound cannot express (strict positivity of divisors, Stribeck f_s >= f_c), and positive
+ * definiteness of the mass matrix for all psi. On failure writes a message naming the
+ * parameter into msg. */
 trms_status trms_check_params(const trms_params *p, char *msg, size_t len);
+
+/* TRMS_OK when value is finite and within v's [min, max]; else TRMS_ERR_PARAMETER and a
+ * message naming the variable and the bound it breaks. */
+trms_status trms_check_bound(const trms_var_info *v, double value, char *msg, size_t len);
 
 /* dx = f(x, u): eqs. (3), (26)-(27) and (30)-(31), or (28)-(29) with full_rotor_dynamics, plus
  * the torques and the input map of the effect catalog (all absent with their default parameters).

@@ -101,6 +101,45 @@ def test_fit_refuses_bad_setups_with_actionable_messages() -> None:
         C.fit(broken, t, ("a",), {"a": 1.0})
 
 
+def test_fit_bounds_are_narrowed_to_the_physical_bounds() -> None:
+    """A fit must never produce a value the FMU refuses: the bounds asked for are cut to the
+    parameters' min and max in modelDescription.xml (here I_psi >= 0 and |psi_start| <= 2 pi),
+    and the parametrisation stays the one the bounds asked for chose (linear here)."""
+    t = np.linspace(0.0, 1.0, 40)
+    y = np.column_stack([-0.5 * t, np.full(t.size, 7.0)])  # unconstrained: I_psi = -0.5, psi_start = 7
+    r = C.fit(lambda v: np.column_stack([v["I_psi"] * t, np.full(t.size, v["psi_start"])]), y,
+              ("I_psi", "psi_start"), {"I_psi": 0.1, "psi_start": 0.0}, {"I_psi": (-1.0, 1.0)})
+    assert r.log_space == ()
+    assert r.values["I_psi"] == pytest.approx(0.0, abs=1e-9)
+    assert r.values["psi_start"] == pytest.approx(2.0 * math.pi, abs=1e-9)
+    with pytest.raises(CalibrationError, match="outside its bounds"):
+        C.fit(lambda v: v["I_psi"] * t, t, ("I_psi",), {"I_psi": -0.1}, {"I_psi": (-1.0, 1.0)})
+
+
+def test_declared_fit_bounds_lie_within_the_physical_bounds() -> None:
+    """The bounds the discovery and the calibration ask for already lie inside min/max (the
+    narrowing in fit is a guard, not a change of what they fit)."""
+    from trms import discovery, effects
+    from trms.model_description import physical_bounds
+
+    physical = physical_bounds()
+    setting = discovery._Setting(pitch=True, yaw=True, main=True, tail=True, u_abs_max=(2.5, 2.5),
+                                 u_abs_quantiles=((0.5, 1.0, 1.5, 2.0),) * 2, u_fit_peak=(2.2, 2.2), dt=0.01)
+    asked = dict(C._EFFECT_BOUNDS)
+    for name in effects.CATALOG:
+        if name == discovery.GENERIC:
+            params = [discovery._generic_param(n) for n in discovery._generic_library(setting, ())]
+        else:
+            params = list(discovery._candidate(name, setting, default_parameters()).params)
+        asked.update({q.name: q.bounds for q in params})
+    checked = 0
+    for name, (lo, hi) in asked.items():
+        if name in physical:
+            checked += 1
+            assert physical[name][0] <= lo and hi <= physical[name][1], (name, (lo, hi), physical[name])
+    assert checked >= 15
+
+
 # ----------------------------------------------------------------------------------------------
 # rotor steps (C core)
 # ----------------------------------------------------------------------------------------------

@@ -279,23 +279,35 @@ def test_delay_buffer_overflow_is_reported(built) -> None:
 
 # ---- parameter checks --------------------------------------------------------------------------
 
-REJECTED = [
-    *[(name, -1e-3, "must not be negative") for name in (
+#: Outside the min/max of modelDescription.xml: refused by the core, and by the FMU when set.
+OUT_OF_BOUNDS = [
+    *[(name, -1e-3, "is below its minimum 0") for name in (
         "T_d", "u_dz_m", "u_dz_t", "u_sat_m", "u_sat_t", "c_dpsi", "c_dphi", "C_c3", "k_inm", "k_int",
-        "f_cm", "f_ct", "f_spsi", "f_sphi")],
+        "f_cm", "f_ct", "f_spsi", "f_sphi", "v_sphi")],
+    ("n_delay_max", 0, "is below its minimum 1"),
+    ("n_delay_max", 1_000_001, "is above its maximum 1000000"),
+]
+#: Within the bounds but against a rule the core checks when initialization ends.
+REJECTED = [
     ("v_spsi", 0.0, "must be positive"),
-    ("v_sphi", -0.01, "must be positive"),
+    ("v_sphi", 0.0, "must be positive"),
     ("f_spsi", 1e-4, "at least the Coulomb level f_cpsi"),
     ("f_sphi", 1e-4, "at least the Coulomb level f_cphi"),
-    ("n_delay_max", 0, r"must lie in \[1, 1000000\]"),
-    ("n_delay_max", 1_000_001, r"must lie in \[1, 1000000\]"),
 ]
 
 
-@pytest.mark.parametrize(("name", "value", "words"), REJECTED, ids=[f"{n}={v}" for n, v, _ in REJECTED])
+@pytest.mark.parametrize(("name", "value", "words"), [*OUT_OF_BOUNDS, *REJECTED],
+                         ids=[f"{n}={v}" for n, v, _ in [*OUT_OF_BOUNDS, *REJECTED]])
 def test_bad_effect_parameter_rejected_by_core(built, name: str, value: float, words: str) -> None:
     with pytest.raises(core.CoreError, match=f"parameter {name} = .* {words}"):
         core.check_params({name: value})
+
+
+def _set(s: FMU2LoggedSlave, name: str, value: float) -> None:
+    if name == "n_delay_max":
+        s.setInteger([s.vr[name]], [int(value)])
+    else:
+        s.setReal([s.vr[name]], [value])
 
 
 @pytest.mark.parametrize(("name", "value", "words"), REJECTED, ids=[f"{n}={v}" for n, v, _ in REJECTED])
@@ -305,12 +317,24 @@ def test_bad_effect_parameter_rejected_by_fmu(unzipdir: str, name: str, value: f
         s.instantiate(callbacks=s.callbacks_struct)
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
-        if name == "n_delay_max":
-            s.setInteger([s.vr[name]], [int(value)])
-        else:
-            s.setReal([s.vr[name]], [value])
+        _set(s, name, value)
         with pytest.raises(FMICallException):
             s.exitInitializationMode()
         assert f"fmi2ExitInitializationMode: parameter {name} =" in s.messages() and re.search(words, s.messages())
+    finally:
+        s.freeInstance()
+
+
+@pytest.mark.parametrize(("name", "value", "words"), OUT_OF_BOUNDS, ids=[f"{n}={v}" for n, v, _ in OUT_OF_BOUNDS])
+def test_out_of_bounds_effect_parameter_refused_when_set(unzipdir: str, name: str, value: float,
+                                                         words: str) -> None:
+    s = FMU2LoggedSlave(unzipdir)
+    try:
+        s.instantiate(callbacks=s.callbacks_struct)
+        s.enterInitializationMode()
+        with pytest.raises(FMICallException, match="status 3"):
+            _set(s, name, value)
+        assert f"{'fmi2SetInteger' if name == 'n_delay_max' else 'fmi2SetReal'}: parameter {name} =" in s.messages()
+        assert words in s.messages() and "nothing was set" in s.messages()
     finally:
         s.freeInstance()

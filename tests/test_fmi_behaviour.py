@@ -90,10 +90,9 @@ def test_non_finite_input_is_rejected_and_state_untouched(slave: FMU2LoggedSlave
 
 
 @pytest.mark.parametrize("name, value, words", [
-    ("I_psi", -0.01, ["I_psi", "positive"]),
+    ("I_psi", 0.0, ["I_psi", "positive"]),  # min = 0 admits it; a zero inertia divides
     ("I_m1", 0.0, ["I_m1", "positive"]),
-    ("f_vpsi", -1e-3, ["f_vpsi", "negative"]),
-    ("f_cphi", -1e-4, ["f_cphi", "negative"]),
+    ("v_c", 0.0, ["v_c", "positive"]),
     ("H_s", 0.05, ["singular", "H_s"]),
 ])
 def test_bad_parameter_rejected_at_exit_initialization(slave: FMU2LoggedSlave, name: str, value: float,
@@ -108,6 +107,37 @@ def test_bad_parameter_rejected_at_exit_initialization(slave: FMU2LoggedSlave, n
     assert "fmi2ExitInitializationMode" in text
     for word in words:
         assert word in text
+
+
+@pytest.mark.parametrize("name, value, words", [
+    # thrust and reaction coefficients of the wrong sign: the run used to creep to 2.5e5 rad/s
+    ("C_Tm_pos", -1.0, "below its minimum 0"),
+    ("C_Rm_pos", -1.0, "below its minimum 0"),
+    ("C_Rt", -1.0, "below its minimum 0"),
+    ("C_Tt_pos", -1.0, "below its minimum 0"),
+    # angles beyond a turn either way used to be accepted
+    ("psi_start", 1e300, "above its maximum 6.2831853071795862"),
+    ("psi_offset", 1e300, "above its maximum 6.2831853071795862"),
+    ("phi_start", -7.0, "below its minimum -6.2831853071795862"),
+    ("I_psi", -0.01, "below its minimum 0"),
+    ("f_vpsi", -1e-3, "below its minimum 0"),
+    ("rel_tol", 2.0, "above its maximum 1"),
+])
+def test_parameter_outside_its_bounds_is_refused_when_set(slave: FMU2LoggedSlave, name: str, value: float,
+                                                          words: str) -> None:
+    """FMI 2.0: min and max bound the region the FMU is designed for. A value outside is refused
+    by fmi2SetReal with fmi2Error and a message naming the parameter and the bound; the call sets
+    nothing, so the value set before stays (read back in the Error state, where getters work)."""
+    slave.instantiate(callbacks=slave.callbacks_struct)
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    before = 0.5 * slave.real(name)[0] if slave.real(name)[0] else 0.1
+    slave.setReal([slave.vr[name]], [before])
+    with pytest.raises(FMICallException, match="status 3"):
+        slave.setReal([slave.vr["u_m"], slave.vr[name]], [1.0, value])
+    text = slave.messages()
+    assert f"fmi2SetReal: parameter {name} = {value:.17g}" in text and words in text and "nothing was set" in text
+    assert slave.real(name, "u_m") == [before, 0.0]
 
 
 def test_parameter_is_fixed_after_initialization(slave: FMU2LoggedSlave) -> None:

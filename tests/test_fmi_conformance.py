@@ -551,22 +551,76 @@ def test_forged_states_with_valid_checksum_are_refused(inst: Instance, running_s
         assert inst.call("fmi2Reset") == OK
 
 
-def test_forged_state_with_invalid_parameter_is_refused(binding: Binding) -> None:
+def i_psi_word(binding: Binding) -> int:
     """Found without knowing the layout: the word that differs when only I_psi differs."""
     a, b = Instance(binding, "a"), Instance(binding, "b")
     try:
-        assert set_reals(b, {"I_psi": -1.0}) == OK  # accepted until initialization ends
+        assert set_reals(b, {"I_psi": 0.07}) == OK
         before, after = a.state_bytes(), b.state_bytes()
-        words = [k for k in range(len(before) // 8 - 1) if before[8 * k:8 * k + 8] != after[8 * k:8 * k + 8]]
-        assert len(words) == 1
-        assert accepted(a, after)  # pending in Instantiated: fmi2ExitInitializationMode decides
-        start(a)
-        running = a.state_bytes()
-        assert not accepted(a, forge(running, words[0], struct.unpack("<Q", after[8 * words[0]:][:8])[0]))
-        assert "I_psi" in last_error(a)
     finally:
         a.free()
         b.free()
+    words = [k for k in range(len(before) // 8 - 1) if before[8 * k:8 * k + 8] != after[8 * k:8 * k + 8]]
+    assert len(words) == 1 and struct.unpack("<d", after[8 * words[0]:][:8])[0] == 0.07
+    return words[0]
+
+
+def test_forged_state_with_invalid_parameter_is_refused(binding: Binding) -> None:
+    word = i_psi_word(binding)
+    a = Instance(binding, "a")
+    try:
+        assert set_reals(a, {"I_psi": 0.0}) == OK  # within min = 0, so accepted until initialization ends
+        pending = a.state_bytes()
+        assert accepted(a, pending)  # pending in Instantiated: fmi2ExitInitializationMode decides
+        assert a.call("fmi2Reset") == OK
+        start(a)
+        running = a.state_bytes()
+        assert not accepted(a, forge(running, word, struct.unpack("<Q", struct.pack("<d", 0.0))[0]))
+        assert "I_psi" in last_error(a) and "positive" in last_error(a)
+    finally:
+        a.free()
+
+
+@pytest.mark.parametrize("value", [-1.0, -5e-324])
+def test_forged_state_with_parameter_outside_its_bounds_is_refused_in_any_state(binding: Binding,
+                                                                                 value: float) -> None:
+    """A byte string must not hold what fmi2SetReal refuses, even before initialization."""
+    word = i_psi_word(binding)
+    a = Instance(binding, "a")
+    try:
+        pending = a.state_bytes()
+        assert not accepted(a, forge(pending, word, struct.unpack("<Q", struct.pack("<d", value))[0]))
+        assert last_error(a).startswith("fmi2DeSerializeFMUstate: I_psi is out of range")
+    finally:
+        a.free()
+
+
+def test_every_declared_bound_is_enforced_when_set(binding: Binding) -> None:
+    """Each Real and Integer parameter with a min or max in modelDescription.xml: its bound itself
+    is accepted by the setter, the nearest value beyond it is refused with the name and bound."""
+    bounded = [v for v in SPEC.vars if v.causality == "parameter" and v.type != "Boolean"
+               and any(map(math.isfinite, v.bounds))]
+    assert len(bounded) >= 50
+    i = Instance(binding, "bounds")
+    try:
+        for v in bounded:
+            ctype, function = (c_double, "fmi2SetReal") if v.type == "Real" else (c_int, "fmi2SetInteger")
+            for bound, beyond, words in ((v.bounds[0], -math.inf, "below its minimum"),
+                                         (v.bounds[1], math.inf, "above its maximum")):
+                if not math.isfinite(bound):
+                    continue
+                if v.type == "Real":
+                    at, outside = bound, math.nextafter(bound, beyond)
+                else:
+                    at = int(bound)
+                    outside = at + (1 if beyond > 0 else -1)
+                assert i.call("fmi2EnterInitializationMode") == OK
+                assert i.call(function, (c_uint * 1)(v.vr), 1, (ctype * 1)(at)) == OK, v.name
+                message = refused(i, function, (c_uint * 1)(v.vr), 1, (ctype * 1)(outside))
+                assert f"parameter {v.name} = " in message and words in message, message
+                assert i.call("fmi2Reset") == OK
+    finally:
+        i.free()
 
 
 def test_error_state_allows_only_getters_state_functions_and_reset(inst: Instance) -> None:

@@ -3,6 +3,7 @@ FMU's source list must agree with it, and every variable carries what a user nee
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
@@ -33,6 +34,24 @@ def test_c_table_matches_every_variable(built) -> None:
         assert ffi.string(row.name).decode() == v.name
         assert row.kind == kinds[v.type]
         assert row.causality == causalities[v.causality]
+
+
+def test_c_bounds_table_equals_xml_min_max(built) -> None:
+    """The compiled table the setters and trms_check_params use holds the XML's min and max."""
+    _, lib = core.library()
+    bounded = 0
+    for v in variables():
+        row = lib.trms_vars[v.value_reference]
+        assert row.min == (-math.inf if v.min is None or v.type == "Boolean" else v.min), v.name
+        assert row.max == (math.inf if v.max is None or v.type == "Boolean" else v.max), v.name
+        bounded += v.min is not None or v.max is not None
+    assert bounded >= 50
+
+
+def test_start_values_lie_within_min_max() -> None:
+    for v in parameters():
+        if v.type != "Boolean":
+            assert (v.min is None or v.min <= v.start) and (v.max is None or v.start <= v.max), v.name
 
 
 def test_c_defaults_equal_xml_start_values(built) -> None:

@@ -77,7 +77,7 @@ from .diagnostics import (
     noise_sigma,
 )
 from .logs import Log, StaticThrust, load_log, load_static_thrust, tras_presets
-from .model_description import default_parameters
+from .model_description import default_parameters, physical_bounds
 from .replay import initial_rate
 
 __all__ = [
@@ -403,6 +403,24 @@ def _forward_differences(
     return jac
 
 
+def within_physical_bounds(names: Sequence[str], lo: np.ndarray, hi: np.ndarray,
+                           finite_only: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Fit bounds narrowed to the parameters' min and max of modelDescription.xml, so that a fit
+    never produces a value the FMU refuses (names that are not FMU parameters keep theirs).
+    ``finite_only`` narrows only the bounds that are finite already: trust-region reflective
+    scales a bounded variable by its distance to the bounds even where they are far and never
+    active, so turning an unbounded side into a bounded one changes the search (a pitch fit
+    with psi_start bounded to one turn found a worse optimum); see :func:`fit`."""
+    physical = physical_bounds()
+
+    def cut(b: float, limit: float, pick: Callable[[float, float], float]) -> float:
+        return b if finite_only and not math.isfinite(b) else pick(b, limit)
+
+    low = np.array([cut(b, physical.get(n, (-math.inf, math.inf))[0], max) for n, b in zip(names, lo)], dtype=float)
+    high = np.array([cut(b, physical.get(n, (-math.inf, math.inf))[1], min) for n, b in zip(names, hi)], dtype=float)
+    return low, high
+
+
 def fit(
     simulate: Simulator,
     measured: np.ndarray,
@@ -438,6 +456,9 @@ def fit(
     start = _as_vector(names_t, x0, "x0")
     lo = np.array([(bounds or {}).get(n, (-math.inf, math.inf))[0] for n in names_t], dtype=float)
     hi = np.array([(bounds or {}).get(n, (-math.inf, math.inf))[1] for n in names_t], dtype=float)
+    if log_space is None:  # chosen by the bounds asked for, before they are narrowed
+        log_space = [n for n, v, low in zip(names_t, start, lo) if low >= 0.0 and v > 0.0]
+    lo, hi = within_physical_bounds(names_t, lo, hi, finite_only=True)
     coords = _coordinates(names_t, start, lo, hi, scale, log_space)
     if y.size <= len(names_t):
         raise CalibrationError(f"{y.size} measurements cannot determine {len(names_t)} parameters")
@@ -526,6 +547,15 @@ def fit(
     )
     logger.info("fit of %s: status %d (%s), %d simulations, RMSE %.4g", ", ".join(names_t),
                 result.status, result.message, result.n_simulations, result.rmse)
+    physical_lo, physical_hi = within_physical_bounds(names_t, lo, hi)
+    if np.any(x < physical_lo) or np.any(x > physical_hi):
+        # an unbounded side went past a physical bound: fit again from the optimum clipped to
+        # the physical bounds, within them
+        logger.info("fit of %s left the physical bounds; refitting within them", ", ".join(names_t))
+        return fit(simulate, measured, names_t, dict(zip(names_t, map(float, np.clip(x, physical_lo, physical_hi)))),
+                   {n: (float(a), float(b)) for n, a, b in zip(names_t, physical_lo, physical_hi)}, scale,
+                   log_space=result.log_space, weights=weights, diff_step=diff_step, max_nfev=max_nfev,
+                   rel_se_limit=rel_se_limit, correlation_limit=correlation_limit)
     return result
 
 

@@ -177,6 +177,12 @@ class Var:
     type: str
     causality: str
     benign: tuple[float, float]  # start values in this range keep the model well inside its envelope
+    bounds: tuple[float, float] = (-math.inf, math.inf)  # min and max of modelDescription.xml
+
+    def within(self, value: float) -> bool:
+        """The value the FMU stores lies in [min, max] (Booleans have none)."""
+        stored = int(value) if self.type == "Integer" else value
+        return self.type == "Boolean" or self.bounds[0] <= stored <= self.bounds[1]
 
 
 _STARTS = {"psi_start": (-1.2, 1.2), "phi_start": (-2.0, 2.0), "psi_dot_start": (-1.0, 1.0),
@@ -198,6 +204,10 @@ def _benign(v: Variable) -> tuple[float, float]:
     return start, start
 
 
+def _bounds(v: Variable) -> tuple[float, float]:
+    return (-math.inf if v.min is None else v.min, math.inf if v.max is None else v.max)
+
+
 @dataclass(frozen=True)
 class Spec:
     vars: tuple[Var, ...]
@@ -205,7 +215,7 @@ class Spec:
     @classmethod
     def load(cls, path: Path = MODEL_DESCRIPTION) -> Spec:
         return cls(tuple(Var(v.value_reference, v.name, v.type, v.causality, _benign(v) if v.causality in
-                             ("parameter", "input") else (0.0, 0.0)) for v in variables(path)))
+                             ("parameter", "input") else (0.0, 0.0), _bounds(v)) for v in variables(path)))
 
     def by_vr(self, vr: int) -> Var | None:
         return next((v for v in self.vars if v.vr == vr), None)
@@ -378,7 +388,7 @@ class SetValues(Call):
             return False
         if v.causality == "parameter" and not _in(m, PRE_INIT):
             return False
-        return math.isfinite(value)
+        return math.isfinite(value) and v.within(value)
 
     def expect(self, m: Machine) -> Expect:
         return _ok_if(_in(m, SET_STATES) and all(self._legal(m, vr, x) for vr, x in zip(self.vrs, self.values)))

@@ -8,6 +8,7 @@ value, provenance) comes from here; the C side gets the same facts through the h
 from __future__ import annotations
 
 import functools
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -112,3 +113,10 @@ def parameters(path: Path = MODEL_DESCRIPTION) -> tuple[Variable, ...]:
 def default_parameters(path: Path = MODEL_DESCRIPTION) -> dict[str, float | int | bool]:
     """Start values of every parameter, keyed by name (Table 1/2 defaults and solver settings)."""
     return {v.name: v.start for v in parameters(path) if v.start is not None}
+
+
+def physical_bounds(path: Path = MODEL_DESCRIPTION) -> dict[str, tuple[float, float]]:
+    """``(min, max)`` of every Real and Integer parameter, +-inf where the XML declares none: the
+    physics' signs and ranges, which the FMU enforces when a value is set (never plausibility)."""
+    return {v.name: (-math.inf if v.min is None else v.min, math.inf if v.max is None else v.max)
+            for v in parameters(path) if v.type != "Boolean"}
