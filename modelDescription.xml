@@ -76,7 +76,8 @@
   <LogCategories>
     <Category name="logEvents" description="Lifecycle and state-machine events"/>
     <Category name="logStatusWarning" description="Warnings"/>
-    <Category name="logStatusError" description="Errors: illegal calls, rejected values, solver failures"/>
+    <Category name="logStatusDiscard" description="Discarded steps: a communication step the solver could not complete, why, and the last successful time"/>
+    <Category name="logStatusError" description="Errors: illegal calls, rejected values and FMU states"/>
     <Category name="logSolver" description="Solver statistics per communication step"/>
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="120" stepSize="0.01"/>

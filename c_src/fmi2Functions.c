@@ -29,9 +29,9 @@ typedef enum {
     Fatal = 1 << 9
 } machine_state;
 
-enum { LOG_EVENTS, LOG_WARNING, LOG_ERROR, LOG_SOLVER, N_CATEGORIES };
+enum { LOG_EVENTS, LOG_WARNING, LOG_DISCARD, LOG_ERROR, LOG_SOLVER, N_CATEGORIES };
 static const char *const CATEGORIES[N_CATEGORIES] = {
-    "logEvents", "logStatusWarning", "logStatusError", "logSolver"};
+    "logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError", "logSolver"};
 
 /* Everything an FMU state must restore to continue bit-identically. The model owns its input
  * history (input delay), so snapshots are copied with copy_snapshot, never by assignment. */
@@ -40,6 +40,7 @@ typedef struct {
     trms_model m;
     double master_tolerance; /* from fmi2SetupExperiment, 0 when not given */
     int rel_tol_set;         /* rel_tol was set explicitly: it wins over the master's tolerance */
+    int terminated;          /* fmi2GetBooleanStatus(fmi2Terminated) after a discarded step */
 } snapshot;
 
 struct instance;
@@ -62,7 +63,7 @@ typedef struct instance {
     fmi2ComponentEnvironment env;
     char *name;
     int log_on[N_CATEGORIES];
-    char msg[512];
+    char msg[1024];
 } instance;
 
 #define SNAPSHOT_MAGIC 0x54524d53u /* "TRMS" */
@@ -121,6 +122,23 @@ static fmi2Status error(instance *in, const char *function, const char *fmt, ...
     log_message(in, LOG_ERROR, fmi2Error, "%s: %s", function, text);
     in->s.state = Error;
     return fmi2Error;
+}
+
+/* fmi2DoStep could not reach the end of the communication step (FMI 2.0 section 4.2.3): the
+ * instance stays at the last successful time, in the StepFailed state, where the master may read
+ * values and fmi2GetRealStatus(fmi2LastSuccessfulTime), then terminate, reset, or set an earlier
+ * FMU state. `terminate` is what fmi2GetBooleanStatus(fmi2Terminated) then says. */
+static fmi2Status discard(instance *in, const char *function, int terminate, const char *fmt, ...)
+{
+    char text[sizeof in->msg];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(text, sizeof text, fmt, ap);
+    va_end(ap);
+    log_message(in, LOG_DISCARD, fmi2Discard, "%s: %s", function, text);
+    in->s.state = StepFailed;
+    in->s.terminated = terminate;
+    return fmi2Discard;
 }
 
 static int allowed(instance *in, int mask, const char *function)
@@ -346,6 +364,7 @@ static void set_start_values(instance *in)
     trms_model_reset(&in->s.m);
     in->s.master_tolerance = 0.0;
     in->s.rel_tol_set = 0;
+    in->s.terminated = 0;
 }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -382,7 +401,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     in->logger = logger;
     in->env = env;
     for (int k = 0; k < N_CATEGORIES; ++k) {
-        in->log_on[k] = loggingOn || k == LOG_ERROR || k == LOG_WARNING;
+        in->log_on[k] = loggingOn || k == LOG_ERROR || k == LOG_WARNING || k == LOG_DISCARD;
     }
     set_start_values(in);
     in->s.state = Instantiated;
@@ -474,6 +493,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         return error(in, "fmi2ExitInitializationMode", "%s", in->msg);
     }
     in->s.state = StepComplete;
+    in->s.terminated = 0;
     log_message(in, LOG_EVENTS, fmi2OK, "fmi2ExitInitializationMode: t = %g", in->s.m.time);
     return fmi2OK;
 }
@@ -514,8 +534,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         return error(in, "fmi2DoStep", "step end %g is not a finite time after %g", t1, t0);
     }
     const long rhs_before = in->s.m.solver.n_rhs;
-    if (trms_model_step(&in->s.m, t1, in->msg, sizeof in->msg) != TRMS_OK) {
-        return error(in, "fmi2DoStep", "solver failed: %s; state kept at t = %.17g", in->msg, t0);
+    const trms_status st = trms_model_step(&in->s.m, t1, in->msg, sizeof in->msg);
+    if (st == TRMS_ERR_MAX_STEPS || st == TRMS_ERR_TOLERANCE || st == TRMS_ERR_NONFINITE || st == TRMS_ERR_SINGULAR) {
+        /* max_steps counts per communication step: a shorter one may pass; the others recur */
+        const int terminate = st != TRMS_ERR_MAX_STEPS;
+        return discard(in, "fmi2DoStep", terminate,
+                       "step to t = %.17g s not completed: %s. The FMU stays at the last successful time "
+                       "t = %.17g s (fmi2LastSuccessfulTime, fmi2Terminated = %s%s)",
+                       t1, in->msg, in->s.m.time, terminate ? "true" : "false",
+                       terminate ? "" : ": from an earlier FMU state, shorter communication steps get max_steps each");
+    }
+    if (st != TRMS_OK) {
+        return error(in, "fmi2DoStep", "%s; state kept at t = %.17g", in->msg, t0);
     }
     log_message(in, LOG_SOLVER, fmi2OK, "fmi2DoStep: t = %g, %ld right-hand-side evaluations, next h = %g",
                 t1, in->s.m.solver.n_rhs - rhs_before, in->s.m.solver.h);
@@ -574,7 +604,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     if (s != fmi2Terminated || !value) {
         return error(in, "fmi2GetBooleanStatus", "only fmi2Terminated is available");
     }
-    *value = fmi2False; /* the model never asks to stop the simulation */
+    *value = in->s.terminated ? fmi2True : fmi2False; /* set by a discarded step, see discard() */
     return fmi2OK;
 }
 
@@ -593,6 +623,7 @@ static int copy_snapshot(snapshot *dst, const snapshot *src)
     dst->state = src->state;
     dst->master_tolerance = src->master_tolerance;
     dst->rel_tol_set = src->rel_tol_set;
+    dst->terminated = src->terminated;
     return trms_model_copy(&dst->m, &src->m) == TRMS_OK;
 }
 
@@ -709,14 +740,15 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
  * The words are the machine state, the time, x, u, one word per variable in value-reference order
  * (parameters: doubles as IEEE-754 bit patterns, integers as two's complement, Booleans 0 or 1;
  * inputs and outputs, which x and u hold, a zero), the master's tolerance and whether rel_tol was
- * set, the solver's step proposal and its three counters, and the capacity and count of the input
- * delay's history, whose held samples (t, u) follow, oldest first.
+ * set, whether a discarded step asked to terminate, the solver's step proposal and its three
+ * counters, and the capacity and count of the input delay's history, whose held samples (t, u)
+ * follow, oldest first.
  *
  * A byte string is untrusted input: the checksum catches accidents, and every word is checked
  * before it is used (a valid checksum is easy to forge), so that nothing reaches the model that
  * fmi2SetReal, fmi2ExitInitializationMode or fmi2DoStep would not have produced. */
-enum { FORMAT_VERSION = 3 };
-enum { N_WORDS = 2 + TRMS_NX + TRMS_NU + TRMS_N_VARS + 2 + 4 + 2 };
+enum { FORMAT_VERSION = 4 };
+enum { N_WORDS = 2 + TRMS_NX + TRMS_NU + TRMS_N_VARS + 3 + 4 + 2 };
 enum { FIXED_SIZE = 4 + 4 + 8 + 8 * N_WORDS + 8, SAMPLE_WORDS = 1 + TRMS_NU };
 
 /* Counters above 2^53 cannot come from a real run. */
@@ -859,6 +891,11 @@ static void fields(cursor *c, snapshot *s, int64_t *capacity, int64_t *count)
         reject(c, "master tolerance");
     }
     s->rel_tol_set = (int)field_int(c, s->rel_tol_set, 0, 1, "rel_tol_set");
+    s->terminated = (int)field_int(c, s->terminated, 0, 1, "terminated");
+    /* only a discarded step sets it (it stays through fmi2Terminate and later errors) */
+    if (s->terminated && !(s->state & (StepFailed | Terminated | Error))) {
+        reject(c, "terminated");
+    }
     field_double(c, &s->m.solver.h, 0.0, "solver step size");
     s->m.solver.n_steps = (long)field_int(c, s->m.solver.n_steps, 0, (int64_t)MAX_COUNT, "solver step counter");
     s->m.solver.n_rejected = (long)field_int(c, s->m.solver.n_rejected, 0, (int64_t)MAX_COUNT, "solver rejection counter");

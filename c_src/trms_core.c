@@ -82,6 +82,27 @@ static double generic_yaw(const trms_params *p, double psi, double phi, double p
            + p->g_phi_phidot * phi_dot + p->g_phi_phidot3 * phi_dot * phi_dot * phi_dot + p->g_phi_psi * psi;
 }
 
+/* The parameters in each state's equation: (26) for pitch, (27) for yaw, (30)-(31) for the
+ * rotors, with the torques of the effect catalog. A state's rate is its derivative's, so the
+ * angles share the lists of their rates. */
+#define PITCH_PARAMETERS "I_psi, f_vpsi, f_cpsi, v_c, c_dpsi, f_spsi, v_spsi, C_psi3, C_Tm_pos, C_Tm_neg, " \
+                         "k_inm, l_m, C_Rt, G_c, G_s, H_c, H_s, g_psi_* (and those of yaw: eqs. (26)-(27) couple them)"
+#define YAW_PARAMETERS "I_phi, I_c, f_vphi, f_cphi, v_c, c_dphi, f_sphi, v_sphi, C_c, C_c3, C_Tt_pos, " \
+                       "C_Tt_neg, k_int, l_t, C_Rm_pos, C_Rm_neg, g_phi_* (and those of pitch: eqs. (26)-(27) couple them)"
+static const trms_state_info STATE_INFO[TRMS_NX] = {
+    {"psi", "rad", PITCH_PARAMETERS},
+    {"phi", "rad", YAW_PARAMETERS},
+    {"psi_dot", "rad/s", PITCH_PARAMETERS},
+    {"phi_dot", "rad/s", YAW_PARAMETERS},
+    {"omega_m", "rad/s", "I_m1, k_tm, k_vm, k_um, R_m, f_vm, C_Qm_pos, C_Qm_neg, f_cm, v_c"},
+    {"omega_t", "rad/s", "I_t1, k_tt, k_vt, k_ut, R_t, f_vt, C_Qt, f_ct, v_c"},
+};
+
+const trms_state_info *trms_state_info_of(int k)
+{
+    return &STATE_INFO[k < 0 || k >= TRMS_NX ? 0 : k];
+}
+
 void trms_initial_state(const trms_params *p, double x[TRMS_NX])
 {
     x[TRMS_X_psi] = p->psi_start;

@@ -54,4 +54,14 @@ void trms_outputs(const trms_params *p, const double x[TRMS_NX], const double u[
 /* Initial state from the *_start parameters. */
 void trms_initial_state(const trms_params *p, double x[TRMS_NX]);
 
+/* The name and unit of state k and the parameters of the equation that drives it, for messages
+ * that must say which part of the model a solver could not follow. */
+typedef struct trms_state_info {
+    const char *name;
+    const char *unit;
+    const char *parameters;
+} trms_state_info;
+
+const trms_state_info *trms_state_info_of(int k);
+
 #endif

@@ -155,13 +155,14 @@ static trms_status step_delayed(trms_model *m, double t1, char *msg, size_t len)
         }
         a = b;
     }
-    if (st != TRMS_OK) {
+    if (st != TRMS_OK && !(m->solver.t_reached > t0)) {
         m->count--; /* the history as it was; the dropped samples acted before t0 only */
         return st;
     }
+    /* done, or stopped part way: a step to t_reached leaves this state and this history */
     memcpy(m->x, x, sizeof x);
-    m->time = t1;
-    return TRMS_OK;
+    m->time = st == TRMS_OK ? t1 : m->solver.t_reached;
+    return st;
 }
 
 trms_status trms_model_step(trms_model *m, double t1, char *msg, size_t len)
@@ -170,9 +171,7 @@ trms_status trms_model_step(trms_model *m, double t1, char *msg, size_t len)
         return step_delayed(m, t1, msg, len);
     }
     const trms_status st = trms_advance(&m->p, m->x, m->u, m->time, t1, &m->solver, msg, len);
-    if (st == TRMS_OK) {
-        m->time = t1;
-    }
+    m->time = st == TRMS_OK ? t1 : m->solver.t_reached; /* m->x is the state there */
     return st;
 }
 

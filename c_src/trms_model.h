@@ -44,7 +44,8 @@ void trms_model_reset(trms_model *m);
 trms_status trms_model_initialize(trms_model *m, char *msg, size_t len);
 
 /* Advances from m->time to t1 > m->time with the held inputs m->u (delayed by T_d). On failure
- * time, state and history stay as they were and msg says why. */
+ * msg says why, and time and state are those of the last step the solver accepted (the start
+ * when it accepted none; see trms_advance), with the history a step to that time leaves. */
 trms_status trms_model_step(trms_model *m, double t1, char *msg, size_t len);
 
 /* The FMU outputs at m->time: states and motor currents for the command reaching the drives

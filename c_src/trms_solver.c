@@ -47,10 +47,30 @@ static double error_norm(const trms_params *p, const double e[TRMS_NX], const do
     return sqrt(sum / TRMS_NX);
 }
 
+/* The component of v that weighs most in error_norm (the first non-finite one if any): the
+ * state a failing run names. */
+static int largest_component(const trms_params *p, const double v[TRMS_NX], const double x0[TRMS_NX],
+                             const double x1[TRMS_NX])
+{
+    int worst = 0;
+    double most = -1.0;
+    for (int k = 0; k < TRMS_NX; ++k) {
+        const double r = fabs(v[k]) / (p->abs_tol + p->rel_tol * fmax(fabs(x0[k]), fabs(x1[k])));
+        if (!isfinite(r)) {
+            return k;
+        }
+        if (r > most) {
+            most = r;
+            worst = k;
+        }
+    }
+    return worst;
+}
+
 /* Hairer, Norsett & Wanner, Solving ODEs I, II.4: a first step whose Euler error is about the
  * tolerance, so the first step is neither wasted nor rejected repeatedly. */
 static trms_status initial_step(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
-                                const double f0[TRMS_NX], double span, trms_solver *s, double *h)
+                                const double f0[TRMS_NX], double span, trms_solver *s, double *h, int *worst)
 {
     double zero[TRMS_NX] = {0}, x1[TRMS_NX], f1[TRMS_NX], df[TRMS_NX];
     const double d0 = error_norm(p, x, x, zero), d1 = error_norm(p, f0, x, zero);
@@ -68,6 +88,7 @@ static trms_status initial_step(const trms_params *p, const double x[TRMS_NX], c
         df[k] = (f1[k] - f0[k]) / h0;
     }
     const double d2 = error_norm(p, df, x, zero);
+    *worst = largest_component(p, df, x, zero); /* the fastest-changing rate: a stiff state */
     const double h1 = (fmax(d1, d2) <= 1e-15) ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / fmax(d1, d2), 0.2);
     *h = fmin(100.0 * h0, h1);
     return TRMS_OK;
@@ -89,7 +110,7 @@ static void stage(double out[TRMS_NX], const double x[TRMS_NX], double h, const 
  * k[6] = f(x5), and the error norm. */
 static trms_status dopri_step(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
                               double k[7][TRMS_NX], double h, double x5[TRMS_NX], double *err,
-                              trms_solver *s)
+                              trms_solver *s, int *worst)
 {
     double xs[TRMS_NX], e[TRMS_NX];
     const double *ks[6] = {k[0], k[1], k[2], k[3], k[4], k[5]};
@@ -101,17 +122,22 @@ static trms_status dopri_step(const trms_params *p, const double x[TRMS_NX], con
     for (int i = 0; i < 5; ++i) {
         stage(xs, x, h, ks, rows[i], i + 1);
         if ((st = eval(p, xs, u, k[i + 1], s)) != TRMS_OK) {
+            *worst = largest_component(p, k[i + 1], x, xs);
             return st;
         }
     }
     stage(x5, x, h, ks, b, 6);
     if ((st = eval(p, x5, u, k[6], s)) != TRMS_OK) {
+        *worst = largest_component(p, k[6], x, x5);
         return st;
     }
     for (int i = 0; i < TRMS_NX; ++i) {
         e[i] = h * (E1 * k[0][i] + E3 * k[2][i] + E4 * k[3][i] + E5 * k[4][i] + E6 * k[5][i] + E7 * k[6][i]);
     }
     *err = error_norm(p, e, x, x5);
+    if (!(*err <= 1.0)) {
+        *worst = largest_component(p, e, x, x5); /* only for rejected steps: no cost otherwise */
+    }
     return TRMS_OK;
 }
 
@@ -145,6 +171,28 @@ static trms_status failure(trms_status st, char *msg, size_t len, const char *wh
     return st;
 }
 
+/* An adaptive run that cannot go on (step size underflow, max_steps): what stopped it, where,
+ * the state whose error the controller could not keep within the tolerance (the largest term of
+ * the last rejected step's error, or of the first step's curvature estimate; with neither, the
+ * fastest rate), and the parameters of its equation. A parameter that makes the model stiff or
+ * lets a state run away shows as that state. */
+static trms_status stall(trms_status st, char *msg, size_t len, const char *what, const trms_params *p,
+                         double t, double h, const double x[TRMS_NX], const double dx[TRMS_NX], int worst)
+{
+    if (msg && len) {
+        const double zero[TRMS_NX] = {0};
+        const int k = worst >= 0 && worst < TRMS_NX ? worst : largest_component(p, dx, x, zero);
+        const trms_state_info *info = trms_state_info_of(k);
+        snprintf(msg, len,
+                 "%s at t = %.17g s (step size %g s), the step limited by the error of %s (now %g %s, "
+                 "rate %g %s/s) against rel_tol = %g, abs_tol = %g; a parameter in its equation may make the "
+                 "model stiff or drive the state away: %s",
+                 what, t, h, info->name, x[k], info->unit, dx[k], info->unit, p->rel_tol, p->abs_tol,
+                 info->parameters);
+    }
+    return st;
+}
+
 static const char *rhs_failure(trms_status st)
 {
     return st == TRMS_ERR_SINGULAR ? "mass matrix of eqs. (26)-(27) became singular"
@@ -169,33 +217,42 @@ static trms_status dopri_run(const trms_params *p, double x[TRMS_NX], const doub
 {
     double k[7][TRMS_NX], x5[TRMS_NX], y[TRMS_NX], err = 0.0, h = s->h;
     memcpy(y, x, sizeof y);
+    s->t_reached = t0;
     trms_status st = eval(p, y, u, k[0], s);
     if (st != TRMS_OK) {
         return failure(st, msg, len, rhs_failure(st), t0, 0.0);
     }
+    int worst = -1; /* the state that limited the last rejected step (see stall) */
     if (!(h > 0.0)) {
-        if ((st = initial_step(p, y, u, k[0], t1 - t0, s, &h)) != TRMS_OK) {
+        if ((st = initial_step(p, y, u, k[0], t1 - t0, s, &h, &worst)) != TRMS_OK) {
             return failure(st, msg, len, rhs_failure(st), t0, 0.0);
         }
     }
     double t = t0;
     long steps = 0;
     size_t next = 0;
+    char what[64];
     while (t < t1) {
         const double h_cap = fmin(h, h_max);
         const int last = (t + h_cap * (1.0 + 1e-10) >= t1);
         const double h_try = last ? t1 - t : h_cap;
+        /* the failures below keep what was accepted: x is the state at t, s->t_reached = t */
         /* as scipy.integrate: a step that no longer moves t by more than rounding */
         if (!(h_try > 10.0 * DBL_EPSILON * fabs(t)) || t + h_try == t) {
-            return failure(TRMS_ERR_TOLERANCE, msg, len,
-                           "step size underflow: tolerance rel_tol/abs_tol cannot be met", t, h_try);
+            memcpy(x, y, sizeof y);
+            s->t_reached = t;
+            return stall(TRMS_ERR_TOLERANCE, msg, len, "step size underflow", p, t, h_try, y, k[0], worst);
         }
         if (++steps > p->max_steps) {
-            return failure(TRMS_ERR_MAX_STEPS, msg, len,
-                           "more than max_steps solver steps in one communication step", t, h_try);
+            memcpy(x, y, sizeof y);
+            s->t_reached = t;
+            snprintf(what, sizeof what, "more than max_steps = %d solver steps", p->max_steps);
+            return stall(TRMS_ERR_MAX_STEPS, msg, len, what, p, t, h_try, y, k[0], worst);
         }
-        st = dopri_step(p, y, u, k, h_try, x5, &err, s);
+        st = dopri_step(p, y, u, k, h_try, x5, &err, s, &worst);
         if (st == TRMS_ERR_SINGULAR) {
+            memcpy(x, y, sizeof y);
+            s->t_reached = t;
             return failure(st, msg, len, rhs_failure(st), t, h_try);
         }
         if (st != TRMS_OK || !(err <= 1.0)) {
@@ -222,6 +279,7 @@ static trms_status dopri_run(const trms_params *p, double x[TRMS_NX], const doub
         memcpy(k[0], k[6], sizeof k[0]);
     }
     s->h = h;
+    s->t_reached = t1;
     memcpy(x, y, sizeof y);
     return TRMS_OK;
 }
@@ -239,6 +297,7 @@ static trms_status advance_rk4(const trms_params *p, double x[TRMS_NX], const do
                                double t0, double t1, trms_solver *s, char *msg, size_t len)
 {
     const double span = t1 - t0;
+    s->t_reached = t0; /* a failed RK4 call keeps x at t0 */
     /* t1 - t0 of k*dt grids carries the rounding of t (about 1e-16*t), which late in a run is
      * far more than 1e-12 of a millisecond step: allow 1e-9 sub-steps of slack before adding one */
     const double n_real = ceil(span / p->h_fixed - 1e-9);
@@ -269,12 +328,14 @@ static trms_status advance_rk4(const trms_params *p, double x[TRMS_NX], const do
         }
     }
     memcpy(x, y, sizeof y);
+    s->t_reached = t1;
     return TRMS_OK;
 }
 
 trms_status trms_advance(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU],
                          double t0, double t1, trms_solver *s, char *msg, size_t len)
 {
+    s->t_reached = t0;
     if (!(t1 > t0) || !isfinite(t0) || !isfinite(t1)) {
         return failure(TRMS_ERR_ARGUMENT, msg, len, "end time must be finite and after the start time", t0, t1 - t0);
     }
@@ -286,6 +347,7 @@ trms_status trms_advance_dense(const trms_params *p, double x[TRMS_NX], const do
                                const double *t_out, size_t n, double *out, size_t stride, double h_max,
                                trms_solver *s, char *msg, size_t len)
 {
+    s->t_reached = t0;
     if (p->solver != 0) {
         return failure(TRMS_ERR_ARGUMENT, msg, len, "dense output needs the adaptive solver (solver = 0)", t0, 0.0);
     }

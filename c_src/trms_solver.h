@@ -10,12 +10,15 @@ typedef struct trms_solver {
     long n_steps;    /* accepted steps since the last reset */
     long n_rejected; /* rejected steps since the last reset */
     long n_rhs;      /* right-hand-side evaluations since the last reset */
+    double t_reached; /* after a call: the time x is at (t1, or where a failed call stopped) */
 } trms_solver;
 
 void trms_solver_reset(trms_solver *s);
 
-/* Advances x from t0 to t1 > t0 with p->solver. On failure x is left as it was at t0 and msg
- * says why; the returned status is then TRMS_ERR_*. */
+/* Advances x from t0 to t1 > t0 with p->solver; s->t_reached = t1. On failure (TRMS_ERR_*, msg
+ * says why) x is the state at s->t_reached: the end of the last step the adaptive solver
+ * accepted when it ran out of max_steps or step size (a failed step that made some progress),
+ * else t0 with x unchanged. */
 trms_status trms_advance(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU],
                          double t0, double t1, trms_solver *s, char *msg, size_t len);
 

@@ -52,7 +52,7 @@ typedef struct {
     long solver;      /* logSolver lines of fmi2DoStep */
     long rhs_total;   /* right-hand-side evaluations they report */
     long rhs_max;     /* the most in one communication step */
-    char last_error[1024];
+    char last_error[2048]; /* the last message with status fmi2Error or fmi2Discard */
 } log_counts;
 
 static void *symbol(void *lib, const char *name)
@@ -102,8 +102,8 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     (void)category;
     log_counts *counts = (log_counts *)env;
     long n;
-    if (status == fmi2Error) {
-        counts->errors++;
+    if (status == fmi2Error || status == fmi2Discard) {
+        counts->errors += status == fmi2Error;
         snprintf(counts->last_error, sizeof counts->last_error, "%s", message);
     } else if (sscanf(message, "fmi2DoStep: t = %*g, %ld right-hand-side", &n) == 1) {
         counts->solver++;

@@ -178,6 +178,8 @@ def test_lands_exactly_on_communication_points(slave: FMU2LoggedSlave) -> None:
 def test_solver_failure_is_reported(slave: FMU2LoggedSlave) -> None:
     slave.start({"rel_tol": 1e-13, "abs_tol": 1e-16})
     slave.setReal([slave.vr["u_m"]], [2.5])
-    with pytest.raises(FMICallException):
+    with pytest.raises(FMICallException, match="status 2"):  # fmi2Discard
         slave.doStep(0.0, 100.0)
-    assert "fmi2DoStep: solver failed" in slave.messages()
+    assert "fmi2DoStep: step to t = 100 s not completed: more than max_steps" in slave.messages()
+    assert 0.0 < slave.getRealStatus(2) < 100.0  # fmi2LastSuccessfulTime
+    assert [status for status, category, _ in slave.log if category == "logStatusDiscard"] == [2]

@@ -97,10 +97,15 @@ def get_reals(i: Instance, *names: str) -> list[float]:
 
 
 def start(i: Instance, values: Mapping[str, float] | None = None) -> None:
+    """Setup, Initialization Mode with the given start values (Real and Integer), exit."""
     assert i.call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0) == OK
     assert i.call("fmi2EnterInitializationMode") == OK
-    if values:
-        assert set_reals(i, values) == OK
+    reals = {k: v for k, v in (values or {}).items() if SPEC.named(k).type == "Real"}
+    for name, value in (values or {}).items():
+        if SPEC.named(name).type == "Integer":
+            assert i.call("fmi2SetInteger", (c_uint * 1)(vr(name)), 1, (c_int * 1)(value)) == OK
+    if reals:
+        assert set_reals(i, reals) == OK
     assert i.call("fmi2ExitInitializationMode") == OK, i.log[-1:]
 
 
@@ -897,12 +902,111 @@ def test_extreme_legal_parameters_stay_finite_with_bounded_work(driver: Path, un
 def test_solver_that_cannot_proceed_says_so(driver: Path, unzipdir: str, binding: Binding) -> None:
     stiff = {**EXTREME["stiff_friction"], "max_steps": 100}
     run = drive_run(driver, unzipdir, binding, 20.0, 1e-3, (1.2, 0.4, 0.0, 0.8, 20.0), stiff)
-    assert run["status"] == ERROR and 0 < run["steps"] < 20_000 and run["nonfinite"] == 0
-    assert run.values["error"].startswith("fmi2DoStep: solver failed: more than max_steps")
+    assert run["status"] == DISCARD and 0 < run["steps"] < 20_000 and run["nonfinite"] == 0
+    assert run.values["error"].startswith("fmi2DoStep: step to t = ")
+    assert "not completed: more than max_steps = 100 solver steps" in run.values["error"]
     rk4 = {**EXTREME["tiny_rotor_inertias"], "solver": 1}  # RK4 at h_fixed = 1 ms, far beyond stability
     run = drive_run(driver, unzipdir, binding, 20.0, 1e-3, (1.2, 0.4, 0.0, 0.8, 20.0), rk4)
-    assert run["status"] == ERROR and run["steps"] < 20_000
-    assert run.values["error"].startswith("fmi2DoStep: solver failed:")
+    assert run["status"] == DISCARD and run["steps"] < 20_000
+    assert "not completed: state derivative is not finite" in run.values["error"]
+
+
+# ---- a step that cannot be completed: fmi2Discard at the last successful time ---------------------
+
+DISCARD = 2  # fmi2Discard
+#: (start values, communication step, expected fmi2Terminated, words of the message)
+DISCARDED = {
+    # the step budget runs out: a shorter communication step gets a new one
+    "max_steps": ({"max_steps": 5}, 1.0, False, ["more than max_steps = 5 solver steps", "the step limited by the error of",
+                                                 "shorter communication steps get max_steps each"]),
+    # a cubic anti-damping blows the pitch rate up in finite time (I_psi / (2 psi_dot^2) = 33 ms)
+    "runaway": ({"g_psi_psidot3": 1.0, "psi_dot_start": 1.0}, 0.1, True,
+                ["step size underflow", "the step limited by the error of psi_dot", "rel_tol = 1e-08",
+                 "abs_tol = 1e-10", "g_psi_*"]),
+    # friction of 1e300 (physical, so accepted) is too stiff for an explicit solver: it names the
+    # state whose equation holds f_vpsi, not only the tolerances
+    "stiff": ({"f_vpsi": 1e300}, 0.1, True, ["step size underflow", "psi_dot", "f_vpsi"]),
+}
+
+
+def discarded_step(i: Instance, case: str, t0: float) -> tuple[float, str]:
+    """Starts the case, steps to t0, then takes the step that cannot be completed; returns the
+    step's end and the one log line of the discard."""
+    values, h, _, _ = DISCARDED[case]
+    start(i, values)
+    assert set_reals(i, {"u_m": 1.5, "u_t": 0.5}) == OK
+    for k in range(round(t0 / 1e-3)):
+        assert i.call("fmi2DoStep", k * 1e-3, 1e-3, 1) == OK, last_error(i)
+    before = len(i.log)
+    assert i.call("fmi2DoStep", t0, h, 1) == DISCARD
+    lines = [line for line in i.log[before:] if line.status >= DISCARD]
+    assert len(lines) == 1 and lines[0].status == DISCARD and lines[0].category == "logStatusDiscard", lines
+    assert lines[0].message.startswith("fmi2DoStep: ") and lines[0].format_safe
+    return t0 + h, lines[0].message
+
+
+@pytest.mark.parametrize("case", list(DISCARDED))
+def test_step_that_cannot_be_completed_is_discarded(inst: Instance, case: str) -> None:
+    """FMI 2.0 section 4.2.3: fmi2DoStep returns fmi2Discard, the slave stays at the last time
+    it computed, fmi2LastSuccessfulTime says which, fmi2Terminated whether it can go on; the
+    master may read values and statuses, then terminate, reset or set an earlier FMU state."""
+    _, _, terminated, words = DISCARDED[case]
+    t0 = 0.002 if case == "max_steps" else 0.0
+    t1, message = discarded_step(inst, case, t0)
+    for word in words:
+        assert word in message, message
+    last, flag = c_double(), c_int()
+    assert inst.call("fmi2GetRealStatus", 2, byref(last)) == OK
+    assert inst.call("fmi2GetBooleanStatus", 3, byref(flag)) == OK and bool(flag.value) is terminated
+    assert f"last successful time t = {last.value:.17g} s" in message
+    if case == "stiff":  # no step could be accepted at all
+        assert last.value == t0
+    else:
+        assert t0 < last.value < t1
+    assert all(map(math.isfinite, get_reals(inst, *OUTPUTS)))  # the state at the last successful time
+    assert "Illegal call sequence" in refused(inst, "fmi2DoStep", last.value, 0.01, 1)
+    assert inst.call("fmi2Reset") == OK
+    discarded_step(inst, case, t0)
+    assert inst.call("fmi2Terminate") == OK  # allowed after a discarded step
+    assert inst.call("fmi2GetRealStatus", 2, byref(last)) == OK and t0 <= last.value < t1
+
+
+def test_after_a_discarded_step_an_earlier_state_continues_with_shorter_steps(inst: Instance) -> None:
+    """max_steps bounds each communication step (fmi2Terminated = false): from the state before
+    the discarded 1 s step, 1 ms steps get through the same second."""
+    start(inst, {"max_steps": 5})
+    assert set_reals(inst, {"u_m": 1.5, "u_t": 0.5}) == OK
+    before = new_state(inst)
+    assert inst.call("fmi2DoStep", 0.0, 1.0, 1) == DISCARD
+    assert inst.call("fmi2SetFMUstate", before) == OK
+    for k in range(1000):
+        assert inst.call("fmi2DoStep", k * 1e-3, 1e-3, 1) == OK, last_error(inst)
+    inst.call("fmi2FreeFMUstate", byref(before))
+
+
+def test_discarded_state_round_trips_through_serialization(binding: Binding) -> None:
+    """The state after a discard (StepFailed, the time reached, fmi2Terminated, with an input
+    history) serializes and reaches another instance unchanged."""
+    a, b = Instance(binding, "a"), Instance(binding, "b")
+    try:
+        start(a, {"g_psi_psidot3": 1.0, "psi_dot_start": 1.0, "T_d": 0.02})
+        assert set_reals(a, {"u_m": 1.5, "u_t": 0.5}) == OK
+        for k in range(10):
+            assert a.call("fmi2DoStep", k * 1e-3, 1e-3, 1) == OK
+        assert a.call("fmi2DoStep", 0.01, 0.1, 1) == DISCARD
+        data = a.state_bytes()
+        status, restored = deserialize(b, data)
+        assert status == OK and b.call("fmi2SetFMUstate", restored) == OK
+        for i in (a, b):
+            last, flag = c_double(), c_int()
+            assert i.call("fmi2GetRealStatus", 2, byref(last)) == OK and 0.01 < last.value < 0.11
+            assert i.call("fmi2GetBooleanStatus", 3, byref(flag)) == OK and flag.value == 1
+        assert get_reals(a, *OUTPUTS) == get_reals(b, *OUTPUTS) and b.state_bytes() == data
+        assert "Illegal call sequence" in refused(b, "fmi2DoStep", last.value, 0.01, 1)
+        b.call("fmi2FreeFMUstate", byref(restored))
+    finally:
+        a.free()
+        b.free()
 
 
 def test_tiny_nonzero_start_state_can_be_stepped(inst: Instance) -> None:

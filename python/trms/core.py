@@ -22,6 +22,8 @@ from .packaging import CORE_LIBRARY
 
 HEADERS = ("trms_vars.h", "trms_core.h", "trms_solver.h", "trms_sim.h")
 NX, NU, NY = 6, 2, 8
+#: Room for the core's longest message (a solver stall names the state and its parameters).
+MESSAGE_SIZE = 1024
 
 
 class CoreError(RuntimeError):
@@ -76,8 +78,8 @@ def _message(ffi: FFI, buf) -> str:
 def check_params(values: Mapping[str, float | int | bool] | None = None) -> None:
     ffi, lib = library()
     p = make_params(values)
-    msg = ffi.new("char[512]")
-    status = lib.trms_check_params(p, msg, 512)
+    msg = ffi.new(f"char[{MESSAGE_SIZE}]")
+    status = lib.trms_check_params(p, msg, MESSAGE_SIZE)
     if status != 0:
         raise CoreError(_message(ffi, msg), status)
 
@@ -137,9 +139,9 @@ def simulate(t: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bo
     y = np.empty((ts.size, NY))
     solver = ffi.new("trms_solver *")
     done = ffi.new("size_t *")
-    msg = ffi.new("char[512]")
+    msg = ffi.new(f"char[{MESSAGE_SIZE}]")
     status = lib.trms_simulate(p, ts.size, ffi.from_buffer("double[]", ts), ffi.from_buffer("double[]", us),
-                               int(dense), ffi.from_buffer("double[]", y), done, solver, msg, 512)
+                               int(dense), ffi.from_buffer("double[]", y), done, solver, msg, MESSAGE_SIZE)
     if status != 0:
         raise CoreError(_message(ffi, msg), status, int(done[0]))
     return CoreResult(ts, y, SolverStats(solver.n_steps, solver.n_rejected, solver.n_rhs))

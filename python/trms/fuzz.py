@@ -6,12 +6,16 @@ concrete FMI calls. Beside the FMU runs a model of the FMI 2.0 co-simulation sta
 
 * illegal (wrong state, unknown or mistyped value reference, NaN/Inf, a fixed parameter after
   initialization, a bad step size or communication point, NULL arrays, a truncated, corrupted or
-  forged FMU state, an unsupported function): the FMU must return ``fmi2Error``, log one line on
-  ``logStatusError`` that starts with the function's name, and be in the Error state afterwards,
-  where only getters, the FMU-state functions, ``fmi2Reset`` and ``fmi2FreeInstance`` are legal;
+  forged FMU state, an FMU-state pointer the instance did not make or freed already, an
+  unsupported function): the FMU must return ``fmi2Error``, log one line on ``logStatusError``
+  that starts with the function's name, and be in the Error state afterwards, where only
+  getters, the FMU-state functions, ``fmi2Reset`` and ``fmi2FreeInstance`` are legal;
 * legal: the FMU must return ``fmi2OK`` and log no error;
 * value-dependent (``fmi2ExitInitializationMode`` after hostile parameter values, ``fmi2DoStep``
-  where the solver may not be able to proceed): either status, but with the log line on error.
+  where the solver may not be able to proceed): either status, but with the log line on error;
+  ``fmi2DoStep`` may also return ``fmi2Discard`` with one ``logStatusDiscard`` line, and is then
+  in the StepFailed state at its ``fmi2LastSuccessfulTime`` (within the step), where getters,
+  the status functions, the FMU-state functions, ``fmi2Terminate`` and ``fmi2Reset`` are legal.
 
 Every instance keeps its *history*: the concrete calls, with their statuses and returned values,
 that led to its present state since it was instantiated or reset, or since the FMU state it was set
@@ -32,7 +36,7 @@ import struct
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
-from ctypes import Array, byref, c_char, c_char_p, c_double, c_int, c_size_t, create_string_buffer
+from ctypes import Array, addressof, byref, c_char, c_char_p, c_double, c_int, c_size_t, create_string_buffer
 from dataclasses import dataclass, field, replace
 from enum import Enum
 from pathlib import Path
@@ -43,8 +47,8 @@ from .model_description import MODEL_DESCRIPTION, Variable, variables
 #: The FMU a test or fuzz run uses instead of the freshly built one (the sanitizer run sets it).
 FMU_ENV = "TRMS_FMU"
 
-OK, ERROR = 0, 3  # fmi2OK, fmi2Error
-LOG_CATEGORIES = ("logEvents", "logStatusWarning", "logStatusError", "logSolver")
+OK, DISCARD, ERROR = 0, 2, 3  # fmi2OK, fmi2Discard, fmi2Error
+LOG_CATEGORIES = ("logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError", "logSolver")
 
 
 def fmu_under_test(default: Path) -> Path:
@@ -239,6 +243,7 @@ class State(Enum):
     INSTANTIATED = "Instantiated"
     INITIALIZATION = "InitializationMode"
     STEP_COMPLETE = "StepComplete"
+    STEP_FAILED = "StepFailed"
     TERMINATED = "Terminated"
     ERROR = "Error"
 
@@ -249,10 +254,10 @@ class Expect(Enum):
     EITHER = "either"
 
 
-GET_STATES = {State.INITIALIZATION, State.STEP_COMPLETE, State.TERMINATED, State.ERROR}
+GET_STATES = {State.INITIALIZATION, State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED, State.ERROR}
 SET_STATES = {State.INSTANTIATED, State.INITIALIZATION, State.STEP_COMPLETE}
 PRE_INIT = {State.INSTANTIATED, State.INITIALIZATION}
-STATUS_STATES = {State.STEP_COMPLETE, State.TERMINATED}
+STATUS_STATES = {State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED}
 
 
 @dataclass(frozen=True)
@@ -332,7 +337,7 @@ class SetupExperiment(Call):
 TRANSITIONS: dict[str, tuple[set[State], State]] = {
     "fmi2EnterInitializationMode": ({State.INSTANTIATED}, State.INITIALIZATION),
     "fmi2ExitInitializationMode": ({State.INITIALIZATION}, State.STEP_COMPLETE),
-    "fmi2Terminate": ({State.STEP_COMPLETE}, State.TERMINATED),
+    "fmi2Terminate": ({State.STEP_COMPLETE, State.STEP_FAILED}, State.TERMINATED),
     "fmi2Reset": (set(State), State.INSTANTIATED),
 }
 
@@ -545,10 +550,10 @@ class SetDebugLogging(Call):
     def expect(self, m: Machine) -> Expect:
         return _ok_if(self.categories is not None and all(c in LOG_CATEGORIES for c in self.categories))
 
-    def error_logging(self, before: bool) -> bool:
-        """Whether logStatusError is on after the call succeeded."""
+    def logging(self, category: str, before: bool) -> bool:
+        """Whether `category` is on after the call succeeded."""
         assert self.categories is not None
-        if not self.categories or "logStatusError" in self.categories:
+        if not self.categories or category in self.categories:
             return self.on
         return before
 
@@ -629,6 +634,42 @@ class DeSerialize(Call):
         return Expect.EITHER if self.legal else Expect.ERROR
 
 
+#: An FMU-state function with a pointer it must refuse, as its arguments.
+FOREIGN_STATE_CALLS: dict[str, Callable[[object], tuple[object, ...]]] = {
+    "fmi2SetFMUstate": lambda state: (state,),
+    "fmi2FreeFMUstate": lambda state: (byref(state),),
+    "fmi2GetFMUstate": lambda state: (byref(state),),
+    "fmi2SerializedFMUstateSize": lambda state: (state, byref(c_size_t())),
+    "fmi2SerializeFMUstate": lambda state: (state, create_string_buffer(64), 64),
+    "fmi2DeSerializeFMUstate": lambda state: (create_string_buffer(64), 64, byref(state)),
+}
+
+
+@dataclass(frozen=True)
+class ForeignState(Call):
+    """An FMU-state function given a pointer this instance did not make or freed already: another
+    instance's state, a freed one (`address`), or a buffer of garbage (None). Always fmi2Error; the
+    pointer must be neither changed nor written through."""
+
+    function: str  # type: ignore[misc]
+    address: int | None = None
+
+    def run(self, inst: Instance) -> Outcome:
+        from fmpy.fmi2 import fmi2FMUstate
+
+        garbage = create_string_buffer(b"\xa5" * 256, 256)
+        before = garbage.raw
+        address = addressof(garbage) if self.address is None else self.address
+        state = fmi2FMUstate(address)
+        status = inst.call(self.function, *FOREIGN_STATE_CALLS[self.function](state))
+        if garbage.raw != before or state.value != address:
+            raise FuzzFailure(f"{inst.name}: {self.function} wrote through or changed a foreign FMU state pointer")
+        return Outcome(status)
+
+    def expect(self, m: Machine) -> Expect:
+        return Expect.ERROR
+
+
 # ---- actions: what hypothesis generates ------------------------------------------------------------
 
 
@@ -659,6 +700,7 @@ class Initialize(Action):
     tolerance: float | None
     start: float
     values: SetValues | None
+    max_steps: int | None = None  # a small step budget: communication steps may be discarded
 
 
 @dataclass(frozen=True)
@@ -690,6 +732,16 @@ class FreeState(Action):
 @dataclass(frozen=True)
 class Serialize(Action):
     slot: int
+
+
+@dataclass(frozen=True)
+class Foreign(Action):
+    """`function` given another instance's state in `slot` (cross), this instance's state in `slot`
+    after freeing it (stale), or garbage when that slot is empty."""
+
+    function: str
+    slot: int
+    kind: str  # "cross", "stale" or "garbage"
 
 
 class Damage(Enum):
@@ -751,6 +803,7 @@ class Slot:
     inst: Instance
     machine: Machine = field(default_factory=Machine)
     error_logging: bool = True
+    discard_logging: bool = True
     states: dict[int, Snapshot] = field(default_factory=dict)
 
 
@@ -792,22 +845,38 @@ class Session:
         resets = isinstance(call, Transition) and call.function == "fmi2Reset"
         if outcome.status == OK:
             slot.machine = call.next_state(m) if m.known or resets else m
+        elif outcome.status == DISCARD:
+            slot.machine = replace(m, state=State.STEP_FAILED, time=self._discarded_at(slot, call)) if m.known else m
         else:
             slot.machine = replace(m, state=State.ERROR) if m.known else m
         if record and slot.machine.known:
             slot.machine = replace(slot.machine, history=(*slot.machine.history, (call, outcome)))
         return outcome
 
+    @staticmethod
+    def _discarded_at(slot: Slot, call: Call) -> float:
+        """fmi2LastSuccessfulTime after a discarded step, which must lie within the step (a getter:
+        asking changes nothing, so the history needs no record of it)."""
+        assert isinstance(call, DoStep)
+        t = c_double()
+        if slot.inst.call("fmi2GetRealStatus", 2, byref(t)) != OK:
+            raise FuzzFailure(f"{slot.inst.name}: fmi2GetRealStatus refused after a discarded step")
+        if not call.current <= t.value <= call.current + call.h:
+            raise FuzzFailure(f"{slot.inst.name}: last successful time {t.value} outside the discarded step "
+                              f"[{call.current}, {call.current + call.h}]")
+        return t.value
+
     def _check_status(self, slot: Slot, call: Call, expected: Expect, outcome: Outcome,
                       lines: list[LogLine]) -> None:
         where = f"{slot.inst.name}: {call} in state {slot.machine.state}"
-        if outcome.status not in (OK, ERROR):
+        discard_allowed = isinstance(call, DoStep) and expected is Expect.EITHER
+        if outcome.status not in (OK, ERROR) and not (outcome.status == DISCARD and discard_allowed):
             raise FuzzFailure(f"{where} returned status {outcome.status}")
         if expected is Expect.OK and outcome.status != OK:
             raise FuzzFailure(f"{where} should be legal, got fmi2Error: {[l.message for l in lines]}")
         if expected is Expect.ERROR and outcome.status != ERROR:
             raise FuzzFailure(f"{where} is illegal but returned fmi2OK")
-        check_log(where, call.function, outcome.status, lines, slot.error_logging)
+        check_log(where, call.function, outcome.status, lines, slot.error_logging, slot.discard_logging)
 
     # -- actions
 
@@ -824,7 +893,8 @@ class Session:
     def _Do(self, slot: Slot, action: Do) -> None:
         outcome = self.invoke(slot, action.call)
         if isinstance(action.call, SetDebugLogging) and outcome.status == OK:
-            slot.error_logging = action.call.error_logging(slot.error_logging)
+            slot.error_logging = action.call.logging("logStatusError", slot.error_logging)
+            slot.discard_logging = action.call.logging("logStatusDiscard", slot.discard_logging)
         if isinstance(action.call, GetStatus) and outcome.status == OK and action.call.type == "Real":
             if slot.machine.known and outcome.values != (slot.machine.time,):
                 raise FuzzFailure(f"{slot.inst.name}: fmi2LastSuccessfulTime {outcome.values} "
@@ -840,6 +910,9 @@ class Session:
         self.invoke(slot, Transition("fmi2EnterInitializationMode"))
         if action.values is not None:
             self.invoke(slot, action.values)
+        if action.max_steps is not None:
+            self.invoke(slot, SetValues("Integer", (self.spec.named("max_steps").vr,), (float(action.max_steps),),
+                                        self.spec))
         self.invoke(slot, Transition("fmi2ExitInitializationMode"))
 
     def _Progress(self, slot: Slot, action: Progress) -> None:
@@ -902,6 +975,15 @@ class Session:
         self.invoke(slot, _Named("fmi2SerializeFMUstate", run), Expect.OK, record=False)
         self.blobs.append(Blob(data[0], snap.machine))
 
+    def _Foreign(self, slot: Slot, action: Foreign) -> None:
+        address = None  # garbage
+        if action.kind == "cross" and action.slot in self.slots[1 - action.target].states:
+            address = self.slots[1 - action.target].states[action.slot].state.value
+        if action.kind == "stale" and action.slot in slot.states:
+            address = slot.states[action.slot].state.value
+            self._free_slot(slot, action.slot)
+        self.invoke(slot, ForeignState(action.function, address))
+
     def _DeSerializeBlob(self, slot: Slot, action: DeSerializeBlob) -> None:
         from fmpy.fmi2 import fmi2FMUstate
 
@@ -935,7 +1017,7 @@ class Session:
         slot.inst = Instance(self.binding, slot.inst.name, logging_on=action.logging_on)
         if not slot.inst.component:
             raise FuzzFailure("fmi2Instantiate failed with valid arguments")
-        slot.machine, slot.error_logging = Machine(), True
+        slot.machine, slot.error_logging, slot.discard_logging = Machine(), True, True
 
     def _BadInstantiate(self, slot: Slot, action: BadInstantiate) -> None:
         inst = bad_instance(self.binding, action.kind)
@@ -996,9 +1078,19 @@ def damage(data: bytes, action: DeSerializeBlob) -> bytes:
     return data
 
 
-def check_log(where: str, function: str, status: int, lines: Sequence[LogLine], error_logging: bool) -> None:
-    """An fmi2Error comes with exactly one error line naming the function; fmi2OK with none."""
+def check_log(where: str, function: str, status: int, lines: Sequence[LogLine], error_logging: bool,
+              discard_logging: bool = True) -> None:
+    """An fmi2Error comes with exactly one error line naming the function, an fmi2Discard with
+    exactly one logStatusDiscard line naming it and no error; fmi2OK with neither."""
     errors = [line for line in lines if line.status >= ERROR]
+    discards = [line for line in lines if line.status == DISCARD]
+    if status != DISCARD and discards:
+        raise FuzzFailure(f"{where} returned {status} but logged discards {[l.message for l in discards]}")
+    if status == DISCARD and (errors or (discard_logging and (
+            len(discards) != 1 or discards[0].category != "logStatusDiscard"
+            or not discards[0].message.startswith(f"{function}: ")))):
+        raise FuzzFailure(f"{where} returned fmi2Discard with log {[(l.category, l.message) for l in lines]}; "
+                          f"expected one logStatusDiscard line starting with '{function}: '")
     for line in lines:
         if not line.format_safe:
             raise FuzzFailure(f"{where}: log line {line.raw!r} holds an unescaped '%'")
@@ -1096,7 +1188,8 @@ def strategies(spec: Spec):  # -> st.SearchStrategy[list[Action]]
     offset = st.sampled_from([0.0, 0.0, 0.0, 0.0, 1e-12, -1e-12, 1e-6, -1.0, math.nan])
     slots, blobs = st.integers(0, 1), st.integers(0, 7)
     initialize = st.builds(Initialize, targets, st.none() | st.sampled_from([1e-6, 1e-9]),
-                           st.sampled_from([0.0, 2.5]), st.none() | set_reals(benign_only=True))
+                           st.sampled_from([0.0, 2.5]), st.none() | set_reals(benign_only=True),
+                           st.none() | st.none() | st.sampled_from([2, 6]))
     progress = st.builds(Progress, targets, st.booleans(), st.none() | st.sampled_from([1e-6, 1e-9]),
                          st.tuples(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0)), st.floats(1e-3, 0.2))
     weighted = [
@@ -1104,6 +1197,8 @@ def strategies(spec: Spec):  # -> st.SearchStrategy[list[Action]]
         (2, initialize), (2, st.builds(Do, targets, set_reals())),
         (2, st.builds(GetState, targets, slots, st.booleans())), (2, st.builds(SetState, targets, slots)),
         (1, st.builds(FreeState, targets, slots)), (2, st.builds(Serialize, targets, slots)),
+        (1, st.builds(Foreign, targets, st.sampled_from(list(FOREIGN_STATE_CALLS)), slots,
+                      st.sampled_from(["cross", "stale", "garbage"]))),
         (2, st.builds(DeSerializeBlob, targets, blobs, slots, st.sampled_from([Damage.NONE] * 3 + list(Damage)),
                       st.integers(0, 2**16), st.integers(0, 2**64 - 1))),
         (1, st.builds(Do, targets, st.just(Transition("fmi2Reset")))),
