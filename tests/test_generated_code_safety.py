@@ -226,6 +226,7 @@ def test_augmented_fmu_runs_without_running_the_payload(hostile_fmu: tuple[Path,
     assert not canary.exists()
 
 
+@pytest.mark.slow  # the discovery takes about 40 s of CPU; the augmented-FMU tests above cover the writer
 def test_diagnose_from_a_hostile_directory_writes_a_harmless_fmu(built, tmp_path: Path) -> None:
     """`trms diagnose` on the demo log in a directory whose path closes a comment, starts
     preprocessor lines and defines the canary's constructor (slashes split it into directories;
