@@ -29,27 +29,41 @@ typedef enum {
     Fatal = 1 << 9
 } machine_state;
 
-enum { LOG_EVENTS, LOG_WARNING, LOG_ERROR, LOG_SOLVER, N_CATEGORIES };
+enum { LOG_EVENTS, LOG_WARNING, LOG_DISCARD, LOG_ERROR, LOG_SOLVER, N_CATEGORIES };
 static const char *const CATEGORIES[N_CATEGORIES] = {
-    "logEvents", "logStatusWarning", "logStatusError", "logSolver"};
+    "logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError", "logSolver"};
 
 /* Everything an FMU state must restore to continue bit-identically. The model owns its input
  * history (input delay), so snapshots are copied with copy_snapshot, never by assignment. */
 typedef struct {
-    uint32_t magic;
     machine_state state;
     trms_model m;
     double master_tolerance; /* from fmi2SetupExperiment, 0 when not given */
     int rel_tol_set;         /* rel_tol was set explicitly: it wins over the master's tolerance */
+    int terminated;          /* fmi2GetBooleanStatus(fmi2Terminated) after a discarded step */
 } snapshot;
 
-typedef struct {
+struct instance;
+
+/* An FMU state handed to the master: a snapshot in the registry of the instance that made it.
+ * The master's pointer is only ever compared with the registry's entries (find_state); a
+ * pointer that is not there (another instance's state, one freed already, garbage) is refused
+ * without being dereferenced. The magic and the owner are checked as well, against corruption. */
+typedef struct held_state {
+    uint32_t magic;
+    const struct instance *owner;
+    struct held_state *next;
     snapshot s;
+} held_state;
+
+typedef struct instance {
+    snapshot s;
+    held_state *states; /* live FMU states of this instance, newest first; freed with it */
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
     char *name;
     int log_on[N_CATEGORIES];
-    char msg[512];
+    char msg[1024];
 } instance;
 
 #define SNAPSHOT_MAGIC 0x54524d53u /* "TRMS" */
@@ -108,6 +122,23 @@ static fmi2Status error(instance *in, const char *function, const char *fmt, ...
     log_message(in, LOG_ERROR, fmi2Error, "%s: %s", function, text);
     in->s.state = Error;
     return fmi2Error;
+}
+
+/* fmi2DoStep could not reach the end of the communication step (FMI 2.0 section 4.2.3): the
+ * instance stays at the last successful time, in the StepFailed state, where the master may read
+ * values and fmi2GetRealStatus(fmi2LastSuccessfulTime), then terminate, reset, or set an earlier
+ * FMU state. `terminate` is what fmi2GetBooleanStatus(fmi2Terminated) then says. */
+static fmi2Status discard(instance *in, const char *function, int terminate, const char *fmt, ...)
+{
+    char text[sizeof in->msg];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(text, sizeof text, fmt, ap);
+    va_end(ap);
+    log_message(in, LOG_DISCARD, fmi2Discard, "%s: %s", function, text);
+    in->s.state = StepFailed;
+    in->s.terminated = terminate;
+    return fmi2Discard;
 }
 
 static int allowed(instance *in, int mask, const char *function)
@@ -185,6 +216,18 @@ static int settable(instance *in, const char *function, const trms_var_info *v)
     return 1;
 }
 
+/* A value outside the variable's [min, max] of modelDescription.xml is refused when it is set:
+ * FMI 2.0 (section 2.2.7) declares min and max the region the FMU is designed for and lets it
+ * refuse values outside where that matters; here the bounds are the physics' signs and ranges. */
+static int within_bounds(instance *in, const char *function, const trms_var_info *v, double value)
+{
+    if (trms_check_bound(v, value, in->msg, sizeof in->msg) != TRMS_OK) {
+        error(in, function, "%s; nothing was set", in->msg);
+        return 0;
+    }
+    return 1;
+}
+
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     CHECK(c, MASK_GetValue, "fmi2GetReal")
@@ -217,6 +260,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         }
         if (!isfinite(value[k])) {
             return error(in, "fmi2SetReal", "value %g for %s is not finite; nothing was set", value[k], v->name);
+        }
+        if (!within_bounds(in, "fmi2SetReal", v, value[k])) {
+            return fmi2Error;
         }
     }
     for (size_t k = 0; k < nvr; ++k) {
@@ -255,7 +301,7 @@ static fmi2Status set_ints(fmi2Component c, const char *function, trms_kind kind
     CHECK_ARRAYS(function, vr, nvr, value)
     for (size_t k = 0; k < nvr; ++k) {
         const trms_var_info *v = lookup(in, function, vr[k], kind);
-        if (!v || !settable(in, function, v)) {
+        if (!v || !settable(in, function, v) || (kind == TRMS_INTEGER && !within_bounds(in, function, v, value[k]))) {
             return fmi2Error;
         }
     }
@@ -318,6 +364,7 @@ static void set_start_values(instance *in)
     trms_model_reset(&in->s.m);
     in->s.master_tolerance = 0.0;
     in->s.rel_tol_set = 0;
+    in->s.terminated = 0;
 }
 
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
@@ -354,19 +401,25 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     in->logger = logger;
     in->env = env;
     for (int k = 0; k < N_CATEGORIES; ++k) {
-        in->log_on[k] = loggingOn || k == LOG_ERROR || k == LOG_WARNING;
+        in->log_on[k] = loggingOn || k == LOG_ERROR || k == LOG_WARNING || k == LOG_DISCARD;
     }
-    in->s.magic = SNAPSHOT_MAGIC;
     set_start_values(in);
     in->s.state = Instantiated;
     log_message(in, LOG_EVENTS, fmi2OK, "fmi2Instantiate: GUID %s", fmuGUID);
     return in;
 }
 
+static void free_held(held_state *h);
+
 void fmi2FreeInstance(fmi2Component c)
 {
     instance *in = (instance *)c;
     if (in) {
+        while (in->states) { /* FMU states the master did not free end with their instance */
+            held_state *h = in->states;
+            in->states = h->next;
+            free_held(h);
+        }
         trms_model_free(&in->s.m);
         free(in->name);
         free(in);
@@ -440,6 +493,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
         return error(in, "fmi2ExitInitializationMode", "%s", in->msg);
     }
     in->s.state = StepComplete;
+    in->s.terminated = 0;
     log_message(in, LOG_EVENTS, fmi2OK, "fmi2ExitInitializationMode: t = %g", in->s.m.time);
     return fmi2OK;
 }
@@ -480,8 +534,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         return error(in, "fmi2DoStep", "step end %g is not a finite time after %g", t1, t0);
     }
     const long rhs_before = in->s.m.solver.n_rhs;
-    if (trms_model_step(&in->s.m, t1, in->msg, sizeof in->msg) != TRMS_OK) {
-        return error(in, "fmi2DoStep", "solver failed: %s; state kept at t = %.17g", in->msg, t0);
+    const trms_status st = trms_model_step(&in->s.m, t1, in->msg, sizeof in->msg);
+    if (st == TRMS_ERR_MAX_STEPS || st == TRMS_ERR_TOLERANCE || st == TRMS_ERR_NONFINITE || st == TRMS_ERR_SINGULAR) {
+        /* max_steps counts per communication step: a shorter one may pass; the others recur */
+        const int terminate = st != TRMS_ERR_MAX_STEPS;
+        return discard(in, "fmi2DoStep", terminate,
+                       "step to t = %.17g s not completed: %s. The FMU stays at the last successful time "
+                       "t = %.17g s (fmi2LastSuccessfulTime, fmi2Terminated = %s%s)",
+                       t1, in->msg, in->s.m.time, terminate ? "true" : "false",
+                       terminate ? "" : ": from an earlier FMU state, shorter communication steps get max_steps each");
+    }
+    if (st != TRMS_OK) {
+        return error(in, "fmi2DoStep", "%s; state kept at t = %.17g", in->msg, t0);
     }
     log_message(in, LOG_SOLVER, fmi2OK, "fmi2DoStep: t = %g, %ld right-hand-side evaluations, next h = %g",
                 t1, in->s.m.solver.n_rhs - rhs_before, in->s.m.solver.h);
@@ -540,7 +604,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     if (s != fmi2Terminated || !value) {
         return error(in, "fmi2GetBooleanStatus", "only fmi2Terminated is available");
     }
-    *value = fmi2False; /* the model never asks to stop the simulation */
+    *value = in->s.terminated ? fmi2True : fmi2False; /* set by a discarded step, see discard() */
     return fmi2OK;
 }
 
@@ -556,19 +620,68 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 /* Deep copy into an existing (or zeroed) snapshot; fails only when out of memory. */
 static int copy_snapshot(snapshot *dst, const snapshot *src)
 {
-    dst->magic = src->magic;
     dst->state = src->state;
     dst->master_tolerance = src->master_tolerance;
     dst->rel_tol_set = src->rel_tol_set;
+    dst->terminated = src->terminated;
     return trms_model_copy(&dst->m, &src->m) == TRMS_OK;
 }
 
-static void free_snapshot(snapshot *s)
+/* A new, zeroed FMU state in the instance's registry; NULL when out of memory. */
+static held_state *new_held(instance *in)
 {
-    if (s) {
-        trms_model_free(&s->m);
-        free(s);
+    held_state *h = calloc(1, sizeof *h);
+    if (h) {
+        h->magic = SNAPSHOT_MAGIC;
+        h->owner = in;
+        h->next = in->states;
+        in->states = h;
     }
+    return h;
+}
+
+/* Frees an FMU state already taken out of its registry; the magic is cleared first. */
+static void free_held(held_state *h)
+{
+    h->magic = 0;
+    h->owner = NULL;
+    trms_model_free(&h->s.m);
+    free(h);
+}
+
+/* Takes h out of the instance's registry and frees it. */
+static void drop_held(instance *in, held_state *h)
+{
+    for (held_state **link = &in->states; *link; link = &(*link)->next) {
+        if (*link == h) {
+            *link = h->next;
+            free_held(h);
+            return;
+        }
+    }
+}
+
+/* The live FMU state of this instance that `state` points to, or NULL (after logging why) when it
+ * is not one: `state` is compared with the registry's entries and dereferenced only if found. */
+static held_state *find_state(instance *in, const char *function, fmi2FMUstate state)
+{
+    if (!state) {
+        error(in, function, "FMUstate is NULL");
+        return NULL;
+    }
+    for (held_state *h = in->states; h; h = h->next) {
+        if ((void *)h == state) {
+            if (h->magic != SNAPSHOT_MAGIC || h->owner != in) {
+                error(in, function, "FMUstate of instance \"%s\" is corrupted", in->name);
+                return NULL;
+            }
+            return h;
+        }
+    }
+    error(in, function, "FMUstate is not a live FMU state of instance \"%s\": it was freed already, made by "
+          "another instance (an FMU state belongs to the instance that made it; fmi2SerializeFMUstate and "
+          "fmi2DeSerializeFMUstate carry it to another), or never made by this FMU; nothing was done", in->name);
+    return NULL;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
@@ -577,37 +690,47 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     if (!FMUstate) {
         return error(in, "fmi2GetFMUstate", "FMUstate pointer is NULL");
     }
-    snapshot *s = *FMUstate ? (snapshot *)*FMUstate : calloc(1, sizeof *s);
-    if (!s || !copy_snapshot(s, &in->s)) {
-        if (s != *FMUstate) {
-            free_snapshot(s);
+    /* a non-NULL *FMUstate is one this instance returned before, to be overwritten */
+    held_state *h = *FMUstate ? find_state(in, "fmi2GetFMUstate", *FMUstate) : new_held(in);
+    if (*FMUstate && !h) {
+        return fmi2Error;
+    }
+    if (!h || !copy_snapshot(&h->s, &in->s)) {
+        if (h && !*FMUstate) {
+            drop_held(in, h);
         }
         return error(in, "fmi2GetFMUstate", "out of memory");
     }
-    *FMUstate = s;
+    *FMUstate = h;
     return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
     CHECK(c, MASK_FMUstate, "fmi2SetFMUstate")
-    const snapshot *s = (const snapshot *)FMUstate;
-    if (!s || s->magic != SNAPSHOT_MAGIC) {
-        return error(in, "fmi2SetFMUstate", "FMUstate is NULL or was not made by this FMU");
+    const held_state *h = find_state(in, "fmi2SetFMUstate", FMUstate);
+    if (!h) {
+        return fmi2Error;
     }
-    if (!copy_snapshot(&in->s, s)) {
+    if (!copy_snapshot(&in->s, &h->s)) {
         return error(in, "fmi2SetFMUstate", "out of memory");
     }
     return fmi2OK;
 }
 
+/* NULL, or a NULL *FMUstate, is ignored (FMI 2.0 section 2.1.8). */
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
     CHECK(c, MASK_FMUstate, "fmi2FreeFMUstate")
-    if (FMUstate) {
-        free_snapshot((snapshot *)*FMUstate);
-        *FMUstate = NULL;
+    if (!FMUstate || !*FMUstate) {
+        return fmi2OK;
     }
+    held_state *h = find_state(in, "fmi2FreeFMUstate", *FMUstate);
+    if (!h) {
+        return fmi2Error;
+    }
+    drop_held(in, h);
+    *FMUstate = NULL;
     return fmi2OK;
 }
 
@@ -617,14 +740,15 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
  * The words are the machine state, the time, x, u, one word per variable in value-reference order
  * (parameters: doubles as IEEE-754 bit patterns, integers as two's complement, Booleans 0 or 1;
  * inputs and outputs, which x and u hold, a zero), the master's tolerance and whether rel_tol was
- * set, the solver's step proposal and its three counters, and the capacity and count of the input
- * delay's history, whose held samples (t, u) follow, oldest first.
+ * set, whether a discarded step asked to terminate, the solver's step proposal and its three
+ * counters, and the capacity and count of the input delay's history, whose held samples (t, u)
+ * follow, oldest first.
  *
  * A byte string is untrusted input: the checksum catches accidents, and every word is checked
  * before it is used (a valid checksum is easy to forge), so that nothing reaches the model that
  * fmi2SetReal, fmi2ExitInitializationMode or fmi2DoStep would not have produced. */
-enum { FORMAT_VERSION = 3 };
-enum { N_WORDS = 2 + TRMS_NX + TRMS_NU + TRMS_N_VARS + 2 + 4 + 2 };
+enum { FORMAT_VERSION = 4 };
+enum { N_WORDS = 2 + TRMS_NX + TRMS_NU + TRMS_N_VARS + 3 + 4 + 2 };
 enum { FIXED_SIZE = 4 + 4 + 8 + 8 * N_WORDS + 8, SAMPLE_WORDS = 1 + TRMS_NU };
 
 /* Counters above 2^53 cannot come from a real run. */
@@ -718,16 +842,23 @@ static int valid_state(int64_t state)
 static void field_parameter(cursor *c, trms_params *p, const trms_var_info *v)
 {
     char *addr = (char *)p + v->index;
+    /* every parameter within the bounds fmi2SetReal and fmi2SetInteger enforce */
     if (v->kind == TRMS_REAL) {
         double d;
         memcpy(&d, addr, sizeof d);
         field_double(c, &d, -HUGE_VAL, v->name);
+        if (trms_check_bound(v, d, NULL, 0) != TRMS_OK) {
+            reject(c, v->name);
+        }
         memcpy(addr, &d, sizeof d);
     } else {
         int i;
         memcpy(&i, addr, sizeof i);
         const int boolean = v->kind == TRMS_BOOLEAN;
         i = (int)field_int(c, i, boolean ? 0 : INT_MIN, boolean ? 1 : INT_MAX, v->name);
+        if (!boolean && trms_check_bound(v, (double)i, NULL, 0) != TRMS_OK) {
+            reject(c, v->name);
+        }
         memcpy(addr, &i, sizeof i);
     }
 }
@@ -760,6 +891,11 @@ static void fields(cursor *c, snapshot *s, int64_t *capacity, int64_t *count)
         reject(c, "master tolerance");
     }
     s->rel_tol_set = (int)field_int(c, s->rel_tol_set, 0, 1, "rel_tol_set");
+    s->terminated = (int)field_int(c, s->terminated, 0, 1, "terminated");
+    /* only a discarded step sets it (it stays through fmi2Terminate and later errors) */
+    if (s->terminated && !(s->state & (StepFailed | Terminated | Error))) {
+        reject(c, "terminated");
+    }
     field_double(c, &s->m.solver.h, 0.0, "solver step size");
     s->m.solver.n_steps = (long)field_int(c, s->m.solver.n_steps, 0, (int64_t)MAX_COUNT, "solver step counter");
     s->m.solver.n_rejected = (long)field_int(c, s->m.solver.n_rejected, 0, (int64_t)MAX_COUNT, "solver rejection counter");
@@ -779,21 +915,28 @@ static void field_sample(cursor *c, trms_input_sample *sample)
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
     CHECK(c, MASK_FMUstate, "fmi2SerializedFMUstateSize")
-    const snapshot *s = (const snapshot *)FMUstate;
-    if (!s || s->magic != SNAPSHOT_MAGIC || !size) {
-        return error(in, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL, or FMUstate was not made by this FMU");
+    if (!size) {
+        return error(in, "fmi2SerializedFMUstateSize", "size is NULL");
     }
-    *size = serial_size(s->m.count);
+    const held_state *h = find_state(in, "fmi2SerializedFMUstateSize", FMUstate);
+    if (!h) {
+        return fmi2Error;
+    }
+    *size = serial_size(h->s.m.count);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
 {
     CHECK(c, MASK_FMUstate, "fmi2SerializeFMUstate")
-    const snapshot *s = (const snapshot *)FMUstate;
-    if (!s || s->magic != SNAPSHOT_MAGIC || !serializedState) {
-        return error(in, "fmi2SerializeFMUstate", "FMUstate or buffer is NULL, or FMUstate was not made by this FMU");
+    if (!serializedState) {
+        return error(in, "fmi2SerializeFMUstate", "serializedState is NULL");
     }
+    const held_state *h = find_state(in, "fmi2SerializeFMUstate", FMUstate);
+    if (!h) {
+        return fmi2Error;
+    }
+    const snapshot *s = &h->s;
     const size_t total = serial_size(s->m.count);
     if (size < total) {
         return error(in, "fmi2SerializeFMUstate", "buffer of %zu bytes is smaller than %zu", size, total);
@@ -834,6 +977,11 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     CHECK(c, MASK_FMUstate, "fmi2DeSerializeFMUstate")
     if (!serializedState || !FMUstate) {
         return error(in, "fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
+    }
+    /* a non-NULL *FMUstate is one this instance returned before, to be overwritten */
+    held_state *target = NULL;
+    if (*FMUstate && !(target = find_state(in, "fmi2DeSerializeFMUstate", *FMUstate))) {
+        return fmi2Error;
     }
     if (size < FIXED_SIZE) {
         return error(in, "fmi2DeSerializeFMUstate", "expected at least %d bytes, got %zu", (int)FIXED_SIZE, size);
@@ -878,14 +1026,13 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
         field_sample(&load, &sample);
         trms_model_push(&s.m, sample.t, sample.u);
     }
-    snapshot *out = *FMUstate ? (snapshot *)*FMUstate : calloc(1, sizeof *out);
+    held_state *out = target ? target : new_held(in);
     if (!out) {
         trms_model_free(&s.m);
         return error(in, "fmi2DeSerializeFMUstate", "out of memory");
     }
-    trms_model_free(&out->m);
-    s.magic = SNAPSHOT_MAGIC;
-    *out = s; /* hands the history over to out */
+    trms_model_free(&out->s.m);
+    out->s = s; /* hands the history over to out */
     *FMUstate = out;
     return fmi2OK;
 }

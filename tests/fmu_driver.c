@@ -3,8 +3,9 @@
  *
  *   fmu_driver cycles <trms.so> <guid> <vrs> <n> [leak]
  *       n instantiate/initialize/step/free cycles with FMU-state get/set/serialize/deserialize,
- *       corrupted byte strings, an illegal call and fmi2Reset on the way; with `leak` the driver
- *       forgets to free one FMU state per cycle (to show that valgrind notices)
+ *       corrupted byte strings, an illegal call and fmi2Reset on the way; every third cycle
+ *       leaves an FMU state to fmi2FreeInstance; with `leak` the driver forgets to free the
+ *       instance (and its FMU states) in every cycle (to show that valgrind notices)
  *   fmu_driver run <trms.so> <guid> <vrs> <duration> <h> <u_m mean> <u_m amplitude> <u_t mean>
  *                  <u_t amplitude> <period> [r:<vr>=<value> | i:<vr>=<value> ...]
  *       one simulation at the communication step h with square inputs (mean +- amplitude, starting
@@ -51,7 +52,7 @@ typedef struct {
     long solver;      /* logSolver lines of fmi2DoStep */
     long rhs_total;   /* right-hand-side evaluations they report */
     long rhs_max;     /* the most in one communication step */
-    char last_error[1024];
+    char last_error[2048]; /* the last message with status fmi2Error or fmi2Discard */
 } log_counts;
 
 static void *symbol(void *lib, const char *name)
@@ -101,8 +102,8 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     (void)category;
     log_counts *counts = (log_counts *)env;
     long n;
-    if (status == fmi2Error) {
-        counts->errors++;
+    if (status == fmi2Error || status == fmi2Discard) {
+        counts->errors += status == fmi2Error;
         snprintf(counts->last_error, sizeof counts->last_error, "%s", message);
     } else if (sscanf(message, "fmi2DoStep: t = %*g, %ld right-hand-side", &n) == 1) {
         counts->solver++;
@@ -215,11 +216,13 @@ static int cycle(const api *a, const char *guid, int i, const refs *vr, log_coun
         failed += !steps(a, c, &t, 2, vr, y);
     }
     free(bytes);
-    if (!leak) {
-        a->free_state(c, &state);
+    if (i % 3 != 0) {
+        a->free_state(c, &state); /* else fmi2FreeInstance frees it */
     }
     a->free_state(c, &restored);
-    a->free_instance(c);
+    if (!leak) {
+        a->free_instance(c);
+    }
     return failed;
 }
 

@@ -7,6 +7,7 @@ Tests named test_importer_* run external tools; test_long_run_* take seconds. Th
 
 from __future__ import annotations
 
+import ctypes
 import math
 import os
 import re
@@ -109,10 +110,15 @@ def get_reals(i: Instance, *names: str) -> list[float]:
 
 
 def start(i: Instance, values: Mapping[str, float] | None = None) -> None:
+    """Setup, Initialization Mode with the given start values (Real and Integer), exit."""
     assert i.call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0) == OK
     assert i.call("fmi2EnterInitializationMode") == OK
-    if values:
-        assert set_reals(i, values) == OK
+    reals = {k: v for k, v in (values or {}).items() if SPEC.named(k).type == "Real"}
+    for name, value in (values or {}).items():
+        if SPEC.named(name).type == "Integer":
+            assert i.call("fmi2SetInteger", (c_uint * 1)(vr(name)), 1, (c_int * 1)(value)) == OK
+    if reals:
+        assert set_reals(i, reals) == OK
     assert i.call("fmi2ExitInitializationMode") == OK, i.log[-1:]
 
 
@@ -563,22 +569,76 @@ def test_forged_states_with_valid_checksum_are_refused(inst: Instance, running_s
         assert inst.call("fmi2Reset") == OK
 
 
-def test_forged_state_with_invalid_parameter_is_refused(binding: Binding) -> None:
+def i_psi_word(binding: Binding) -> int:
     """Found without knowing the layout: the word that differs when only I_psi differs."""
     a, b = Instance(binding, "a"), Instance(binding, "b")
     try:
-        assert set_reals(b, {"I_psi": -1.0}) == OK  # accepted until initialization ends
+        assert set_reals(b, {"I_psi": 0.07}) == OK
         before, after = a.state_bytes(), b.state_bytes()
-        words = [k for k in range(len(before) // 8 - 1) if before[8 * k:8 * k + 8] != after[8 * k:8 * k + 8]]
-        assert len(words) == 1
-        assert accepted(a, after)  # pending in Instantiated: fmi2ExitInitializationMode decides
-        start(a)
-        running = a.state_bytes()
-        assert not accepted(a, forge(running, words[0], struct.unpack("<Q", after[8 * words[0]:][:8])[0]))
-        assert "I_psi" in last_error(a)
     finally:
         a.free()
         b.free()
+    words = [k for k in range(len(before) // 8 - 1) if before[8 * k:8 * k + 8] != after[8 * k:8 * k + 8]]
+    assert len(words) == 1 and struct.unpack("<d", after[8 * words[0]:][:8])[0] == 0.07
+    return words[0]
+
+
+def test_forged_state_with_invalid_parameter_is_refused(binding: Binding) -> None:
+    word = i_psi_word(binding)
+    a = Instance(binding, "a")
+    try:
+        assert set_reals(a, {"I_psi": 0.0}) == OK  # within min = 0, so accepted until initialization ends
+        pending = a.state_bytes()
+        assert accepted(a, pending)  # pending in Instantiated: fmi2ExitInitializationMode decides
+        assert a.call("fmi2Reset") == OK
+        start(a)
+        running = a.state_bytes()
+        assert not accepted(a, forge(running, word, struct.unpack("<Q", struct.pack("<d", 0.0))[0]))
+        assert "I_psi" in last_error(a) and "positive" in last_error(a)
+    finally:
+        a.free()
+
+
+@pytest.mark.parametrize("value", [-1.0, -5e-324])
+def test_forged_state_with_parameter_outside_its_bounds_is_refused_in_any_state(binding: Binding,
+                                                                                 value: float) -> None:
+    """A byte string must not hold what fmi2SetReal refuses, even before initialization."""
+    word = i_psi_word(binding)
+    a = Instance(binding, "a")
+    try:
+        pending = a.state_bytes()
+        assert not accepted(a, forge(pending, word, struct.unpack("<Q", struct.pack("<d", value))[0]))
+        assert last_error(a).startswith("fmi2DeSerializeFMUstate: I_psi is out of range")
+    finally:
+        a.free()
+
+
+def test_every_declared_bound_is_enforced_when_set(binding: Binding) -> None:
+    """Each Real and Integer parameter with a min or max in modelDescription.xml: its bound itself
+    is accepted by the setter, the nearest value beyond it is refused with the name and bound."""
+    bounded = [v for v in SPEC.vars if v.causality == "parameter" and v.type != "Boolean"
+               and any(map(math.isfinite, v.bounds))]
+    assert len(bounded) >= 50
+    i = Instance(binding, "bounds")
+    try:
+        for v in bounded:
+            ctype, function = (c_double, "fmi2SetReal") if v.type == "Real" else (c_int, "fmi2SetInteger")
+            for bound, beyond, words in ((v.bounds[0], -math.inf, "below its minimum"),
+                                         (v.bounds[1], math.inf, "above its maximum")):
+                if not math.isfinite(bound):
+                    continue
+                if v.type == "Real":
+                    at, outside = bound, math.nextafter(bound, beyond)
+                else:
+                    at = int(bound)
+                    outside = at + (1 if beyond > 0 else -1)
+                assert i.call("fmi2EnterInitializationMode") == OK
+                assert i.call(function, (c_uint * 1)(v.vr), 1, (ctype * 1)(at)) == OK, v.name
+                message = refused(i, function, (c_uint * 1)(v.vr), 1, (ctype * 1)(outside))
+                assert f"parameter {v.name} = " in message and words in message, message
+                assert i.call("fmi2Reset") == OK
+    finally:
+        i.free()
 
 
 def test_error_state_allows_only_getters_state_functions_and_reset(inst: Instance) -> None:
@@ -614,6 +674,117 @@ def test_a_stored_state_recovers_from_the_error_state(inst: Instance) -> None:
     assert inst.call("fmi2SetFMUstate", state) == OK
     assert drive(inst, 0.1, 10) == continued
     inst.call("fmi2FreeFMUstate", byref(state))
+
+
+# ---- FMU state pointers: only the instance's own live states are ever dereferenced ---------------
+
+NOT_LIVE = "is not a live FMU state of instance"
+
+
+def garbage() -> object:
+    """A buffer of 0xA5 bytes the size of a page, passed where an FMU state is expected."""
+    return ctypes.create_string_buffer(b"\xa5" * 4096, 4096)
+
+
+def assert_recovers(i: Instance, own: fmi2FMUstate, continued: list[list[float]], t: float) -> None:
+    """After a refused state pointer the instance is in the Error state (every fmi2Error puts it
+    there): getters work, and its own earlier state takes it back to stepping as before."""
+    get_reals(i, *OUTPUTS)
+    assert "Illegal call sequence" in refused(i, "fmi2DoStep", t, 0.01, 1)
+    assert i.call("fmi2SetFMUstate", own) == OK
+    assert drive(i, t, len(continued)) == continued
+
+
+@pytest.fixture()
+def stepping(inst: Instance) -> Iterator[tuple[Instance, fmi2FMUstate, list[list[float]]]]:
+    """An instance at t = 0.1 with a state taken there and the 10 steps that follow it."""
+    start(inst, {"T_d": 0.03})  # with an input history, so that a state owns heap memory
+    drive(inst, 0.0, 10)
+    own = new_state(inst)
+    continued = drive(inst, 0.1, 10)
+    assert inst.call("fmi2SetFMUstate", own) == OK
+    yield inst, own, continued
+    assert inst.call("fmi2FreeFMUstate", byref(own)) == OK
+
+
+def test_double_free_of_a_state_is_refused(stepping) -> None:
+    i, own, continued = stepping
+    state = new_state(i)
+    stale = fmi2FMUstate(state.value)
+    assert i.call("fmi2FreeFMUstate", byref(state)) == OK and not state
+    assert NOT_LIVE in refused(i, "fmi2FreeFMUstate", byref(stale))
+    assert stale.value is not None  # a refused pointer is left as it was
+    assert_recovers(i, own, continued, 0.1)
+
+
+def test_freed_state_is_refused_by_every_state_function(stepping) -> None:
+    i, own, continued = stepping
+    state = new_state(i)
+    stale = fmi2FMUstate(state.value)
+    assert i.call("fmi2FreeFMUstate", byref(state)) == OK
+    size = c_size_t()
+    for function, args in [("fmi2SetFMUstate", (stale,)), ("fmi2SerializedFMUstateSize", (stale, byref(size))),
+                           ("fmi2SerializeFMUstate", (stale, ctypes.create_string_buffer(4096), 4096)),
+                           ("fmi2GetFMUstate", (byref(stale),))]:
+        assert NOT_LIVE in refused(i, function, *args)
+    assert_recovers(i, own, continued, 0.1)
+
+
+def test_foreign_pointer_is_never_freed_or_written(stepping) -> None:
+    i, own, continued = stepping
+    buffer = garbage()
+    before = buffer.raw
+    foreign = fmi2FMUstate(ctypes.addressof(buffer))
+    assert NOT_LIVE in refused(i, "fmi2FreeFMUstate", byref(foreign))
+    assert NOT_LIVE in refused(i, "fmi2GetFMUstate", byref(foreign))  # Get would overwrite *FMUstate
+    data = serialize(i, own)
+    status = i.call("fmi2DeSerializeFMUstate", byte_buffer(data), len(data), byref(foreign))
+    assert status == ERROR and NOT_LIVE in last_error(i)
+    assert NOT_LIVE in refused(i, "fmi2SetFMUstate", foreign)
+    assert buffer.raw == before and foreign.value == ctypes.addressof(buffer)
+    assert_recovers(i, own, continued, 0.1)
+
+
+def test_state_of_one_instance_is_refused_by_another(binding: Binding) -> None:
+    """FMI 2.0 gives an FMU state to the instance that made it; it reaches another instance only
+    serialized. Instance b refuses a's state in every function and a can still use it."""
+    a, b = Instance(binding, "a"), Instance(binding, "b")
+    try:
+        start(a, {"psi_start": 0.2})
+        start(b)
+        drive(a, 0.0, 10)
+        state = new_state(a)
+        continued = drive(a, 0.1, 10)
+        size = c_size_t()
+        for function, args in [("fmi2SetFMUstate", (state,)), ("fmi2SerializedFMUstateSize", (state, byref(size))),
+                               ("fmi2SerializeFMUstate", (state, ctypes.create_string_buffer(4096), 4096)),
+                               ("fmi2GetFMUstate", (byref(state),)), ("fmi2FreeFMUstate", (byref(state),))]:
+            message = refused(b, function, *args)
+            assert NOT_LIVE in message and '"b"' in message and "another instance" in message
+            assert b.call("fmi2Reset") == OK
+        assert state.value is not None
+        assert a.call("fmi2SetFMUstate", state) == OK and drive(a, 0.1, 10) == continued
+        # serialized, the state does reach b, which then continues as a did
+        status, restored = deserialize(b, serialize(a, state))
+        assert status == OK and b.call("fmi2SetFMUstate", restored) == OK
+        assert drive(b, 0.1, 10) == continued
+        assert a.call("fmi2FreeFMUstate", byref(state)) == OK
+        assert b.call("fmi2FreeFMUstate", byref(restored)) == OK
+    finally:
+        a.free()
+        b.free()
+
+
+def test_states_left_to_free_instance_are_freed_with_it(binding: Binding) -> None:
+    """Not freeing FMU states is no leak: fmi2FreeInstance frees them (the sanitizer run and
+    valgrind's instance cycles check that nothing is lost)."""
+    i = Instance(binding, "leaves states")
+    start(i, {"T_d": 0.05})
+    drive(i, 0.0, 10)
+    states = [new_state(i) for _ in range(3)]
+    status, restored = deserialize(i, serialize(i, states[0]))
+    assert status == OK and all(s.value for s in (*states, restored))
+    i.free()
 
 
 @pytest.mark.parametrize("stage", ["instantiated", "initialization", "stepping", "terminated", "error"])
@@ -744,12 +915,111 @@ def test_extreme_legal_parameters_stay_finite_with_bounded_work(driver: Path, un
 def test_solver_that_cannot_proceed_says_so(driver: Path, unzipdir: str, binding: Binding) -> None:
     stiff = {**EXTREME["stiff_friction"], "max_steps": 100}
     run = drive_run(driver, unzipdir, binding, 20.0, 1e-3, (1.2, 0.4, 0.0, 0.8, 20.0), stiff)
-    assert run["status"] == ERROR and 0 < run["steps"] < 20_000 and run["nonfinite"] == 0
-    assert run.values["error"].startswith("fmi2DoStep: solver failed: more than max_steps")
+    assert run["status"] == DISCARD and 0 < run["steps"] < 20_000 and run["nonfinite"] == 0
+    assert run.values["error"].startswith("fmi2DoStep: step to t = ")
+    assert "not completed: more than max_steps = 100 solver steps" in run.values["error"]
     rk4 = {**EXTREME["tiny_rotor_inertias"], "solver": 1}  # RK4 at h_fixed = 1 ms, far beyond stability
     run = drive_run(driver, unzipdir, binding, 20.0, 1e-3, (1.2, 0.4, 0.0, 0.8, 20.0), rk4)
-    assert run["status"] == ERROR and run["steps"] < 20_000
-    assert run.values["error"].startswith("fmi2DoStep: solver failed:")
+    assert run["status"] == DISCARD and run["steps"] < 20_000
+    assert "not completed: state derivative is not finite" in run.values["error"]
+
+
+# ---- a step that cannot be completed: fmi2Discard at the last successful time ---------------------
+
+DISCARD = 2  # fmi2Discard
+#: (start values, communication step, expected fmi2Terminated, words of the message)
+DISCARDED = {
+    # the step budget runs out: a shorter communication step gets a new one
+    "max_steps": ({"max_steps": 5}, 1.0, False, ["more than max_steps = 5 solver steps", "the step limited by the error of",
+                                                 "shorter communication steps get max_steps each"]),
+    # a cubic anti-damping blows the pitch rate up in finite time (I_psi / (2 psi_dot^2) = 33 ms)
+    "runaway": ({"g_psi_psidot3": 1.0, "psi_dot_start": 1.0}, 0.1, True,
+                ["step size underflow", "the step limited by the error of psi_dot", "rel_tol = 1e-08",
+                 "abs_tol = 1e-10", "g_psi_*"]),
+    # friction of 1e300 (physical, so accepted) is too stiff for an explicit solver: it names the
+    # state whose equation holds f_vpsi, not only the tolerances
+    "stiff": ({"f_vpsi": 1e300}, 0.1, True, ["step size underflow", "psi_dot", "f_vpsi"]),
+}
+
+
+def discarded_step(i: Instance, case: str, t0: float) -> tuple[float, str]:
+    """Starts the case, steps to t0, then takes the step that cannot be completed; returns the
+    step's end and the one log line of the discard."""
+    values, h, _, _ = DISCARDED[case]
+    start(i, values)
+    assert set_reals(i, {"u_m": 1.5, "u_t": 0.5}) == OK
+    for k in range(round(t0 / 1e-3)):
+        assert i.call("fmi2DoStep", k * 1e-3, 1e-3, 1) == OK, last_error(i)
+    before = len(i.log)
+    assert i.call("fmi2DoStep", t0, h, 1) == DISCARD
+    lines = [line for line in i.log[before:] if line.status >= DISCARD]
+    assert len(lines) == 1 and lines[0].status == DISCARD and lines[0].category == "logStatusDiscard", lines
+    assert lines[0].message.startswith("fmi2DoStep: ") and lines[0].format_safe
+    return t0 + h, lines[0].message
+
+
+@pytest.mark.parametrize("case", list(DISCARDED))
+def test_step_that_cannot_be_completed_is_discarded(inst: Instance, case: str) -> None:
+    """FMI 2.0 section 4.2.3: fmi2DoStep returns fmi2Discard, the slave stays at the last time
+    it computed, fmi2LastSuccessfulTime says which, fmi2Terminated whether it can go on; the
+    master may read values and statuses, then terminate, reset or set an earlier FMU state."""
+    _, _, terminated, words = DISCARDED[case]
+    t0 = 0.002 if case == "max_steps" else 0.0
+    t1, message = discarded_step(inst, case, t0)
+    for word in words:
+        assert word in message, message
+    last, flag = c_double(), c_int()
+    assert inst.call("fmi2GetRealStatus", 2, byref(last)) == OK
+    assert inst.call("fmi2GetBooleanStatus", 3, byref(flag)) == OK and bool(flag.value) is terminated
+    assert f"last successful time t = {last.value:.17g} s" in message
+    if case == "stiff":  # no step could be accepted at all
+        assert last.value == t0
+    else:
+        assert t0 < last.value < t1
+    assert all(map(math.isfinite, get_reals(inst, *OUTPUTS)))  # the state at the last successful time
+    assert "Illegal call sequence" in refused(inst, "fmi2DoStep", last.value, 0.01, 1)
+    assert inst.call("fmi2Reset") == OK
+    discarded_step(inst, case, t0)
+    assert inst.call("fmi2Terminate") == OK  # allowed after a discarded step
+    assert inst.call("fmi2GetRealStatus", 2, byref(last)) == OK and t0 <= last.value < t1
+
+
+def test_after_a_discarded_step_an_earlier_state_continues_with_shorter_steps(inst: Instance) -> None:
+    """max_steps bounds each communication step (fmi2Terminated = false): from the state before
+    the discarded 1 s step, 1 ms steps get through the same second."""
+    start(inst, {"max_steps": 5})
+    assert set_reals(inst, {"u_m": 1.5, "u_t": 0.5}) == OK
+    before = new_state(inst)
+    assert inst.call("fmi2DoStep", 0.0, 1.0, 1) == DISCARD
+    assert inst.call("fmi2SetFMUstate", before) == OK
+    for k in range(1000):
+        assert inst.call("fmi2DoStep", k * 1e-3, 1e-3, 1) == OK, last_error(inst)
+    inst.call("fmi2FreeFMUstate", byref(before))
+
+
+def test_discarded_state_round_trips_through_serialization(binding: Binding) -> None:
+    """The state after a discard (StepFailed, the time reached, fmi2Terminated, with an input
+    history) serializes and reaches another instance unchanged."""
+    a, b = Instance(binding, "a"), Instance(binding, "b")
+    try:
+        start(a, {"g_psi_psidot3": 1.0, "psi_dot_start": 1.0, "T_d": 0.02})
+        assert set_reals(a, {"u_m": 1.5, "u_t": 0.5}) == OK
+        for k in range(10):
+            assert a.call("fmi2DoStep", k * 1e-3, 1e-3, 1) == OK
+        assert a.call("fmi2DoStep", 0.01, 0.1, 1) == DISCARD
+        data = a.state_bytes()
+        status, restored = deserialize(b, data)
+        assert status == OK and b.call("fmi2SetFMUstate", restored) == OK
+        for i in (a, b):
+            last, flag = c_double(), c_int()
+            assert i.call("fmi2GetRealStatus", 2, byref(last)) == OK and 0.01 < last.value < 0.11
+            assert i.call("fmi2GetBooleanStatus", 3, byref(flag)) == OK and flag.value == 1
+        assert get_reals(a, *OUTPUTS) == get_reals(b, *OUTPUTS) and b.state_bytes() == data
+        assert "Illegal call sequence" in refused(b, "fmi2DoStep", last.value, 0.01, 1)
+        b.call("fmi2FreeFMUstate", byref(restored))
+    finally:
+        a.free()
+        b.free()
 
 
 def test_tiny_nonzero_start_state_can_be_stepped(inst: Instance) -> None:
