@@ -22,6 +22,7 @@ from pathlib import Path
 import pytest
 from fmpy import simulate_fmu
 
+from trms.markup import md_cell
 from trms.model import codegen
 from trms.model.description import ModelDescriptionError, Variable, default_parameters, variables
 from trms.runtime.augment import write_augmented_fmu
@@ -169,7 +170,7 @@ def test_markdown_table_keeps_one_row_and_six_cells_per_parameter(text: str) -> 
 
 def test_markdown_cell_round_trips_through_github_unescaping() -> None:
     for text in ("a|b", "back\\slash", "a\\|b"):
-        cell = codegen.markdown_cell(text)
+        cell = md_cell(text)
         # GitHub first turns \| into | (table layer), then \\ into \ (inline layer)
         assert cell.replace("\\|", "|").replace("\\\\", "\\") == text
 

@@ -11,13 +11,12 @@ naming the log it came from, and a path is whatever its owner typed. Nothing fro
 generated C except through :func:`c_token`, which emits only identifiers of declared variables,
 finite numbers, a checked GUID, and comment text that cannot end the comment or start a line.
 Descriptions and provenances stay out of the C altogether (the XML and the HTML documentation
-carry them). The HTML cells and the Markdown table cells are escaped by :func:`html_cell` and
-:func:`markdown_cell`.
+carry them). The HTML cells and the Markdown table cells are escaped by :func:`trms.markup.html_text` and
+:func:`trms.markup.md_cell`.
 """
 
 from __future__ import annotations
 
-import html
 import math
 import re
 import string
@@ -25,6 +24,7 @@ from pathlib import Path
 from typing import Literal
 
 from trms.errors import TrmsError
+from trms.markup import html_text, md_cell
 from trms.model.description import MODEL_DESCRIPTION, SOURCE_ROOT, ModelDescriptionError, Variable, guid, variables
 from trms.resources import in_checkout
 
@@ -230,22 +230,6 @@ def render_source(vs: tuple[Variable, ...], model_guid: str) -> str:
 
 # ---- HTML and Markdown cells ---------------------------------------------------------------------
 
-_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
-
-
-def html_cell(text: str) -> str:
-    """Text for an HTML element or attribute: ``& < > " '`` escaped, control characters (NUL,
-    newlines, escapes) replaced by U+FFFD."""
-    return html.escape(_CONTROL.sub("\ufffd", text), quote=True)
-
-
-def markdown_cell(text: str) -> str:
-    """Text for one cell of a GitHub Markdown table: backslashes and ``|`` escaped (a ``|``
-    would end the cell), ``& < >`` as entities (no HTML reaches the page), line breaks and other
-    control characters as spaces (a newline would end the table)."""
-    text = _CONTROL.sub(" ", text)
-    text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
-    return text.replace("\\", "\\\\").replace("|", "\\|")
 
 
 def _doc_rows(vs: tuple[Variable, ...]) -> str:
@@ -253,7 +237,7 @@ def _doc_rows(vs: tuple[Variable, ...]) -> str:
     for v in vs:
         cells = [v.name, str(v.value_reference), v.causality, v.type, v.unit or "", "" if v.start is None else str(v.start),
                  _range_text(v), v.description, v.provenance or ""]
-        rows.append("<tr>" + "".join(f"<td>{html_cell(c)}</td>" for c in cells) + "</tr>")
+        rows.append("<tr>" + "".join(f"<td>{html_text(c)}</td>" for c in cells) + "</tr>")
     return "\n".join(rows)
 
 
@@ -309,7 +293,7 @@ _DOC_COLUMNS = ("name", "vr", "causality", "type", "unit", "start", "range", "de
 
 
 def render_documentation(vs: tuple[Variable, ...]) -> str:
-    head = "<tr>" + "".join(f"<th>{html_cell(h)}</th>" for h in _DOC_COLUMNS) + "</tr>"
+    head = "<tr>" + "".join(f"<th>{html_text(h)}</th>" for h in _DOC_COLUMNS) + "</tr>"
     return (
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>trms FMU</title></head><body>\n"
         "<h1>trms: Twin Rotor MIMO System</h1>\n"
@@ -327,7 +311,7 @@ def render_parameter_table(vs: tuple[Variable, ...]) -> str:
         if v.causality == "parameter":
             cells = [str(v.start), _range_text(v), v.unit or "", v.description, v.provenance or ""]
             name = f"`{c_token('identifier', v.name, declared)}`"
-            rows.append("| " + " | ".join([name, *map(markdown_cell, cells)]) + " |")
+            rows.append("| " + " | ".join([name, *map(md_cell, cells)]) + " |")
     return "\n".join(rows) + "\n"
 
 
