@@ -11,8 +11,9 @@ do), so that the tests which find no canary could have found one.
 from __future__ import annotations
 
 import ctypes
+import json
+import os
 import re
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -227,28 +228,34 @@ def test_augmented_fmu_runs_without_running_the_payload(hostile_fmu: tuple[Path,
     assert not canary.exists()
 
 
-@pytest.mark.slow  # the discovery takes about 40 s of CPU; the augmented-FMU tests above cover the writer
 def test_diagnose_from_a_hostile_directory_writes_a_harmless_fmu(built, tmp_path: Path) -> None:
     """`trms diagnose` on the demo log in a directory whose path closes a comment, starts
-    preprocessor lines and defines the canary's constructor (slashes split it into directories;
-    the canary is named relative to the working directory)."""
+    preprocessor lines, defines the canary's constructor (slashes split it into directories; the
+    canary is named relative to the working directory) and holds a byte that is not UTF-8. The
+    first 20 s of the log and one round of discovery keep it short: the path, not the fit, is
+    under test."""
     code = ('\n#include <stdio.h>\n__attribute__((constructor)) static void trms_canary(void) '
             '{ FILE *f = fopen("trms_canary", "w"); if (f) fclose(f); }\n')
-    folder = tmp_path / "logs*" / code / "* x"
+    folder = tmp_path / "logs*" / code / os.fsdecode(b"* x\xff")
     folder.mkdir(parents=True)
     log = folder / "log.csv"
-    shutil.copy(Path(__file__).resolve().parents[1] / "python" / "trms" / "data" / "demo_log.csv", log)
+    demo = (Path(__file__).resolve().parents[1] / "python" / "trms" / "data" / "demo_log.csv").read_text()
+    log.write_text("".join(demo.splitlines(keepends=True)[:2001]))
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "trms", "diagnose", str(log), "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "trms", "diagnose", str(log), "--out", str(out), "--max-effects", "1"],
                           capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     fmu = out / "trms_augmented.fmu"
     with zipfile.ZipFile(fmu) as zf:
         sources = {Path(n).name: zf.read(n).decode() for n in zf.namelist() if n.startswith("sources/")}
         assert all((i.external_attr >> 16) & 0o777 == 0o644 for i in zf.infolist())
+        xml = zf.read("modelDescription.xml").decode("utf-8")  # strict: the byte arrives as an escape
     assert "*/" in str(log) and "\n#include" in str(log)  # the path is as hostile as intended
     for name, text in sources.items():
         assert "trms_canary" not in text, name
+    assert "fitted: trms diagnose on" in xml and "\\udcff" in xml  # the byte, as an escape
+    report = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert "\\udcff" in report["log"] and "\n" not in report["log"]
     result = simulate_fmu(str(fmu), stop_time=0.2, output_interval=0.01)
     assert result["time"][-1] == pytest.approx(0.2)
     assert not (tmp_path / "trms_canary").exists() and not Path("trms_canary").exists()

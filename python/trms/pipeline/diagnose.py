@@ -33,6 +33,7 @@ from trms.errors import TrmsError
 from trms.identify import calibrate, discovery
 from trms.identify.discovery import Discovery, discover
 from trms.identify.replay import Replay, make_replay
+from trms.markup import visible
 from trms.outputs import atomic_folder, check_folder
 from trms.pipeline.report import markdown, metrics, plot_autocorrelation, plot_residuals, plot_traces, table, write_json
 from trms.progress import ProgressEvent, Reporter, Stage, silent
@@ -208,7 +209,7 @@ def _summary(lg: Log, replay: Replay, disc: Discovery, nominal: tuple[str, ...],
              fmu_path: Path | None, times: StageTimes) -> dict[str, object]:
     d = disc.to_dict()
     return {
-        "log": lg.source,
+        "log": visible(lg.source),  # undecodable bytes of a file name as escapes: JSON is Unicode
         "verdict": disc.verdict,
         "effects": d["effects"],
         "candidates": d["candidates"],

@@ -20,6 +20,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from trms.errors import TrmsError
+from trms.markup import visible
 from trms.model import codegen
 from trms.model.description import MODEL_DESCRIPTION, default_parameters, guid, variables
 from trms.runtime.builder import SOURCE_FILES, compile_fmu_binary, pack_fmu
@@ -69,7 +70,9 @@ def model_description_with(values: Mapping[str, float | int | bool], source: str
         sv = by_name[name]
         type_elem = next(child for child in sv if child.tag in ("Real", "Integer", "Boolean"))
         type_elem.set("start", _start_text(type_elem.tag, value, name))
-        _set_provenance(sv, FITTED_PROVENANCE.format(source=source))
+        # the log's path is data: control characters and undecodable bytes as visible escapes,
+        # the rest escaped by the XML writer
+        _set_provenance(sv, FITTED_PROVENANCE.format(source=visible(source)))
     root = tree.getroot()
     root.set("guid", "{%s}" % uuid.uuid5(uuid.UUID(guid(template).strip("{}")), ET.tostring(root, encoding="unicode")))
     ET.indent(tree)
@@ -90,7 +93,7 @@ def _generated_sources(xml: Path, folder: Path) -> Path:
 def write_augmented_fmu(values: Mapping[str, float | int | bool], source: str, target: Path) -> Path:
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "modelDescription.xml"
-        xml.write_text(model_description_with(values, source))
+        xml.write_text(model_description_with(values, source), encoding="utf-8")
         sources = _generated_sources(xml, Path(tmp) / "sources")
         binary = compile_fmu_binary(sources, Path(tmp) / "trms.so")
         return pack_fmu(binary, target, model_description=xml, sources=sources)

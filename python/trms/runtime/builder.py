@@ -67,7 +67,7 @@ def compile_libraries(build_dir: Path = BUILD_DIR, sanitize: bool = False, build
     """CMake configure + build of trms.so and libtrms_core.so with the system gcc."""
     cmake = _require("cmake", "install it with `apt-get install cmake`")
     gcc = _require("gcc", "install it with `apt-get install gcc`")
-    stale = codegen.stale_files()
+    stale = [p for p in codegen.stale_files() if p.parent == codegen.C_SRC]  # what the binary is built from
     if stale:
         names = ", ".join(p.name for p in stale)
         raise BuildError(f"{names} out of date with modelDescription.xml: run `python -m trms codegen`")
