@@ -28,7 +28,7 @@ from trms.data.logs import ExperimentConfig, Log
 from trms.errors import TrmsError
 from trms.identify.discovery import VERDICT_ALPHA, Discovery, discover, holdout_reports, noise_verdicts
 from trms.identify.replay import Replay, make_replay, steady_rotor_speed
-from trms.model import scenarios
+from trms.model import effects, scenarios
 from trms.runtime import core
 
 #: Encoder resolution of the synthetic logs (counts per revolution) and the two noise levels [rad].
@@ -37,7 +37,6 @@ NOISE_LEVELS = (2e-4, 1e-3)
 #: Length of the synthetic logs [s].
 DURATION = 30.0
 CLEAN = "clean"
-OUT_OF_CATALOG = "pitch_spring"
 
 
 @dataclass(frozen=True)
@@ -53,31 +52,19 @@ class Case:
     extra: Mapping[str, float] = field(default_factory=dict)
 
 
-#: One observable configuration per catalog effect (axis, input and magnitude chosen so that the
-#: effect shows above the encoder quantum), a clean log and a structure outside the catalog
-#: (a linear pitch spring: only the generic term g_psi_psi represents it).
-CASES: dict[str, Case] = {c.name: c for c in (
-    Case(CLEAN, {}),
-    Case("input_delay", {"T_d": 0.08, "n_delay_max": 50}, expected="input_delay"),
-    Case("input_deadzone", {"u_dz_m": 0.25, "u_dz_t": 0.25}, expected="input_deadzone"),
-    Case("input_saturation", {"u_sat_m": 1.3, "u_sat_t": 0.6}, expected="input_saturation"),
-    Case("sensor_offset", {"psi_offset": 0.05, "phi_offset": 0.08}, expected="sensor_offset"),
-    Case("pitch_quadratic_drag", {"c_dpsi": 3e-3}, locked="yaw", nominal=("f_vpsi",),
-         expected="pitch_quadratic_drag"),
-    Case("yaw_quadratic_drag", {"c_dphi": 8e-3}, locked="pitch", excitation="square_yaw", nominal=("f_vphi",),
-         expected="yaw_quadratic_drag"),
-    Case("cable_cubic_stiffness", {"C_c3": 5e-3}, locked="pitch", nominal=("f_vphi",),
-         expected="cable_cubic_stiffness"),
-    Case("pitch_cubic_stiffness", {"C_psi3": -0.03}, locked="yaw", nominal=("f_vpsi",),
-         expected="pitch_cubic_stiffness"),
-    Case("rotor_inflow_thrust_loss", {"k_inm": 3e-3, "k_int": 1.5e-3}, expected="rotor_inflow_thrust_loss"),
-    Case("rotor_gyroscopic_coupling", {"full_rotor_dynamics": True}, locked="yaw", excitation="square_yaw",
-         nominal=("f_vpsi",), expected="rotor_gyroscopic_coupling"),
-    Case("rotor_coulomb_friction", {"f_cm": 2e-3, "f_ct": 2e-3}, expected="rotor_coulomb_friction"),
-    Case("stribeck_friction", {"f_sphi": 4e-3, "v_sphi": 0.05}, locked="pitch", nominal=("f_vphi",),
-         expected="stribeck_friction"),
-    Case(OUT_OF_CATALOG, {"g_psi_psi": -0.03}, locked="yaw", nominal=("f_vpsi",)),
-)}
+def _declared_cases() -> tuple[Case, ...]:
+    """The sweep cases of the effect registry: one observable configuration per catalog effect
+    (axis, input and magnitude chosen so that the effect shows above the encoder quantum), and the
+    generic term's structure outside the catalog, which no catalog name is expected to explain."""
+    return tuple(Case(c.name or e.name, dict(c.values), c.locked, c.excitation, c.nominal,
+                      e.name if c.expected else None)
+                 for e in effects.EFFECTS for c in e.sweep)
+
+
+#: A clean log, then the registry's cases in catalog order.
+CASES: dict[str, Case] = {c.name: c for c in (Case(CLEAN, {}), *_declared_cases())}
+#: The structure outside the catalog (a linear pitch spring: only the generic term g_psi_psi represents it).
+OUT_OF_CATALOG = next(c.name for c in CASES.values() if c.name != CLEAN and c.expected is None)
 
 
 class SweepError(TrmsError, ValueError):

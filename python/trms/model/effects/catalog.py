@@ -1,0 +1,189 @@
+"""The effect declarations: one :class:`~trms.model.effects.declaration.Effect` per effect.
+
+Plausible ranges: orders of magnitude from the rig's geometry (Table 1) and Table 2, generous on
+both sides. Fit bounds are wider still (an implausible value shows instead of sticking to a
+bound); start grids are where discovery's output-error fits begin. The degrees of freedom are the
+paper's generalised coordinates q = (psi, phi, rho_m, rho_t): an effect on the motor commands acts
+on rho_m, rho_t, a sensor offset on the measured angle.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import replace
+
+from trms.model.description import Value, Values
+from trms.model.effects.declaration import (
+    GENERIC,
+    STRUCTURAL,
+    TORQUE,
+    Effect,
+    EffectParameter,
+    Fit,
+    LogSetting,
+    PitchTerm,
+    PitchVariant,
+    SweepCase,
+)
+
+#: Delay capacity of a fit of T_d [s] (the upper fit bound; the history holds this much).
+MAX_DELAY = 0.4
+#: Start levels of a saturation fit: these quantiles of |u| over the fit segment, so that each
+#: start clips a known share of the samples the fit sees (fractions of the peak clip nothing
+#: when a single spike sets the peak).
+SATURATION_QUANTILES = (0.5, 0.7, 0.85, 0.95)
+
+
+def _p(name: str, low: float, high: float, off: Value = 0.0, *, switch: bool = True, sign: float | None = None,
+       fit: Fit | None = None, held: Value | Callable[[LogSetting], Value] | None = None) -> EffectParameter:
+    return EffectParameter(name, off, low, high, switch, sign, fit, held)
+
+
+def _delay_history(s: LogSetting) -> int:
+    """Samples of input history at the log's step for a delay up to MAX_DELAY, and a margin of three."""
+    return int(math.ceil(MAX_DELAY / s.dt)) + 3
+
+
+def _saturation_fit(name: str, fit: Fit, s: LogSetting, base: Values) -> Fit | None:
+    """A rotor's limit between the declared floor and the fit segment's peak command (or u_max),
+    started at the command quantiles SATURATION_QUANTILES; only for a rotor commanded beyond 0.3."""
+    k = 0 if name.endswith("_m") else 1
+    # A limit above the fit segment's peak command clips nothing the fit sees: bounded there, a
+    # level cannot wander off into that flat region and stay (it did, from a start of 0.59 to
+    # 0.80 over a peak of 0.67, while the main limit was being found).
+    top = min(s.u_fit_peak[k], float(base.get("u_max", 2.5)))
+    if not (s.u_abs_max[k] > 0.3 and top > 0.1):
+        return None
+    return replace(fit, bounds=(fit.bounds[0], top),
+                   starts=tuple(min(max(q, 0.06), 0.999 * top) for q in s.u_abs_quantiles[k]))
+
+
+def _coulomb_level(name: str, values: Values) -> float:
+    """The Coulomb level f_c of the axis of a Stribeck level f_s (f_spsi -> f_cpsi)."""
+    return float(values[f"f_c{name[3:]}"])
+
+
+def _stribeck_fit(name: str, fit: Fit, s: LogSetting, base: Values) -> Fit:
+    """Static friction strictly above the axis's Coulomb level (f_s = f_c is no excess), from 3 f_c."""
+    f_c = _coulomb_level(name, base)
+    return replace(fit, bounds=(f_c * 1.0001, fit.bounds[1]), starts=(3.0 * f_c,))
+
+
+def _stribeck_points(name: str, current: Values) -> tuple[float, float, float]:
+    """The Stribeck excess vanishes at f_s = f_c; the regressor is taken between 1.5 and 3 f_c."""
+    f_c = _coulomb_level(name, current)
+    return 1.5 * f_c, 3.0 * f_c, f_c
+
+
+def _basis(name: str, low: float, high: float, label: str, needs: tuple[str, ...],
+           omit_with: str | None = None) -> EffectParameter:
+    """A generic library term: fitted linearly within ten times its plausible span, scale a tenth of it."""
+    span = max(abs(low), abs(high))
+    return EffectParameter(name, 0.0, low, high, label=label,
+                           fit=Fit((-10.0 * span, 10.0 * span), (0.0,), scale=span / 10.0, needs=needs,
+                                   omit_with=omit_with))
+
+
+PITCH, YAW, MAIN, TAIL = ("pitch",), ("yaw",), ("main",), ("tail",)
+_DEADZONE_STARTS = (0.02, 0.05, 0.1, 0.2, 0.35)
+_OFFSET = Fit((-1.0, 1.0), (-0.05, 0.0, 0.05), scale=0.05)
+_ROTOR_FRICTION_STARTS = (3e-4, 1e-3, 3e-3)
+_STRIBECK = Fit((0.0, 0.05), (), tailor=_stribeck_fit, weak_points=_stribeck_points)
+_SATURATION = Fit((0.05, 2.5), (), tailor=_saturation_fit)
+
+EFFECTS: tuple[Effect, ...] = (
+    Effect("input_delay",
+           (_p("T_d", 1e-3, 0.2, sign=1.0, fit=Fit((0.0, MAX_DELAY), (0.01, 0.03, 0.06, 0.1, 0.15))),
+            _p("n_delay_max", 2, 1e6, off=1000, switch=False, held=_delay_history)),
+           "transport delay of both motor commands (DAQ, PWM amplifier, communication)", ("rho_m", "rho_t"),
+           STRUCTURAL, sweep=(SweepCase({"T_d": 0.08, "n_delay_max": 50}),)),
+    Effect("input_deadzone",
+           (_p("u_dz_m", 0.01, 0.5, sign=1.0, fit=Fit((0.0, 1.0), _DEADZONE_STARTS, needs=MAIN)),
+            _p("u_dz_t", 0.01, 0.5, sign=1.0, fit=Fit((0.0, 1.0), _DEADZONE_STARTS, needs=TAIL))),
+           "drive dead zone: commands below the amplifier/motor breakaway level do nothing", ("rho_m", "rho_t"),
+           STRUCTURAL, sweep=(SweepCase({"u_dz_m": 0.25, "u_dz_t": 0.25}),)),
+    # The two limits are independent (each rotor's command clips at its own share of the
+    # samples), so the diagonal of the start grid misses a tight limit on one rotor only; and the
+    # baseline's refitted friction can have absorbed part of a saturation: a broad start.
+    Effect("input_saturation",
+           (_p("u_sat_m", 0.5, 2.5, sign=1.0, fit=replace(_SATURATION, needs=MAIN)),
+            _p("u_sat_t", 0.5, 2.5, sign=1.0, fit=replace(_SATURATION, needs=TAIL))),
+           "amplifier rail tighter than the control limit u_max (0 = off)", ("rho_m", "rho_t"),
+           STRUCTURAL, broad_start=True, sweep=(SweepCase({"u_sat_m": 1.3, "u_sat_t": 0.6}),)),
+    Effect("sensor_offset",
+           (_p("psi_offset", -0.6, 0.6, fit=replace(_OFFSET, needs=PITCH)),
+            _p("phi_offset", -0.6, 0.6, fit=replace(_OFFSET, needs=YAW))),
+           "encoder zero not at the model's zero (zeroed at power-up in a rest pose)", ("psi", "phi"),
+           STRUCTURAL, sweep=(SweepCase({"psi_offset": 0.05, "phi_offset": 0.08}),)),
+    Effect("pitch_quadratic_drag",
+           (_p("c_dpsi", 1e-5, 5e-3, sign=1.0, fit=Fit((0.0, 0.05), (1e-3,), needs=PITCH)),),
+           "aerodynamic drag of beam and shields on pitch, ~ 0.5 rho C_d A r^3 psi_dot^2", ("psi",),
+           TORQUE, sweep=(SweepCase({"c_dpsi": 3e-3}, locked="yaw", nominal=("f_vpsi",)),),
+           pitch_model=(PitchVariant("pitch_quadratic_drag", (
+               PitchTerm("c_dpsi", 1e-3, 1e-5, (0.0, math.inf), sign=1.0),)),)),
+    Effect("yaw_quadratic_drag",
+           (_p("c_dphi", 1e-5, 1e-2, sign=1.0, fit=Fit((0.0, 0.1), (2e-3,), needs=YAW)),),
+           "aerodynamic drag of beam and shields on yaw, ~ 0.5 rho C_d A r^3 phi_dot^2", ("phi",),
+           TORQUE, sweep=(SweepCase({"c_dphi": 8e-3}, locked="pitch", excitation="square_yaw",
+                                    nominal=("f_vphi",)),)),
+    Effect("cable_cubic_stiffness",
+           (_p("C_c3", 1e-4, 5e-2, sign=1.0, fit=Fit((0.0, 0.5), (5e-3,), needs=YAW)),),
+           "hardening of the flat cable at large yaw deflection", ("phi",),
+           TORQUE, sweep=(SweepCase({"C_c3": 5e-3}, locked="pitch", nominal=("f_vphi",)),)),
+    Effect("pitch_cubic_stiffness",
+           (_p("C_psi3", -0.2, 0.2, fit=Fit((-2.0, 2.0), (0.02,), scale=0.02, needs=PITCH)),),
+           "amplitude-dependent pitch stiffness about the gravity rest angle (softening when negative), "
+           "seen in the measured TRAS free response", ("psi",),
+           TORQUE, sweep=(SweepCase({"C_psi3": -0.03}, locked="yaw", nominal=("f_vpsi",)),),
+           pitch_model=(PitchVariant("pitch_cubic_stiffness", (PitchTerm("C_psi3", 1e-2, 0.0),)),)),
+    Effect("rotor_inflow_thrust_loss",
+           (_p("k_inm", 1e-5, 5e-3, sign=1.0, fit=Fit((0.0, 0.05), (8e-4,), needs=PITCH + MAIN)),
+            _p("k_int", 1e-6, 2e-3, sign=1.0, fit=Fit((0.0, 0.02), (3e-4,), needs=YAW + TAIL))),
+           "thrust loss from the axial velocity of a rotor disc moving with the beam (blade element)",
+           ("psi", "phi"),
+           TORQUE, sweep=(SweepCase({"k_inm": 3e-3, "k_int": 1.5e-3}),)),
+    Effect("rotor_gyroscopic_coupling",
+           (_p("full_rotor_dynamics", 0.0, 1.0, off=False, held=True),),
+           "beam-motion terms of the rotor equations (28)-(29) that (30)-(31) drop",
+           ("rho_m", "rho_t", "psi", "phi"),
+           STRUCTURAL, sweep=(SweepCase({"full_rotor_dynamics": True}, locked="yaw", excitation="square_yaw",
+                                        nominal=("f_vpsi",)),)),
+    Effect("rotor_coulomb_friction",
+           (_p("f_cm", 1e-5, 5e-3, sign=1.0, fit=Fit((0.0, 0.02), _ROTOR_FRICTION_STARTS, needs=MAIN)),
+            _p("f_ct", 1e-5, 5e-3, sign=1.0, fit=Fit((0.0, 0.02), _ROTOR_FRICTION_STARTS, needs=TAIL))),
+           "brush and bearing Coulomb friction of the motors and rotors", ("rho_m", "rho_t"),
+           STRUCTURAL, sweep=(SweepCase({"f_cm": 2e-3, "f_ct": 2e-3}),)),
+    Effect("stribeck_friction",
+           (_p("f_spsi", 5.69e-4, 5e-3, sign=1.0, fit=replace(_STRIBECK, needs=PITCH)),
+            _p("v_spsi", 1e-3, 0.5, off=0.05, switch=False, sign=1.0),
+            _p("f_sphi", 3e-4, 5e-3, sign=1.0, fit=replace(_STRIBECK, needs=YAW)),
+            _p("v_sphi", 1e-3, 0.5, off=0.05, switch=False, sign=1.0)),
+           "static friction above the Coulomb level of the pivot bearings, fading with speed", ("psi", "phi"),
+           TORQUE, sweep=(SweepCase({"f_sphi": 4e-3, "v_sphi": 0.05}, locked="pitch", nominal=("f_vphi",)),),
+           # The 1-DOF pitch fit frees the excess df_spsi = f_spsi - f_cpsi >= 0 over the Coulomb level.
+           pitch_model=(PitchVariant("stribeck_friction", (
+               PitchTerm("df_spsi", 1e-4, 1e-5, (0.0, math.inf), log_space=True, sign=1.0),
+               PitchTerm("v_spsi", 0.05, 0.05, (1e-4, 10.0), log_space=True, shape=True))),)),
+    Effect("generic_term",
+           (_basis("g_psi_psi", -0.05, 0.05, "psi", PITCH),
+            _basis("g_psi_sinpsi", -0.05, 0.05, "sin(psi)", PITCH, omit_with="G_c"),
+            _basis("g_psi_cospsi", -0.05, 0.05, "cos(psi)", PITCH, omit_with="G_s"),
+            _basis("g_psi_psidot", -2e-3, 1e-2, "psi_dot", PITCH, omit_with="f_vpsi"),
+            _basis("g_psi_psidot3", -1e-3, 1e-3, "psi_dot^3", PITCH),
+            _basis("g_psi_phi", -0.02, 0.02, "phi", PITCH + YAW),
+            _basis("g_phi_phi", -0.016, 0.016, "phi", YAW, omit_with="C_c"),
+            _basis("g_phi_sinphi", -0.01, 0.01, "sin(phi)", YAW),
+            _basis("g_phi_cosphi", -0.01, 0.01, "cos(phi)", YAW),
+            _basis("g_phi_phidot", -0.02, 0.05, "phi_dot", YAW, omit_with="f_vphi"),
+            _basis("g_phi_phidot3", -1e-3, 1e-3, "phi_dot^3", YAW),
+            _basis("g_phi_psi", -0.02, 0.02, "psi", YAW + PITCH)),
+           "sparse library of torques in the states, for structure outside the catalog", ("psi", "phi"),
+           GENERIC,
+           # A linear pitch spring: structure outside the catalog that only the generic term represents.
+           sweep=(SweepCase({"g_psi_psi": -0.03}, locked="yaw", nominal=("f_vpsi",), name="pitch_spring",
+                            expected=False),),
+           # Two bases stand for a cubic damping (it must dissipate) and a linear stiffness.
+           pitch_model=(PitchVariant("cubic_damping", (PitchTerm("g_psi_psidot3", 1e-3, 0.0, sign=-1.0),)),
+                        PitchVariant("linear_stiffness", (PitchTerm("g_psi_psi", 1e-2, 0.0),)))),
+)
