@@ -1,0 +1,231 @@
+"""Scores of a fitted candidate and the rules that accept it: held-out improvement beyond the
+noise, BIC on the fit segment, the ablation guard (the effect itself carries the gain),
+plausibility, standard errors and collinearity; and the BIC switch-off of parameters the fit
+segment does not support."""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from trms.identify.calibrate import FitResult
+from trms.identify.diagnostics import ar1_inflation
+from trms.identify.discovery.candidates import Candidate, off_values
+from trms.identify.discovery.shooting import Fitted, simulate_log
+from trms.identify.replay import Replay
+from trms.model import effects
+from trms.runtime import core
+
+logger = logging.getLogger(__name__)
+
+#: A candidate must lower the held-out RMSE by at least this fraction ...
+MIN_RELATIVE_IMPROVEMENT = 0.10
+#: ... and lower the held-out mean squared error by ACCEPT_Z standard errors of its chance part
+#: (:func:`improvement_z`). One-sided normal: p = 0.00135 per candidate; with at most 13
+#: candidates per round (Bonferroni) the family-wise false-acceptance rate of a round is below 2 %.
+ACCEPT_Z = 3.0
+REL_SE_LIMIT = 0.5
+COLLINEARITY_LIMIT = 0.98
+
+
+def pooled_rms(e: np.ndarray, sigma: np.ndarray) -> float:
+    z = e / sigma
+    return math.sqrt(float(np.mean(z * z)))
+
+
+def improvement_z(e0: np.ndarray, e1: np.ndarray, sigma: np.ndarray) -> float:
+    """Held-out MSE decrease in standard errors of its chance part.
+
+    With normalised residuals ``e0`` (baseline) and ``e1`` (candidate) and the prediction change
+    ``D = e0 - e1``, the per-sample decrease is ``e0^2 - e1^2 = D^2 + 2 e1 D``. If the candidate
+    only fitted noise, ``e1`` is that noise and the mean of ``2 e1 D`` is the chance part, of
+    variance ``4 mean(e1^2) mean(D^2) / n_eff``; ``n_eff`` is the number of held-out residuals
+    divided by the AR(1) variance inflation of ``e1`` (an autocorrelated residual has fewer
+    independent samples, :func:`trms.identify.diagnostics.ar1_inflation`).
+    """
+    z0, z1 = e0 / sigma, e1 / sigma
+    gain = float(np.mean(z0 * z0 - z1 * z1))
+    change = float(np.mean((z0 - z1) ** 2))
+    if change == 0.0:
+        return 0.0
+    se = 2.0 * math.sqrt(float(np.mean(z1 * z1)) * change / _effective_n(z1))
+    return gain / se if se > 0.0 else math.inf
+
+
+def _effective_n(e: np.ndarray) -> float:
+    """Independent samples in a residual (N, channels): N / AR(1) variance inflation, per channel."""
+    inflation = max(ar1_inflation(col) for col in e.T) if e.shape[0] > 2 else 1.0
+    return max(e.size / inflation**2, 3.0)
+
+
+def bic_delta(replay: Replay, before: Fitted, after: Fitted, extra: int) -> float:
+    """BIC(after) - BIC(before) on the fit segment, with the effective sample size of the
+    baseline residual (an autocorrelated residual carries fewer independent samples)."""
+    fp = replay.split.fit
+    e0 = (replay.measured[fp] - before.prediction[fp]) / replay.sigma
+    e1 = (replay.measured[fp] - after.prediction[fp]) / replay.sigma
+    n = _effective_n(e0)
+    rss0, rss1 = float(np.sum(e0 * e0)), float(np.sum(e1 * e1))
+    if rss1 <= 0.0 or rss0 <= 0.0:
+        return -math.inf if rss1 < rss0 else 0.0
+    return n * math.log(rss1 / rss0) + extra * math.log(n)
+
+
+def channel_rmse(replay: Replay, prediction: np.ndarray, part: slice) -> dict[str, float]:
+    e = replay.measured[part] - prediction[part]
+    return {c: float(np.sqrt(np.mean(e[:, k] ** 2))) for k, c in enumerate(replay.channels)}
+
+
+@dataclass(frozen=True)
+class Scored:
+    candidate: Candidate
+    fitted: Fitted
+    scores: dict[str, float]
+    problems: tuple[str, ...]
+
+    @property
+    def effect_values(self) -> dict[str, float]:
+        return {p.name: float(self.fitted.values[p.name]) for p in self.candidate.params}
+
+
+def score(replay: Replay, baseline: Fitted, cand: Candidate, fitted: Fitted,
+          accepted_params: Sequence[str], weak_t: float, round_no: int) -> Scored:
+    fp, hp = replay.split.fit, replay.split.holdout
+    e_fit = replay.measured[fp] - fitted.prediction[fp]
+    e0 = replay.measured[hp] - baseline.prediction[hp]
+    e1 = replay.measured[hp] - fitted.prediction[hp]
+    h0, h1 = pooled_rms(e0, replay.sigma), pooled_rms(e1, replay.sigma)
+    scores = {
+        "round": float(round_no),
+        "fit_rmse": pooled_rms(e_fit, replay.sigma),
+        "holdout_rmse": h1,
+        "baseline_holdout_rmse": h0,
+        "holdout_improvement": 1.0 - h1 / h0 if h0 > 0 else 0.0,
+        "holdout_z": improvement_z(e0, e1, replay.sigma),
+        "bic_delta": bic_delta(replay, baseline, fitted, max(len(cand.params), 1)),
+        "weak_form_t": weak_t,
+    }
+    problems = list(_acceptance(scores))
+    problems += _ablation(replay, cand, fitted, scores)
+    result = fitted.result
+    values = {p.name: float(fitted.values[p.name]) for p in cand.params}
+    problems += implausible(cand, values, result)
+    if result is not None and cand.params:
+        rel = [result.relative_stderr[p.name] for p in cand.params]
+        scores["max_relative_se"] = float(max(rel))
+        if not max(rel) < REL_SE_LIMIT:
+            problems.append(f"relative standard error {max(rel):.2g} >= {REL_SE_LIMIT:g}")
+        problems += _collinearity(result, [p.name for p in cand.params], accepted_params, scores)
+    return Scored(cand, fitted, scores, tuple(problems))
+
+
+def _ablation(replay: Replay, cand: Candidate, fitted: Fitted, scores: dict[str, float]) -> list[str]:
+    """The effect itself must carry the improvement: the candidate's fit with the effect switched
+    off again (its parameters at their off values, nominal parameters as refitted) must be worse
+    on the held-out segment by the acceptance margins. Otherwise the gain came from the nominal
+    refit (an optimiser that converged further), not from the effect."""
+    off = {n: v for n, v in off_values(cand).items() if n in fitted.values}
+    try:
+        ablated = simulate_log(replay, {**fitted.values, **off})
+    except core.CoreError:
+        return []
+    hp = replay.split.holdout
+    e_off = replay.measured[hp] - ablated[hp]
+    e_on = replay.measured[hp] - fitted.prediction[hp]
+    h_off = pooled_rms(e_off, replay.sigma)
+    gain = 1.0 - scores["holdout_rmse"] / h_off if h_off > 0 else 0.0
+    z = improvement_z(e_off, e_on, replay.sigma)
+    scores["ablation_improvement"], scores["ablation_z"] = gain, z
+    if gain >= MIN_RELATIVE_IMPROVEMENT and z >= ACCEPT_Z:
+        return []
+    return [f"switching the effect off at the refitted nominal values changes the held-out RMSE by only "
+            f"{100 * gain:.1f} % ({z:.2g} standard errors): the gain is the nominal refit's"]
+
+
+#: A fitted value counts as plausible when its plausible range is within this many standard errors.
+PLAUSIBILITY_SE = 2.0
+
+
+def implausible(cand: Candidate, values: Mapping[str, float], result: FitResult | None) -> list[str]:
+    """Messages of :func:`trms.model.effects.Effect.implausible` for values outside the plausible range
+    by more than PLAUSIBILITY_SE standard errors (a true value at the edge of the range is not
+    rejected for its estimation error)."""
+    effect = effects.CATALOG[cand.name]
+    moved = dict(values)
+    for q in effect.parameters:
+        if q.name in moved and result is not None and q.name in result.stderr:
+            v, se = moved[q.name], PLAUSIBILITY_SE * result.stderr[q.name]
+            if v < q.low and q.low - v <= se:
+                moved[q.name] = q.low
+            elif v > q.high and v - q.high <= se:
+                moved[q.name] = q.high
+    return effect.implausible({**moved, **cand.fixed})
+
+
+def _acceptance(scores: Mapping[str, float]) -> list[str]:
+    """The noise guard: BIC must fall, the held-out RMSE must fall by MIN_RELATIVE_IMPROVEMENT
+    and the held-out MSE by ACCEPT_Z standard errors."""
+    out = []
+    if not scores["bic_delta"] < 0.0:
+        out.append(f"BIC does not decrease ({scores['bic_delta']:+.3g})")
+    if not scores["holdout_improvement"] >= MIN_RELATIVE_IMPROVEMENT:
+        out.append(f"held-out RMSE improvement {100 * scores['holdout_improvement']:.1f} % "
+                   f"< {100 * MIN_RELATIVE_IMPROVEMENT:.0f} %")
+    if not scores["holdout_z"] >= ACCEPT_Z:
+        out.append(f"held-out MSE decrease {scores['holdout_z']:.2g} standard errors < {ACCEPT_Z:g}")
+    return out
+
+
+def _collinearity(result: FitResult, own: Sequence[str], accepted: Sequence[str],
+                  scores: dict[str, float]) -> list[str]:
+    names = list(result.names)
+    worst, pair = 0.0, ("", "")
+    for a in own:
+        for b in accepted:
+            if a in names and b in names:
+                r = abs(float(result.correlation[names.index(a), names.index(b)]))
+                if r > worst:
+                    worst, pair = r, (a, b)
+    scores["max_correlation_with_accepted"] = worst
+    return [f"|corr({pair[0]}, {pair[1]})| = {worst:.3f} > {COLLINEARITY_LIMIT}"] if worst > COLLINEARITY_LIMIT else []
+
+
+def switch_off_unsupported(replay: Replay, cand: Candidate, fitted: Fitted) -> tuple[Candidate, Fitted]:
+    """Switch off each parameter of a several-parameter candidate that the fit segment does not
+    support by BIC (switching it alone off at the fitted values does not raise the fit
+    segment's BIC), unless that is all of them. Left in, such a parameter acts on the held-out
+    segment with nothing in the data behind it: a main-rotor limit fitted just below the fit
+    segment's highest command clips a few of its samples by 1e-3 and the held-out commands above
+    them by a hundred times more."""
+    if len(cand.params) < 2:
+        return cand, fitted
+    catalog = off_values(cand)
+    off: dict[str, float] = {}
+    for p in cand.params:
+        values = {**fitted.values, p.name: catalog[p.name]}
+        try:
+            without = Fitted(values, fitted.fitted, None, simulate_log(replay, values, replay.split.boundary))
+        except core.CoreError:
+            continue
+        if bic_delta(replay, fitted, without, -1) <= 0.0:
+            off[p.name] = catalog[p.name]
+    if not off or len(off) == len(cand.params):
+        return cand, fitted
+    logger.info("%s: %s not supported by the fit segment, switched off", cand.name, ", ".join(off))
+    values = {**fitted.values, **off}
+    reduced = replace(cand, params=tuple(p for p in cand.params if p.name not in off), fixed={**cand.fixed, **off})
+    return reduced, Fitted(values, tuple(n for n in fitted.fitted if n not in off), fitted.result,
+                           simulate_log(replay, values))
+
+
+def clearly_better(replay: Replay, better: Scored, than: Scored) -> bool:
+    """``better`` beats ``than`` on the held-out segment by the acceptance margins."""
+    hp = replay.split.holdout
+    e0 = replay.measured[hp] - than.fitted.prediction[hp]
+    e1 = replay.measured[hp] - better.fitted.prediction[hp]
+    gain = 1.0 - pooled_rms(e1, replay.sigma) / pooled_rms(e0, replay.sigma)
+    return gain >= MIN_RELATIVE_IMPROVEMENT and improvement_z(e0, e1, replay.sigma) >= ACCEPT_Z

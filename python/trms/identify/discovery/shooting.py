@@ -1,0 +1,281 @@
+"""Output-error fits of discovery's models on a replay: the model on the log, the fit cost,
+start values, one fit of nominal and candidate parameters within a work budget, a fit restarted
+until converged, multiple shooting, and the final refit of the nominal parameters with the
+accepted effects."""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from trms.identify.calibrate import CalibrationError, FitResult, fit
+from trms.identify.discovery.candidates import Param, log_setting
+from trms.identify.discovery.results import DiscoveryError
+from trms.identify.replay import Replay
+from trms.model.description import Values
+from trms.model.effects import LogSetting
+from trms.runtime import core
+
+logger = logging.getLogger(__name__)
+
+#: Least-squares budgets (function evaluations without the finite-difference Jacobian ones).
+CANDIDATE_NFEV = 15
+REFIT_NFEV = 30
+#: Work budget of one output-error fit, in right-hand-side evaluations of the C core (about
+#: 0.9 us each here, so 2e7 is about 18 s): an ordinary log gets its full CANDIDATE_NFEV, a
+#: candidate whose simulation is stiff (rotor Coulomb friction at rest: f_c/(v_c*I_t1) ~ 3e4 1/s)
+#: fewer iterations, at least MIN_NFEV. Counting solver work rather than seconds keeps the
+#: result the same however loaded the machine is.
+FIT_BUDGET = 2e7
+REFIT_BUDGET = 6e7
+MIN_NFEV = 3
+#: Restarts of a refit while one lowers the fit cost by more than RESTART_GAIN (relative).
+MAX_RESTARTS = 3
+RESTART_GAIN = 0.01
+#: Single shooting is replaced by multiple shooting above this condition number of the
+#: column-scaled Jacobian (eight decades: finite-difference columns are good to about 1e-4, so
+#: such a fit resolves nothing along its weakest direction).
+SHOOTING_CONDITION_LIMIT = 1e8
+SHOOTING_INTERVAL = 5.0  # s, length of a multiple-shooting interval
+
+
+def with_starts(replay: Replay, values: Mapping[str, float | int | bool]) -> Values:
+    """Full parameter set. The initial states of the free axes are fitted with every model
+    (:func:`trms.identify.discovery.candidates.nuisance_names`), so a sensor offset does not bias the start angle."""
+    return {**replay.base, **values}
+
+
+def outputs(replay: Replay, result: core.CoreResult) -> np.ndarray:
+    return np.column_stack([result[c] for c in replay.channels])
+
+
+def _core_run(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> core.CoreResult:
+    """The model on the log, or on its first ``stop`` samples, stepping as the FMU does. The
+    dense output is not used in fits: with it the bundled demo log's fit gave c_dpsi = 4.1e-4
+    instead of the true 1.0e-3, for a reason not yet found."""
+    n = replay.split.n if stop is None else stop
+    return core.simulate(replay.t[:n] - replay.t[0], replay.u[:n], with_starts(replay, values))
+
+
+def simulate_log(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> np.ndarray:
+    return outputs(replay, _core_run(replay, values, stop))
+
+
+@dataclass(frozen=True)
+class Fitted:
+    """An output-error fit (nominal + candidate parameters) and its full-log prediction."""
+
+    values: dict[str, float | int | bool]  # fitted values and fixed overrides
+    fitted: tuple[str, ...]
+    result: FitResult | None
+    prediction: np.ndarray
+
+
+def fit_cost(replay: Replay, values: Mapping[str, float | int | bool]) -> float:
+    try:
+        e = (replay.measured[replay.split.fit] - simulate_log(replay, values, replay.split.boundary)) / replay.sigma
+    except core.CoreError:
+        return math.inf
+    return float(np.mean(e * e))
+
+
+def start_values(replay: Replay, current: Values, params: Sequence[Param],
+                 fixed: Mapping[str, float | int | bool], hint: Mapping[str, float],
+                 factorial: bool = False) -> dict[str, float]:
+    """Start values: the weak-form hint when there is one, else the best point of a grid: the
+    common one (the k-th point of every parameter's grid together; a rotor pair's dead zones
+    or Coulomb frictions start alike, and a fit from the diagonal converges within its budget
+    where one from an off-diagonal corner may not), or with ``factorial`` the full factorial
+    one (at most two parameters, so at most 16 simulations of the fit segment)."""
+    x0 = {p.name: hint[p.name] for p in params if p.name in hint}
+    rest = [p for p in params if p.name not in x0]
+    if not rest:
+        return x0
+    names = [p.name for p in rest]
+    if factorial:
+        combos = list(itertools.product(*(p.grid for p in rest)))
+    elif len(rest[0].grid) > 1 and all(len(p.grid) == len(rest[0].grid) for p in rest):
+        combos = list(zip(*(p.grid for p in rest)))
+    else:
+        return {**x0, **{p.name: p.grid[len(p.grid) // 2] for p in rest}}
+    costs = [fit_cost(replay, {**current, **fixed, **x0, **dict(zip(names, combo))}) for combo in combos]
+    return {**x0, **dict(zip(names, combos[int(np.argmin(costs))]))}
+
+
+def clip_start(p: Param, value: float) -> float:
+    lo, hi = p.bounds
+    if p.scale is None:  # log space: strictly inside (0, hi]
+        lo = max(lo, 1e-9 * max(hi, 1.0))
+    span = hi - lo if math.isfinite(hi - lo) else abs(value) + 1.0
+    return float(min(max(value, lo + 1e-6 * span), hi - 1e-6 * span))
+
+
+def output_error(replay: Replay, current: Values, params: Sequence[Param],
+                 fixed: Mapping[str, float | int | bool], hint: Mapping[str, float],
+                 max_nfev: int, budget: float = FIT_BUDGET, essential: Sequence[str] = ()) -> Fitted:
+    """Fit ``params`` (nominal and candidate) on the fit segment; predict the whole log.
+
+    The number of solver iterations is limited so that the fit costs about ``budget``
+    right-hand-side evaluations (at least MIN_NFEV iterations). When even that is out of reach (a
+    stiff simulation), only the ``essential`` parameters (the candidate's own) are fitted, the
+    others stay as they are."""
+    fit_part = replay.split.fit
+    starts = start_values(replay, current, params, fixed, hint)
+    x0 = {p.name: clip_start(p, starts[p.name]) for p in params}
+    base = {**current, **fixed}
+    if not params:
+        return Fitted(dict(base), (), None, simulate_log(replay, base))
+
+    def simulate(values: Mapping[str, float]) -> np.ndarray:
+        return simulate_log(replay, {**base, **values}, replay.split.boundary)
+
+    per_simulation = float(_core_run(replay, {**base, **x0}, replay.split.boundary).stats.n_rhs)
+    if essential and per_simulation * (len(params) + 1) * MIN_NFEV > budget:
+        logger.info("stiff simulation (%.3g evaluations): fitting %s only", per_simulation, ", ".join(essential))
+        params = [p for p in params if p.name in essential]
+        x0 = {p.name: x0[p.name] for p in params}
+    nfev = max(MIN_NFEV, min(max_nfev, int(budget / max(per_simulation * (len(params) + 1), 1e-9))))
+    result = fit(simulate, replay.measured[fit_part], [p.name for p in params], x0,
+                 {p.name: p.bounds for p in params},
+                 {p.name: p.scale for p in params if p.scale is not None},
+                 log_space=[p.name for p in params if p.scale is None],
+                 weights=1.0 / replay.sigma, max_nfev=nfev)
+    values = {**base, **result.values}
+    return Fitted(values, tuple(p.name for p in params), result, simulate_log(replay, values))
+
+
+def converged_fit(replay: Replay, current: Values, params: Sequence[Param]) -> Fitted:
+    """Output-error fit restarted from its own optimum (a fresh trust region) while that lowers
+    the fit cost by more than RESTART_GAIN, at most MAX_RESTARTS times: the trust-region solver
+    stops on its step tolerance in the narrow valleys of a lightly damped oscillation's cost long
+    before the optimum."""
+    values = dict(current)
+    best: Fitted | None = None
+    cost = math.inf
+    for _ in range(MAX_RESTARTS + 1):
+        fitted = output_error(replay, values, params, {}, {p.name: float(values[p.name]) for p in params},
+                              REFIT_NFEV, REFIT_BUDGET)
+        new = fit_cost(replay, fitted.values)
+        if best is not None and not new < cost * (1.0 - RESTART_GAIN):
+            return best if cost <= new else fitted
+        best, cost, values = fitted, new, dict(fitted.values)
+    assert best is not None
+    return best
+
+
+def _state_names(setting: LogSetting) -> tuple[str, ...]:
+    names = []
+    if setting.pitch:
+        names += ["psi", "psi_dot"]
+    if setting.yaw:
+        names += ["phi", "phi_dot"]
+    if setting.main:
+        names.append("omega_m")
+    if setting.tail:
+        names.append("omega_t")
+    return tuple(names)
+
+
+_STATE_SCALE = {"psi": 0.05, "phi": 0.05, "psi_dot": 0.2, "phi_dot": 0.2, "omega_m": 10.0, "omega_t": 10.0}
+
+
+#: Weight of a continuity defect, in units of its state scale per noise sigma of the outputs.
+CONTINUITY_WEIGHT = 100.0
+
+
+def _true_state(result: core.CoreResult, state: str, values: Mapping[str, float | int | bool]) -> np.ndarray:
+    """A state trajectory; the angle outputs less their sensor offsets (the states are true angles)."""
+    offset = float(values.get(f"{state}_offset", 0.0)) if state in ("psi", "phi") else 0.0
+    return result[state] - offset
+
+
+def multiple_shooting_fit(replay: Replay, current: Mapping[str, float | int | bool],
+                          names: Sequence[str], bounds: Mapping[str, tuple[float, float]] | None = None,
+                          scale: Mapping[str, float] | None = None, *, interval: float = SHOOTING_INTERVAL,
+                          max_nfev: int = REFIT_NFEV) -> FitResult:
+    """Output-error fit of ``names`` on the fit segment by multiple shooting.
+
+    The fit segment is cut into intervals of about ``interval`` seconds; each interval starts
+    from free initial states (the free axes' angle and rate, the driven rotors'
+    speed), simulated with the ``*_start`` parameters of the core, and continuity defects
+    ``(x_end(j) - s(j+1)) / scale`` weighted by ``CONTINUITY_WEIGHT`` join the output residuals.
+    A long open-loop run whose single-shooting sensitivity explodes (a lightly damped yaw over
+    minutes) is then fitted interval by interval. The input delay buffer starts empty in each
+    interval (the delayed input before ``t_j + T_d`` is the interval's first input): a bias of at
+    most ``T_d`` per interval start. The returned FitResult's ``names`` include the node states
+    (``node{j}_{state}``).
+    """
+    setting = log_setting(replay)
+    states = _state_names(setting)
+    n = replay.split.boundary
+    k = max(1, int(round(replay.t[n - 1] - replay.t[0]) / interval))
+    edges = np.linspace(0, n - 1, k + 1).round().astype(int)
+    full_first = core.simulate(replay.t[:n] - replay.t[0], replay.u[:n], with_starts(replay, current))
+    nodes = {f"node{j}_{s}": float(_true_state(full_first, s, current)[edges[j]]) for j in range(k) for s in states}
+    sigma = replay.sigma
+    y = replay.measured[:n] / sigma
+
+    def simulate(values: Mapping[str, float]) -> np.ndarray:
+        params = with_starts(replay, {**current, **{m: values[m] for m in names}})
+        outs, defects = [], []
+        for j in range(k):
+            a, b = edges[j], edges[j + 1]
+            p = dict(params)
+            p.update({f"{s}_start": values[f"node{j}_{s}"] for s in states})
+            r = core.simulate(replay.t[a:b + 1] - replay.t[a], replay.u[a:b + 1], p)
+            seg = outputs(replay, r) / sigma
+            outs.append(seg[:-1] if j < k - 1 else seg)
+            if j < k - 1:
+                defects += [CONTINUITY_WEIGHT * (_true_state(r, s, params)[-1] - values[f"node{j + 1}_{s}"])
+                            / _STATE_SCALE[s]
+                            for s in states]
+        return np.concatenate([np.concatenate(outs).ravel(), np.asarray(defects)])
+
+    measured = np.concatenate([y.ravel(), np.zeros((k - 1) * len(states))])
+    x0 = {**{m: float(current[m]) for m in names}, **nodes}
+    all_bounds = dict(bounds or {})
+    all_scale = {**(scale or {}), **{m: _STATE_SCALE[m.split("_", 1)[1]] for m in nodes}}
+    log_space = [m for m in names if all_bounds.get(m, (-1.0, 0.0))[0] >= 0.0 and float(current[m]) > 0.0]
+    return fit(simulate, measured, [*names, *nodes], x0, all_bounds, all_scale, log_space=log_space,
+               max_nfev=max_nfev)
+
+
+def final_refit(replay: Replay, current: Values, params: Sequence[Param]) -> tuple[Fitted, dict[str, object]]:
+    """Joint refit of nominal and accepted parameters; multiple shooting if single shooting
+    fails or is ill-conditioned. The candidate with the lower fit cost is kept."""
+    info: dict[str, object] = {"method": "single_shooting", "parameters": [p.name for p in params]}
+    if not params:
+        return Fitted(dict(current), (), None, simulate_log(replay, current)), info
+    single: Fitted | None
+    try:
+        single = output_error(replay, current, params, {}, {p.name: float(current[p.name]) for p in params},
+                              REFIT_NFEV, REFIT_BUDGET)
+        cond = single.result.condition_number if single.result else 0.0
+    except (CalibrationError, core.CoreError) as exc:
+        logger.info("single-shooting refit failed (%s); trying multiple shooting", exc)
+        single, cond = None, math.inf
+    info["condition_number"] = cond
+    if single is not None and cond <= SHOOTING_CONDITION_LIMIT:
+        return single, info
+    try:
+        ms = multiple_shooting_fit(replay, current, [p.name for p in params],
+                                   {p.name: p.bounds for p in params},
+                                   {p.name: p.scale for p in params if p.scale is not None})
+    except (CalibrationError, core.CoreError) as exc:
+        if single is None:
+            raise DiscoveryError(f"refit of {', '.join(p.name for p in params)} failed by single and "
+                                 f"multiple shooting: {exc}") from exc
+        info["multiple_shooting_error"] = str(exc)
+        return single, info
+    values = {**current, **{p.name: ms.values[p.name] for p in params}}
+    fitted = Fitted(values, tuple(p.name for p in params), ms, simulate_log(replay, values))
+    if single is not None and fit_cost(replay, single.values) < fit_cost(replay, values):
+        info["method"] = "single_shooting (multiple shooting did not lower the cost)"
+        return single, info
+    info["method"] = "multiple_shooting"
+    return fitted, info

@@ -1,0 +1,108 @@
+"""The verdict's evidence: residual diagnostics of the held-out segment, the prediction's
+sensitivities to the fitted parameters (the nuisance directions of the tests), the noise
+verdicts at the family-wise level VERDICT_ALPHA, the signature of an unexplained residual, and
+the generic torque as text."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from trms.identify.diagnostics import ChannelDiagnostics, NoiseConsistency, channel_report, is_consistent_with_noise
+from trms.identify.discovery.candidates import BASIS_LABEL, START_SCALE
+from trms.identify.discovery.shooting import simulate_log
+from trms.identify.replay import Replay
+
+#: Family-wise level of the noise-consistency tests behind the verdict (all channels and checks,
+#: Bonferroni): a clean log is called ``unexplained_residual`` at most this often.
+VERDICT_ALPHA = 0.01
+
+
+def holdout_reports(replay: Replay, prediction: np.ndarray,
+                    sensitivities: np.ndarray | None = None) -> list[ChannelDiagnostics]:
+    """Residual diagnostics of every channel on the held-out segment.  The residual is binned
+    against the *model's* angles (residual against fitted values): binning by the measured
+    angle, which carries the same noise, biases the outer bins (errors in variables).
+    ``sensitivities`` (:func:`prediction_sensitivities`) are the nuisance directions of the
+    tests (:func:`trms.identify.diagnostics.channel_report`)."""
+    hp = replay.split.holdout
+    inputs = {n: replay.u[hp, k] for k, n in enumerate(("u_m", "u_t")) if np.ptp(replay.u[hp, k]) > 0}
+    states = {c: prediction[hp, k] for k, c in enumerate(replay.channels)}
+    return [channel_report(replay.t[hp], replay.measured[hp, k], prediction[hp, k], inputs, states, name=c,
+                           nuisance=None if sensitivities is None else sensitivities[:, k, :])
+            for k, c in enumerate(replay.channels)]
+
+
+#: Forward-difference step of :func:`prediction_sensitivities`, relative to a parameter's scale:
+#: the step's own error (1e-4 relative) and the solver's (rel_tol 1e-8 over a 1e-4 step) only
+#: tilt the directions, whose span is all the tests use.
+SENSITIVITY_STEP = 1e-4
+
+
+def prediction_sensitivities(replay: Replay, values: Mapping[str, float | int | bool],
+                             names: Sequence[str]) -> np.ndarray:
+    """Held-out sensitivities of the prediction at ``values`` to the fitted parameters ``names``
+    (held-out samples x channels x parameters), by forward differences. The parameters were
+    estimated on the fit segment, so the held-out prediction carries their estimation error
+    along these directions even when the model is right."""
+    hp = replay.split.holdout
+    base = simulate_log(replay, values)[hp]
+    columns = []
+    for n in names:
+        x = float(values[n])
+        h = SENSITIVITY_STEP * (START_SCALE.get(n) or abs(x) or 1.0)
+        columns.append((simulate_log(replay, {**values, n: x + h})[hp] - base) / h)
+    return np.stack(columns, axis=-1) if columns else np.zeros((base.shape[0], base.shape[1], 0))
+
+
+def noise_verdicts(reports: Sequence[ChannelDiagnostics]) -> list[NoiseConsistency]:
+    """:func:`is_consistent_with_noise` of each channel, the family-wise level VERDICT_ALPHA
+    shared by the channels (Bonferroni)."""
+    return [is_consistent_with_noise(r, alpha=VERDICT_ALPHA / len(reports)) for r in reports]
+
+
+def noise_consistent(replay: Replay, prediction: np.ndarray,
+                     sensitivities: np.ndarray | None = None) -> tuple[bool, list[ChannelDiagnostics]]:
+    reports = holdout_reports(replay, prediction, sensitivities)
+    return all(noise_verdicts(reports)), reports
+
+
+def residual_signature(replay: Replay, reports: Sequence) -> str:
+    """Dominant frequency, strongest input correlation and state dependence of each channel."""
+    parts = []
+    for k, rep in enumerate(reports):
+        ratio = rep.metrics.rmse / replay.sigma[k]
+        bits = [f"{rep.name}: held-out RMSE {rep.metrics.rmse:.3g} ({ratio:.1f} x noise)"]
+        if rep.spectrum.peaks:
+            top = rep.spectrum.peaks[0]
+            bits.append(f"dominant frequency {top.frequency:.3g} Hz (x{top.ratio:.0f} noise floor)")
+        ccs = [c for c in rep.cross_correlations.values() if c.applicable and not c.passed]
+        if ccs:
+            c = max(ccs, key=lambda c: c.max_abs)
+            bits.append(f"correlated with {c.name} (max |r| {c.max_abs:.2f} at lag {c.lag_of_max})")
+        dep = [b for b in rep.binned.values() if b.applicable and b.state_dependent]
+        if dep:
+            b = min(dep, key=lambda b: b.p_equal)
+            w = b.worst_bin
+            bits.append(f"depends on {b.name} (p = {b.p_equal:.2g}; worst bin {b.name} = {b.centres[w]:.3g}: "
+                        f"mean residual {b.mean[w]:.3g})")
+        if not rep.whiteness.passed:
+            bits.append(f"not white (Ljung-Box p = {rep.whiteness.ljung_box.p_value:.2g})")
+        parts.append(", ".join(bits))
+    return "; ".join(parts)
+
+
+def generic_expression(values: Mapping[str, float]) -> str:
+    """The generic torque as text, e.g. ``+0.012*psi - 0.003*sin(psi)``; per DOF when both."""
+    by_dof: dict[str, str] = {}
+    for name, v in values.items():
+        if v == 0.0:
+            continue
+        dof = name.split("_")[1]
+        sign = "-" if v < 0 else "+"
+        term = f"{abs(v):.4g}*{BASIS_LABEL[name]}"
+        by_dof[dof] = f"{by_dof[dof]} {sign} {term}" if dof in by_dof else f"{sign}{term}"
+    if len(by_dof) == 1:
+        return next(iter(by_dof.values()))
+    return "; ".join(f"tau_{d}: {e}" for d, e in by_dof.items())
