@@ -1,5 +1,6 @@
-"""Discovery's candidates: what a log excites, the fitted parameters of each effect it can
-observe, the generic library, and the nominal and nuisance parameters every model refits."""
+"""Discovery's candidates, built from the effect registry (:mod:`trms.model.effects`): what a log
+excites, the fitted parameters of each effect it can observe, the generic library, and the
+nominal and nuisance parameters every model refits."""
 
 from __future__ import annotations
 
@@ -16,31 +17,27 @@ from trms.model.description import Value, Values
 from trms.model.effects import LogSetting
 
 #: Candidates that add a generalised torque (prescreened by the weak form).
-TORQUE = ("pitch_quadratic_drag", "yaw_quadratic_drag", "cable_cubic_stiffness", "pitch_cubic_stiffness",
-          "rotor_inflow_thrust_loss", "stribeck_friction")
-#: Hypotheses that are not additive beam torques: tested by output error only.
-STRUCTURAL = ("input_delay", "input_deadzone", "input_saturation", "sensor_offset",
-              "rotor_coulomb_friction", "rotor_gyroscopic_coupling")
-GENERIC = "generic_term"
+TORQUE = tuple(e.name for e in effects.of_kind(effects.TORQUE))
+#: Hypotheses that are not additive beam torques, tested by output error only: those with
+#: parameters to fit, then the switches without any (each in catalog order).
+STRUCTURAL = tuple(e.name for e in sorted(effects.of_kind(effects.STRUCTURAL),
+                                          key=lambda e: not any(q.fit for q in e.parameters)))
+GENERIC = next(e.name for e in effects.of_kind(effects.GENERIC))
 #: Every candidate, in the order a round tries them.
 CANDIDATES = (*TORQUE, *STRUCTURAL, GENERIC)
-#: Start levels of a saturation fit: these quantiles of |u| over the fit segment, so that each
-#: start clips a known share of the samples the fit sees (fractions of the peak clip nothing
-#: when a single spike sets the peak).
-SATURATION_QUANTILES = (0.5, 0.7, 0.85, 0.95)
-#: Delay capacity for fits of T_d (samples of history at the log's step).
-MAX_DELAY = 0.4  # s
 
 
 @dataclass(frozen=True)
 class Param:
-    """A fitted effect parameter: bounds of the fit (wider than the plausible range, so that an
-    implausible value shows up instead of sticking to a bound), start grid, linear scale."""
+    """A fitted parameter: bounds of the fit (wider than the plausible range, so that an
+    implausible value shows up instead of sticking to a bound), start grid, linear scale, and
+    the physical sign of an effect parameter (the weak-form prescreen's sign rule)."""
 
     name: str
     bounds: tuple[float, float]
     grid: tuple[float, ...]
     scale: float | None = None  # for linearly fitted (signed) parameters
+    sign: float | None = None
 
 
 @dataclass(frozen=True)
@@ -59,7 +56,7 @@ def log_setting(replay: Replay) -> LogSetting:
     """What the replay's log excites, and its command levels (:class:`trms.model.effects.LogSetting`)."""
     p = replay.base
     u = replay.u
-    fit_quantiles = np.quantile(np.abs(u[replay.split.fit]), (*SATURATION_QUANTILES, 1.0), axis=0)
+    fit_quantiles = np.quantile(np.abs(u[replay.split.fit]), (*effects.SATURATION_QUANTILES, 1.0), axis=0)
     return LogSetting(pitch="psi" in replay.channels and not p.get("lock_psi", False),
                       yaw="phi" in replay.channels and not p.get("lock_phi", False),
                       main=bool(np.any(u[:, 0] != 0.0)), tail=bool(np.any(u[:, 1] != 0.0)),
@@ -70,92 +67,39 @@ def log_setting(replay: Replay) -> LogSetting:
                       dt=replay.log.dt)
 
 
-def _positive(name: str, high: float, grid: Sequence[float]) -> Param:
-    return Param(name, (0.0, high), tuple(grid))
+def _fitted(q: effects.EffectParameter, s: LogSetting, base: Values) -> Param | None:
+    """The parameter's fit on this log, or None when it is not fitted or the log cannot observe it."""
+    fit = q.fit
+    if fit is None or not s.excites(fit.needs):
+        return None
+    if fit.tailor is not None:
+        fit = fit.tailor(q.name, fit, s, base)
+        if fit is None:
+            return None
+    return Param(q.name, fit.bounds, fit.starts, fit.scale, q.sign)
 
 
-def build_candidate(name: str, s: LogSetting, base: Mapping[str, float | int | bool]) -> Candidate:
-    """The fitted parameters of an effect that this log can observe (others stay off)."""
-    both = ((s.main, "m"), (s.tail, "t"))
-    if name == "input_delay":
-        return Candidate(name, "structural", (_positive("T_d", MAX_DELAY, (0.01, 0.03, 0.06, 0.1, 0.15)),),
-                          {"n_delay_max": int(math.ceil(MAX_DELAY / s.dt)) + 3})
-    if name == "input_deadzone":
-        return Candidate(name, "structural", tuple(
-            _positive(f"u_dz_{r}", 1.0, (0.02, 0.05, 0.1, 0.2, 0.35)) for on, r in both if on))
-    if name == "input_saturation":
-        params = []
-        for k, (on, r) in enumerate(both):
-            # A limit above the fit segment's peak command clips nothing the fit sees: bounded
-            # there, a level cannot wander off into that flat region and stay (it did, from a
-            # start of 0.59 to 0.80 over a peak of 0.67, while the main limit was being found).
-            top = min(s.u_fit_peak[k], float(base.get("u_max", 2.5)))
-            if on and s.u_abs_max[k] > 0.3 and top > 0.1:
-                params.append(Param(f"u_sat_{r}", (0.05, top),
-                                    tuple(min(max(q, 0.06), 0.999 * top) for q in s.u_abs_quantiles[k])))
-        # The two limits are independent (each rotor's command clips at its own share of the
-        # samples), so the diagonal of the grid misses a tight limit on one rotor only; and the
-        # baseline's refitted friction can have absorbed part of a saturation.
-        return Candidate(name, "structural", tuple(params), broad_start=True)
-    if name == "sensor_offset":
-        return Candidate(name, "structural", tuple(
-            Param(f"{a}_offset", (-1.0, 1.0), (-0.05, 0.0, 0.05), scale=0.05)
-            for on, a in ((s.pitch, "psi"), (s.yaw, "phi")) if on))
-    if name == "rotor_coulomb_friction":
-        return Candidate(name, "structural", tuple(
-            _positive(f"f_c{r}", 0.02, (3e-4, 1e-3, 3e-3)) for on, r in both if on))
-    if name == "rotor_gyroscopic_coupling":
-        return Candidate(name, "structural", (), {"full_rotor_dynamics": True})
-    if name == "pitch_quadratic_drag":
-        return Candidate(name, "torque", (_positive("c_dpsi", 0.05, (1e-3,)),) if s.pitch else ())
-    if name == "yaw_quadratic_drag":
-        return Candidate(name, "torque", (_positive("c_dphi", 0.1, (2e-3,)),) if s.yaw else ())
-    if name == "cable_cubic_stiffness":
-        return Candidate(name, "torque", (_positive("C_c3", 0.5, (5e-3,)),) if s.yaw else ())
-    if name == "pitch_cubic_stiffness":
-        return Candidate(name, "torque", (Param("C_psi3", (-2.0, 2.0), (0.02,), scale=0.02),) if s.pitch else ())
-    if name == "rotor_inflow_thrust_loss":
-        params = [_positive("k_inm", 0.05, (8e-4,))] if s.pitch and s.main else []
-        params += [_positive("k_int", 0.02, (3e-4,))] if s.yaw and s.tail else []
-        return Candidate(name, "torque", tuple(params))
-    if name == "stribeck_friction":
-        params = []
-        for on, a in ((s.pitch, "psi"), (s.yaw, "phi")):
-            f_c = float(base[f"f_c{a}"])
-            if on:
-                params.append(Param(f"f_s{a}", (f_c * 1.0001, 0.05), (3.0 * f_c,)))
-        return Candidate(name, "torque", tuple(params))
-    raise DiscoveryError(f"no discovery rule for effect {name!r}")
-
-
-_GENERIC_BASES = {
-    "psi": (("g_psi_psi", "psi"), ("g_psi_sinpsi", "sin(psi)"), ("g_psi_cospsi", "cos(psi)"),
-            ("g_psi_psidot", "psi_dot"), ("g_psi_psidot3", "psi_dot^3"), ("g_psi_phi", "phi")),
-    "phi": (("g_phi_phi", "phi"), ("g_phi_sinphi", "sin(phi)"), ("g_phi_cosphi", "cos(phi)"),
-            ("g_phi_phidot", "phi_dot"), ("g_phi_phidot3", "phi_dot^3"), ("g_phi_psi", "psi")),
-}
-#: Generic bases that duplicate a nominal parameter exactly (left out when it is refitted).
-_DUPLICATES = {"g_psi_psidot": "f_vpsi", "g_phi_phidot": "f_vphi", "g_phi_phi": "C_c",
-               "g_psi_sinpsi": "G_c", "g_psi_cospsi": "G_s"}
-BASIS_LABEL = {name: label for bases in _GENERIC_BASES.values() for name, label in bases}
+def build_candidate(name: str, s: LogSetting, base: Mapping[str, Value]) -> Candidate:
+    """The fitted parameters of an effect that this log can observe (others stay off), and the
+    values its unfitted parameters are held at, as the effect's declaration gives them."""
+    e = effects.CATALOG.get(name)
+    if e is None or e.kind == effects.GENERIC:
+        raise DiscoveryError(f"no discovery rule for effect {name!r}")
+    params = tuple(p for p in (_fitted(q, s, base) for q in e.parameters) if p is not None)
+    held = {q.name: q.held_value(s) for q in e.parameters if q.held is not None}
+    return Candidate(name, e.kind, params, held, e.broad_start)
 
 
 def generic_library(s: LogSetting, nominal: Sequence[str]) -> tuple[str, ...]:
-    names: list[str] = []
-    for dof, on, other in (("psi", s.pitch, s.yaw), ("phi", s.yaw, s.pitch)):
-        if not on:
-            continue
-        for name, _ in _GENERIC_BASES[dof]:
-            if _DUPLICATES.get(name) in nominal or (name in ("g_psi_phi", "g_phi_psi") and not other):
-                continue
-            names.append(name)
-    return tuple(names)
+    """The generic bases this log observes, less those that duplicate a refitted nominal parameter."""
+    return tuple(q.name for q in effects.CATALOG[GENERIC].parameters
+                 if q.fit is not None and s.excites(q.fit.needs) and q.fit.omit_with not in nominal)
 
 
 def generic_param(name: str) -> Param:
-    q = next(p for p in effects.CATALOG[GENERIC].parameters if p.name == name)
-    span = max(abs(q.low), abs(q.high))
-    return Param(name, (-10.0 * span, 10.0 * span), (0.0,), scale=span / 10.0)
+    q = effects.PARAMETERS[name]
+    assert q.fit is not None, name
+    return Param(name, q.fit.bounds, q.fit.starts, q.fit.scale, q.sign)
 
 
 #: Scales of the initial states, fitted as nuisance parameters with every model: the log's first

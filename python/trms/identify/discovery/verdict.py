@@ -10,9 +10,10 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from trms.identify.diagnostics import ChannelDiagnostics, NoiseConsistency, channel_report, is_consistent_with_noise
-from trms.identify.discovery.candidates import BASIS_LABEL, START_SCALE
+from trms.identify.discovery.candidates import START_SCALE
 from trms.identify.discovery.shooting import simulate_log
 from trms.identify.replay import Replay
+from trms.model import effects
 
 #: Family-wise level of the noise-consistency tests behind the verdict (all channels and checks,
 #: Bonferroni): a clean log is called ``unexplained_residual`` at most this often.
@@ -101,7 +102,7 @@ def generic_expression(values: Mapping[str, float]) -> str:
             continue
         dof = name.split("_")[1]
         sign = "-" if v < 0 else "+"
-        term = f"{abs(v):.4g}*{BASIS_LABEL[name]}"
+        term = f"{abs(v):.4g}*{effects.PARAMETERS[name].label}"
         by_dof[dof] = f"{by_dof[dof]} {sign} {term}" if dof in by_dof else f"{sign}{term}"
     if len(by_dof) == 1:
         return next(iter(by_dof.values()))

@@ -25,6 +25,7 @@ from trms.identify.discovery.candidates import START_SCALE, Candidate, Param, ge
 from trms.identify.discovery.scoring import COLLINEARITY_LIMIT
 from trms.identify.discovery.shooting import with_starts
 from trms.identify.replay import Replay
+from trms.model import effects
 from trms.model.description import Values
 from trms.model.effects import LogSetting
 from trms.runtime import core
@@ -146,9 +147,9 @@ def _regressor(wf: _WeakForm, current: Values, name: str, a1: float, a2: float, 
 def _points(name: str, current: Values, cand: Param | None) -> tuple[float, float, float]:
     """Two evaluation points of a parameter and the value where its torque vanishes."""
     value = float(current.get(name, 0.0))
-    if name.startswith("f_s"):
-        f_c = float(current[f"f_c{name[3:]}"])
-        return 1.5 * f_c, 3.0 * f_c, f_c
+    q = effects.parameter(name)
+    if q is not None and q.fit is not None and q.fit.weak_points is not None:
+        return q.fit.weak_points(name, current)
     if cand is not None:
         ref = cand.grid[0] if cand.grid[0] != 0.0 else (cand.scale or 1.0)
         return value, value + ref, value
@@ -210,13 +211,14 @@ def weak_screen(replay: Replay, current: Values, setting: LogSetting, nominal: S
 
 
 def torque_t(screen: WeakScreen, current: Values, cand: Candidate) -> tuple[float, dict[str, float]]:
-    """Largest weak-form t of a torque candidate's parameters (signed for a parameter whose sign
-    is physical, absolute for a signed one) and their estimates."""
+    """Largest weak-form t of a torque candidate's parameters (times the physical sign of a
+    parameter that has one, so that a torque of the wrong sign has t < 0; absolute for a
+    parameter of either sign) and their estimates."""
     regs = [_regressor(screen.wf, current, p.name, *_points(p.name, current, p), r0=screen.r0)
             for p in cand.params]
     est = _dof_regression(screen.wf, screen.r0, screen.nominal, regs)
-    signed = {p.name for p in cand.params if p.scale is not None}
-    ts = [abs(t) if n in signed else t for n, (_, t) in est.items() if math.isfinite(t)]
+    sign = {p.name: p.sign for p in cand.params}
+    ts = [t * sign[n] if sign[n] else abs(t) for n, (_, t) in est.items() if math.isfinite(t)]
     hints = {p.name: est[p.name][0] for p in cand.params
              if math.isfinite(est[p.name][0]) and p.bounds[0] < est[p.name][0] < p.bounds[1]}
     return (max(ts) if ts else math.nan), hints
