@@ -225,13 +225,21 @@ def test_every_effect_has_a_sweep_case_that_turns_it_on() -> None:
             assert case.expected == (e.name if c.expected else None) and dict(case.values) == dict(c.values)
 
 
+def _recorded(got: dict, recorded: dict) -> dict:
+    """The entries of ``got`` that were recorded (an effect added since may add more)."""
+    return {k: got.get(k) for k in recorded}
+
+
 def test_pitch_comparison_terms_are_calibrates_tables() -> None:
-    assert effects.pitch_effects() == PITCH_EFFECTS_7488DEC
-    assert effects.pitch_scales() == PITCH_SCALES_7488DEC
-    assert effects.pitch_bounds() == PITCH_BOUNDS_7488DEC
-    assert effects.pitch_log_space() == PITCH_LOG_SPACE_7488DEC
-    assert effects.pitch_starts() == PITCH_STARTS_7488DEC
-    assert effects.pitch_signs() == PITCH_SIGNS_7488DEC
+    assert _recorded(effects.pitch_effects(), PITCH_EFFECTS_7488DEC) == PITCH_EFFECTS_7488DEC
+    assert _recorded(effects.pitch_scales(), PITCH_SCALES_7488DEC) == PITCH_SCALES_7488DEC
+    assert _recorded(effects.pitch_bounds(), PITCH_BOUNDS_7488DEC) == PITCH_BOUNDS_7488DEC
+    assert tuple(n for n in effects.pitch_log_space() if n in PITCH_LOG_SPACE_7488DEC) == PITCH_LOG_SPACE_7488DEC
+    assert _recorded(effects.pitch_starts(), PITCH_STARTS_7488DEC) == PITCH_STARTS_7488DEC
+    assert _recorded(effects.pitch_signs(), PITCH_SIGNS_7488DEC) == PITCH_SIGNS_7488DEC
+    old = set(PITCH_SCALES_7488DEC)  # the recorded terms: no bound or sign added to them
+    assert set(effects.pitch_bounds()) & old == set(PITCH_BOUNDS_7488DEC)
+    assert set(effects.pitch_signs()) & old == set(PITCH_SIGNS_7488DEC)
     assert [t.name for t in (effects.pitch_term(n) for n in PITCH_SCALES_7488DEC) if t.shape] == ["v_spsi"]
 
 
@@ -242,7 +250,7 @@ def _as_recorded(c: candidates.Candidate) -> tuple:
 @pytest.mark.parametrize("setting", SETTINGS, ids=list(SETTINGS))
 def test_candidates_from_the_registry_are_the_pre_registry_ones(setting: str) -> None:
     s = SETTINGS[setting]
-    built = {name: candidates.build_candidate(name, s, BASE) for name in (*TORQUE, *STRUCTURAL)}
+    built = {name: candidates.build_candidate(name, s, BASE) for name in CANDIDATES_7488DEC[setting]}
     assert {name: _as_recorded(c) for name, c in built.items()} == CANDIDATES_7488DEC[setting]
     for c in built.values():
         for p in c.params:  # the weak-form sign rule
@@ -253,7 +261,10 @@ def test_candidates_from_the_registry_are_the_pre_registry_ones(setting: str) ->
 
 
 def test_candidate_order_and_weak_form_points_are_the_pre_registry_ones() -> None:
-    assert (TORQUE, STRUCTURAL) == (TORQUE_7488DEC, STRUCTURAL_7488DEC)
+    # an effect added since keeps the recorded ones in their order
+    assert tuple(n for n in TORQUE if n in TORQUE_7488DEC) == TORQUE_7488DEC
+    assert tuple(n for n in STRUCTURAL if n in STRUCTURAL_7488DEC) == STRUCTURAL_7488DEC
+    assert set(TORQUE) | set(STRUCTURAL) == {e.name for e in effects.EFFECTS if e.kind != effects.GENERIC}
     current = {**BASE, "f_spsi": 0.0}
     # recorded at 7488dec: _points(name, current, None)
     assert [weakform._points(n, current, None) for n in ("f_spsi", "f_sphi", "f_vpsi", "c_dpsi")] == [
