@@ -22,6 +22,7 @@ TORQUE = tuple(e.name for e in effects.of_kind(effects.TORQUE))
 #: parameters to fit, then the switches without any (each in catalog order).
 STRUCTURAL = tuple(e.name for e in sorted(effects.of_kind(effects.STRUCTURAL),
                                           key=lambda e: not any(q.fit for q in e.parameters)))
+#: The generic library's effect name (``generic_term``; ``effects.GENERIC`` is its kind).
 GENERIC = next(e.name for e in effects.of_kind(effects.GENERIC))
 #: Every candidate, in the order a round tries them.
 CANDIDATES = (*TORQUE, *STRUCTURAL, GENERIC)
