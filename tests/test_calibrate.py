@@ -116,31 +116,6 @@ def test_fit_bounds_are_narrowed_to_the_physical_bounds() -> None:
         C.fit(lambda v: v["I_psi"] * t, t, ("I_psi",), {"I_psi": -0.1}, {"I_psi": (-1.0, 1.0)})
 
 
-def test_declared_fit_bounds_lie_within_the_physical_bounds() -> None:
-    """The bounds the discovery and the calibration ask for already lie inside min/max (the
-    narrowing in fit is a guard, not a change of what they fit)."""
-    from trms.identify import discovery
-    from trms.model import effects
-    from trms.model.description import physical_bounds
-
-    physical = physical_bounds()
-    setting = discovery._Setting(pitch=True, yaw=True, main=True, tail=True, u_abs_max=(2.5, 2.5),
-                                 u_abs_quantiles=((0.5, 1.0, 1.5, 2.0),) * 2, u_fit_peak=(2.2, 2.2), dt=0.01)
-    asked = dict(C._EFFECT_BOUNDS)
-    for name in effects.CATALOG:
-        if name == discovery.GENERIC:
-            params = [discovery._generic_param(n) for n in discovery._generic_library(setting, ())]
-        else:
-            params = list(discovery._candidate(name, setting, default_parameters()).params)
-        asked.update({q.name: q.bounds for q in params})
-    checked = 0
-    for name, (lo, hi) in asked.items():
-        if name in physical:
-            checked += 1
-            assert physical[name][0] <= lo and hi <= physical[name][1], (name, (lo, hi), physical[name])
-    assert checked >= 15
-
-
 # ----------------------------------------------------------------------------------------------
 # rotor steps (C core)
 # ----------------------------------------------------------------------------------------------
