@@ -277,13 +277,14 @@ sensor_offset             outputs psi = psi_state + psi_offset, phi = phi_state 
 rotor_inflow_thrust_loss  T_m = C_Tm*w_m|w_m| - k_inm*|w_m|*l_m*psi_dot
                           T_t = C_Tt*w_t|w_t| - k_int*|w_t|*l_t*phi_dot*cos(psi)
 rotor_coulomb_friction    Q_m -= f_cm*tanh(w_m/v_c),  Q_t -= f_ct*tanh(w_t/v_c)
-F_psi += - c_dpsi*psi_dot|psi_dot| - S(f_spsi, f_cpsi, v_spsi, psi_dot)
+F_psi += - c_dpsi*psi_dot|psi_dot| - S(f_spsi, f_cpsi, v_spsi, psi_dot) - C_psi3*(psi - psi_g)^3
          + g_psi_psi*psi + g_psi_sinpsi*sin(psi) + g_psi_cospsi*cos(psi) + g_psi_psidot*psi_dot
          + g_psi_psidot3*psi_dot^3 + g_psi_phi*phi
 F_phi += - c_dphi*phi_dot|phi_dot| - S(f_sphi, f_cphi, v_sphi, phi_dot) - C_c3*(phi - phi_0)^3
          + g_phi_phi*phi + g_phi_sinphi*sin(phi) + g_phi_cosphi*cos(phi) + g_phi_phidot*phi_dot
          + g_phi_phidot3*phi_dot^3 + g_phi_psi*psi
 S(f_s, f_c, v_s, q_dot) = (f_s - f_c)*exp(-(q_dot/v_s)^2)*tanh(q_dot/v_c), 0 when f_s = 0
+psi_g = atan2(-G_s, -G_c), the gravity rest angle (pitch_cubic_stiffness; C_psi3 < 0 softens)
 rotor_gyroscopic_coupling full_rotor_dynamics = true
 </pre>
 """
