@@ -9,8 +9,9 @@ core; the input delay's history travels with FMU states; bad effect parameters a
 
 from __future__ import annotations
 
-import hashlib
+import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -169,13 +170,12 @@ def _golden_scenario() -> tuple[np.ndarray, np.ndarray]:
     return sc.t, u
 
 
-#: sha256 of the float64 outputs of trms.runtime.core.simulate on _golden_scenario() at commit 069d40c,
-#: before the effect catalog (linux64, gcc, glibc libm).
-GOLDEN_CORE = {
-    "dopri": ({}, "196e0aba432992bfd68bde168b499514efac802f78bb8ab46eb084049bbeb4df"),
-    "rk4": ({"solver": 1}, "1232fafb081dddceff4d61ea5724f59fbc68a177544e25c3570b24f820d232a9"),
-    "full_rotor": ({"full_rotor_dynamics": True}, "fd5b189c0d324a6ded0bcdfee5895e42e225f2ca642ac0fafe7689e3d085315f"),
-}
+#: trms.runtime.core.simulate on _golden_scenario() with every effect off, every 10th sample, per
+#: solver variant: recorded on linux64 / gcc 12 / glibc, where it was bit-identical (sha256) to the
+#: pre-catalog model of commit 069d40c.
+GOLDEN_CORE_FILE = Path(__file__).resolve().parent / "data" / "golden_core.json"
+#: Operations that round in one fixed RK4 step: four right-hand sides of about 50 each.
+RK4_OPS_PER_STEP = 200
 #: reference.outputs on the first second of _golden_scenario(), last sample, at commit 069d40c
 #: (numpy 2.x / scipy 1.14): the pre-catalog model solved by solve_ivp at its default tolerances.
 GOLDEN_REFERENCE = ["-0x1.5a2f4e94c0f76p-1", "-0x1.c3c3b41d70ea3p-3", "-0x1.2ea8f3c487ff0p-1",
@@ -184,14 +184,31 @@ GOLDEN_REFERENCE = ["-0x1.5a2f4e94c0f76p-1", "-0x1.c3c3b41d70ea3p-3", "-0x1.2ea8
 REFERENCE_RTOL, REFERENCE_ATOL = 1e-11, 1e-12  # reference.simulate's defaults
 
 
-@pytest.mark.parametrize("variant", sorted(GOLDEN_CORE))
-def test_core_with_effects_off_is_bit_identical_to_before(built, variant: str) -> None:
+@pytest.mark.parametrize("variant", ["dopri", "full_rotor", "rk4"])
+def test_core_with_effects_off_matches_the_model_before_the_catalog(built, variant: str) -> None:
+    """The same binary with the effects switched off explicitly changes no bit. Against the
+    recorded pre-catalog outputs (another compiler or libm rounds differently): the adaptive
+    solver's runs are both solutions within its global error bound (a rounding difference may
+    flip one step decision, so nothing tighter holds); fixed-step RK4 takes no decision, so its
+    runs differ by propagated rounding only. The currents, i = (k_u u - k_v omega)/R (eq. (3)),
+    inherit their rotor speed's bound times k_v/R."""
+    golden = json.loads(GOLDEN_CORE_FILE.read_text())
+    case = golden["variants"][variant]
     t, u = _golden_scenario()
-    values, digest = GOLDEN_CORE[variant]
-    implicit = core.simulate(t, u, values)
-    explicit = core.simulate(t, u, {**effects.off_values(), **values})
+    implicit = core.simulate(t, u, case["values"])
+    explicit = core.simulate(t, u, {**effects.off_values(), **case["values"]})
     assert implicit.y.tobytes() == explicit.y.tobytes()
-    assert hashlib.sha256(implicit.y.tobytes()).hexdigest() == digest
+    want = np.array([[float.fromhex(h) for h in row] for row in case["y"]])
+    got = implicit.y[golden["rows"]]
+    magnitude = np.max(np.abs(want[:, :6]), axis=0)
+    p = default_parameters()
+    if case["values"].get("solver") == 1:
+        states = implicit.stats.n_steps * RK4_OPS_PER_STEP * np.finfo(float).eps * magnitude
+    else:
+        steps = max(implicit.stats.n_steps, case["n_steps"])
+        states = 2 * error_bound(steps, p["rel_tol"], p["abs_tol"], magnitude)
+    bound = np.r_[states, states[4] * p["k_vm"] / p["R_m"], states[5] * p["k_vt"] / p["R_t"]]
+    assert np.all(np.abs(got - want) <= bound), np.max(np.abs(got - want) / bound, axis=0)
 
 
 def test_reference_with_effects_off_matches_the_model_before_the_catalog(monkeypatch: pytest.MonkeyPatch) -> None:
