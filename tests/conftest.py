@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from fmpy import extract
 
+from trms.runtime.binding import FMU_ENV, Binding
 from trms.runtime.builder import BuildResult, build
-from trms.tools.fuzz import FMU_ENV, Binding
 
 
 @pytest.fixture(scope="session")
@@ -33,7 +33,7 @@ def fmu_copy(fmu_path: Path, tmp_path: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def binding(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Binding]:
-    """The FMU's library loaded through the fuzzer's ctypes binding, once per test module
+    """The FMU's library loaded through the ctypes binding (:mod:`trms.runtime.binding`), once per test module
     (``FMU_ENV`` names another FMU, e.g. a sanitizer build)."""
     override = os.environ.get(FMU_ENV)
     fmu = Path(override) if override else request.getfixturevalue("fmu_path")

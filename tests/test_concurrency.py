@@ -15,8 +15,9 @@ import numpy as np
 from trms.model import scenarios
 from trms.model.description import INPUT_NAMES
 from trms.runtime import core
+from trms.runtime.binding import OK, Binding, Instance
 from trms.runtime.fmu import OUTPUT_NAMES
-from trms.tools.fuzz import OK, Binding, Instance, Spec
+from trms.tools.fuzz import Spec
 
 N_THREADS = 8
 T = TypeVar("T")

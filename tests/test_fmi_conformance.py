@@ -31,20 +31,9 @@ from trms.model import reference, scenarios
 from trms.model.description import default_parameters
 from trms.runtime import core
 from trms.runtime import fmu as trms_fmu
+from trms.runtime.binding import ERROR, FMU_ENV, OK, QUIET_NAN, Binding, Instance, byte_buffer, forge, serialize
 from trms.tools import crosscheck
-from trms.tools.fuzz import (
-    ERROR,
-    FMU_ENV,
-    OK,
-    QUIET_NAN,
-    Binding,
-    Instance,
-    Spec,
-    bad_instance,
-    byte_buffer,
-    forge,
-    serialize,
-)
+from trms.tools.fuzz import Spec, bad_instance
 
 SPEC = Spec.load()
 OUTPUTS = trms_fmu.OUTPUT_NAMES

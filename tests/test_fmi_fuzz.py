@@ -9,14 +9,12 @@ from __future__ import annotations
 import pytest
 from hypothesis import HealthCheck, given, settings
 
+from trms.runtime.binding import OK, Binding, Instance
 from trms.tools.fuzz import (
-    OK,
     Action,
-    Binding,
     Check,
     FuzzFailure,
     GetState,
-    Instance,
     Progress,
     SetState,
     Spec,

@@ -21,8 +21,9 @@ from fmpy import extract
 
 import fmi_driver
 from trms.model.description import SOURCE_ROOT
+from trms.runtime.binding import FMU_ENV
 from trms.runtime.builder import BUILD_DIR, BuildResult, build
-from trms.tools.fuzz import FMU_ENV, Spec
+from trms.tools.fuzz import Spec
 
 SPEC = Spec.load()
 ASAN_BUILD_DIR = BUILD_DIR / "asan"

@@ -1,0 +1,78 @@
+"""The model of the FMI 2.0 co-simulation state machine beside every fuzzed instance: its states,
+what a call may return in each, the outcome of a call, and the base of every concrete call."""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+from enum import Enum
+from typing import ClassVar
+
+from trms.errors import TrmsError
+from trms.runtime.binding import Instance
+
+
+class FuzzFailure(TrmsError, AssertionError):
+    """The FMU did something the FMI 2.0 state machine (or a clean replay) says it must not."""
+
+
+class State(Enum):
+    INSTANTIATED = "Instantiated"
+    INITIALIZATION = "InitializationMode"
+    STEP_COMPLETE = "StepComplete"
+    STEP_FAILED = "StepFailed"
+    TERMINATED = "Terminated"
+    ERROR = "Error"
+
+
+class Expect(Enum):
+    OK = "fmi2OK"
+    ERROR = "fmi2Error"
+    EITHER = "either"
+
+
+GET_STATES = {State.INITIALIZATION, State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED, State.ERROR}
+SET_STATES = {State.INSTANTIATED, State.INITIALIZATION, State.STEP_COMPLETE}
+PRE_INIT = {State.INSTANTIATED, State.INITIALIZATION}
+STATUS_STATES = {State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED}
+
+
+@dataclass(frozen=True)
+class Outcome:
+    status: int
+    values: tuple[float | int, ...] = ()
+
+    def same(self, other: Outcome) -> bool:
+        """Equal statuses and bit-identical values (NaN equals NaN)."""
+        return self.status == other.status and len(self.values) == len(other.values) and all(
+            struct.pack("<d", a) == struct.pack("<d", b) for a, b in zip(self.values, other.values))
+
+
+@dataclass(frozen=True)
+class Machine:
+    """What the FMI 2.0 state machine says about one instance; None fields: unknown (forged state)."""
+
+    state: State | None = State.INSTANTIATED
+    time: float = 0.0
+    benign: bool = True  # every parameter and tolerance set so far lies in its benign range
+    history: tuple[tuple[Call, Outcome], ...] = ()
+
+    @property
+    def known(self) -> bool:
+        return self.state is not None
+
+
+class Call:
+    """One FMI call with concrete arguments, replayable on any instance."""
+
+    function: ClassVar[str]
+
+    def run(self, inst: Instance) -> Outcome:
+        raise NotImplementedError
+
+    def expect(self, m: Machine) -> Expect:
+        raise NotImplementedError
+
+    def next_state(self, m: Machine) -> Machine:
+        """The machine after the call returned fmi2OK."""
+        return m
