@@ -6,7 +6,9 @@ No timing is asserted: the benchmark is a script (python -m trms bench), not a t
 from __future__ import annotations
 
 import argparse
+import importlib
 import importlib.machinery
+import importlib.util
 import math
 import sys
 import types
@@ -75,7 +77,7 @@ def test_table_columns_and_verdicts() -> None:
 
 
 def test_closed_loop_says_not_implemented_without_diagnose(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(bench.importlib.util, "find_spec", lambda name: None)
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: None)
     result = bench.closed_loop(bench.BenchConfig.quick())
     assert not result.available and result.reason == "not available: trms.pipeline.diagnose not implemented"
     assert bench.closed_loop_rows(result, bench.BenchConfig.quick())[0].value == result.reason
@@ -114,8 +116,8 @@ def test_closed_loop_times_the_stages_diagnose_reports(built: BuildResult, monke
 
 
 def test_closed_loop_reports_a_diagnose_that_does_not_import(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(bench.importlib.util, "find_spec", lambda name: object())
-    monkeypatch.setattr(bench.importlib, "import_module", lambda name: 1 / 0)
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: object())
+    monkeypatch.setattr(importlib, "import_module", lambda name: 1 / 0)
     result = bench.closed_loop(bench.BenchConfig.quick())
     assert not result.available and result.reason.startswith("not available: trms.pipeline.diagnose does not import")
 

@@ -1,0 +1,127 @@
+"""Running every benchmark and the ``trms bench`` command: options, the table, a note on the machine."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import resource
+import sys
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from trms.outputs import atomic_folder, out_path
+from trms.runtime import core
+from trms.tools.bench.batch import batch_sweep
+from trms.tools.bench.config import TRIVIAL_FMU, BenchConfig, log
+from trms.tools.bench.loop import closed_loop
+from trms.tools.bench.overhead import build_trivial_fmu, fmu_overhead
+from trms.tools.bench.rss import memory
+from trms.tools.bench.table import (
+    Row,
+    batch_rows,
+    closed_loop_rows,
+    fmu_rows,
+    format_table,
+    memory_rows,
+    work_rows,
+    work_table,
+)
+from trms.tools.bench.work import WorkPoint, plot_work_precision, work_precision
+
+
+@dataclass(frozen=True)
+class BenchResult:
+    config: BenchConfig
+    work: list[WorkPoint]
+    rows: list[Row]
+    png: Path | None
+    seconds: float
+
+
+def run(config: BenchConfig, build_first: bool = True) -> BenchResult:
+    start = time.perf_counter()
+    if build_first:
+        from trms.runtime.builder import build
+
+        log.info("building build/trms.fmu and build/libtrms_core.so")
+        build()
+    core.simulate(np.array([0.0, config.comm_steps[0]]), np.zeros((2, 2)))  # load the library once
+    points = work_precision(config)
+    png = plot_work_precision(points, config.out / "work_precision.png", config.target_error, config.duration)
+    rows = work_rows(points, config)
+    log.info("batch sweep: %d runs", config.batch_runs)
+    rows += batch_rows(batch_sweep(config, config.comm_steps[0]), config.comm_steps[0])
+    log.info("building %s", TRIVIAL_FMU)
+    trivial = build_trivial_fmu()
+    rows += fmu_rows(fmu_overhead(config, trivial))
+    rows += closed_loop_rows(closed_loop(config), config)
+    rows += memory_rows(memory(config, trivial))
+    return BenchResult(config, points, rows, png, time.perf_counter() - start)
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    ap.add_argument("--quick", action="store_true", help="tiny sizes (a few seconds): a smoke test, not a benchmark")
+    ap.add_argument("--out", default="out/bench", help="folder for work_precision.png (default out/bench)")
+    ap.add_argument("--force", action="store_true", help="replace an existing --out that trms did not write")
+    ap.add_argument("--points", action="store_true", help="also print every work-precision point")
+    ap.add_argument("--no-build", action="store_true", help="use build/ as it is instead of rebuilding first")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    return ap
+
+
+def command(args: argparse.Namespace) -> int:
+    """Run the benchmark from parsed arguments (the ``python -m trms bench`` entry point)."""
+    if not args.quiet and not log.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("[bench %(relativeCreated)6.0f ms] %(message)s"))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
+        log.propagate = False
+    out = out_path(args.out)
+    before = CpuMeter.now()
+    with atomic_folder(out, force=args.force) as tmp:  # replaces only an earlier bench output
+        config = BenchConfig.quick(tmp) if args.quick else replace(BenchConfig(), out=tmp)
+        result = run(config, build_first=not args.no_build)
+    if args.points:
+        print(work_table(result.work))
+        print()
+    print(format_table(result.rows))
+    print(f"\nwork-precision diagram: {out / result.png.name}; {result.seconds:.0f} s in all"
+          f"{' (--quick: sizes too small to mean anything)' if args.quick else ''}")
+    print(machine_note(before, CpuMeter.now()))
+    return 0
+
+
+@dataclass(frozen=True)
+class CpuMeter:
+    """CPU seconds used by the whole machine (/proc/stat) and by this process and its reaped
+    children, at one instant; the difference of two tells how much other processes competed."""
+
+    wall: float
+    machine: float
+    own: float
+
+    @classmethod
+    def now(cls) -> CpuMeter:
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:9]]
+        idle = fields[3] + fields[4]  # idle + iowait
+        machine = (sum(fields) - idle) / os.sysconf("SC_CLK_TCK")
+        own = sum(getattr(resource.getrusage(who), name) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+                  for name in ("ru_utime", "ru_stime"))
+        return cls(time.perf_counter(), machine, own)
+
+
+def machine_note(before: CpuMeter, after: CpuMeter) -> str:
+    """One line on the machine, with a warning when other processes took a noticeable share of it."""
+    wall = after.wall - before.wall
+    others = max(0.0, (after.machine - before.machine) - (after.own - before.own))
+    note = (f"machine: {os.cpu_count()} CPUs, Python {sys.version.split()[0]}, numpy {np.__version__}; "
+            f"other processes used {others:.1f} CPU s during the {wall:.0f} s run")
+    if others > 0.05 * wall:
+        note += " (more than 5 % of one CPU): timings and speed-ups may be low, rerun on a quiet machine"
+    return note

@@ -1,0 +1,152 @@
+"""The result table: rows with their targets, built from every benchmark's results."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from trms.tools.bench.batch import BatchResult
+from trms.tools.bench.config import DIAGNOSE_STAGES, BenchConfig, _fmt, _ms
+from trms.tools.bench.loop import ClosedLoopResult
+from trms.tools.bench.overhead import FmuTiming
+from trms.tools.bench.rss import MemoryResult
+from trms.tools.bench.work import STEPWISE, WorkPoint, best_baseline, best_core_point
+
+
+@dataclass(frozen=True)
+class Target:
+    op: str  # ">=" or "<="
+    threshold: float
+    text: str
+
+    def met(self, ratio: float) -> bool:
+        return ratio >= self.threshold if self.op == ">=" else ratio <= self.threshold
+
+
+@dataclass(frozen=True)
+class Row:
+    measurement: str
+    value: str
+    baseline: str = "-"
+    ratio: float | None = None
+    target: Target | None = None
+
+    @property
+    def met(self) -> str:
+        if self.target is None:
+            return "-"
+        if self.ratio is None or not math.isfinite(self.ratio):
+            return "no"
+        return "yes" if self.target.met(self.ratio) else "no"
+
+
+REAL_TIME = Target(">=", 1e4, ">= 10000x")
+SPEEDUP = Target(">=", 300.0, ">= 300x")
+FMU_FLOOR = Target("<=", 1.5, "<= 1.5x")
+BATCH = Target(">=", 1.7, ">= 1.7x")
+DIAGNOSE = Target("<=", 30.0, "< 30 s")
+
+
+def work_rows(points: Sequence[WorkPoint], config: BenchConfig) -> list[Row]:
+    rows = []
+    tol = config.target_error
+    for step in config.comm_steps:
+        best = best_core_point(points, step, tol)
+        base = best_baseline(points, step, tol)
+        if best is None:
+            rows.append(Row(f"C core at pitch error <= {tol:g} ({_ms(step)})", "not reached", target=SPEEDUP))
+            continue
+        value = f"{_fmt(best.seconds * 1e3, 'ms')} ({best.method.removeprefix('C core ')} {best.setting})"
+        if base is None:
+            rows.append(Row(f"speed vs solve_ivp at pitch error {tol:g} ({_ms(step)})", value,
+                            "solve_ivp never reached it", target=SPEEDUP))
+        else:
+            rows.append(Row(f"speed vs solve_ivp at pitch error {tol:g} ({_ms(step)})", value,
+                            f"{_fmt(base.seconds, 's')} ({base.method.removeprefix('solve_ivp ')}, {base.how})",
+                            base.seconds / best.seconds, SPEEDUP))
+        seg = best_baseline(points, step, tol, group="segment")
+        if seg is not None:
+            rows.append(Row(f"  same, vs solve_ivp RK45 per input segment ({_ms(step)})", value,
+                            f"{_fmt(seg.seconds, 's')} ({seg.how})", seg.seconds / best.seconds))
+        rtf = config.duration / best.seconds
+        rows.append(Row(f"C core, one process, sim s / wall s ({_ms(step)})", _fmt(rtf, "x"), "1x (real time)",
+                        rtf, REAL_TIME))
+        stepwise = best_core_point(points, step, tol, STEPWISE)
+        if stepwise is not None and stepwise is not best:
+            rtf = config.duration / stepwise.seconds
+            rows.append(Row(f"  same, stepping as the FMU ({_ms(step)})",
+                            f"{_fmt(rtf, 'x')} ({stepwise.method.removeprefix('C core ')} {stepwise.setting})",
+                            "1x (real time)", rtf))
+    return rows
+
+
+def batch_rows(batch: BatchResult, step: float) -> list[Row]:
+    def rate(seconds: float) -> str:
+        return _fmt(batch.runs * batch.duration / seconds, "sim s/s")
+
+    label = f"batch sweep, {batch.runs} runs ({_ms(step)})"
+    return [Row(f"{label}, {batch.workers} threads vs 1", rate(batch.parallel_seconds), rate(batch.serial_seconds),
+                batch.speedup, BATCH),
+            Row(f"{label}, {batch.workers} processes vs 1 (machine ceiling)", rate(batch.process_seconds),
+                rate(batch.serial_seconds), batch.process_speedup)]
+
+
+def fmu_rows(timings: Sequence[FmuTiming]) -> list[Row]:
+    rows = []
+    for ft in timings:
+        rows.append(Row(f"FMU via fmpy.simulate_fmu, sim s / wall s ({_ms(ft.comm_step)})",
+                        _fmt(ft.duration / ft.trms_full_run, "x"),
+                        f"{_fmt(ft.duration / ft.core_full_run, 'x')} (C core, same solver)",
+                        ft.core_full_run / ft.trms_full_run))
+    for ft in timings:
+        rows.append(Row(f"FMU per step via fmpy vs trivial FMU ({_ms(ft.comm_step)})",
+                        _fmt(ft.trms_per_step * 1e6, "us"), _fmt(ft.floor_per_step * 1e6, "us"),
+                        ft.ratio,
+                        FMU_FLOOR if math.isclose(ft.comm_step, 0.01) else None))
+    return rows
+
+
+def closed_loop_rows(result: ClosedLoopResult, config: BenchConfig) -> list[Row]:
+    label = f"diagnose, {config.duration:g} s at {config.log_rate:g} Hz"
+    if not result.available:
+        return [Row(label, result.reason, target=None)]
+    rows = [Row(f"  stage {name}", _fmt(result.stages[name], "s")) for name in DIAGNOSE_STAGES
+            if name in result.stages]
+    rows += [Row(f"  stage {name} (not a standard stage)", _fmt(sec, "s")) for name, sec in result.stages.items()
+             if name not in DIAGNOSE_STAGES]
+    missing = [name for name in DIAGNOSE_STAGES if name not in result.stages]
+    if missing:
+        rows.append(Row(f"  stages not reported: {', '.join(missing)}", "-"))
+    return [Row(f"{label}, total", _fmt(result.total, "s"), "-", result.total, DIAGNOSE), *rows]
+
+
+def memory_rows(mem: MemoryResult) -> list[Row]:
+    rows = [Row("RSS of fmpy + library loaded, no instance", _fmt(mem.trms[0][0] / 1024, "MiB"),
+                f"{_fmt(mem.floor[0][0] / 1024, 'MiB')} (trivial FMU)")]
+    for n in (0, 1, mem.instances):
+        ours, floor = mem.increment(mem.trms, n), mem.increment(mem.floor, n)
+        label = {0: "0 instances (noise)", 1: "1 instance"}.get(n, f"{n} instances")
+        rows.append(Row(f"peak RSS increment, {label}", _fmt(ours, "KiB"),
+                        f"{_fmt(floor, 'KiB')} (trivial FMU)", ours / floor if floor > 0 else math.nan))
+    return rows
+
+
+def format_table(rows: Sequence[Row]) -> str:
+    header = ("measurement", "value", "baseline", "ratio", "target", "met?")
+    cells = [header] + [(r.measurement, r.value, r.baseline,
+                         "-" if r.ratio is None else _fmt(r.ratio, "x"),
+                         "-" if r.target is None else r.target.text, r.met) for r in rows]
+    widths = [max(len(c[k]) for c in cells) for k in range(len(header))]
+    lines = ["  ".join(c[k].ljust(widths[k]) for k in range(len(header))).rstrip() for c in cells]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def work_table(points: Sequence[WorkPoint]) -> str:
+    """Every measured point, for the record (printed with --points)."""
+    rows = [("step", "method", "setting", "wall [s]", "pitch err [rad]", "state err")]
+    rows += [(_ms(pt.comm_step), pt.method, pt.setting, f"{pt.seconds:.4g}", f"{pt.pitch_error:.2e}",
+              f"{pt.state_error:.2e}") for pt in points]
+    widths = [max(len(r[k]) for r in rows) for k in range(len(rows[0]))]
+    return "\n".join("  ".join(r[k].ljust(widths[k]) for k in range(len(r))).rstrip() for r in rows)
