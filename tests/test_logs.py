@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import scipy.io
 
-from trms.data import TRAS_LOGS, logs
+from trms.data import BUNDLED, TRAS_LOGS, logs
 from trms.data.logs import (
     ExperimentConfig,
     LogConfigError,
@@ -931,7 +931,7 @@ def test_quoted_delimiter_is_one_cell(tmp_path: Path) -> None:
 # sample rate and span plausibility (after units): a time unit mix-up is named, with the fix
 # ----------------------------------------------------------------------------------------------
 
-DEMO_LOG = Path(logs.__file__).resolve().parent / "data" / "demo_log.csv"
+DEMO_LOG = BUNDLED / "demo_log.csv"
 
 
 def time_csv(path: Path, t: np.ndarray, name: str = "time") -> Path:
