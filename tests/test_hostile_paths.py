@@ -33,7 +33,16 @@ from hostile_paths import (
 )
 from trms.cli import main
 from trms.data import logs
-from trms.data.logs import LogConfigError, LogDataError, LogError, LogFileError, LogFormatError, display_path, load_log
+from trms.data.logs import (
+    LogConfigError,
+    LogDataError,
+    LogError,
+    LogFileError,
+    LogFormatError,
+    display_path,
+    lines,
+    load_log,
+)
 
 #: Every case is answered in well under a second; an open() blocked on a FIFO never returns.
 TIMEOUT_S = 10.0
@@ -94,7 +103,7 @@ def test_loader_refuses_in_one_line_or_loads_every_row(case: Case, tmp_path: Pat
 def test_line_endings_across_block_boundaries(case: Case, block: int, tmp_path: Path,
                                               monkeypatch: pytest.MonkeyPatch) -> None:
     """Tiny read blocks put a CR/LF pair, a line and the header across every block boundary."""
-    monkeypatch.setattr(logs, "_BLOCK_BYTES", block)
+    monkeypatch.setattr(lines, "_BLOCK_BYTES", block)
     check_case(case, tmp_path)
 
 
