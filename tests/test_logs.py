@@ -6,6 +6,7 @@ wrong; the real Inteco TRAS logs are read from the copy bundled in ``python/trms
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import os
@@ -28,6 +29,7 @@ from trms.data.logs import (
     load_log,
     load_sidecar,
     load_static_thrust,
+    resolve_config,
     tras_presets,
 )
 
@@ -569,6 +571,60 @@ def test_sidecar_validation(tmp_path: Path, content: str, words: str) -> None:
 def test_missing_sidecar() -> None:
     with pytest.raises(LogFileError, match="sidecar file not found"):
         load_sidecar("/nonexistent/side.json")
+
+
+def test_resolve_config_precedence(tmp_path: Path) -> None:
+    """config alone, else the sidecar given, else run.csv.json, else run.json, else defaults."""
+    log = tmp_path / "run.csv"
+    (tmp_path / "run.csv.json").write_text('{"locked": "yaw"}')
+    (tmp_path / "run.json").write_text('{"locked": "pitch"}')
+    other = tmp_path / "other.json"
+    other.write_text('{"locked": "both"}')
+    notes: list[str] = []
+    assert resolve_config(log, notes=notes).locked == "yaw"
+    assert notes == [f"config from sidecar {tmp_path / 'run.csv.json'}"]
+    assert resolve_config(log, other).locked == "both"
+    assert resolve_config(log, config={"rotors_off": True}, notes=notes).locked is None
+    cfg = ExperimentConfig(locked="yaw")
+    assert resolve_config(log, config=cfg) is cfg
+    assert len(notes) == 1  # a config given reads no sidecar
+    with pytest.raises(LogConfigError, match="either config or sidecar"):
+        resolve_config(log, other, config=cfg)
+    (tmp_path / "run.csv.json").unlink()
+    assert resolve_config(log).locked == "pitch"
+    (tmp_path / "run.json").unlink()
+    assert resolve_config(log) == ExperimentConfig()
+
+
+def test_resolve_config_overlay_updates_the_sidecar(tmp_path: Path) -> None:
+    log = tmp_path / "run.csv"
+    (tmp_path / "run.csv.json").write_text(json.dumps({
+        "locked": "yaw", "units": {"psi": "deg", "phi": "deg"}, "offsets": {"psi": 0.1}}))
+    cfg = resolve_config(log, overlay={"locked": "pitch", "units": {"psi": "rad"}, "offsets": {"phi": 0.2}})
+    assert cfg.locked == "pitch"
+    assert cfg.units == {"psi": "rad", "phi": "deg"} and cfg.offsets == {"psi": 0.1, "phi": 0.2}
+    assert resolve_config(log, overlay={}) == resolve_config(log)
+    with pytest.raises(LogConfigError) as info:
+        resolve_config(log, overlay={"units": {"psi": "furlong"}})
+    assert str(info.value).startswith("config: units: unknown unit 'furlong' for psi")
+
+
+def test_command_line_options_are_laid_over_the_sidecar(tmp_path: Path) -> None:
+    cli = importlib.import_module("trms.cli.main")
+    log = tmp_path / "run.csv"
+    (tmp_path / "run.json").write_text('{"locked": "yaw", "units": {"psi": "deg"}}')
+
+    def config(*options: str) -> ExperimentConfig:
+        return cli._experiment_config(cli.parser().parse_args(["diagnose", str(log), "--out", "o", *options]))
+
+    assert config() == load_sidecar(tmp_path / "run.json")
+    cfg = config("--unit", "phi=deg", "--offset", "psi=0.1", "--rotors-off", "--locked", "pitch")
+    assert cfg == ExperimentConfig(locked="pitch", rotors_off=True, units={"psi": "deg", "phi": "deg"},
+                                   offsets={"psi": 0.1})
+    (tmp_path / "other.json").write_text('{"rig_sign_convention": true}')
+    assert config("--config", str(tmp_path / "other.json")) == ExperimentConfig(rig_sign_convention=True)
+    (tmp_path / "run.json").unlink()
+    assert config() == ExperimentConfig()
 
 
 def test_config_dict_round_trip() -> None:

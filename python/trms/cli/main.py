@@ -20,6 +20,7 @@ import logging
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from trms.cli.runner import common, run_parsed
 from trms.data import TRAS_LOGS
@@ -27,6 +28,9 @@ from trms.markup import display
 from trms.outputs import out_path
 from trms.progress import ProgressEvent
 from trms.tools import COMMANDS as TOOLS
+
+if TYPE_CHECKING:
+    from trms.data.logs import ExperimentConfig
 
 log = logging.getLogger("trms")
 
@@ -67,12 +71,15 @@ def _pairs(items: list[str] | None, what: str, number: bool = False) -> dict[str
     return out
 
 
-def _experiment_config(args: argparse.Namespace) -> dict[str, object] | None:
+def _experiment_config(args: argparse.Namespace) -> ExperimentConfig:
     """Sidecar (given or found beside the log) overlaid with the command-line options."""
-    from trms.data.logs import find_sidecar, load_sidecar
+    from trms.data.logs import resolve_config
 
-    sidecar = Path(args.config) if args.config else find_sidecar(Path(args.log))
-    base = load_sidecar(sidecar).to_dict() if sidecar else {}
+    return resolve_config(Path(args.log), args.config or None, overlay=_overlay(args))
+
+
+def _overlay(args: argparse.Namespace) -> dict[str, object]:
+    """The experiment options given on the command line (the mappings are added to the sidecar's)."""
     overlay: dict[str, object] = {}
     if args.locked:
         overlay["locked"] = args.locked
@@ -85,8 +92,8 @@ def _experiment_config(args: argparse.Namespace) -> dict[str, object] | None:
     for key, items, number in (("offsets", args.offset, True), ("column_map", args.map, False),
                                ("units", args.unit, False)):
         if items:
-            overlay[key] = {**base.get(key, {}), **_pairs(items, f"--{key}", number)}  # type: ignore[dict-item]
-    return {**base, **overlay} if (base or overlay) else None
+            overlay[key] = _pairs(items, f"--{key}", number)
+    return overlay
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:

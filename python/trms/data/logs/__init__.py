@@ -71,7 +71,7 @@ The package's modules, each one concern: :mod:`~trms.data.logs.errors` (the LogE
 :func:`display_path`), :mod:`~trms.data.logs.channels` (the channel vocabulary),
 :mod:`~trms.data.logs.units` (the unit registry), :mod:`~trms.data.logs.sampling` (plausible rates
 and spans), :mod:`~trms.data.logs.files` (opening files safely, the size limits),
-:mod:`~trms.data.logs.config` (:class:`ExperimentConfig`, sidecars),
+:mod:`~trms.data.logs.config` (:class:`ExperimentConfig`, sidecars, :func:`resolve_config`),
 :mod:`~trms.data.logs.records` (:class:`Log`), :mod:`~trms.data.logs.lines` and
 :mod:`~trms.data.logs.csv` (the CSV reader), :mod:`~trms.data.logs.mat` (the .mat reader),
 :mod:`~trms.data.logs.validate` (the checks common to both) and :mod:`~trms.data.logs.tras` (the
@@ -94,7 +94,7 @@ from trms.data.logs import files as _files
 from trms.data.logs import sampling as _sampling
 from trms.data.logs import validate as _validate
 from trms.data.logs.channels import CHANNELS, LOCKED_VALUES, SI_UNITS, SIGN_FLIPPED_CHANNELS
-from trms.data.logs.config import MAX_SIDECAR_BYTES, ExperimentConfig, _resolve_config, find_sidecar, load_sidecar
+from trms.data.logs.config import MAX_SIDECAR_BYTES, ExperimentConfig, find_sidecar, load_sidecar, resolve_config
 from trms.data.logs.csv import _read_csv
 from trms.data.logs.errors import LogConfigError, LogDataError, LogError, LogFileError, LogFormatError, display_path
 from trms.data.logs.files import (
@@ -158,6 +158,7 @@ __all__ = [
     "load_sidecar",
     "load_static_thrust",
     "register_unit",
+    "resolve_config",
     "tacho_tras_to_rad_s",
     "tras_presets",
 ]
@@ -209,7 +210,7 @@ def load_log(
 
     The config comes from ``config`` (object or dict), else the JSON ``sidecar``, else a
     sidecar found next to the log (:func:`find_sidecar`), else defaults (free 2-DOF, plain SI
-    names).  Raises :class:`LogError` (one line: problem, file, column, row) on any bad input.
+    names): see :func:`resolve_config`.  Raises :class:`LogError` (one line: problem, file, column, row) on any bad input.
     ``max_*`` raise (or lower) a limit for this call; None means the package's ``DEFAULT_MAX_*``.
     """
     path = _as_path(path)
@@ -217,7 +218,7 @@ def load_log(
     notes: list[str] = []
     with _open_regular(path, limits.file_bytes, "max_file_bytes") as fh:
         head = _read_head(path, fh)
-        cfg = _resolve_config(path, config, sidecar, notes)
+        cfg = resolve_config(path, sidecar, config, notes=notes)
         raw = _read_raw(path, fh, head, cfg, limits, notes)
     notes += raw.notes
     if raw.n_rows < max(min_samples, 2):

@@ -1,5 +1,5 @@
 """What was done on the rig (:class:`ExperimentConfig`), its JSON sidecar, and which configuration a log is
-loaded with."""
+loaded with (:func:`resolve_config`)."""
 
 from __future__ import annotations
 
@@ -231,22 +231,67 @@ def find_sidecar(log_path: str | bytes | os.PathLike[str]) -> Path | None:
     return None
 
 
-def _resolve_config(
-    path: Path,
-    config: ExperimentConfig | Mapping[str, Any] | None,
-    sidecar: str | Path | None,
-    notes: list[str],
+#: The fields of :class:`ExperimentConfig` that are mappings: an overlay updates them key by key.
+_MAPPING_FIELDS: tuple[str, ...] = ("offsets", "column_map", "units", "defaults")
+
+
+def resolve_config(
+    log_path: str | bytes | os.PathLike[str],
+    sidecar: str | bytes | os.PathLike[str] | None = None,
+    config: ExperimentConfig | Mapping[str, Any] | None = None,
+    *,
+    overlay: Mapping[str, Any] | None = None,
+    notes: list[str] | None = None,
 ) -> ExperimentConfig:
-    """Explicit config, explicit sidecar, automatic sidecar next to the log, or defaults."""
+    """The experiment configuration the log at ``log_path`` is loaded with.
+
+    The one place that decides it, for :func:`~trms.data.logs.load_log` (``config``, ``sidecar``)
+    and for ``trms diagnose`` (``--config`` as ``sidecar``, the other options as ``overlay``).
+    Precedence, the first that applies:
+
+    1. ``config`` and ``sidecar`` both given: LogConfigError naming the log (which one is meant?).
+    2. ``config``: it alone, no sidecar is looked for; an ExperimentConfig is used as it is (the
+       same object), a mapping is read by :meth:`ExperimentConfig.from_dict` (messages name
+       ``config``).
+    3. ``sidecar``: that JSON file, read by :func:`load_sidecar` (a missing file is an error).
+    4. the sidecar beside the log (:func:`find_sidecar`: ``run.csv.json``, else ``run.json``).
+    5. the defaults, ``ExperimentConfig()`` (free 2-DOF motion, plain SI names).
+
+    When a sidecar file is read (3 or 4), ``"config from sidecar PATH"`` is appended to ``notes``
+    if a list is given.  A non-empty ``overlay`` is then laid over the result: each of its keys
+    replaces that field, except the mapping fields (offsets, column_map, units, defaults), which
+    are updated key by key (``--unit psi=deg`` keeps the sidecar's other units); the result is
+    validated as a whole, its messages naming ``config``.
+    """
     if config is not None and sidecar is not None:
-        raise LogConfigError("give either config or sidecar, not both", path=path)
+        raise LogConfigError("give either config or sidecar, not both", path=_as_path(log_path))
+    base = _base_config(log_path, sidecar, config, notes)
+    return _overlaid(base, overlay) if overlay else base
+
+
+def _base_config(
+    log_path: str | bytes | os.PathLike[str],
+    sidecar: str | bytes | os.PathLike[str] | None,
+    config: ExperimentConfig | Mapping[str, Any] | None,
+    notes: list[str] | None,
+) -> ExperimentConfig:
+    """Steps 2 to 5 of :func:`resolve_config`: explicit config, sidecar given or found, defaults."""
     if isinstance(config, ExperimentConfig):
         return config
     if config is not None:
         return ExperimentConfig.from_dict(config, source="config")
     if sidecar is None:
-        sidecar = find_sidecar(path)
+        sidecar = find_sidecar(log_path)
         if sidecar is None:
             return ExperimentConfig()
-    notes.append(f"config from sidecar {display_path(sidecar)}")
+    if notes is not None:
+        notes.append(f"config from sidecar {display_path(sidecar)}")
     return load_sidecar(sidecar)
+
+
+def _overlaid(base: ExperimentConfig, overlay: Mapping[str, Any]) -> ExperimentConfig:
+    """``base`` with the fields of ``overlay``; mapping fields are updated, not replaced."""
+    data = base.to_dict()
+    for key, value in overlay.items():
+        data[key] = {**data[key], **value} if key in _MAPPING_FIELDS and isinstance(value, Mapping) else value
+    return ExperimentConfig.from_dict(data, source="config")
