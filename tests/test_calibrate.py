@@ -1,4 +1,5 @@
-"""Tests of :mod:`trms.identify.calibrate`: known parameters are recovered within their standard errors.
+"""Tests of :mod:`trms.identify.fitting` and :mod:`trms.identify.tras`: known parameters are
+recovered within their standard errors.
 
 Synthetic logs are made with the C core (rotor steps; pitch and yaw with a locked axis) or with
 the NumPy 1-DOF pitch model where the core lacks a term (cubic stiffness), plus noise.  The
@@ -18,10 +19,18 @@ import pytest
 
 from trms.data import TRAS_LOGS
 from trms.data.logs import ExperimentConfig, Log, StaticThrust, load_log, tras_presets
-from trms.identify import calibrate as C
-from trms.identify.calibrate import CalibrationError, ExperimentError, SimulationFailedError
 from trms.identify.diagnostics import is_consistent_with_noise
+from trms.identify.fitting import CalibrationError, FitResult, SimulationFailedError, fit
 from trms.identify.replay import steady_rotor_speed
+from trms.identify.tras.calibration import TrasCalibration, calibrate_tras
+from trms.identify.tras.candidates import Candidate, compare_pitch_models, pitch_verdict
+from trms.identify.tras.decay import free_decay_analysis
+from trms.identify.tras.experiments import ExperimentError, joint_refit
+from trms.identify.tras.onedof import simulate_pitch_1dof, simulate_yaw_1dof
+from trms.identify.tras.pitch import _EFFECT_BOUNDS, fit_pitch_free_response, pitch_experiment
+from trms.identify.tras.rotor import fit_rotor_step, rotor_names, rotor_steady_state, rotor_step_experiment
+from trms.identify.tras.thrust import fit_static_thrust, fit_thrust_curve
+from trms.identify.tras.yaw import fit_yaw_free_response, yaw_experiment
 from trms.model.description import default_parameters
 from trms.runtime import core
 
@@ -35,7 +44,7 @@ def _core_built(request: pytest.FixtureRequest) -> None:
     request.getfixturevalue("built")
 
 
-def within(result: C.FitResult, truth: Mapping[str, float], sigmas: float = 4.0,
+def within(result: FitResult, truth: Mapping[str, float], sigmas: float = 4.0,
            max_rel_se: float = 0.2) -> None:
     """|estimate - truth| < sigmas * SE, with SEs small enough for that to mean something."""
     for name, value in truth.items():
@@ -67,7 +76,7 @@ def test_standard_errors_have_unit_z_spread() -> None:
     z = []
     for seed in range(60):
         y = clean + np.random.default_rng(seed).normal(0.0, 0.05, t.size)
-        r = C.fit(lambda v: decay(v, t), y, ("a", "tau", "b"), {"a": 1.0, "tau": 1.0, "b": 0.0},
+        r = fit(lambda v: decay(v, t), y, ("a", "tau", "b"), {"a": 1.0, "tau": 1.0, "b": 0.0},
                   {"tau": (0.0, math.inf)}, {"b": 1.0})
         z.append([(r.values[k] - truth[k]) / r.stderr[k] for k in truth])
         assert r.success and r.log_space == ("tau",)
@@ -78,7 +87,7 @@ def test_standard_errors_have_unit_z_spread() -> None:
 def test_flags_name_correlated_and_useless_parameters() -> None:
     t = np.linspace(0.0, 1.0, 50)
     y = 3.0 * t + np.random.default_rng(1).normal(0.0, 0.01, t.size)
-    r = C.fit(lambda v: v["a"] * v["b"] * t + 0.0 * v["c"], y, ("a", "b", "c"),
+    r = fit(lambda v: v["a"] * v["b"] * t + 0.0 * v["c"], y, ("a", "b", "c"),
               {"a": 1.0, "b": 1.0, "c": 1.0})
     assert "zero Jacobian column" in r.flags["c"]
     assert "a" in r.flags and "b" in r.flags and not r.identifiable
@@ -90,15 +99,15 @@ def test_flags_name_correlated_and_useless_parameters() -> None:
 def test_fit_refuses_bad_setups_with_actionable_messages() -> None:
     t = np.linspace(0.0, 1.0, 20)
     with pytest.raises(CalibrationError, match="outside its bounds"):
-        C.fit(lambda v: v["a"] * t, t, ("a",), {"a": -1.0}, {"a": (0.0, 2.0)})
+        fit(lambda v: v["a"] * t, t, ("a",), {"a": -1.0}, {"a": (0.0, 2.0)})
     with pytest.raises(CalibrationError, match="log space"):
-        C.fit(lambda v: v["a"] * t, t, ("a",), {"a": 1.0}, log_space=("a",), bounds={"a": (-1.0, 2.0)})
+        fit(lambda v: v["a"] * t, t, ("a",), {"a": 1.0}, log_space=("a",), bounds={"a": (-1.0, 2.0)})
 
     def broken(v: Mapping[str, float]) -> np.ndarray:
         raise core.CoreError("solver gave up", 3)
 
     with pytest.raises(SimulationFailedError, match="solver gave up"):
-        C.fit(broken, t, ("a",), {"a": 1.0})
+        fit(broken, t, ("a",), {"a": 1.0})
 
 
 def test_fit_bounds_are_narrowed_to_the_physical_bounds() -> None:
@@ -107,13 +116,13 @@ def test_fit_bounds_are_narrowed_to_the_physical_bounds() -> None:
     and the parametrisation stays the one the bounds asked for chose (linear here)."""
     t = np.linspace(0.0, 1.0, 40)
     y = np.column_stack([-0.5 * t, np.full(t.size, 7.0)])  # unconstrained: I_psi = -0.5, psi_start = 7
-    r = C.fit(lambda v: np.column_stack([v["I_psi"] * t, np.full(t.size, v["psi_start"])]), y,
+    r = fit(lambda v: np.column_stack([v["I_psi"] * t, np.full(t.size, v["psi_start"])]), y,
               ("I_psi", "psi_start"), {"I_psi": 0.1, "psi_start": 0.0}, {"I_psi": (-1.0, 1.0)})
     assert r.log_space == ()
     assert r.values["I_psi"] == pytest.approx(0.0, abs=1e-9)
     assert r.values["psi_start"] == pytest.approx(2.0 * math.pi, abs=1e-9)
     with pytest.raises(CalibrationError, match="outside its bounds"):
-        C.fit(lambda v: v["I_psi"] * t, t, ("I_psi",), {"I_psi": -0.1}, {"I_psi": (-1.0, 1.0)})
+        fit(lambda v: v["I_psi"] * t, t, ("I_psi",), {"I_psi": -0.1}, {"I_psi": (-1.0, 1.0)})
 
 
 def test_declared_fit_bounds_lie_within_the_physical_bounds() -> None:
@@ -126,7 +135,7 @@ def test_declared_fit_bounds_lie_within_the_physical_bounds() -> None:
     physical = physical_bounds()
     setting = discovery._Setting(pitch=True, yaw=True, main=True, tail=True, u_abs_max=(2.5, 2.5),
                                  u_abs_quantiles=((0.5, 1.0, 1.5, 2.0),) * 2, u_fit_peak=(2.2, 2.2), dt=0.01)
-    asked = dict(C._EFFECT_BOUNDS)
+    asked = dict(_EFFECT_BOUNDS)
     for name in effects.CATALOG:
         if name == discovery.GENERIC:
             params = [discovery._generic_param(n) for n in discovery._generic_library(setting, ())]
@@ -158,11 +167,11 @@ def rotor_log(truth: Mapping[str, float], u_step: float, sigma: float, seed: int
 
 def test_rotor_step_recovers_inertia_and_friction() -> None:
     truth = {"I_m1": 2.0e-4, "f_vm": 1.0e-5}
-    fitted = C.fit_rotor_step(rotor_log(truth, 1.5, 0.3, 0), "main")
+    fitted = fit_rotor_step(rotor_log(truth, 1.5, 0.3, 0), "main")
     assert fitted.fit.names == ("I_m1", "f_vm") and not fitted.pwm
     within(fitted.fit, truth)
     assert fitted.fit_percent > 99.0
-    w_ss = C._rotor_steady_state({**default_parameters(), **truth}, C._rotor("main"), 1.5)
+    w_ss = rotor_steady_state({**default_parameters(), **truth}, rotor_names("main"), 1.5)
     assert fitted.steady_state[0] == pytest.approx(w_ss, abs=4 * fitted.steady_state[1])
 
 
@@ -172,14 +181,14 @@ def test_closed_form_steady_speed_is_the_zero_of_the_core_rotor_equation(rotor: 
     """The calibration's closed form of eq. (30)/(31) at rest and the replay's bisection on the C
     core's right-hand side are the same fact: they agree to the bisection's resolution."""
     p = default_parameters()
-    closed = C._rotor_steady_state(p, C._rotor(rotor), u)
+    closed = rotor_steady_state(p, rotor_names(rotor), u)
     bisected = steady_rotor_speed(p, u, rotor[0])
     assert bisected == pytest.approx(closed, rel=1e-9, abs=4000.0 / 2**80)
 
 
 def test_rotor_step_with_pwm_fits_the_gain_and_flags_the_tradeoff() -> None:
     truth = {"I_m1": 2.0e-4, "f_vm": 1.0e-5, "k_um": 20.0}
-    fitted = C.fit_rotor_step(rotor_log(truth, 0.5, 0.3, 1, unit="pwm"), "main")
+    fitted = fit_rotor_step(rotor_log(truth, 0.5, 0.3, 1, unit="pwm"), "main")
     assert fitted.pwm and fitted.fit.names == ("I_m1", "f_vm", "k_um")
     within(fitted.fit, truth)
     assert "f_vm" in fitted.fit.flags  # one step cannot separate friction from gain
@@ -187,10 +196,10 @@ def test_rotor_step_with_pwm_fits_the_gain_and_flags_the_tradeoff() -> None:
 
 def test_joint_refit_over_two_steps() -> None:
     truth = {"I_m1": 2.0e-4, "f_vm": 1.0e-5}
-    exps = [C.rotor_step_experiment(rotor_log(truth, u, 0.3, seed), "main")
+    exps = [rotor_step_experiment(rotor_log(truth, u, 0.3, seed), "main")
             for u, seed in ((1.0, 2), (2.0, 3))]
     exps = [dataclasses.replace(e, name=f"step{k}") for k, e in enumerate(exps)]
-    joint = C.joint_refit(exps, ("I_m1", "f_vm"), {"I_m1": 1e-4, "f_vm": 3e-6},
+    joint = joint_refit(exps, ("I_m1", "f_vm"), {"I_m1": 1e-4, "f_vm": 3e-6},
                           {"I_m1": (0.0, math.inf), "f_vm": (0.0, math.inf)})
     within(joint.fit, truth)
     assert all(r == pytest.approx(0.3, rel=0.15) for r in joint.rmse.values())
@@ -218,23 +227,23 @@ def test_numpy_pitch_model_equals_the_core_with_yaw_locked() -> None:
     p = {**default_parameters(), **PITCH_TRUTH, **effects}
     t = np.arange(0.0, 10.0, 0.01)
     from_core = core.simulate(t, np.zeros((t.size, 2)), {**p, "lock_phi": True})["psi"]
-    assert C.simulate_pitch_1dof(t, p)[0] == pytest.approx(from_core, abs=1e-6)
+    assert simulate_pitch_1dof(t, p)[0] == pytest.approx(from_core, abs=1e-6)
 
 
 def test_numpy_yaw_model_equals_the_core_with_pitch_locked() -> None:
     p = {**default_parameters(), "psi_start": -0.4, "phi_start": 0.3, "phi_dot_start": 0.2}
     t = np.arange(0.0, 10.0, 0.01)
     from_core = core.simulate(t, np.zeros((t.size, 2)), {**p, "lock_psi": True})["phi"]
-    assert C.simulate_yaw_1dof(t, p)[0] == pytest.approx(from_core, abs=1e-6)
+    assert simulate_yaw_1dof(t, p)[0] == pytest.approx(from_core, abs=1e-6)
 
 
 def test_pitch_free_response_recovers_gravity_and_friction() -> None:
     t = np.arange(0.0, 30.0, 0.001)
     p = {**default_parameters(), **PITCH_TRUTH, "lock_phi": True}
     psi = core.simulate(t, np.zeros((t.size, 2)), p)["psi"]
-    exp = C.pitch_experiment(pitch_log(psi, t, 4), start=0.0)
+    exp = pitch_experiment(pitch_log(psi, t, 4), start=0.0)
     assert exp.backend == "core" and exp.time.size == 3000
-    fitted = C.fit_pitch_free_response(exp)
+    fitted = fit_pitch_free_response(exp)
     assert "I_psi" not in fitted.fit.names and fitted.I_psi_fixed == default_parameters()["I_psi"]
     within(fitted.fit, {k: v for k, v in PITCH_TRUTH.items() if k != "psi_dot_start"})
     eq = math.atan2(-PITCH_TRUTH["G_s"], -PITCH_TRUTH["G_c"])
@@ -245,23 +254,23 @@ def test_pitch_free_response_recovers_gravity_and_friction() -> None:
 def test_cubic_stiffness_is_found_and_beats_the_paper_model_on_held_out_data() -> None:
     truth = {**PITCH_TRUTH, "C_psi3": -0.06}
     t = np.arange(0.0, 24.0, 0.001)
-    psi, _ = C.simulate_pitch_1dof(t, {**default_parameters(), **truth})
-    exp = C.pitch_experiment(pitch_log(psi, t, 5), start=0.0, stride=20)
-    results = C.compare_pitch_models(exp, (C.Candidate("paper"),
-                                           C.Candidate("cubic", ("pitch_cubic_stiffness",))))
+    psi, _ = simulate_pitch_1dof(t, {**default_parameters(), **truth})
+    exp = pitch_experiment(pitch_log(psi, t, 5), start=0.0, stride=20)
+    results = compare_pitch_models(exp, (Candidate("paper"),
+                                           Candidate("cubic", ("pitch_cubic_stiffness",))))
     paper, cubic = results
     assert cubic.reference == "paper" and cubic.gain_holdout > 0.5
     within(cubic.pitch.fit, {"C_psi3": -0.06, "G_c": truth["G_c"], "G_s": truth["G_s"]})
-    assert "SUPPORTED: cubic" in C.pitch_verdict(results)
-    decay_data = C.free_decay_analysis(exp.time, exp.measured, default_parameters()["I_psi"])
+    assert "SUPPORTED: cubic" in pitch_verdict(results)
+    decay_data = free_decay_analysis(exp.time, exp.measured, default_parameters()["I_psi"])
     assert decay_data.k3_equivalent[0] == pytest.approx(-0.06, abs=0.02)
 
 
 def test_free_decay_analysis_of_a_pendulum_with_viscous_and_coulomb_friction() -> None:
     t = np.arange(0.0, 60.0, 0.01)
     p = {**default_parameters(), **PITCH_TRUTH, "psi_start": -1.0}
-    psi, _ = C.simulate_pitch_1dof(t, p)
-    d = C.free_decay_analysis(t, psi, p["I_psi"])
+    psi, _ = simulate_pitch_1dof(t, p)
+    d = free_decay_analysis(t, psi, p["I_psi"])
     ratio, _ = d.backbone_ratio
     assert ratio == pytest.approx(1.0, abs=0.05)  # gravity alone: T = T0 (1 + A^2/16)
     assert d.decrement_terms["f_v"][0] == pytest.approx(PITCH_TRUTH["f_vpsi"], rel=0.1)
@@ -278,7 +287,7 @@ def test_yaw_free_response_recovers_inertia_with_the_cable_as_torque_scale() -> 
     zero = np.zeros(t.size)
     log = make_log(t, {"u_m": zero, "u_t": zero, "psi": np.full(t.size, -0.3), "phi": noisy},
                    locked="pitch", rotors_off=True)
-    fitted = C.fit_yaw_free_response(C.yaw_experiment(log, start=0.0, stride=1))
+    fitted = fit_yaw_free_response(yaw_experiment(log, start=0.0, stride=1))
     within(fitted.fit, truth)
 
 
@@ -286,11 +295,11 @@ def test_free_response_on_the_wrong_experiment_is_refused() -> None:
     t = np.arange(0.0, 5.0, 0.01)
     log = make_log(t, {"psi": np.sin(t), "u_m": np.ones(t.size)}, locked="yaw")
     with pytest.raises(ExperimentError, match="rotors off"):
-        C.pitch_experiment(log)
+        pitch_experiment(log)
     with pytest.raises(ExperimentError, match="locked='yaw'"):
-        C.pitch_experiment(make_log(t, {"psi": np.sin(t)}, locked=None))
+        pitch_experiment(make_log(t, {"psi": np.sin(t)}, locked=None))
     with pytest.raises(CalibrationError, match="unknown pitch effects"):
-        C.fit_pitch_free_response(C.pitch_experiment(make_log(t, {"psi": np.sin(t)}, locked="yaw")),
+        fit_pitch_free_response(pitch_experiment(make_log(t, {"psi": np.sin(t)}, locked="yaw")),
                                   effects=("warp_drive",))
 
 
@@ -305,13 +314,13 @@ def test_static_thrust_per_sense() -> None:
     w_neg = -w_pos
     plus = StaticThrust(w_pos, 0.15 + 1.0e-5 * w_pos**2 + rng.normal(0, 0.01, 82), "plus")
     minus = StaticThrust(w_neg, 0.18 + 6.0e-6 * w_neg**2 + rng.normal(0, 0.01, 82), "minus")
-    result = C.fit_static_thrust(plus, minus)
+    result = fit_static_thrust(plus, minus)
     for f, c, f0 in ((result.pos, 1.0e-5, 0.15), (result.neg, -6.0e-6, 0.18)):
         assert abs(f.C - c) < 4 * f.C_se and abs(f.offset - f0) < 4 * f.offset_se
     assert result.ratio == pytest.approx(0.6, rel=0.05)
     assert "(l_m + r_ms)/l_m" in result.summary()
     with pytest.raises(CalibrationError, match="wrong file"):
-        C.fit_thrust_curve(w_neg, minus.force, "+")
+        fit_thrust_curve(w_neg, minus.force, "+")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -320,14 +329,14 @@ def test_static_thrust_per_sense() -> None:
 
 
 @pytest.fixture(scope="module")
-def tras() -> C.TrasCalibration:
+def tras() -> TrasCalibration:
     if not TRAS_DIR.is_dir():
         pytest.skip(f"shared TRAS logs not found at {TRAS_DIR}")
-    return C.calibrate_tras(TRAS_DIR, compare=False)
+    return calibrate_tras(TRAS_DIR, compare=False)
 
 
 @needs_tras
-def test_tras_pitch_matches_what_the_log_itself_shows(tras: C.TrasCalibration) -> None:
+def test_tras_pitch_matches_what_the_log_itself_shows(tras: TrasCalibration) -> None:
     log = load_log(TRAS_DIR / "pitch_free_response.mat", tras_presets()["pitch_free_response.mat"])
     psi, t = log.channels["psi"], log.time
     settled = float(np.mean(psi[t > t[-1] - 10.0]))  # the oscillation's late centre, about -29.7 deg
@@ -349,7 +358,7 @@ def test_tras_pitch_matches_what_the_log_itself_shows(tras: C.TrasCalibration) -
 
 
 @needs_tras
-def test_tras_swing_softens_more_than_a_pendulum(tras: C.TrasCalibration) -> None:
+def test_tras_swing_softens_more_than_a_pendulum(tras: TrasCalibration) -> None:
     """The measured period falls with amplitude about 2.7 times faster than gravity explains."""
     ratio, se = tras.decay.backbone_ratio
     assert (ratio - 1.0) / se > 4.0
@@ -360,19 +369,19 @@ def test_tras_swing_softens_more_than_a_pendulum(tras: C.TrasCalibration) -> Non
 
 
 @needs_tras
-def test_tras_rotors(tras: C.TrasCalibration) -> None:
+def test_tras_rotors(tras: TrasCalibration) -> None:
     for name, fitted in tras.rotors.items():
         exp = fitted.experiment
         final = float(np.mean(exp.measured[exp.time > exp.time[-1] - 2.0]))
         assert fitted.steady_state[0] == pytest.approx(final, rel=0.01)
         assert 0.1 < fitted.time_constant[0] < 2.0
         assert fitted.pwm and fitted.fit_percent > 95.0
-        assert C._rotor(name).friction in fitted.fit.flags  # friction vs drive gain
+        assert rotor_names(name).friction in fitted.fit.flags  # friction vs drive gain
         assert tras.rotors_fixed_friction[name].fit.identifiable
 
 
 @needs_tras
-def test_tras_static_thrust(tras: C.TrasCalibration) -> None:
+def test_tras_static_thrust(tras: TrasCalibration) -> None:
     for fitted in tras.thrust.values():
         assert fitted.pos.C > 10 * fitted.pos.C_se
         assert fitted.neg.C < -10 * fitted.neg.C_se  # the balance reads larger in both senses
@@ -382,7 +391,7 @@ def test_tras_static_thrust(tras: C.TrasCalibration) -> None:
 @pytest.mark.slow
 @needs_tras
 def test_tras_pitch_candidates() -> None:
-    result = C.calibrate_tras(TRAS_DIR)
+    result = calibrate_tras(TRAS_DIR)
     by_label = {c.candidate.label: c for c in result.candidates}
     assert result.best is not None and "cubic stiffness" in result.best.candidate.label
     assert by_label["+ cubic stiffness C_psi3"].gain_holdout > 0.4

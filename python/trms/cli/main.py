@@ -110,7 +110,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
 
 
 def _cmd_tras(args: argparse.Namespace) -> int:
-    from trms.identify.calibrate import calibrate_tras
+    from trms.identify.tras.calibration import calibrate_tras
 
     print(calibrate_tras(Path(args.dir), compare=not args.no_compare).summary())
     return 0

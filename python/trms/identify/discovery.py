@@ -50,7 +50,6 @@ import numpy as np
 from scipy import signal
 
 from trms.errors import TrmsError
-from trms.identify.calibrate import CalibrationError, FitResult, fit
 from trms.identify.diagnostics import (
     ChannelDiagnostics,
     NoiseConsistency,
@@ -58,6 +57,7 @@ from trms.identify.diagnostics import (
     channel_report,
     is_consistent_with_noise,
 )
+from trms.identify.fitting import CalibrationError, FitResult, fit
 from trms.identify.replay import Replay
 from trms.model import effects
 from trms.model.description import Value, Values

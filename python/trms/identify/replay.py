@@ -19,6 +19,7 @@ import numpy as np
 from trms.data.logs import Log
 from trms.errors import TrmsError
 from trms.identify.diagnostics import noise_sigma
+from trms.identify.fitting import fit
 from trms.model.description import Value, Values, default_parameters
 from trms.runtime import core
 
@@ -95,7 +96,7 @@ def steady_rotor_speed(p: Mapping[str, float | int | bool], u: float, rotor: str
     """Rotor speed at which eq. (30)/(31) balances for the held command u (a rotor running before
     the log started), every effect of ``p`` included: the shaft torque is monotone in omega, so
     bisection on the C core's right-hand side finds its zero.  (The rotor calibration uses the
-    closed form of the nominal eq. (30), ``calibrate._rotor_steady_state``, for its delta-method
+    closed form of the nominal eq. (30), ``tras.rotor.rotor_steady_state``, for its delta-method
     standard errors; a test checks that the two agree.)"""
     values = {**p}
     x = np.zeros(6)
@@ -142,8 +143,6 @@ def estimate_initial_state(r: "Replay", window: float = START_WINDOW) -> list[st
     """Fit the unmeasured initial states (rates, rotor speeds) by output error over the first
     ``window`` seconds, starting from the estimate of :func:`initial_state`; for each rotor also
     try the other plausible start (at rest, or running at steady state) and keep the better."""
-    from trms.identify.calibrate import fit
-
     names = _unmeasured_starts(r)
     if not names:
         return []

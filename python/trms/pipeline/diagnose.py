@@ -30,9 +30,10 @@ import numpy as np
 
 from trms.data.logs import ExperimentConfig, Log, load_log
 from trms.errors import TrmsError
-from trms.identify import calibrate, discovery
+from trms.identify import discovery
 from trms.identify.discovery import Discovery, discover
 from trms.identify.replay import Replay, make_replay
+from trms.identify.tras.experiments import free_response_start, is_pwm
 from trms.outputs import atomic_folder, check_folder
 from trms.pipeline.report import markdown, metrics, plot_autocorrelation, plot_residuals, plot_traces, table, write_json
 from trms.progress import ProgressEvent, Reporter, Stage, silent
@@ -123,7 +124,7 @@ def nominal_parameters(replay: Replay) -> tuple[str, ...]:
         if f"omega_{rotor}" in ch:
             names += [f"I_{rotor}1", f"f_v{rotor}"]
             # a PWM duty is not the paper's control signal: the drive gain k_u is then unknown
-            names += [f"k_u{rotor}"] if calibrate.is_pwm(replay.log, f"u_{rotor}") else []
+            names += [f"k_u{rotor}"] if is_pwm(replay.log, f"u_{rotor}") else []
     return tuple(names)
 
 
@@ -172,7 +173,7 @@ def _trim_to_release(lg: Log) -> Log:
     before it is no free motion and is cut off, with a note."""
     if not lg.config.rotors_off or "psi" not in lg.channels or lg.config.locked == "pitch":
         return lg
-    start = calibrate.free_response_start(lg.time, lg.channels["psi"])
+    start = free_response_start(lg.time, lg.channels["psi"])
     if start == 0:
         return lg
     trimmed = Log(lg.time[start:], {k: v[start:] for k, v in lg.channels.items()}, lg.source,
