@@ -1,8 +1,8 @@
 """Tests of :mod:`trms.identify.fitting` and :mod:`trms.identify.tras`: known parameters are
 recovered within their standard errors.
 
-Synthetic logs are made with the C core (rotor steps; pitch and yaw with a locked axis) or with
-the NumPy 1-DOF pitch model where the core lacks a term (cubic stiffness), plus noise.  The
+Synthetic logs are made with the C core (rotor steps; pitch and yaw with the other axis locked,
+as the experiments simulate them, which the NumPy reference confirms), plus noise.  The
 standard errors must mean what they say: |estimate - truth| < 4 SE, and on a cheap analytic
 model the z-scores of many noise realisations must have unit spread.  The shared Inteco TRAS
 logs are checked against facts derived from the data themselves.
@@ -17,6 +17,7 @@ from collections.abc import Mapping
 import numpy as np
 import pytest
 
+from solver_bounds import error_bound
 from trms.data import TRAS_LOGS
 from trms.data.logs import ExperimentConfig, Log, StaticThrust, load_log, tras_presets
 from trms.identify.diagnostics import is_consistent_with_noise
@@ -26,11 +27,11 @@ from trms.identify.tras.calibration import TrasCalibration, calibrate_tras
 from trms.identify.tras.candidates import Candidate, compare_pitch_models, pitch_verdict
 from trms.identify.tras.decay import free_decay_analysis
 from trms.identify.tras.experiments import ExperimentError, joint_refit
-from trms.identify.tras.onedof import simulate_pitch_1dof, simulate_yaw_1dof
-from trms.identify.tras.pitch import _EFFECT_BOUNDS, fit_pitch_free_response, pitch_experiment
+from trms.identify.tras.pitch import _EFFECT_BOUNDS, fit_pitch_free_response, pitch_experiment, pitch_states
 from trms.identify.tras.rotor import fit_rotor_step, rotor_names, rotor_steady_state, rotor_step_experiment
 from trms.identify.tras.thrust import fit_static_thrust, fit_thrust_curve
 from trms.identify.tras.yaw import fit_yaw_free_response, yaw_experiment
+from trms.model import reference
 from trms.model.description import default_parameters
 from trms.runtime import core
 
@@ -220,21 +221,32 @@ def pitch_log(psi: np.ndarray, t: np.ndarray, seed: int) -> Log:
     return make_log(t, {"u_m": zero, "u_t": zero, "psi": quantised}, locked="yaw", rotors_off=True)
 
 
-def test_numpy_pitch_model_equals_the_core_with_yaw_locked() -> None:
-    effects = {"c_dpsi": 2e-3, "f_spsi": 1.5e-3, "v_spsi": 0.2, "g_psi_psi": -0.01,
+#: Every pitch term a free-response fit can free, on at once: the candidate effects (the cubic
+#: stiffness softening, as on the TRAS), the other generic terms, yaw held off zero, a sensor offset.
+PITCH_TERMS = {"c_dpsi": 2e-3, "f_spsi": 1.5e-3, "v_spsi": 0.2, "C_psi3": -0.06, "g_psi_psi": -0.01,
                "g_psi_sinpsi": 0.01, "g_psi_cospsi": -0.005, "g_psi_psidot": -1e-3,
                "g_psi_psidot3": -1e-4, "g_psi_phi": 0.003, "phi_start": 0.4, "psi_offset": 0.05}
-    p = {**default_parameters(), **PITCH_TRUTH, **effects}
-    t = np.arange(0.0, 10.0, 0.01)
-    from_core = core.simulate(t, np.zeros((t.size, 2)), {**p, "lock_phi": True})["psi"]
-    assert simulate_pitch_1dof(t, p)[0] == pytest.approx(from_core, abs=1e-6)
+REFERENCE_RTOL, REFERENCE_ATOL = 1e-11, 1e-12
 
 
-def test_numpy_yaw_model_equals_the_core_with_pitch_locked() -> None:
-    p = {**default_parameters(), "psi_start": -0.4, "phi_start": 0.3, "phi_dot_start": 0.2}
+@pytest.mark.parametrize(("lock", "free", "start"), [
+    ("lock_phi", "psi", {**PITCH_TRUTH, **PITCH_TERMS}),
+    ("lock_psi", "phi", {"psi_start": -0.4, "phi_start": 0.3, "phi_dot_start": 0.2}),
+], ids=["pitch", "yaw"])
+def test_free_response_on_the_core_is_the_reference_physics(lock: str, free: str, start: dict[str, float]) -> None:
+    """The free-response experiments run on the C core with the other axis locked and the rotors
+    off; there it agrees with the independent NumPy reference (solve_ivp) within the sum of the
+    two solvers' error bounds (tests/solver_bounds.py), every pitch term on."""
+    p = {**default_parameters(), **start, lock: True}
     t = np.arange(0.0, 10.0, 0.01)
-    from_core = core.simulate(t, np.zeros((t.size, 2)), {**p, "lock_psi": True})["phi"]
-    assert simulate_yaw_1dof(t, p)[0] == pytest.approx(from_core, abs=1e-6)
+    u = np.zeros((t.size, 2))
+    run = core.simulate(t, u, p)
+    ref = reference.outputs(t, u, p, rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL)
+    magnitude = float(np.max(np.abs(ref[free])))
+    bound = (error_bound(run.stats.n_steps, p["rel_tol"], p["abs_tol"], magnitude)
+             + error_bound(t.size * 50, REFERENCE_RTOL, REFERENCE_ATOL, magnitude))
+    assert np.ptp(ref[free]) > 0.3  # the free axis swings
+    assert np.max(np.abs(run[free] - ref[free])) <= bound
 
 
 def test_pitch_free_response_recovers_gravity_and_friction() -> None:
@@ -242,7 +254,7 @@ def test_pitch_free_response_recovers_gravity_and_friction() -> None:
     p = {**default_parameters(), **PITCH_TRUTH, "lock_phi": True}
     psi = core.simulate(t, np.zeros((t.size, 2)), p)["psi"]
     exp = pitch_experiment(pitch_log(psi, t, 4), start=0.0)
-    assert exp.backend == "core" and exp.time.size == 3000
+    assert exp.time.size == 3000
     fitted = fit_pitch_free_response(exp)
     assert "I_psi" not in fitted.fit.names and fitted.I_psi_fixed == default_parameters()["I_psi"]
     within(fitted.fit, {k: v for k, v in PITCH_TRUTH.items() if k != "psi_dot_start"})
@@ -254,7 +266,7 @@ def test_pitch_free_response_recovers_gravity_and_friction() -> None:
 def test_cubic_stiffness_is_found_and_beats_the_paper_model_on_held_out_data() -> None:
     truth = {**PITCH_TRUTH, "C_psi3": -0.06}
     t = np.arange(0.0, 24.0, 0.001)
-    psi, _ = simulate_pitch_1dof(t, {**default_parameters(), **truth})
+    psi = core.simulate(t, np.zeros((t.size, 2)), {**default_parameters(), **truth, "lock_phi": True})["psi"]
     exp = pitch_experiment(pitch_log(psi, t, 5), start=0.0, stride=20)
     results = compare_pitch_models(exp, (Candidate("paper"),
                                            Candidate("cubic", ("pitch_cubic_stiffness",))))
@@ -269,7 +281,7 @@ def test_cubic_stiffness_is_found_and_beats_the_paper_model_on_held_out_data() -
 def test_free_decay_analysis_of_a_pendulum_with_viscous_and_coulomb_friction() -> None:
     t = np.arange(0.0, 60.0, 0.01)
     p = {**default_parameters(), **PITCH_TRUTH, "psi_start": -1.0}
-    psi, _ = simulate_pitch_1dof(t, p)
+    psi = core.simulate(t, np.zeros((t.size, 2)), {**p, "lock_phi": True})["psi"]
     d = free_decay_analysis(t, psi, p["I_psi"])
     ratio, _ = d.backbone_ratio
     assert ratio == pytest.approx(1.0, abs=0.05)  # gravity alone: T = T0 (1 + A^2/16)
@@ -349,6 +361,8 @@ def test_tras_pitch_matches_what_the_log_itself_shows(tras: TrasCalibration) -> 
         up = exp.time[np.flatnonzero((c[:-1] < 0) & (c[1:] >= 0))]
         assert float(np.median(np.diff(up))) == pytest.approx(2.8, abs=0.1)
     assert tras.pitch.fit_percent_train > 85.0
+    # the residual is binned against the run that predicted it
+    assert np.array_equal(pitch_states(tras.pitch)["psi"], tras.pitch.prediction)
     assert "I_psi" not in tras.pitch.fit.names
     # the paper model misses something: the residual is not noise and peaks at the swing
     assert not is_consistent_with_noise(tras.pitch_report)

@@ -7,7 +7,7 @@ parameters over several experiments (:func:`joint_refit`).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Collection, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -20,32 +20,27 @@ from trms.identify.fitting import CalibrationError, FitResult, fit
 from trms.model.description import Values, default_parameters
 
 __all__ = [
-    "PITCH_DEFAULTS",
+    "CALIBRATION_ONLY",
     "Experiment",
     "ExperimentError",
     "GridSimulator",
     "JointFit",
     "base_parameters",
     "check_free_log",
-    "core_supports",
     "core_values",
     "free_response_start",
     "free_segment",
     "is_pwm",
     "joint_refit",
-    "locks",
     "measured_channel",
     "oscillation_start",
-    "resolved",
 ]
 
 
-#: Off values of every pitch-model parameter beyond the paper's (the XML's values win).
-PITCH_DEFAULTS: dict[str, float] = {
-    "c_dpsi": 0.0, "f_spsi": 0.0, "v_spsi": 0.05, "df_spsi": 0.0, "C_psi3": 0.0,
-    "g_psi_psi": 0.0, "g_psi_sinpsi": 0.0, "g_psi_cospsi": 0.0, "g_psi_psidot": 0.0,
-    "g_psi_psidot3": 0.0, "g_psi_phi": 0.0, "psi_offset": 0.0, "phi_offset": 0.0,
-}
+#: Parameters the fits use that the core does not have, at their off values: the Stribeck
+#: excess ``df_spsi = f_spsi - f_cpsi`` (a bound ``>= 0`` keeps the core's ``f_spsi >= f_cpsi``),
+#: turned into the core's ``f_spsi`` by :func:`core_values`.
+CALIBRATION_ONLY: dict[str, float] = {"df_spsi": 0.0}
 
 
 class ExperimentError(CalibrationError):
@@ -63,8 +58,7 @@ class Experiment:
     complete parameter mapping; :meth:`simulate` merges trial ``values`` over the fixed
     parameters ``base`` first.  ``sigma`` is the measurement noise level of ``measured``
     (:func:`trms.identify.diagnostics.noise_sigma`), the default weight of the experiment in
-    :func:`joint_refit`.  ``backend`` says what simulates: ``"core"`` (the C core through
-    :func:`trms.runtime.core.simulate`) or ``"numpy"`` (a documented 1-DOF ``solve_ivp`` fallback).
+    :func:`joint_refit`.  The simulators run the C core (:func:`trms.runtime.core.simulate`).
     """
 
     name: str
@@ -73,7 +67,6 @@ class Experiment:
     measured: np.ndarray = field(repr=False)
     base: dict[str, Any] = field(repr=False)
     sigma: float
-    backend: str
     simulator: GridSimulator = field(repr=False)
     notes: tuple[str, ...] = ()
 
@@ -90,20 +83,15 @@ class Experiment:
         return replace(self, base={**self.base, **values})
 
 
-def core_supports(name: str) -> bool:
-    """True when the C core (modelDescription.xml) has parameter ``name``."""
-    return name in default_parameters()
-
-
 def base_parameters(base: Values | None) -> dict[str, Any]:
     """modelDescription.xml defaults, the calibration-only parameters at their off values, base."""
-    values: dict[str, Any] = dict(PITCH_DEFAULTS)
+    values: dict[str, Any] = dict(CALIBRATION_ONLY)
     values.update(default_parameters())
     values.update(base or {})
     return values
 
 
-def resolved(values: Mapping[str, Any]) -> dict[str, Any]:
+def _resolved(values: Mapping[str, Any]) -> dict[str, Any]:
     """``values`` with the fitted Stribeck excess ``df_spsi`` turned into the core's ``f_spsi``."""
     out = dict(values)
     excess = float(out.pop("df_spsi", 0.0))
@@ -113,9 +101,9 @@ def resolved(values: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def core_values(values: Mapping[str, Any]) -> dict[str, Any]:
-    """The parameters of ``values`` the C core knows, after :func:`resolved`."""
+    """The parameters of ``values`` the C core knows, after :func:`_resolved`."""
     known = default_parameters()
-    return {k: v for k, v in resolved(values).items() if k in known}
+    return {k: v for k, v in _resolved(values).items() if k in known}
 
 
 def measured_channel(log: Log, name: str, experiment: str) -> np.ndarray:
@@ -124,11 +112,6 @@ def measured_channel(log: Log, name: str, experiment: str) -> np.ndarray:
             f"{experiment} needs channel {name!r}; {log.source} has {', '.join(log.channels)}"
         )
     return log.channels[name]
-
-
-def locks(held: Collection[str]) -> dict[str, bool]:
-    """``lock_psi`` / ``lock_phi`` = True for the held axes, for a core that has them."""
-    return {f"lock_{axis}": True for axis in held if core_supports(f"lock_{axis}")}
 
 
 def is_pwm(log: Log, channel: str) -> bool:

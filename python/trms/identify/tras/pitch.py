@@ -17,7 +17,6 @@ from trms.identify.diagnostics import ChannelDiagnostics, channel_report, fit_pe
 from trms.identify.fitting import CalibrationError, FitResult, fit
 from trms.identify.replay import initial_rate
 from trms.identify.tras.experiments import (
-    PITCH_DEFAULTS,
     Experiment,
     base_parameters,
     check_free_log,
@@ -26,7 +25,6 @@ from trms.identify.tras.experiments import (
     measured_channel,
     oscillation_start,
 )
-from trms.identify.tras.onedof import choose_backend, gravity_equilibrium, needs_numpy, simulate_pitch_1dof
 from trms.model.description import Values
 from trms.runtime import core
 
@@ -40,10 +38,10 @@ __all__ = [
 ]
 
 
-#: Candidate effects of the pitch axis and the parameters a fit frees for them.  All but
-#: ``pitch_cubic_stiffness`` are in the C core's effect catalog (:mod:`trms.model.effects`; the two
-#: generic-term bases stand for a linear stiffness and a cubic damping); the Stribeck level is
-#: fitted as its excess ``df_spsi = f_spsi - f_cpsi >= 0`` over the Coulomb level.
+#: Candidate effects of the pitch axis and the parameters a fit frees for them, all in the C
+#: core's effect catalog (:mod:`trms.model.effects`; the two generic-term bases stand for a linear
+#: stiffness and a cubic damping); the Stribeck level is fitted as its excess
+#: ``df_spsi = f_spsi - f_cpsi >= 0`` over the Coulomb level.
 PITCH_EFFECTS: dict[str, tuple[str, ...]] = {
     "pitch_quadratic_drag": ("c_dpsi",),
     "stribeck_friction": ("df_spsi", "v_spsi"),
@@ -63,6 +61,18 @@ _EFFECT_BOUNDS: dict[str, tuple[float, float]] = {
 _LOG_SPACE = ("f_vpsi", "f_cpsi", "df_spsi", "v_spsi")
 
 
+def _gravity_equilibrium(g_c: float, g_s: float) -> float:
+    """The stable zero of the gravity torque G_c sin psi - G_s cos psi of eq. (45):
+    psi_g = atan2(-G_s, -G_c), where the C core's cubic stiffness is centred too."""
+    return math.atan2(-g_s, -g_c)
+
+
+def _simulate_pitch(t: np.ndarray, p: Mapping[str, Any]) -> core.CoreResult:
+    """The yaw-held, rotors-off pitch axis on the C core: eq. (26) with ``phi' = phi'' = 0``
+    (``lock_phi``, the clamp's reaction balances eq. (27)) and the catalog's pitch torques."""
+    return core.simulate(t, np.zeros((t.size, 2)), {**core_values(p), "lock_phi": True})
+
+
 def pitch_experiment(
     log: Log,
     *,
@@ -70,7 +80,6 @@ def pitch_experiment(
     start: float | None = None,
     stop: float | None = None,
     stride: int | None = None,
-    backend: str = "auto",
 ) -> Experiment:
     """The paper's "1DOF free response" pitch experiment (yaw held, rotors off).
 
@@ -79,9 +88,7 @@ def pitch_experiment(
     ``stride`` (default: to 100 Hz; the swing is at 0.35 Hz).  Angles stay in the log's frame
     (``psi_offset = 0``): with an arbitrary encoder zero, ``G_c``/``G_s`` fitted in that frame
     describe the same gravity torque, and only the equilibrium in that frame is identifiable.
-    ``backend="auto"`` simulates with the C core and ``lock_phi = True`` when the core has it,
-    except for trial values with a NumPy-only parameter on (``C_psi3``), which go to
-    :func:`simulate_pitch_1dof`; ``"numpy"`` always uses the latter.
+    The C core simulates it with ``lock_phi = True``.
     """
     check_free_log(log, "yaw", "pitch free response")
     measured_channel(log, "psi", "pitch free response")
@@ -89,19 +96,15 @@ def pitch_experiment(
     values = base_parameters(base)
     values["psi_start"] = float((base or {}).get("psi_start", y[0]))
     values["psi_dot_start"] = float((base or {}).get("psi_dot_start", initial_rate(t, y)))
-    chosen = choose_backend(backend, "lock_phi")
 
     def simulator(tt: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
-        if chosen == "core" and not needs_numpy(p):
-            held = {**core_values(p), "lock_phi": True}
-            return core.simulate(tt, np.zeros((tt.size, 2)), held)["psi"]
-        return simulate_pitch_1dof(tt, p)[0]
+        return _simulate_pitch(tt, p)["psi"]
 
     notes = (f"segment from log time {t0:.4g} s, decimated by {k}",
              "angles in the log's (encoder) frame")
     return Experiment(
         name="pitch_free_response", channel="psi", time=t, measured=y, base=values,
-        sigma=noise_sigma(full, log.dt), backend=chosen, simulator=simulator, notes=notes,
+        sigma=noise_sigma(full, log.dt), simulator=simulator, notes=notes,
     )
 
 
@@ -135,11 +138,6 @@ class PitchFit:
     def values(self) -> dict[str, Any]:
         return {**self.experiment.base, **self.fit.values}
 
-    @property
-    def backend(self) -> str:
-        """What simulated the fitted model: the experiment's backend unless C_psi3 needed NumPy."""
-        return "numpy" if needs_numpy(self.values) else self.experiment.backend
-
     def summary(self) -> str:
         eq, seq = self.equilibrium
         per, sper = self.period
@@ -147,7 +145,7 @@ class PitchFit:
                 f"{self.fit_percent_holdout:.2f} %" if math.isfinite(self.rmse_holdout)
                 else "no held-out part")
         return "\n".join([
-            f"pitch free response ({self.backend}), effects: "
+            "pitch free response (core), effects: "
             f"{', '.join(self.effects) or 'none (paper model)'}",
             f"  I_psi FIXED at {self.I_psi_fixed:.4g} kg m^2: a free response identifies only "
             "ratios to it; every torque parameter scales with it",
@@ -174,7 +172,7 @@ def _pitch_start(exp: Experiment) -> dict[str, float]:
     inertia = float(exp.base["I_psi"])
     g = oscillation_start(exp.time, exp.measured)
     stiffness = inertia * g["w2"]
-    start = {n: float(exp.base.get(n, v)) for n, v in PITCH_DEFAULTS.items()}
+    start = {n: float(exp.base[n]) for params in PITCH_EFFECTS.values() for n in params}
     start.update({
         "G_c": -stiffness * math.cos(g["centre"]), "G_s": -stiffness * math.sin(g["centre"]),
         "f_vpsi": inertia * g["f_v"], "f_cpsi": inertia * g["f_c"],
@@ -233,7 +231,7 @@ def fit_pitch_free_response(
     return PitchFit(
         experiment=exp, fit=result, effects=tuple(effects), I_psi_fixed=float(exp.base["I_psi"]),
         train=train, prediction=prediction,
-        equilibrium=result.derived(lambda p: gravity_equilibrium(p["G_c"], p["G_s"])),
+        equilibrium=result.derived(lambda p: _gravity_equilibrium(p["G_c"], p["G_s"])),
         period=result.derived(lambda p: _pitch_period({**values, **p})),
         per_inertia={f"{k}/I_psi": values[k] / values["I_psi"] for k in identified},
         rmse_train=float(np.sqrt(np.mean(e[:train] ** 2))),
@@ -245,10 +243,14 @@ def fit_pitch_free_response(
 
 
 def pitch_states(pitch: PitchFit) -> dict[str, np.ndarray]:
-    """Model states along the segment: psi, psi_dot, deviation psi - psi_g, and time."""
-    psi, psi_dot = simulate_pitch_1dof(pitch.experiment.time, pitch.values)
-    psi_g = gravity_equilibrium(pitch.values["G_c"], pitch.values["G_s"])
-    return {"psi": psi, "psi_dot": psi_dot, "deviation": psi - psi_g, "time": pitch.experiment.time}
+    """Model states along the segment: psi, psi_dot, deviation psi - psi_g, and time.
+
+    The same core run as the experiment's prediction (``psi`` equals it), read for ``psi_dot`` too.
+    """
+    run = _simulate_pitch(pitch.experiment.time, pitch.values)
+    psi_g = _gravity_equilibrium(pitch.values["G_c"], pitch.values["G_s"])
+    return {"psi": run["psi"], "psi_dot": run["psi_dot"], "deviation": run["psi"] - psi_g,
+            "time": pitch.experiment.time}
 
 
 def pitch_report(pitch: PitchFit) -> ChannelDiagnostics:

@@ -20,7 +20,6 @@ from trms.identify.tras.experiments import (
     base_parameters,
     core_values,
     is_pwm,
-    locks,
     measured_channel,
 )
 from trms.model.description import Values
@@ -61,6 +60,7 @@ ROTORS: dict[str, Rotor] = {
 
 
 def rotor_names(rotor: str) -> Rotor:
+    """The channels and parameters of the ``"main"`` or ``"tail"`` rotor."""
     if rotor not in ROTORS:
         raise CalibrationError(f"rotor must be one of {sorted(ROTORS)}, got {rotor!r}")
     return ROTORS[rotor]
@@ -71,7 +71,7 @@ def rotor_step_experiment(log: Log, rotor: str, base: Values | None = None) -> E
 
     With the simplified rotor equations (30)-(31) (``full_rotor_dynamics = False``) the rotor
     speed does not depend on the beam, so the full core gives the right omega whatever the beam
-    does (the axes are also locked when the core has ``lock_psi``/``lock_phi``).  The
+    does (both axes are locked as well, ``lock_psi``/``lock_phi``).  The
     measurement is prepared as follows:
 
     * the zero-speed reading (mean before the first input change; the TRAS tacho formula has a
@@ -97,7 +97,7 @@ def rotor_step_experiment(log: Log, rotor: str, base: Values | None = None) -> E
     inputs = np.zeros((t_full.size, 2))
     inputs[:, 0 if r.u == "u_m" else 1] = u
     values = base_parameters(base)
-    values.update({r.start: 0.0, "full_rotor_dynamics": False, **locks(("psi", "phi"))})
+    values.update({r.start: 0.0, "full_rotor_dynamics": False, "lock_psi": True, "lock_phi": True})
     notes = [f"zero-speed reading {zero:.4g} rad/s subtracted"]
     if hold > 1:
         notes.append(f"sample-and-hold sensor: compared at every {hold}th sample (update instants)")
@@ -113,7 +113,7 @@ def rotor_step_experiment(log: Log, rotor: str, base: Values | None = None) -> E
     return Experiment(
         name=f"{rotor}_rotor_step", channel=r.omega, time=t_full[index],
         measured=omega[index] - zero, base=values, sigma=noise_sigma(omega, log.dt),
-        backend="core", simulator=simulator, notes=tuple(notes),
+        simulator=simulator, notes=tuple(notes),
     )
 
 

@@ -24,7 +24,6 @@ from trms.identify.tras.experiments import (
     measured_channel,
     oscillation_start,
 )
-from trms.identify.tras.onedof import choose_backend, simulate_yaw_1dof
 from trms.model.description import Values
 from trms.runtime import core
 
@@ -38,13 +37,12 @@ def yaw_experiment(
     start: float | None = None,
     stop: float | None = None,
     stride: int | None = None,
-    backend: str = "auto",
 ) -> Experiment:
     """The paper's yaw-subsystem experiment: free response with pitch held and rotors off.
 
     Like :func:`pitch_experiment`; the pitch is held at the mean logged ``psi`` (or
-    ``base["psi_start"]``).  ``backend="auto"`` uses the C core with ``lock_psi = True`` when it
-    has that parameter, otherwise :func:`simulate_yaw_1dof`.
+    ``base["psi_start"]``).  The C core simulates it with ``lock_psi = True``: eq. (27) with
+    ``psi' = psi'' = 0``, the clamp's reaction balancing eq. (26).
     """
     check_free_log(log, "pitch", "yaw free response")
     measured_channel(log, "phi", "yaw free response")
@@ -54,18 +52,15 @@ def yaw_experiment(
         values["psi_start"] = float(np.mean(log.channels["psi"]))
     values["phi_start"] = float((base or {}).get("phi_start", y[0]))
     values["phi_dot_start"] = float((base or {}).get("phi_dot_start", initial_rate(t, y)))
-    chosen = choose_backend(backend, "lock_psi")
 
     def simulator(tt: np.ndarray, p: Mapping[str, Any]) -> np.ndarray:
-        if chosen == "core":
-            return core.simulate(tt, np.zeros((tt.size, 2)), {**core_values(p), "lock_psi": True})["phi"]
-        return simulate_yaw_1dof(tt, p)[0]
+        return core.simulate(tt, np.zeros((tt.size, 2)), {**core_values(p), "lock_psi": True})["phi"]
 
     notes = (f"segment from log time {t0:.4g} s, decimated by {k}",
              f"pitch held at {math.degrees(values['psi_start']):.3g} deg")
     return Experiment(
         name="yaw_free_response", channel="phi", time=t, measured=y, base=values,
-        sigma=noise_sigma(full, log.dt), backend=chosen, simulator=simulator, notes=notes,
+        sigma=noise_sigma(full, log.dt), simulator=simulator, notes=notes,
     )
 
 
@@ -79,7 +74,7 @@ class YawFit:
 
     def summary(self) -> str:
         c_c = self.experiment.base["C_c"]
-        return "\n".join([f"yaw free response ({self.experiment.backend}): fit {self.fit_percent:.2f} %; "
+        return "\n".join([f"yaw free response (core): fit {self.fit_percent:.2f} %; "
                           f"C_c fixed at {c_c:.4g} N m/rad (its static test gives the torque scale)",
                           self.fit.summary()])
 
