@@ -13,7 +13,7 @@ Method:
 
 1. **Baseline.** The nominal parameters the caller names, and the initial states of the free
    axes and driven rotors as nuisance parameters, are refitted by output error on the fit
-   segment (:func:`trms.identify.calibrate.fit`), so every candidate is compared with a model that had the
+   segment (:func:`trms.identify.fitting.fit`), so every candidate is compared with a model that had the
    same chance to absorb the residual.
 2. **Weak form.** For each free degree of freedom the residual generalised torque is projected on
    compactly supported C2 bumps ``phi_k`` (support ``2*WINDOW_HALF_WIDTH``, disjoint supports on

@@ -12,10 +12,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from trms.identify.calibrate import FitResult
 from trms.identify.diagnostics import ar1_inflation
 from trms.identify.discovery.candidates import Candidate, off_values
 from trms.identify.discovery.shooting import Fitted, simulate_log
+from trms.identify.fitting import FitResult
 from trms.identify.replay import Replay
 from trms.model import effects
 from trms.runtime import core

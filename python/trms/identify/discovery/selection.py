@@ -11,7 +11,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from trms.identify.calibrate import CalibrationError
 from trms.identify.discovery.candidates import (
     CANDIDATES,
     GENERIC,
@@ -51,6 +50,7 @@ from trms.identify.discovery.verdict import (
     residual_signature,
 )
 from trms.identify.discovery.weakform import WeakScreen, stlsq, torque_t, weak_screen
+from trms.identify.fitting import CalibrationError
 from trms.identify.replay import Replay
 from trms.model import effects
 from trms.model.description import Value, Values

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trms.identify.calibrate import CalibrationError, FitResult, fit
 from trms.identify.discovery.candidates import Param, log_setting
 from trms.identify.discovery.results import DiscoveryError
+from trms.identify.fitting import CalibrationError, FitResult, fit
 from trms.identify.replay import Replay
 from trms.model.description import Values
 from trms.model.effects import LogSetting
