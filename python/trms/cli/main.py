@@ -22,11 +22,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from trms.cli.runner import common, run_parsed
 from trms.data import TRAS_LOGS
 from trms.markup import display
 from trms.outputs import out_path
 from trms.progress import ProgressEvent
+from trms.runner import common, run_parsed
 from trms.tools import COMMANDS as TOOLS
 
 if TYPE_CHECKING:

@@ -16,8 +16,8 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
-from trms.cli.runner import common, run_parsed
 from trms.errors import TrmsError
+from trms.runner import common, run_parsed
 from trms.tools import COMMANDS
 
 
