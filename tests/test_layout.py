@@ -90,6 +90,23 @@ def test_no_import_cycles() -> None:
     assert cycles(_package_inits_only(graph())) == []
 
 
+def subpackage(name: str) -> str:
+    """``trms.data.logs.csv`` -> ``trms.data``; a top-level module stands for itself."""
+    parts = name.split(".")
+    return ".".join(parts[:2])
+
+
+def test_no_import_cycles_between_subpackages() -> None:
+    """The layers: cli -> tools -> pipeline -> identify -> data -> runtime -> model -> errors."""
+    g: dict[str, set[str]] = {}
+    for m, deps in _package_inits_only(graph()).items():
+        g.setdefault(subpackage(m), set()).update(subpackage(d) for d in deps if subpackage(d) != subpackage(m))
+    for deps in list(g.values()):
+        for d in deps:
+            g.setdefault(d, set())
+    assert cycles(g) == []
+
+
 def test_product_never_imports_the_tools_or_argparse() -> None:
     mods = modules()
     for name, path in mods.items():
