@@ -110,8 +110,8 @@ def test_no_import_cycles_between_subpackages() -> None:
 def test_product_never_imports_the_tools_or_argparse() -> None:
     mods = modules()
     for name, path in mods.items():
-        if name.startswith(("trms.tools", "trms.cli")):
-            continue
+        if name.startswith(("trms.tools", "trms.cli", "trms.runner", "trms.__main__")):
+            continue  # the command lines (trms.runner runs a parsed command for both)
         deps = imports(path, set(mods))
         assert not any(d.startswith("trms.tools") for d in deps), name
         tree = ast.parse(path.read_text())
