@@ -214,11 +214,12 @@ def test_augmented_fmu_sources_carry_no_payload(hostile_fmu: tuple[Path, Path, s
         clean = next(codegen.C_SRC / f for f in SOURCE_FILES if Path(f).name == name).read_text()
         assert preprocessor_lines(text) == preprocessor_lines(clean), name  # only the normal includes and guards
     assert sources["trms_vars.h"] == (codegen.C_SRC / "trms_vars.h").read_text()
-    # the provenance is in the XML, escaped by the XML writer, and reads back unchanged
+    # the provenance is in the XML, its control characters as visible escapes (XML 1.0 cannot
+    # carry most of them, nor undecodable bytes), the rest escaped by the XML writer
     import xml.etree.ElementTree as ET
 
     provenances = [e.attrib["source"] for e in ET.fromstring(xml).iter("Provenance")]
-    assert f"fitted: trms diagnose on {source}" in provenances
+    assert f"fitted: trms diagnose on {visible(source)}" in provenances and "\n" not in visible(source)
 
 
 def test_augmented_fmu_runs_without_running_the_payload(hostile_fmu: tuple[Path, Path, str]) -> None:
@@ -253,9 +254,9 @@ def test_diagnose_from_a_hostile_directory_writes_a_harmless_fmu(built, tmp_path
     assert "*/" in str(log) and "\n#include" in str(log)  # the path is as hostile as intended
     for name, text in sources.items():
         assert "trms_canary" not in text, name
-    assert "fitted: trms diagnose on" in xml and "\\udcff" in xml  # the byte, as an escape
+    assert "fitted: trms diagnose on" in xml and "\\xff" in xml  # the byte, as an escape
     report = json.loads((out / "report.json").read_text(encoding="utf-8"))
-    assert "\\udcff" in report["log"] and "\n" not in report["log"]
+    assert "\\xff" in report["log"] and "\n" not in report["log"]
     result = simulate_fmu(str(fmu), stop_time=0.2, output_interval=0.01)
     assert result["time"][-1] == pytest.approx(0.2)
     assert not (tmp_path / "trms_canary").exists() and not Path("trms_canary").exists()

@@ -272,7 +272,7 @@ HOSTILE = 'run*/\n#include "x"<script>alert(1)</script>|`code`&amp;\x1b[2J'
 
 def test_display_is_one_printable_line() -> None:
     shown = display(HOSTILE + "\udcff")
-    assert "\n" not in shown and "\x1b" not in shown and "\\n" in shown and "\\udcff" in shown
+    assert "\n" not in shown and "\x1b" not in shown and "\\n" in shown and "\\xff" in shown
 
 
 def test_markdown_report_escapes_log_names_notes_and_reasons() -> None:

@@ -14,35 +14,48 @@ from __future__ import annotations
 import html
 import os
 import re
+import unicodedata
 
 #: Characters that start inline Markdown (emphasis, code, links, tables, strike-through); block
 #: markup (headings, lists) only starts a line, and md_text is never placed at a line's start.
 _MD_SPECIAL = re.compile(r"([\\`*_\[\]|~])")
 
 
-def _is_control(ch: str) -> bool:
-    """C0/C1 controls, DEL, lone surrogates (undecodable bytes of a file name) and the
-    bidirectional and line-separator characters that could make text read other than it is."""
-    code = ord(ch)
-    return (code < 0x20 or code == 0x7F or 0x80 <= code < 0xA0 or 0xD800 <= code <= 0xDFFF
-            or ch in "\u2028\u2029\u200e\u200f\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069")
+#: Unicode categories shown as escapes: controls (C0, DEL, C1), format characters (e.g. the
+#: bidirectional overrides that reorder what a terminal shows), surrogates, unassigned code
+#: points and the line and paragraph separators (str.splitlines breaks lines at them).
+_UNSAFE_CATEGORIES = frozenset({"Cc", "Cf", "Cs", "Cn", "Zl", "Zp"})
+_SHORT_ESCAPES = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
 
 
-def _escape_control(ch: str) -> str:
-    code = ord(ch)
-    return repr(ch)[1:-1] if code > 0xFF or code < 0x20 or code == 0x7F else f"\\x{code:02x}"
+def _escape_char(char: str) -> str:
+    """One character as shown: itself if printable, else a Python-style escape."""
+    code = ord(char)
+    if 0xDC80 <= code <= 0xDCFF:  # an undecodable byte kept by os.fsdecode (surrogateescape)
+        return f"\\x{code - 0xDC00:02x}"
+    if char in _SHORT_ESCAPES:
+        return _SHORT_ESCAPES[char]
+    if unicodedata.category(char) not in _UNSAFE_CATEGORIES:
+        return char
+    if code < 0x100:
+        return f"\\x{code:02x}"
+    return f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}"
 
 
 def visible(text: str) -> str:
-    """``text`` with every control character written as its escape (``\\n``, ``\\x1b``, ``\\udcff``)."""
-    return "".join(_escape_control(ch) if _is_control(ch) else ch for ch in text)
+    """``text`` with control and other invisible characters as escapes (one line, safe to print)."""
+    return text if text.isprintable() else "".join(map(_escape_char, text))
 
 
-def display(text: str | os.PathLike[str]) -> str:
-    """``text`` as one printable terminal line: control characters as escapes and the backslash
-    doubled, so that a newline in a file name cannot forge a second line and every escape is
-    unambiguous."""
-    return visible(os.fspath(text).replace("\\", "\\\\"))
+def display(path: str | bytes | os.PathLike[str] | os.PathLike[bytes]) -> str:
+    """A path (or any text) as one printable line: printable characters (non-ASCII, ``*/``,
+    quotes, ``<>&``) as they are; control and format characters and bytes that are not valid in
+    the file system encoding as escapes (``\\n``, ``\\x1b``, ``\\xff``, ``\\u202e``); a backslash as
+    ``\\\\``, so that the rendering is unambiguous. Ordinary paths are returned unchanged."""
+    text = os.fsdecode(path)
+    if text.isprintable() and "\\" not in text:
+        return text
+    return "".join("\\\\" if c == "\\" else _escape_char(c) for c in text)
 
 
 def md_text(text: object) -> str:

@@ -10,11 +10,12 @@ import argparse
 import logging
 import signal
 import sys
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
 
-from trms.markup import display
+from trms.markup import visible
 
 #: Exit codes of a run stopped by a signal: 128 + the signal number, as a shell reports it.
 EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
@@ -30,6 +31,9 @@ def _terminate_as_exception() -> Iterator[None]:
     def handler(signum: int, frame: FrameType | None) -> None:
         raise Terminated()
 
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread may handle signals (a command run from a thread, e.g. a test)
+        return
     previous = signal.signal(signal.SIGTERM, handler)
     try:
         yield
@@ -39,7 +43,7 @@ def _terminate_as_exception() -> Iterator[None]:
 
 def error_line(command: str, exc: BaseException) -> str:
     """One line, whatever the message holds (a newline in a file name cannot start another)."""
-    return f"trms {command}: error: {display(str(exc))}"
+    return f"trms {command}: error: {visible(str(exc))}"
 
 
 def common() -> argparse.ArgumentParser:

@@ -22,7 +22,7 @@ from trms.data.synth import (
     write_demo_log,
     write_log,
 )
-from trms.markup import display
+from trms.markup import visible
 from trms.model import effects
 from trms.outputs import OutputError
 
@@ -189,5 +189,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return run(args)
     except (SynthError, OutputError, OSError) as exc:
-        print(f"trms synth: error: {display(str(exc))}", file=sys.stderr)
+        print(f"trms synth: error: {visible(str(exc))}", file=sys.stderr)
         return 2

@@ -3,50 +3,14 @@
 from __future__ import annotations
 
 import os
-import unicodedata
 from pathlib import Path
 
 from trms.errors import TrmsError
+from trms.markup import display, visible
 
-#: Unicode categories shown as escapes: controls (C0, DEL, C1), format characters (e.g. the
-#: bidirectional overrides that reorder what a terminal shows), surrogates, unassigned code
-#: points and the line and paragraph separators (str.splitlines breaks lines at them).
-_UNSAFE_CATEGORIES = frozenset({"Cc", "Cf", "Cs", "Cn", "Zl", "Zp"})
-_SHORT_ESCAPES = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
-
-
-def _escape_char(char: str) -> str:
-    """One character as shown in a message: itself if printable, else a Python-style escape."""
-    code = ord(char)
-    if 0xDC80 <= code <= 0xDCFF:  # an undecodable byte kept by os.fsdecode (surrogateescape)
-        return f"\\x{code - 0xDC00:02x}"
-    if char in _SHORT_ESCAPES:
-        return _SHORT_ESCAPES[char]
-    if unicodedata.category(char) not in _UNSAFE_CATEGORIES:
-        return char
-    if code < 0x100:
-        return f"\\x{code:02x}"
-    return f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}"
-
-
-def _escape_text(text: str) -> str:
-    """``text`` with control and other invisible characters escaped (one line, safe to print)."""
-    return text if text.isprintable() else "".join(map(_escape_char, text))
-
-
-def display_path(path: str | bytes | os.PathLike[str] | os.PathLike[bytes]) -> str:
-    """A path as it may be shown in a one-line message or report.
-
-    Printable characters (also non-ASCII ones, ``*/``, quotes, ``<>&``) are shown as they are;
-    control characters (a newline in a file name must not start a second output line), invisible
-    format characters and bytes that are not valid in the file system encoding are shown as
-    Python-style escapes (``\\n``, ``\\x1b``, ``\\xff``, ``\\u202e``), and a backslash as ``\\\\``, so
-    that the rendering is unambiguous.  Ordinary paths are returned unchanged.
-    """
-    text = os.fsdecode(path)
-    if text.isprintable() and "\\" not in text:
-        return text
-    return "".join("\\\\" if c == "\\" else _escape_char(c) for c in text)
+#: Paths and quoted text in messages are shown with the project's one escaping writer.
+display_path = display
+_escape_text = visible
 
 
 def _shorten(text: str, limit: int = 60) -> str:
