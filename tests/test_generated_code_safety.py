@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 from fmpy import simulate_fmu
 
-from trms.markup import md_cell
+from trms.markup import md_cell, visible
 from trms.model import codegen
 from trms.model.description import ModelDescriptionError, Variable, default_parameters, variables
 from trms.runtime.augment import write_augmented_fmu
