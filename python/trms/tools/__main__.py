@@ -66,3 +66,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"trms {command}: error: {exc}", file=sys.stderr)
         return 2
     return run_parsed(parsed)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
