@@ -138,3 +138,23 @@ def depth(g: dict[str, set[str]]) -> int:
         return memo[m]
 
     return max(level(m, frozenset({m})) for m in g)
+
+
+def test_every_error_derives_from_trms_error() -> None:
+    """One base type: ``except TrmsError`` catches everything trms raises on purpose."""
+    import importlib
+    import inspect
+
+    from trms.errors import TrmsError
+
+    found = []
+    for name in modules():
+        if name.endswith("__main__"):
+            continue
+        module = importlib.import_module(name)
+        for _, cls in inspect.getmembers(module, inspect.isclass):
+            if issubclass(cls, BaseException) and cls.__module__ == name:
+                found.append(cls)
+                if issubclass(cls, Exception):  # not trms.runner.Terminated, SIGTERM's BaseException
+                    assert issubclass(cls, TrmsError), f"{name}.{cls.__name__}"
+    assert len(found) >= 20
