@@ -127,10 +127,10 @@ def _options(ap: argparse.ArgumentParser) -> dict[str, object]:
             if a.option_strings and a.dest not in ("help", "debug")}  # --debug is the CLI-wide flag
 
 
-def test_cli_bench_options_match_the_bench_parser() -> None:
-    from trms import cli
+def test_cli_bench_options_are_the_bench_parser() -> None:
+    """``trms bench`` is forwarded to the tools' command line, which parses with bench's own options."""
+    from trms.tools import __main__ as tools_cli
 
-    sub = next(a for a in cli.parser()._actions if isinstance(a, argparse._SubParsersAction))
-    if "bench" not in sub.choices:
-        pytest.skip("python -m trms bench is not wired into trms.cli yet")
-    assert _options(sub.choices["bench"]) == _options(bench.add_arguments(argparse.ArgumentParser()))
+    args = tools_cli.parse(["bench", "--quick", "--no-build"])
+    assert args.quick and args.no_build and args.func is bench.command and args.command == "bench"
+    assert _options(tools_cli.parser("bench")) == _options(bench.add_arguments(argparse.ArgumentParser()))
