@@ -286,3 +286,23 @@ def test_markdown_report_escapes_log_names_notes_and_reasons() -> None:
                                          "candidates": [{**summary["candidates"][0], "reason": "x"}]},
                                         "table", ["traces.png"]).count("\n")
     assert md_text("a|b") == "a\\|b"
+
+
+def test_force_never_replaces_a_sidecar_given_or_found(workspace: Path) -> None:
+    """The sidecar is an input too: given with --config from another folder, or found beside the log."""
+    config = workspace / "configs" / "rig.json"
+    config.parent.mkdir()
+    config.write_text('{"locked": "yaw"}\n')
+    found = workspace / "data" / "log.csv.json"
+    found.write_text("{}\n")
+    before = tree_hash(workspace)
+    log = workspace / "data" / "log.csv"
+    _refused(run_cli("diagnose", str(log), "--config", str(config), "--out", str(config.parent), "--force"),
+             "never replaces")
+    _refused(run_cli("diagnose", str(log), "--out", str(found), "--force"), "never replaces")
+    assert tree_hash(workspace) == before
+
+
+def test_a_bad_flag_names_the_flag(workspace: Path) -> None:
+    _refused(run_cli("diagnose", str(workspace / "data" / "log.csv"), "--out", str(workspace / "o"), "--unit", "psi"),
+             "--unit")

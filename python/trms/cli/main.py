@@ -89,10 +89,10 @@ def _overlay(args: argparse.Namespace) -> dict[str, object]:
         overlay["rig_sign_convention"] = True
     if args.sample_time:
         overlay["sample_time"] = args.sample_time
-    for key, items, number in (("offsets", args.offset, True), ("column_map", args.map, False),
-                               ("units", args.unit, False)):
+    for key, flag, items, number in (("offsets", "--offset", args.offset, True), ("column_map", "--map", args.map, False),
+                                     ("units", "--unit", args.unit, False)):
         if items:
-            overlay[key] = _pairs(items, f"--{key}", number)
+            overlay[key] = _pairs(items, flag, number)
     return overlay
 
 
@@ -103,6 +103,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
         print(f"  ... {event}", file=sys.stderr, flush=True)
 
     result = diagnose(Path(args.log), out_path(args.out), config=_experiment_config(args), force=args.force,
+                      protect=[Path(args.config)] if args.config else [],
                       fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=progress)
     print(f"verdict: {result.verdict}")
     for effect in result.summary["effects"]:  # type: ignore[union-attr]

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trms.data.logs import ExperimentConfig, Log, load_log
+from trms.data.logs import ExperimentConfig, Log, find_sidecar, load_log
 from trms.errors import TrmsError
 from trms.identify import discovery
 from trms.identify.discovery import Discovery, discover
@@ -333,10 +333,14 @@ def _write(a: _Analysis, out: Path, tmp: Path, emit: Reporter, times: StageTimes
 
 
 def diagnose(path: Path, out: Path | None = None, config: ExperimentConfig | Mapping[str, object] | None = None,
-             sidecar: Path | None = None, force: bool = False, **kw: object) -> DiagnoseResult:
+             sidecar: Path | None = None, force: bool = False, protect: Sequence[Path] = (),
+             **kw: object) -> DiagnoseResult:
     """Load ``path`` (CSV or .mat) and run :func:`run`; a bad log or a bad ``out`` raises (LogError,
-    OutputError) before any work is done or anything is written."""
-    inputs = [p for p in (path, sidecar) if p is not None]
+    OutputError) before any work is done or anything is written. ``out`` never replaces or contains
+    an input: the log, its sidecar (given, or found beside it) and the files in ``protect`` (e.g.
+    the sidecar a caller already read into ``config``)."""
+    found = find_sidecar(path) if sidecar is None and path.is_file() else None
+    inputs = [p for p in (path, sidecar, found, *protect) if p is not None]
     if out is not None:
         check_folder(out, inputs=inputs, force=force)
     times = StageTimes()
