@@ -49,9 +49,13 @@ class OutputError(TrmsError, ValueError):
 
 def out_path(text: str) -> Path:
     """``--out`` as given on the command line (``Path("")`` would silently become ``.``)."""
+    return Path(_named(text))
+
+
+def _named(text: str) -> str:
     if not text.strip():
         raise OutputError("--out is empty: name a folder for the output")
-    return Path(text)
+    return text
 
 
 def _kind(st: os.stat_result) -> str:
@@ -73,9 +77,7 @@ def _representable(path: str, what: str) -> None:
 
 def _absolute(target: str | os.PathLike[str]) -> Path:
     """The target's absolute path with its parent's links resolved, its last component kept."""
-    text = os.fspath(target)
-    if not text.strip():
-        raise OutputError("--out is empty: name a folder for the output")
+    text = _named(os.fspath(target))
     _representable(text, "--out")
     path = Path(os.path.abspath(text))
     if path.name in ("", ".", ".."):
@@ -173,11 +175,20 @@ def check_folder(target: str | os.PathLike[str], *, inputs: Sequence[str | os.Pa
     return path
 
 
+def _missing_parents(path: Path) -> list[Path]:
+    """The folders above ``path`` that do not exist yet, innermost first."""
+    missing = []
+    parent = path.parent
+    while not os.path.lexists(parent):
+        missing.append(parent)
+        parent = parent.parent
+    return missing
+
+
 def _check_parent(path: Path) -> None:
     """The nearest existing ancestor must be a folder we may write in."""
-    ancestor = path.parent
-    while not os.path.lexists(ancestor):
-        ancestor = ancestor.parent
+    missing = _missing_parents(path)
+    ancestor = missing[-1].parent if missing else path.parent
     if not ancestor.is_dir():
         raise OutputError(f"--out {display(path)}: {display(ancestor)} is not a folder")
     if not os.access(ancestor, os.W_OK | os.X_OK):
@@ -186,14 +197,10 @@ def _check_parent(path: Path) -> None:
 
 def _make_parents(path: Path) -> list[Path]:
     """Create the missing folders above ``path``; the ones created, outermost first."""
-    missing = []
-    parent = path.parent
-    while not os.path.lexists(parent):
-        missing.append(parent)
-        parent = parent.parent
-    for folder in reversed(missing):
+    created = list(reversed(_missing_parents(path)))
+    for folder in created:
         folder.mkdir()
-    return list(reversed(missing))
+    return created
 
 
 def _remove_created(folders: list[Path]) -> None:

@@ -13,10 +13,8 @@ from enum import Enum
 
 
 class Stage(str, Enum):
-    """The stages of a diagnosis, in order."""
+    """The stages a diagnosis reports, in order."""
 
-    LOAD = "load"
-    REPLAY = "replay"
     BASELINE = "baseline"
     DISCOVERY = "discovery"
     REFIT = "refit"

@@ -270,6 +270,9 @@ class _Analysis:
         return _summary(self.log, self.replay, self.discovery, self.nominal, self.baseline_metrics,
                         self.augmented_metrics, self.diagnostics, fmu_path, times)
 
+    def table(self) -> str:
+        return table(self.baseline_metrics, self.augmented_metrics)  # type: ignore[arg-type]
+
 
 def run(lg: Log, out: Path | None = None, *, fit_fraction: float = 0.6, max_effects: int = 3,
         progress: Reporter | None = None, times: StageTimes | None = None,
@@ -281,9 +284,7 @@ def run(lg: Log, out: Path | None = None, *, fit_fraction: float = 0.6, max_effe
     emit = progress or silent
     if out is None:
         analysis = _analyse(lg, fit_fraction, max_effects, emit, times)
-        summary = analysis.summary(None, times)
-        text = table(analysis.baseline_metrics, analysis.augmented_metrics)  # type: ignore[arg-type]
-        return DiagnoseResult(None, analysis.discovery.verdict, text, summary, times)
+        return DiagnoseResult(None, analysis.discovery.verdict, analysis.table(), analysis.summary(None, times), times)
     with atomic_folder(out, inputs=[*inputs, lg.source], force=force) as tmp:
         analysis = _analyse(lg, fit_fraction, max_effects, emit, times)
         return _write(analysis, out, tmp, emit, times)
@@ -326,7 +327,7 @@ def _write(a: _Analysis, out: Path, tmp: Path, emit: Reporter, times: StageTimes
     times.report = time.perf_counter() - clock
     summary = a.summary(Path(os.path.abspath(out)) / "trms_augmented.fmu", times)
     summary["fmu_check"] = {"max_relative_deviation": deviation, "tolerance": FMU_CHECK_RTOL}
-    text = table(a.baseline_metrics, a.augmented_metrics)  # type: ignore[arg-type]
+    text = a.table()
     write_json(tmp / "report.json", summary)
     (tmp / "report.md").write_text(markdown(summary, text, figures), encoding="utf-8")
     return DiagnoseResult(out, a.discovery.verdict, text, summary, times)

@@ -10,7 +10,6 @@ from trms.markup import display, visible
 
 #: Paths and quoted text in messages are shown with the project's one escaping writer.
 display_path = display
-_escape_text = visible
 
 
 def _shorten(text: str, limit: int = 60) -> str:
@@ -35,7 +34,7 @@ class LogError(TrmsError, ValueError):
         column: str | None = None,
         row: int | None = None,
     ) -> None:
-        self.problem = _escape_text(" ".join(str(problem).split()))
+        self.problem = visible(" ".join(str(problem).split()))
         self.path = os.fsdecode(path) if path is not None else None
         self.column = column
         self.row = row
