@@ -4,6 +4,7 @@ verdict: could the residual be measurement noise alone (:func:`is_consistent_wit
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
@@ -43,6 +44,8 @@ class ChannelDiagnostics:
     binned: dict[str, BinnedResidual]
     noise: NoiseEstimate
     residual: np.ndarray = field(repr=False)
+    #: RMS of the residual the tests ran on: with the ``nuisance`` projection removed, else the RMSE.
+    tested_rmse: float = math.nan
 
     def summary(self) -> str:
         """A short plain-text account, one finding per line."""
@@ -148,6 +151,7 @@ def channel_report(
         },
         noise=noise,
         residual=e,
+        tested_rmse=float(np.sqrt(np.mean(tested * tested))),
     )
     logger.debug("%s", report.summary())
     return report
@@ -195,7 +199,8 @@ def is_consistent_with_noise(
     Consistent when *all* hold: the residual is white (Ljung-Box), uncorrelated with every
     non-constant input, its binned means do not differ from zero for any variable, its spectrum
     has no dominant peak, and ``RMSE <= max_rmse_ratio * noise sigma`` (when the noise level is
-    known).  The p-value tests share ``alpha`` by Bonferroni (``alpha / n_tests``), so that
+    known; the RMSE of the tested residual, so that the estimation error along the ``nuisance``
+    directions of :func:`channel_report` is allowed for here as in the other tests).  The p-value tests share ``alpha`` by Bonferroni (``alpha / n_tests``), so that
     checking many variables does not by itself produce a discovery.  ``reasons`` names every
     failed check.  For a quantised channel the whiteness test allows for the structure of the
     rounding error (:func:`quantised_noise_null`).
@@ -222,7 +227,7 @@ def is_consistent_with_noise(
         top = report.spectrum.peaks[0]
         reasons.append(f"dominant spectral peak at {top.frequency:.4g} Hz (x{top.ratio:.0f} floor)")
     sigma = report.noise.sigma
-    if sigma > 0 and report.metrics.rmse > max_rmse_ratio * sigma:
-        reasons.append(f"RMSE {report.metrics.rmse:.3g} exceeds {max_rmse_ratio:g} x noise "
-                       f"sigma {sigma:.3g}")
+    rmse = report.tested_rmse if math.isfinite(report.tested_rmse) else report.metrics.rmse
+    if sigma > 0 and rmse > max_rmse_ratio * sigma:
+        reasons.append(f"RMSE {rmse:.3g} exceeds {max_rmse_ratio:g} x noise sigma {sigma:.3g}")
     return NoiseConsistency(not reasons, tuple(reasons), n_tests, a)

@@ -10,7 +10,13 @@ import numpy as np
 
 from trms.errors import TrmsError
 
-VERDICTS = ("effect_found", "no_significant_effect", "unexplained_residual")
+#: The verdicts of :func:`trms.identify.discovery.discover` (docs/discovery.md#verdicts):
+#: ``effect_found`` -- accepted effects, and the augmented held-out residual is consistent with
+#: the noise; ``partially_explained`` -- accepted effects, but structure remains;
+#: ``ambiguous`` -- another effect explains as well as an accepted one, by the held-out evidence;
+#: ``no_significant_effect`` -- nothing accepted, the baseline residual is consistent with the noise;
+#: ``unexplained_residual`` -- nothing accepted, and structure remains.
+VERDICTS = ("effect_found", "partially_explained", "ambiguous", "no_significant_effect", "unexplained_residual")
 
 
 class DiscoveryError(TrmsError, ValueError):
@@ -44,10 +50,31 @@ class CandidateScore:
     scores: dict[str, float]
     accepted: bool
     reason: str
+    summary: str = ""  #: the reason as one short sentence, for the report's table
 
     def to_dict(self) -> dict[str, object]:
         return {"name": self.name, "kind": self.kind, "parameters": _json(self.parameters),
-                "scores": _json(self.scores), "accepted": self.accepted, "reason": self.reason}
+                "scores": _json(self.scores), "accepted": self.accepted, "reason": self.reason,
+                "summary": self.summary or self.reason}
+
+
+@dataclass(frozen=True)
+class Alternative:
+    """An effect set that explains the log: the best first (the one in the augmented model),
+    then those the held-out evidence cannot tell from it. ``scores`` hold ``holdout_rmse`` (in
+    noise units), ``holdout_improvement`` over the baseline of its round and ``z_vs_best`` (how
+    many standard errors of the held-out MSE the best one is better by)."""
+
+    names: tuple[str, ...]
+    parameters: dict[str, float]
+    standard_errors: dict[str, float]
+    scores: dict[str, float]
+    implausible: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, object]:
+        return {"names": list(self.names), "parameters": _json(self.parameters),
+                "standard_errors": _json(self.standard_errors), "scores": _json(self.scores),
+                "implausible": list(self.implausible)}
 
 
 @dataclass(frozen=True)
@@ -69,13 +96,26 @@ class Discovery:
     signature: str | None
     refit: dict[str, object] = field(default_factory=dict)
     baseline: dict = field(default_factory=dict)  # full parameter set of the refitted baseline model
+    #: The verdict in one sentence, with the numbers behind it.
+    statement: str = ""
+    #: The numbers that decided the verdict (residual tests, held-out scores, comparisons).
+    decision: dict[str, object] = field(default_factory=dict)
+    alternatives: tuple[Alternative, ...] = ()
+    alternatives_note: str | None = None
+    #: Which nominal parameters the baseline refitted, and why (:class:`~trms.identify.discovery.nominal.NominalChoice`).
+    nominal_choice: dict[str, object] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {
             "verdict": self.verdict,
+            "statement": self.statement,
+            "decision": _json(self.decision),
             "effects": [e.to_dict() for e in self.effects],
+            "alternatives": [a.to_dict() for a in self.alternatives],
+            "alternatives_note": self.alternatives_note,
             "candidates": [c.to_dict() for c in self.candidates],
             "values": _json({k: v for k, v in self.values.items()}),
             "signature": self.signature,
             "refit": _json(self.refit),
+            "nominal_choice": _json(self.nominal_choice),
         }

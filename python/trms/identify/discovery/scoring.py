@@ -81,11 +81,26 @@ def channel_rmse(replay: Replay, prediction: np.ndarray, part: slice) -> dict[st
 
 
 @dataclass(frozen=True)
+class Finding:
+    """Why a candidate cannot be accepted, or what to know about it: ``summary`` is a short
+    sentence for the report's table, ``detail`` the full reason with its numbers."""
+
+    summary: str
+    detail: str
+
+
+@dataclass(frozen=True)
 class Scored:
+    """A fitted candidate: its scores, the ``problems`` that keep it from being accepted, the
+    ``advice`` it comes with (an implausible magnitude never vetoes the best explanation), and
+    the accepted parameters it is collinear with (a reason to compare sets, not to refuse it)."""
+
     candidate: Candidate
     fitted: Fitted
     scores: dict[str, float]
-    problems: tuple[str, ...]
+    problems: tuple[Finding, ...]
+    advice: tuple[Finding, ...] = ()
+    overlaps: tuple[str, ...] = ()
 
     @property
     def effect_values(self) -> dict[str, float]:
@@ -113,14 +128,16 @@ def score(replay: Replay, baseline: Fitted, cand: Candidate, fitted: Fitted,
     problems += _ablation(replay, cand, fitted, scores)
     result = fitted.result
     values = {p.name: float(fitted.values[p.name]) for p in cand.params}
-    problems += implausible(cand, values, result)
+    advice = [Finding("implausible magnitude", m) for m in implausible(cand, values, result)]
+    overlaps: list[str] = []
     if result is not None and cand.params:
         rel = [result.relative_stderr[p.name] for p in cand.params]
         scores["max_relative_se"] = float(max(rel))
         if not max(rel) < REL_SE_LIMIT:
-            problems.append(f"relative standard error {max(rel):.2g} >= {REL_SE_LIMIT:g}")
-        problems += _collinearity(result, [p.name for p in cand.params], accepted_params, scores)
-    return Scored(cand, fitted, scores, tuple(problems))
+            problems.append(Finding("its value is not determined by the log",
+                                    f"relative standard error {max(rel):.2g} >= {REL_SE_LIMIT:g}"))
+        overlaps = _collinear(result, [p.name for p in cand.params], accepted_params, scores)
+    return Scored(cand, fitted, scores, tuple(problems), tuple(advice), tuple(overlaps))
 
 
 def _ablation(replay: Replay, cand: Candidate, fitted: Fitted, scores: dict[str, float]) -> list[str]:
@@ -142,8 +159,9 @@ def _ablation(replay: Replay, cand: Candidate, fitted: Fitted, scores: dict[str,
     scores["ablation_improvement"], scores["ablation_z"] = gain, z
     if gain >= MIN_RELATIVE_IMPROVEMENT and z >= ACCEPT_Z:
         return []
-    return [f"switching the effect off at the refitted nominal values changes the held-out RMSE by only "
-            f"{100 * gain:.1f} % ({z:.2g} standard errors): the gain is the nominal refit's"]
+    return [Finding("its gain comes from the nominal refit, not from the effect",
+                    f"switching the effect off at the refitted nominal values changes the held-out RMSE by only "
+                    f"{100 * gain:.1f} % ({z:.2g} standard errors): the gain is the nominal refit's")]
 
 
 #: A fitted value counts as plausible when its plausible range is within this many standard errors.
@@ -153,45 +171,57 @@ PLAUSIBILITY_SE = 2.0
 def implausible(cand: Candidate, values: Mapping[str, float], result: FitResult | None) -> list[str]:
     """Messages of :func:`trms.model.effects.Effect.implausible` for values outside the plausible range
     by more than PLAUSIBILITY_SE standard errors (a true value at the edge of the range is not
-    rejected for its estimation error)."""
+    flagged for its estimation error, nor one that cannot be told from the parameter's off value)."""
     effect = effects.CATALOG[cand.name]
     moved = dict(values)
     for q in effect.parameters:
         if q.name in moved and result is not None and q.name in result.stderr:
             v, se = moved[q.name], PLAUSIBILITY_SE * result.stderr[q.name]
-            if v < q.low and q.low - v <= se:
+            if isinstance(q.off, float) and not isinstance(q.off, bool) and abs(v - q.off) <= se:
+                moved[q.name] = q.off  # not told from off: the effect is absent there (one motor's dead zone)
+            elif v < q.low and q.low - v <= se:
                 moved[q.name] = q.low
             elif v > q.high and v - q.high <= se:
                 moved[q.name] = q.high
     return effect.implausible({**moved, **cand.fixed})
 
 
-def _acceptance(scores: Mapping[str, float]) -> list[str]:
+def _acceptance(scores: Mapping[str, float]) -> list[Finding]:
     """The noise guard: BIC must fall, the held-out RMSE must fall by MIN_RELATIVE_IMPROVEMENT
     and the held-out MSE by ACCEPT_Z standard errors."""
     out = []
-    if not scores["bic_delta"] < 0.0:
-        out.append(f"BIC does not decrease ({scores['bic_delta']:+.3g})")
-    if not scores["holdout_improvement"] >= MIN_RELATIVE_IMPROVEMENT:
-        out.append(f"held-out RMSE improvement {100 * scores['holdout_improvement']:.1f} % "
-                   f"< {100 * MIN_RELATIVE_IMPROVEMENT:.0f} %")
+    gain = 100 * scores["holdout_improvement"]
+    if not gain >= 100 * MIN_RELATIVE_IMPROVEMENT:
+        out.append(Finding(f"its held-out gain ({gain:.0f} %) is below the {100 * MIN_RELATIVE_IMPROVEMENT:.0f} % "
+                           "threshold" if math.isfinite(gain) else "it was not scored",
+                           f"held-out RMSE improvement {gain:.1f} % < {100 * MIN_RELATIVE_IMPROVEMENT:.0f} %"))
     if not scores["holdout_z"] >= ACCEPT_Z:
-        out.append(f"held-out MSE decrease {scores['holdout_z']:.2g} standard errors < {ACCEPT_Z:g}")
+        out.append(Finding(f"its held-out gain is within the noise ({scores['holdout_z']:.1f} standard errors, "
+                           f"needs {ACCEPT_Z:g})",
+                           f"held-out MSE decrease {scores['holdout_z']:.2g} standard errors < {ACCEPT_Z:g}"))
+    if not scores["bic_delta"] < 0.0:
+        out.append(Finding("the fit segment does not support its extra parameters (BIC)",
+                           f"BIC does not decrease ({scores['bic_delta']:+.3g})"))
     return out
 
 
-def _collinearity(result: FitResult, own: Sequence[str], accepted: Sequence[str],
-                  scores: dict[str, float]) -> list[str]:
+def _collinear(result: FitResult, own: Sequence[str], accepted: Sequence[str],
+               scores: dict[str, float]) -> list[str]:
+    """The accepted parameters that one of the candidate's is collinear with (|corr| above
+    COLLINEARITY_LIMIT): the two explain the same direction of the data, and selection compares
+    the sets with and without the accepted one."""
     names = list(result.names)
-    worst, pair = 0.0, ("", "")
+    worst = 0.0
+    out: list[str] = []
     for a in own:
         for b in accepted:
             if a in names and b in names:
                 r = abs(float(result.correlation[names.index(a), names.index(b)]))
-                if r > worst:
-                    worst, pair = r, (a, b)
+                worst = max(worst, r)
+                if r > COLLINEARITY_LIMIT and b not in out:
+                    out.append(b)
     scores["max_correlation_with_accepted"] = worst
-    return [f"|corr({pair[0]}, {pair[1]})| = {worst:.3f} > {COLLINEARITY_LIMIT}"] if worst > COLLINEARITY_LIMIT else []
+    return out
 
 
 def switch_off_unsupported(replay: Replay, cand: Candidate, fitted: Fitted) -> tuple[Candidate, Fitted]:
@@ -229,3 +259,30 @@ def clearly_better(replay: Replay, better: Scored, than: Scored) -> bool:
     e1 = replay.measured[hp] - better.fitted.prediction[hp]
     gain = 1.0 - pooled_rms(e1, replay.sigma) / pooled_rms(e0, replay.sigma)
     return gain >= MIN_RELATIVE_IMPROVEMENT and improvement_z(e0, e1, replay.sigma) >= ACCEPT_Z
+
+
+def indistinguishable(replay: Replay, best: Scored, other: Scored) -> bool:
+    """``other`` explains the held-out segment as well as ``best`` can be told apart from: the
+    best one's held-out MSE is lower by fewer than ACCEPT_Z standard errors of its chance part
+    (:func:`improvement_z`), the level at which a candidate is accepted over its baseline."""
+    hp = replay.split.holdout
+    z = improvement_z(replay.measured[hp] - other.fitted.prediction[hp],
+                      replay.measured[hp] - best.fitted.prediction[hp], replay.sigma)
+    return z < ACCEPT_Z
+
+
+def set_supports(replay: Replay, without: Fitted, with_: Fitted, extra: int) -> tuple[bool, dict[str, float]]:
+    """Whether a set of effects needs one of its members: the set with it beats the refitted set
+    without it by the acceptance rules (BIC falls, held-out RMSE -MIN_RELATIVE_IMPROVEMENT,
+    held-out MSE -ACCEPT_Z standard errors); and those numbers."""
+    hp = replay.split.holdout
+    e0 = replay.measured[hp] - without.prediction[hp]
+    e1 = replay.measured[hp] - with_.prediction[hp]
+    h0, h1 = pooled_rms(e0, replay.sigma), pooled_rms(e1, replay.sigma)
+    numbers = {"holdout_rmse_without": h0, "holdout_rmse_with": h1,
+               "holdout_improvement": 1.0 - h1 / h0 if h0 > 0 else 0.0,
+               "holdout_z": improvement_z(e0, e1, replay.sigma),
+               "bic_delta": bic_delta(replay, without, with_, extra)}
+    keep = (numbers["bic_delta"] < 0.0 and numbers["holdout_improvement"] >= MIN_RELATIVE_IMPROVEMENT
+            and numbers["holdout_z"] >= ACCEPT_Z)
+    return keep, numbers

@@ -1,6 +1,8 @@
-"""Greedy forward selection of discovery: the baseline refit, the rounds (prescreens, output-error
-fits and scores of every candidate, the generic library), the choice of a round's effect, the
-joint refits after each acceptance, and the conclusion with its verdict."""
+"""Selection of discovery's effect set: the baseline refit, the rounds (prescreens, output-error
+fits and scores of every candidate, the generic library), the choice of a round's effect and of
+its equivalents, the joint refit after each acceptance and the backward step that drops an
+earlier effect a later one has made redundant (:mod:`~trms.identify.discovery.sets`); the
+conclusion is :mod:`~trms.identify.discovery.conclusion`'s."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from trms.identify.discovery import conclusion, scoring
 from trms.identify.discovery.candidates import (
     CANDIDATES,
     GENERIC,
@@ -24,13 +27,20 @@ from trms.identify.discovery.candidates import (
     nominal_param,
     nuisance_names,
 )
-from trms.identify.discovery.results import AcceptedEffect, CandidateScore, Discovery, DiscoveryError
+from trms.identify.discovery.nominal import NominalChoice, select_nominal
+from trms.identify.discovery.results import AcceptedEffect, Alternative, CandidateScore, Discovery, DiscoveryError
 from trms.identify.discovery.scoring import (
+    ACCEPT_Z,
+    MIN_RELATIVE_IMPROVEMENT,
+    Finding,
     Scored,
     channel_rmse,
     clearly_better,
     implausible,
+    improvement_z,
+    indistinguishable,
     score,
+    set_supports,
     switch_off_unsupported,
 )
 from trms.identify.discovery.shooting import (
@@ -71,6 +81,14 @@ PRESCREEN_T = 2.0
 Progress = Callable[[str], None]
 
 
+@dataclass(frozen=True)
+class Pick:
+    """A round's choice: the accepted candidate and its equivalent explanations."""
+
+    chosen: Scored
+    equivalents: tuple[Scored, ...] = ()
+
+
 @dataclass
 class _State:
     current: Values
@@ -79,6 +97,9 @@ class _State:
     accepted_params: list[Param] = field(default_factory=list)
     scores: list[CandidateScore] = field(default_factory=list)
     generic_done: bool = False
+    #: Per accepted effect (by name): the round's fit of it and the candidates the held-out
+    #: evidence cannot tell from it.
+    picks: dict[str, Pick] = field(default_factory=dict)
 
 
 def _check_names(candidates: Sequence[str] | None, nominal: Sequence[str], replay: Replay) -> tuple[str, ...]:
@@ -129,11 +150,12 @@ def _evaluate(replay: Replay, st: _State, cand: Candidate, nominal_params: Seque
         starts, cost = screened
         base_cost = float(np.mean(((replay.measured[replay.split.fit] - st.baseline.prediction[replay.split.fit])
                                    / replay.sigma) ** 2))
-        if not cost < base_cost:
+        if not cost < base_cost and not cand.broad_start:
             return CandidateScore(cand.name, cand.kind, {p.name: starts[p.name] for p in cand.params},
                                   _unscored(round_no, weak_t),
                                   False, f"grid prescreen: no start value on its grid lowers the fit cost "
-                                         f"({cost:.4g} >= baseline {base_cost:.4g})")
+                                         f"({cost:.4g} >= baseline {base_cost:.4g})",
+                                  "no start value on its grid fits better than the baseline")
         hint.update(starts)
     try:
         fitted = output_error(replay, st.current, [*nominal_params, *cand.params], cand.fixed,
@@ -141,9 +163,34 @@ def _evaluate(replay: Replay, st: _State, cand: Candidate, nominal_params: Seque
                               CANDIDATE_NFEV, essential=[p.name for p in cand.params])
     except (CalibrationError, core.CoreError) as exc:
         return CandidateScore(cand.name, cand.kind, {}, _unscored(round_no, weak_t),
-                              False, f"output-error fit failed: {exc}")
+                              False, f"output-error fit failed: {exc}", "its fit failed to converge from the start")
+    fitted = _polish(replay, st, fitted, [*nominal_params, *cand.params])
     cand, fitted = switch_off_unsupported(replay, cand, fitted)
     return score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params], weak_t, round_no)
+
+
+#: A candidate fit that stopped on its iteration budget (CANDIDATE_NFEV) having lowered the fit
+#: segment's cost by at least this fraction is refitted to convergence: with a dozen nominal
+#: parameters a budget-limited fit stops far from the optimum (a main-motor dead zone under
+#: commands through zero: 16 x noise after the budget, 2.3 x noise converged), and the
+#: comparison of candidates must see each at its best.
+POLISH_GAIN = 0.05
+
+
+def _polish(replay: Replay, st: _State, fitted: Fitted, params: Sequence[Param]) -> Fitted:
+    result = fitted.result
+    if result is None or result.status != 0:  # status 0: the evaluation budget ran out
+        return fitted
+    before, after = fit_cost(replay, st.baseline.values), fit_cost(replay, fitted.values)
+    if not after < (1.0 - POLISH_GAIN) * before:
+        return fitted
+    try:
+        polished = converged_fit(replay, fitted.values, [replace(p, grid=(float(fitted.values[p.name]),))
+                                                          for p in params if p.name in fitted.fitted])
+    except (CalibrationError, core.CoreError) as exc:
+        logger.info("polishing fit failed (%s); keeping the budget-limited one", exc)
+        return fitted
+    return polished if fit_cost(replay, polished.values) < after else fitted
 
 
 _SCORE_KEYS = ("fit_rmse", "holdout_rmse", "baseline_holdout_rmse", "holdout_improvement", "holdout_z",
@@ -155,13 +202,18 @@ def _unscored(round_no: int, weak_t: float = math.nan) -> dict[str, float]:
     return {"round": float(round_no), **{k: math.nan for k in _SCORE_KEYS}, "weak_form_t": weak_t}
 
 
-def _record(st: _State, s: Scored, accepted: bool, reason: str) -> None:
+def _record(st: _State, s: Scored, accepted: bool, reason: str, summary: str = "") -> None:
     st.scores.append(CandidateScore(s.candidate.name, s.candidate.kind, s.effect_values, dict(s.scores),
-                                    accepted, reason))
+                                    accepted, reason, summary or reason))
+
+
+def _record_rejected(st: _State, s: Scored, extra: Sequence[Finding] = ()) -> None:
+    found = [*s.problems, *extra]
+    _record(st, s, False, "; ".join(f.detail for f in found), found[0].summary if found else "")
 
 
 def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting, nominal: Sequence[str],
-           round_no: int, say: Progress) -> Scored | None:
+           round_no: int, say: Progress) -> Pick | None:
     nominal_params = _joint_params(st, [nominal_param(n, float(st.current[n])) for n in nominal])
     done = {e.name for e in st.accepted} | set(effects.active(st.current))
     screen = weak_screen(replay, st.current, setting, nominal)
@@ -173,7 +225,8 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
         cand = build_candidate(name, setting, st.current)
         if not cand.params and not cand.fixed:
             st.scores.append(CandidateScore(name, cand.kind, {}, _unscored(round_no), False,
-                                            "not observable in this log (its axis is locked or its input is zero)"))
+                                            "not observable in this log (its axis is locked or its input is zero)",
+                                            "the log cannot show it (its axis is locked or its input is zero)"))
             continue
         if cand.kind == "torque":
             t, hint = torque_t(screen, st.current, cand)
@@ -186,7 +239,8 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
         if not (math.isfinite(t) and t > -PRESCREEN_T):
             st.scores.append(CandidateScore(cand.name, "torque", {}, _unscored(round_no, t),
                                             False, f"weak-form prescreen: t = {t:.2f} (needs > -{PRESCREEN_T:g}, "
-                                                   f"i.e. not the wrong sign)"))
+                                                   f"i.e. not the wrong sign)",
+                                            "the residual torque has the opposite sign"))
             continue
         say(f"round {round_no}: {cand.name} (weak-form t = {t:.1f})")
         _collect(st, scored, _evaluate(replay, st, cand, nominal_params, hint, t, round_no))
@@ -215,7 +269,8 @@ def _generic(replay: Replay, st: _State, screen: WeakScreen, setting: LogSetting
     estimates, tvals = stlsq(screen, st.current, library)
     if not estimates:
         st.scores.append(CandidateScore(GENERIC, "generic", {}, _unscored(round_no), False,
-                                        "no library term has a determined weak-form coefficient"))
+                                        "no library term has a determined weak-form coefficient",
+                                        "no term of the library is determined by the log"))
         return None
     say(f"round {round_no}: generic_term ({', '.join(estimates)})")
     params = tuple(generic_param(n) for n in estimates)
@@ -230,37 +285,55 @@ def _generic(replay: Replay, st: _State, screen: WeakScreen, setting: LogSetting
 
 
 def _choose(replay: Replay, st: _State, scored: list[Scored], generic: Scored | None,
-            noise_only: bool) -> Scored | None:
-    """The best passing catalog candidate, unless the generic term passes and is clearly better.
-    Nothing is accepted when the round's baseline residual is already consistent with noise."""
+            noise_only: bool) -> Pick | None:
+    """The best passing catalog candidate, unless the generic term passes and is clearly better;
+    with it, the passing catalog candidates the held-out evidence cannot tell from it
+    (:func:`~trms.identify.discovery.scoring.indistinguishable`). Nothing is accepted when the
+    round's baseline residual is already consistent with noise. An implausible magnitude is
+    advice carried with the candidate, never a reason to take a worse one."""
     if noise_only:
+        why = Finding("the residual is already consistent with the noise",
+                      "the baseline held-out residual is already consistent with noise")
         for s in [*scored, *([generic] if generic is not None else [])]:
-            _record(st, s, False, "; ".join([*s.problems, "the baseline held-out residual is already "
-                                                          "consistent with noise"]))
+            _record_rejected(st, s, [why])
         return None
-    passing = sorted((s for s in scored if not s.problems), key=lambda s: -s.scores["holdout_improvement"])
+    passing = sorted((s for s in scored if not s.problems), key=lambda s: s.scores["holdout_rmse"])
     best = passing[0] if passing else None
-    gen_ok = generic is not None and not generic.problems
     chosen = best
-    reason_gen = ""
-    if generic is not None:
-        if gen_ok and best is not None and not clearly_better(replay, generic, best):
-            reason_gen = f"explains no better than the catalog effect {best.candidate.name} (catalog preferred)"
-        elif gen_ok:
+    gen_note: Finding | None = None
+    if generic is not None and not generic.problems:
+        if best is None or clearly_better(replay, generic, best):
             chosen = generic
         else:
-            reason_gen = "; ".join(generic.problems)
+            gen_note = Finding(f"{best.candidate.name} of the catalog explains as well",
+                               f"explains no better than the catalog effect {best.candidate.name} (catalog preferred)")
+    equivalents = tuple(s for s in passing if s is not chosen and chosen is best and best is not None
+                        and indistinguishable(replay, best, s))
     for s in scored:
         if s is chosen:
             continue
-        why = "; ".join(s.problems) if s.problems else (
-            f"passes, but {chosen.candidate.name} improves the held-out RMSE more" if chosen else "")
-        _record(st, s, False, why)
+        if s in equivalents:
+            _record(st, s, False, f"equivalent to {chosen.candidate.name} on the held-out segment "  # type: ignore[union-attr]
+                                  f"({_z_against(replay, chosen, s):.1f} standard errors apart): an alternative",
+                    f"explains as well as {chosen.candidate.name}: an alternative")  # type: ignore[union-attr]
+        elif s.problems:
+            _record_rejected(st, s)
+        else:
+            _record(st, s, False, f"passes, but {chosen.candidate.name} explains more "  # type: ignore[union-attr]
+                                  f"({_z_against(replay, chosen, s):.1f} standard errors better on the held-out segment)",
+                    f"{chosen.candidate.name} explains clearly more")  # type: ignore[union-attr]
     if generic is not None and generic is not chosen:
-        _record(st, generic, False, reason_gen)
-    if chosen is not None:
-        _record(st, chosen, True, "accepted: " + _why(chosen))
-    return chosen
+        _record_rejected(st, generic, [gen_note] if gen_note is not None else [])
+    if chosen is None:
+        return None
+    _record(st, chosen, True, "accepted: " + _why(chosen), "accepted")
+    return Pick(chosen, equivalents)
+
+
+def _z_against(replay: Replay, best: Scored, other: Scored) -> float:
+    hp = replay.split.holdout
+    return improvement_z(replay.measured[hp] - other.fitted.prediction[hp],
+                         replay.measured[hp] - best.fitted.prediction[hp], replay.sigma)
 
 
 def _why(s: Scored) -> str:
@@ -291,18 +364,28 @@ def _evidence(replay: Replay, st: _State, s: Scored) -> dict[str, object]:
     return ev
 
 
-def discover(replay: Replay, *, nominal: Sequence[str] = (), candidates: Sequence[str] | None = None,
-             max_effects: int = 3, progress: Reporter | None = None) -> Discovery:
+def discover(replay: Replay, *, nominal: Sequence[str] = (), pool: Sequence[str] = (),
+             candidates: Sequence[str] | None = None, max_effects: int = 3,
+             progress: Reporter | None = None) -> Discovery:
     """Find the effects that explain the replay's residual (see :mod:`trms.identify.discovery`); each
-    step is reported to ``progress`` (stages BASELINE, DISCOVERY, REFIT)."""
+    step is reported to ``progress`` (stages BASELINE, DISCOVERY, REFIT).
+
+    ``nominal`` parameters are always refitted; of the ``pool``, those the log determines
+    (:func:`trms.identify.discovery.nominal.select_nominal`)."""
     emit = progress or silent
 
     def say(message: str, stage: Stage = Stage.DISCOVERY) -> None:
         emit(ProgressEvent(stage, message))
 
-    names = _check_names(candidates, nominal, replay)
+    names = _check_names(candidates, (*nominal, *pool), replay)
     setting = log_setting(replay)
-    nominal = (*nominal, *(n for n in nuisance_names(setting) if n not in nominal))
+    nuisance = nuisance_names(setting)
+    choice = select_nominal(replay, replay.base, [n for n in pool if n not in nominal],
+                            [*nuisance, *(n for n in nominal if n not in nuisance)])
+    nominal = (*nominal, *choice.chosen)
+    if choice.chosen:
+        say(f"baseline: the log determines {', '.join(choice.chosen)}", Stage.BASELINE)
+    nominal = (*nominal, *(n for n in nuisance if n not in nominal))
     say(f"baseline: refitting {', '.join(nominal) or 'nothing'}", Stage.BASELINE)
     current: dict[str, Value] = dict(replay.base)
     nominal_params = [nominal_param(n, float(current[n])) for n in nominal]
@@ -313,17 +396,51 @@ def discover(replay: Replay, *, nominal: Sequence[str] = (), candidates: Sequenc
                              "and the nominal parameter names") from exc
     st = _State(dict(baseline.values), baseline)
     for round_no in range(1, max_effects + 1):
-        chosen = _round(replay, st, names, setting, nominal, round_no, say)
-        if chosen is None:
+        pick = _round(replay, st, names, setting, nominal, round_no, say)
+        if pick is None:
             break
+        chosen = pick.chosen
         st.accepted.append(AcceptedEffect(chosen.candidate.name, chosen.effect_values, _evidence(replay, st, chosen)))
+        st.picks[chosen.candidate.name] = pick
         st.accepted_params += list(chosen.candidate.params)
         st.current = {**st.current, **chosen.fitted.values}
         st.baseline = chosen.fitted
         st.generic_done |= chosen.candidate.name == GENERIC
         say(f"round {round_no}: accepted {chosen.candidate.name}; joint refit for the next round")
         _converge(replay, st, nominal_params)
-    return _conclude(replay, st, nominal_params, baseline, say)
+        _prune(replay, st, nominal_params, round_no, say)
+    return _conclude(replay, st, nominal_params, baseline, choice, say)
+
+
+def _prune(replay: Replay, st: _State, nominal_params: Sequence[Param], round_no: int, say: Progress) -> None:
+    """The backward step on the accepted set: each earlier effect is switched off and the rest
+    refitted; unless the set with it still beats the set without it by the acceptance rules
+    (:func:`~trms.identify.discovery.scoring.set_supports`), a later effect has made it redundant
+    and it is dropped. So an early pick that a later, better explanation covers (a sensor offset
+    standing in for a tilt torque) does not stay in the answer."""
+    latest = st.accepted[-1].name
+    for effect in list(st.accepted[:-1]):
+        off = {q.name: q.off for q in effects.CATALOG[effect.name].parameters}
+        rest = [p for p in st.accepted_params if p.name not in off]
+        trial = _State({**st.current, **off}, st.baseline, accepted_params=rest)
+        try:
+            without = converged_fit(replay, trial.current, _joint_params(trial, nominal_params))
+        except (CalibrationError, core.CoreError) as exc:
+            logger.info("refit without %s failed (%s); keeping it", effect.name, exc)
+            continue
+        keep, numbers = set_supports(replay, without, st.baseline, len(effect.parameters))
+        if keep:
+            continue
+        say(f"round {round_no}: {effect.name} dropped, {latest} explains what it did")
+        st.accepted.remove(effect)
+        st.picks.pop(effect.name, None)
+        st.accepted_params, st.current, st.baseline = rest, dict(without.values), without
+        st.scores.append(CandidateScore(
+            effect.name, effects.CATALOG[effect.name].kind, dict(effect.parameters), {"round": float(round_no), **numbers},
+            False, f"dropped in round {round_no}: with {latest} accepted, the set without it explains the held-out "
+                   f"segment as well ({100 * numbers['holdout_improvement']:.1f} % and {numbers['holdout_z']:.1f} "
+                   f"standard errors with it, BIC {numbers['bic_delta']:+.3g})",
+            f"made redundant by {latest}"))
 
 
 def _joint_params(st: _State, nominal_params: Sequence[Param]) -> list[Param]:
@@ -346,27 +463,86 @@ def _converge(replay: Replay, st: _State, nominal_params: Sequence[Param]) -> No
 
 
 def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], baseline: Fitted,
-              say: Progress) -> Discovery:
+              choice: NominalChoice, say: Progress) -> Discovery:
     baseline_names = [p.name for p in nominal_params]
+    base_consistent, base_reports = noise_consistent(
+        replay, baseline.prediction, prediction_sensitivities(replay, baseline.values, baseline_names))
+    decision: dict[str, object] = {
+        "baseline_consistent_with_noise": base_consistent,
+        "baseline_holdout_noise_ratio": _noise_ratios(replay, base_reports),
+        "acceptance": {"min_relative_improvement": MIN_RELATIVE_IMPROVEMENT, "z": ACCEPT_Z},
+    }
+    nominal_info = {**choice.to_dict(), "baseline_standard_errors": _nominal_se(baseline, baseline_names)}
     if not st.accepted:
-        consistent, reports = noise_consistent(replay, baseline.prediction,
-                                               prediction_sensitivities(replay, baseline.values, baseline_names))
-        verdict = "no_significant_effect" if consistent else "unexplained_residual"
-        signature = None if consistent else residual_signature(replay, reports)
-        return Discovery(verdict, (), tuple(st.scores), dict(baseline.values), signature,
+        name = conclusion.verdict(False, False, base_consistent)
+        signature = None if base_consistent else residual_signature(replay, base_reports)
+        text = conclusion.statement(name, (), (), 0.0, decision["baseline_holdout_noise_ratio"],  # type: ignore[arg-type]
+                                    signature, (), None)
+        return Discovery(name, (), tuple(st.scores), dict(baseline.values), signature,
                          {"method": "single_shooting", "parameters": baseline_names,
-                          "baseline_parameters": baseline_names}, dict(baseline.values))
+                          "baseline_parameters": baseline_names}, dict(baseline.values),
+                         text, decision, nominal_choice=nominal_info)
     say("refit of the nominal parameters with the accepted effects", Stage.REFIT)
     joint = _joint_params(st, nominal_params)
     final, info = final_refit(replay, st.current, joint)
-    info["holdout_rmse"] = channel_rmse(replay, final.prediction, replay.split.holdout)
-    info["holdout_rmse_baseline"] = channel_rmse(replay, baseline.prediction, replay.split.holdout)
+    hp = replay.split.holdout
+    info["holdout_rmse"] = channel_rmse(replay, final.prediction, hp)
+    info["holdout_rmse_baseline"] = channel_rmse(replay, baseline.prediction, hp)
     info["baseline_parameters"] = baseline_names
+    info["standard_errors"] = _nominal_se(final, [p.name for p in joint])
     consistent, reports = noise_consistent(replay, final.prediction,
                                            prediction_sensitivities(replay, final.values, [p.name for p in joint]))
     info["residual_consistent_with_noise"] = consistent
     signature = None if consistent else residual_signature(replay, reports)
     effects_out = tuple(AcceptedEffect(e.name, {n: float(final.values[n]) for n in e.parameters}, e.evidence)
                         for e in st.accepted)
-    return Discovery("effect_found", effects_out, tuple(st.scores), dict(final.values), signature, info,
-                     dict(baseline.values))
+    alternatives, note = _alternatives(replay, st)
+    name = conclusion.verdict(True, len(alternatives) > 1, consistent)
+    gain = 1.0 - scoring.pooled_rms(replay.measured[hp] - final.prediction[hp], replay.sigma) / \
+        scoring.pooled_rms(replay.measured[hp] - baseline.prediction[hp], replay.sigma)
+    ratios = _noise_ratios(replay, reports)
+    advice = [m for e in st.accepted for m in _advice(st, e.name, final)]
+    decision.update({"augmented_consistent_with_noise": consistent, "augmented_holdout_noise_ratio": ratios,
+                     "holdout_improvement": gain, "alternatives": len(alternatives) - 1 if alternatives else 0,
+                     "implausible_magnitude": advice})
+    text = conclusion.statement(name, effects_out, alternatives, gain, ratios, signature, advice, note)
+    return Discovery(name, effects_out, tuple(st.scores), dict(final.values), signature, info,
+                     dict(baseline.values), text, decision, alternatives, note, nominal_info)
+
+
+def _noise_ratios(replay: Replay, reports: Sequence) -> dict[str, float]:
+    return {rep.name: float(rep.metrics.rmse / replay.sigma[k]) for k, rep in enumerate(reports)}
+
+
+def _nominal_se(fitted: Fitted, names: Sequence[str]) -> dict[str, float]:
+    result = fitted.result
+    return {n: float(result.stderr[n]) for n in names if result is not None and n in result.stderr}
+
+
+def _advice(st: _State, name: str, final: Fitted) -> list[str]:
+    """The implausible-magnitude messages of an accepted effect at its final values."""
+    pick = st.picks.get(name)
+    if pick is None:
+        return []
+    cand = pick.chosen.candidate
+    return implausible(cand, {p.name: float(final.values[p.name]) for p in cand.params}, final.result)
+
+
+def _alternatives(replay: Replay, st: _State) -> tuple[tuple[Alternative, ...], str | None]:
+    """The accepted set first, then for each accepted effect with equivalents the set with one of
+    them in its place; and where the first alternative differs from the accepted set."""
+    names = [e.name for e in st.accepted]
+    out: list[Alternative] = []
+    note = None
+    for k, e in enumerate(st.accepted):
+        pick = st.picks.get(e.name)
+        if pick is None:
+            continue
+        if not out:
+            out.append(conclusion.alternative_of(replay, names, pick.chosen, pick.chosen))
+        for s in pick.equivalents:
+            swapped = [*names[:k], s.candidate.name, *names[k + 1:]]
+            out.append(conclusion.alternative_of(replay, swapped, s, pick.chosen))
+            if note is None:
+                note = conclusion.where_they_differ(replay, pick.chosen.fitted.values, s.fitted.values)
+    return (tuple(out) if len(out) > 1 else ()), note

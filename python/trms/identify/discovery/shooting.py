@@ -54,7 +54,7 @@ def outputs(replay: Replay, result: core.CoreResult) -> np.ndarray:
     return np.column_stack([result[c] for c in replay.channels])
 
 
-def _core_run(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> core.CoreResult:
+def core_run(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> core.CoreResult:
     """The model on the log, or on its first ``stop`` samples, stepping as the FMU does. The
     dense output is not used in fits: with it the bundled demo log's fit gave c_dpsi = 4.1e-4
     instead of the true 1.0e-3, for a reason not yet found."""
@@ -63,7 +63,7 @@ def _core_run(replay: Replay, values: Mapping[str, float | int | bool], stop: in
 
 
 def simulate_log(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> np.ndarray:
-    return outputs(replay, _core_run(replay, values, stop))
+    return outputs(replay, core_run(replay, values, stop))
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ def output_error(replay: Replay, current: Values, params: Sequence[Param],
     def simulate(values: Mapping[str, float]) -> np.ndarray:
         return simulate_log(replay, {**base, **values}, replay.split.boundary)
 
-    per_simulation = float(_core_run(replay, {**base, **x0}, replay.split.boundary).stats.n_rhs)
+    per_simulation = float(core_run(replay, {**base, **x0}, replay.split.boundary).stats.n_rhs)
     if essential and per_simulation * (len(params) + 1) * MIN_NFEV > budget:
         logger.info("stiff simulation (%.3g evaluations): fitting %s only", per_simulation, ", ".join(essential))
         params = [p for p in params if p.name in essential]
@@ -246,15 +246,15 @@ def multiple_shooting_fit(replay: Replay, current: Mapping[str, float | int | bo
 
 
 def final_refit(replay: Replay, current: Values, params: Sequence[Param]) -> tuple[Fitted, dict[str, object]]:
-    """Joint refit of nominal and accepted parameters; multiple shooting if single shooting
-    fails or is ill-conditioned. The candidate with the lower fit cost is kept."""
+    """Joint refit of nominal and accepted parameters (restarted while it gains, :func:`converged_fit`);
+    multiple shooting if single shooting fails or is ill-conditioned. The candidate with the
+    lower fit cost is kept."""
     info: dict[str, object] = {"method": "single_shooting", "parameters": [p.name for p in params]}
     if not params:
         return Fitted(dict(current), (), None, simulate_log(replay, current)), info
     single: Fitted | None
     try:
-        single = output_error(replay, current, params, {}, {p.name: float(current[p.name]) for p in params},
-                              REFIT_NFEV, REFIT_BUDGET)
+        single = converged_fit(replay, current, params)
         cond = single.result.condition_number if single.result else 0.0
     except (CalibrationError, core.CoreError) as exc:
         logger.info("single-shooting refit failed (%s); trying multiple shooting", exc)

@@ -42,12 +42,12 @@ SENSITIVITY_STEP = 1e-4
 
 
 def prediction_sensitivities(replay: Replay, values: Mapping[str, float | int | bool],
-                             names: Sequence[str]) -> np.ndarray:
-    """Held-out sensitivities of the prediction at ``values`` to the fitted parameters ``names``
-    (held-out samples x channels x parameters), by forward differences. The parameters were
-    estimated on the fit segment, so the held-out prediction carries their estimation error
-    along these directions even when the model is right."""
-    hp = replay.split.holdout
+                             names: Sequence[str], part: slice | None = None) -> np.ndarray:
+    """Sensitivities of the prediction at ``values`` to the parameters ``names`` on ``part`` of
+    the log (default the held-out segment; samples x channels x parameters), by forward
+    differences. The parameters were estimated on the fit segment, so the held-out prediction
+    carries their estimation error along these directions even when the model is right."""
+    hp = replay.split.holdout if part is None else part
     base = simulate_log(replay, values)[hp]
     columns = []
     for n in names:

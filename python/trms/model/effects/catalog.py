@@ -97,12 +97,12 @@ EFFECTS: tuple[Effect, ...] = (
            (_p("T_d", 1e-3, 0.2, sign=1.0, fit=Fit((0.0, MAX_DELAY), (0.01, 0.03, 0.06, 0.1, 0.15))),
             _p("n_delay_max", 2, 1e6, off=1000, switch=False, held=_delay_history)),
            "transport delay of both motor commands (DAQ, PWM amplifier, communication)", ("rho_m", "rho_t"),
-           STRUCTURAL, sweep=(SweepCase({"T_d": 0.08, "n_delay_max": 50}),)),
+           STRUCTURAL, broad_start=True, sweep=(SweepCase({"T_d": 0.08, "n_delay_max": 50}),)),
     Effect("input_deadzone",
            (_p("u_dz_m", 0.01, 0.5, sign=1.0, fit=Fit((0.0, 1.0), _DEADZONE_STARTS, needs=MAIN)),
             _p("u_dz_t", 0.01, 0.5, sign=1.0, fit=Fit((0.0, 1.0), _DEADZONE_STARTS, needs=TAIL))),
            "drive dead zone: commands below the amplifier/motor breakaway level do nothing", ("rho_m", "rho_t"),
-           STRUCTURAL, sweep=(SweepCase({"u_dz_m": 0.25, "u_dz_t": 0.25}),)),
+           STRUCTURAL, broad_start=True, sweep=(SweepCase({"u_dz_m": 0.25, "u_dz_t": 0.25}),)),
     # The two limits are independent (each rotor's command clips at its own share of the
     # samples), so the diagonal of the start grid misses a tight limit on one rotor only; and the
     # baseline's refitted friction can have absorbed part of a saturation: a broad start.
@@ -153,7 +153,7 @@ EFFECTS: tuple[Effect, ...] = (
            (_p("f_cm", 1e-5, 5e-3, sign=1.0, fit=Fit((0.0, 0.02), _ROTOR_FRICTION_STARTS, needs=MAIN)),
             _p("f_ct", 1e-5, 5e-3, sign=1.0, fit=Fit((0.0, 0.02), _ROTOR_FRICTION_STARTS, needs=TAIL))),
            "brush and bearing Coulomb friction of the motors and rotors", ("rho_m", "rho_t"),
-           STRUCTURAL, sweep=(SweepCase({"f_cm": 2e-3, "f_ct": 2e-3}),)),
+           STRUCTURAL, broad_start=True, sweep=(SweepCase({"f_cm": 2e-3, "f_ct": 2e-3}),)),
     Effect("stribeck_friction",
            (_p("f_spsi", 5.69e-4, 5e-3, sign=1.0, fit=replace(_STRIBECK, needs=PITCH)),
             _p("v_spsi", 1e-3, 0.5, off=0.05, switch=False, sign=1.0),
