@@ -32,6 +32,8 @@ from trms.data.logs import ExperimentConfig, Log, find_sidecar, load_log
 from trms.errors import TrmsError
 from trms.identify import discovery
 from trms.identify.discovery import Discovery, discover
+from trms.identify.discovery.candidates import log_setting
+from trms.identify.discovery.nominal import pool as nominal_candidates
 from trms.identify.replay import Replay, make_replay
 from trms.identify.tras.experiments import free_response_start, is_pwm
 from trms.markup import visible
@@ -106,35 +108,23 @@ class DiagnoseResult:
         return dict(self.summary["parameters"])  # type: ignore[call-overload]
 
 
-def nominal_parameters(replay: Replay) -> tuple[str, ...]:
-    """The paper's §3.5 parameters of every subsystem the log excites and measures.
-
-    A free response with the rotors off only fixes ratios to the inertia (every torque scales
-    with I), so I_psi / I_phi stay at their defaults there; the gravity terms G_c, G_s are
-    refitted on a pitch free response because the rest angle is what such a log measures best
-    and an encoder zero off the model's zero shifts it. A rotor driven by a PWM duty also needs
-    its drive gain k_u.
-    """
-    p, cfg, ch = replay.base, replay.log.config, replay.channels
-    names: list[str] = []
-    if "psi" in ch and not p["lock_psi"]:
-        names += ["f_vpsi", "f_cpsi"] + (["G_c", "G_s"] if cfg.rotors_off else [])
-    if "phi" in ch and not p["lock_phi"]:
-        names += ["f_vphi", "f_cphi"]
-    for rotor in ("m", "t"):
-        if f"omega_{rotor}" in ch:
-            names += [f"I_{rotor}1", f"f_v{rotor}"]
-            # a PWM duty is not the paper's control signal: the drive gain k_u is then unknown
-            names += [f"k_u{rotor}"] if is_pwm(replay.log, f"u_{rotor}") else []
-    return tuple(names)
+def nominal_pool(replay: Replay) -> tuple[str, ...]:
+    """The nominal parameters the baseline may refit: those of
+    :data:`trms.identify.discovery.nominal.PRIORS` the log can act on, of which discovery refits
+    the ones the log determines (:func:`trms.identify.discovery.nominal.select_nominal`). A rotor
+    driven by a PWM duty also offers its drive gain k_u: a duty is not the paper's control signal."""
+    setting = log_setting(replay)
+    pwm = [f"k_u{r}" for r in ("m", "t") if f"omega_{r}" in replay.channels and is_pwm(replay.log, f"u_{r}")]
+    return nominal_candidates(replay, setting, pwm)
 
 
 def _channel_diagnostics(replay: Replay, predicted: np.ndarray, values: Mapping[str, float | int | bool],
-                         fitted: Sequence[str]) -> dict[str, dict[str, object]]:
+                         fitted: Sequence[str], covariance: object) -> dict[str, dict[str, object]]:
     """Held-out diagnostics of a prediction whose parameters ``fitted`` were estimated on the fit
     segment (their estimation error is allowed for, as in the verdict)."""
+    cov = np.asarray(covariance, dtype=float) if covariance is not None else None
     reports = discovery.holdout_reports(replay, predicted,
-                                        discovery.prediction_sensitivities(replay, values, fitted))
+                                        discovery.prediction_sensitivities(replay, values, fitted), cov)
     return {rep.name: {"rmse": rep.metrics.rmse, "fit_percent": rep.metrics.fit_percent,
                        "white": rep.whiteness.passed, "ljung_box_p": rep.whiteness.p_value,
                        "whiteness_null": rep.whiteness.null,
@@ -205,6 +195,17 @@ def _decimate(lg: Log) -> Log:
     return Log(blocks(lg.time), {c: blocks(v) for c, v in lg.channels.items()}, lg.source, [*lg.notes, note], lg.config)
 
 
+def _fmu_note(disc: Discovery) -> str:
+    """What the augmented FMU's description says of the diagnosis: its verdict, and that other
+    explanations fit the log as well when there are."""
+    note = f"Augmented by trms diagnose ({disc.verdict})."
+    if len(disc.alternatives) > 1:
+        others = "; ".join(" + ".join(a.names) for a in disc.alternatives[1:])
+        note += (f" It carries {' + '.join(disc.alternatives[0].names)}; alternatives that explain the log "
+                 f"as well exist: {others} (see report.json).")
+    return note
+
+
 def _summary(lg: Log, replay: Replay, disc: Discovery, nominal: tuple[str, ...],
              base_m: Mapping[str, object], aug_m: Mapping[str, object], diag: Mapping[str, object],
              fmu_path: Path | None, times: StageTimes) -> dict[str, object]:
@@ -212,7 +213,11 @@ def _summary(lg: Log, replay: Replay, disc: Discovery, nominal: tuple[str, ...],
     return {
         "log": visible(lg.source),  # undecodable bytes of a file name as escapes: JSON is Unicode
         "verdict": disc.verdict,
+        "statement": d["statement"],
+        "decision": d["decision"],
         "effects": d["effects"],
+        "alternatives": d["alternatives"],
+        "alternatives_note": d["alternatives_note"],
         "candidates": d["candidates"],
         "signature": disc.signature,
         "baseline": base_m,
@@ -223,7 +228,8 @@ def _summary(lg: Log, replay: Replay, disc: Discovery, nominal: tuple[str, ...],
         "noise_sigma": dict(zip(replay.channels, map(float, replay.sigma))),
         "nominal": {"refitted": list(nominal),
                     "baseline": {n: replay.values(disc.baseline)[n] for n in nominal},
-                    "augmented": {n: replay.values(disc.values)[n] for n in nominal}},
+                    "augmented": {n: replay.values(disc.values)[n] for n in nominal},
+                    "choice": d["nominal_choice"]},
         "refit": disc.refit,
         "diagnostics": diag,
         "parameters": {k: v for k, v in replay.values(disc.values).items() if not isinstance(v, bool)},
@@ -294,19 +300,22 @@ def _analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, tim
     clock = time.perf_counter()
     lg = _decimate(_trim_to_release(lg))
     replay = make_replay(lg, fit_fraction=fit_fraction)
-    nominal_names = nominal_parameters(replay)
+    pool = nominal_pool(replay)
     times.replay = time.perf_counter() - clock
 
     clock_stages = _StageClock(emit)
-    disc = discover(replay, nominal=nominal_names, max_effects=max_effects, progress=clock_stages)
+    disc = discover(replay, pool=pool, max_effects=max_effects, progress=clock_stages)
     clock_stages.split(times)
+    nominal_names = tuple(disc.nominal_choice.get("chosen", ()))  # type: ignore[arg-type]
 
     clock = time.perf_counter()
     emit(ProgressEvent(Stage.DIAGNOSTICS, "diagnostics of the baseline and augmented residuals"))
     before = replay.simulate(disc.baseline)
     after = replay.simulate(disc.values)
-    diag = {"baseline": _channel_diagnostics(replay, before, disc.baseline, disc.refit["baseline_parameters"]),
-            "augmented": _channel_diagnostics(replay, after, disc.values, disc.refit["parameters"])}
+    diag = {"baseline": _channel_diagnostics(replay, before, disc.baseline, disc.refit["baseline_parameters"],
+                                             disc.covariances.get("baseline")),
+            "augmented": _channel_diagnostics(replay, after, disc.values, disc.refit["parameters"],
+                                              disc.covariances.get("augmented"))}
     base_m = metrics(replay.measured, before, replay.channels, replay.split.holdout)
     aug_m = metrics(replay.measured, after, replay.channels, replay.split.holdout)
     times.diagnostics = time.perf_counter() - clock
@@ -318,7 +327,8 @@ def _write(a: _Analysis, out: Path, tmp: Path, emit: Reporter, times: StageTimes
     clock = time.perf_counter()
     emit(ProgressEvent(Stage.REPORT, "writing the report and the augmented FMU"))
     replay = a.replay
-    fmu_path = write_augmented_fmu(replay.values(a.discovery.values), a.log.source, tmp / "trms_augmented.fmu")
+    fmu_path = write_augmented_fmu(replay.values(a.discovery.values), a.log.source, tmp / "trms_augmented.fmu",
+                                   note=_fmu_note(a.discovery))
     deviation = _check_fmu(fmu_path, replay, a.augmented_metrics)
     if deviation > FMU_CHECK_RTOL:
         raise DiagnoseError(f"the augmented FMU replayed through fmpy deviates by {deviation:.3g} (relative) "

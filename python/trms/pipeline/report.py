@@ -122,6 +122,47 @@ def plot_autocorrelation(path: Path, channels: Sequence[str], before: np.ndarray
     plt.close(fig)
 
 
+def _with_se(values: Mapping[str, float], errors: Mapping[str, float]) -> str:
+    return ", ".join(f"{md_code(n)} = {v:.4g}" + (f" ± {errors[n]:.2g}" if n in errors else "")
+                     for n, v in values.items())
+
+
+def alternatives_md(summary: Mapping[str, object]) -> list[str]:
+    """The explanations the held-out evidence cannot tell apart, as a table (empty without)."""
+    alternatives = summary.get("alternatives") or []
+    if not alternatives:
+        return []
+    lines = ["## Alternatives", "", "Explanations the held-out evidence cannot tell apart; the first is in the "
+             "augmented FMU.", "", "| effects | parameters | held-out RMSE [x noise] | improvement | "
+             "best better by [SE] | note |", "|---|---|---|---|---|---|"]
+    for a in alternatives:  # type: ignore[union-attr]
+        sc = a["scores"]
+        note = "; ".join(a.get("implausible") or []) or ""
+        lines.append(f"| {md_cell(' + '.join(a['names']))} | {md_cell(_with_se(a['parameters'], a['standard_errors']))} "
+                     f"| {sc['holdout_rmse']:.3g} | {100 * sc['holdout_improvement']:.1f} % | {sc['z_vs_best']:.2g} "
+                     f"| {md_cell(note)} |")
+    if summary.get("alternatives_note"):
+        lines += ["", f"Where they differ: {md_text(summary['alternatives_note'])}"]
+    return [*lines, ""]
+
+
+def nominal_md(summary: Mapping[str, object]) -> list[str]:
+    """The nominal parameters refitted (those the log determines), with standard errors."""
+    nominal = summary.get("nominal") or {}
+    refitted = nominal.get("refitted") or []  # type: ignore[union-attr]
+    if not refitted:
+        return []
+    refit = summary.get("refit") or {}
+    errors = refit.get("standard_errors") or nominal.get("choice", {}).get("baseline_standard_errors") or {}  # type: ignore[union-attr]
+    lines = ["## Nominal parameters refitted", "", "The log determines these (docs/discovery.md#nominal-refit); "
+             "the others keep their nominal values.", "", "| parameter | nominal refit (baseline) | augmented |",
+             "|---|---|---|"]
+    for n in refitted:
+        se = f" ± {errors[n]:.2g}" if n in errors else ""
+        lines.append(f"| {md_code(n)} | {nominal['baseline'][n]:.5g} | {nominal['augmented'][n]:.5g}{se} |")  # type: ignore[index]
+    return [*lines, ""]
+
+
 def markdown(summary: Mapping[str, object], table_text: str, figures: Sequence[str]) -> str:
     lines = [f"# trms diagnose: {md_text(summary['log'])}", "", f"**Verdict: {md_code(summary['verdict'])}**", ""]
     effects = summary.get("effects") or []
@@ -132,9 +173,13 @@ def markdown(summary: Mapping[str, object], table_text: str, figures: Sequence[s
             params = ", ".join(f"{md_code(k)} = {v:.4g}" for k, v in e["parameters"].items())
             lines.append(f"- {md_code(e['name'])}: {params}")
         lines.append("")
+    if summary.get("statement"):
+        lines += [md_text(summary["statement"]), ""]
     if summary.get("signature"):
         lines += [f"Remaining structure: {md_text(summary['signature'])}", ""]
+    lines += alternatives_md(summary)
     lines += ["## Before and after", "", "```", table_text.replace("`", "'"), "```", ""]
+    lines += nominal_md(summary)
     candidates = summary.get("candidates") or []
     if candidates:
         lines += ["## Candidates tried", "", "| candidate | kind | held-out improvement | accepted | reason |",
@@ -143,7 +188,7 @@ def markdown(summary: Mapping[str, object], table_text: str, figures: Sequence[s
             improvement = c["scores"].get("holdout_improvement")
             shown = "" if improvement is None else f"{100 * improvement:.1f} %"
             lines.append(f"| {md_code(c['name'])} | {md_cell(c['kind'])} | {shown} | {c['accepted']} | "
-                         f"{md_cell(c['reason'])} |")
+                         f"{md_cell(c.get('summary') or c['reason'])} |")
         lines.append("")
     lines += ["## Plots", ""] + [f"![{md_text(name)}]({name})" for name in figures]
     notes = summary.get("notes") or []

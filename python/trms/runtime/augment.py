@@ -57,8 +57,9 @@ def _set_provenance(sv: ET.Element, text: str) -> None:
 
 
 def model_description_with(values: Mapping[str, float | int | bool], source: str,
-                           template: Path = MODEL_DESCRIPTION) -> str:
-    """The XML text with every parameter in ``values`` that differs from its default as start value."""
+                           template: Path = MODEL_DESCRIPTION, note: str = "") -> str:
+    """The XML text with every parameter in ``values`` that differs from its default as start
+    value; ``note`` (plain text, escaped by the XML writer) is appended to the model's description."""
     tree = ET.parse(template)
     defaults = default_parameters(template)
     by_name = {sv.attrib["name"]: sv for sv in tree.getroot().iter("ScalarVariable")}
@@ -74,6 +75,8 @@ def model_description_with(values: Mapping[str, float | int | bool], source: str
         # the rest escaped by the XML writer
         _set_provenance(sv, FITTED_PROVENANCE.format(source=visible(source)))
     root = tree.getroot()
+    if note:
+        root.set("description", f"{root.get('description', '')} {visible(note)}".strip())
     root.set("guid", "{%s}" % uuid.uuid5(uuid.UUID(guid(template).strip("{}")), ET.tostring(root, encoding="unicode")))
     ET.indent(tree)
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
@@ -90,10 +93,11 @@ def _generated_sources(xml: Path, folder: Path) -> Path:
     return folder
 
 
-def write_augmented_fmu(values: Mapping[str, float | int | bool], source: str, target: Path) -> Path:
+def write_augmented_fmu(values: Mapping[str, float | int | bool], source: str, target: Path,
+                        note: str = "") -> Path:
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "modelDescription.xml"
-        xml.write_text(model_description_with(values, source), encoding="utf-8")
+        xml.write_text(model_description_with(values, source, note=note), encoding="utf-8")
         sources = _generated_sources(xml, Path(tmp) / "sources")
         binary = compile_fmu_binary(sources, Path(tmp) / "trms.so")
         return pack_fmu(binary, target, model_description=xml, sources=sources)

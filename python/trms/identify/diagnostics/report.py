@@ -44,8 +44,9 @@ class ChannelDiagnostics:
     binned: dict[str, BinnedResidual]
     noise: NoiseEstimate
     residual: np.ndarray = field(repr=False)
-    #: RMS of the residual the tests ran on: with the ``nuisance`` projection removed, else the RMSE.
-    tested_rmse: float = math.nan
+    #: Mean variance the prediction may carry from its parameters' estimation error (added to the
+    #: noise variance in the RMSE check of :func:`is_consistent_with_noise`).
+    estimation_variance: float = 0.0
 
     def summary(self) -> str:
         """A short plain-text account, one finding per line."""
@@ -98,6 +99,7 @@ def channel_report(
     nperseg: int | None = None,
     noise_order: int = 2,
     nuisance: np.ndarray | None = None,
+    estimation_variance: float = 0.0,
 ) -> ChannelDiagnostics:
     """Run every residual check on one channel.
 
@@ -151,7 +153,7 @@ def channel_report(
         },
         noise=noise,
         residual=e,
-        tested_rmse=float(np.sqrt(np.mean(tested * tested))),
+        estimation_variance=float(estimation_variance),
     )
     logger.debug("%s", report.summary())
     return report
@@ -199,8 +201,8 @@ def is_consistent_with_noise(
     Consistent when *all* hold: the residual is white (Ljung-Box), uncorrelated with every
     non-constant input, its binned means do not differ from zero for any variable, its spectrum
     has no dominant peak, and ``RMSE <= max_rmse_ratio * noise sigma`` (when the noise level is
-    known; the RMSE of the tested residual, so that the estimation error along the ``nuisance``
-    directions of :func:`channel_report` is allowed for here as in the other tests).  The p-value tests share ``alpha`` by Bonferroni (``alpha / n_tests``), so that
+    known; plus the report's ``estimation_variance``: ``RMSE^2 <= (max_rmse_ratio * sigma)^2 +
+    estimation_variance``).  The p-value tests share ``alpha`` by Bonferroni (``alpha / n_tests``), so that
     checking many variables does not by itself produce a discovery.  ``reasons`` names every
     failed check.  For a quantised channel the whiteness test allows for the structure of the
     rounding error (:func:`quantised_noise_null`).
@@ -227,7 +229,9 @@ def is_consistent_with_noise(
         top = report.spectrum.peaks[0]
         reasons.append(f"dominant spectral peak at {top.frequency:.4g} Hz (x{top.ratio:.0f} floor)")
     sigma = report.noise.sigma
-    rmse = report.tested_rmse if math.isfinite(report.tested_rmse) else report.metrics.rmse
-    if sigma > 0 and rmse > max_rmse_ratio * sigma:
-        reasons.append(f"RMSE {rmse:.3g} exceeds {max_rmse_ratio:g} x noise sigma {sigma:.3g}")
+    rmse, allowed = report.metrics.rmse, math.sqrt((max_rmse_ratio * sigma) ** 2 + report.estimation_variance)
+    if sigma > 0 and rmse > allowed:
+        extra = f" and the estimation error {math.sqrt(report.estimation_variance):.3g}" \
+            if report.estimation_variance > 0 else ""
+        reasons.append(f"RMSE {rmse:.3g} exceeds {max_rmse_ratio:g} x noise sigma {sigma:.3g}{extra}")
     return NoiseConsistency(not reasons, tuple(reasons), n_tests, a)

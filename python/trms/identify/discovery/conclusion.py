@@ -47,14 +47,59 @@ def alternative_of(replay: Replay, names: Sequence[str], s: Scored, best: Scored
 
 
 #: Where two explanations differ: the samples where their predictions differ most (this top
-#: fraction of the largest |difference|), described by the variable whose values there are the
-#: most concentrated relative to its range over the log.
+#: fraction of the largest difference), described by the variable whose values there are the
+#: most concentrated relative to its range.
 DIFFER_TOP = 0.1
+#: Below this many noise sigmas on every output the log cannot show the difference, and the two
+#: models are compared on a probe instead (:func:`_probe`).
+SAME_ON_LOG = 0.5
+#: The probe: both axes locked, each command swept slowly over the control range in turn.
+PROBE_SECONDS = 40.0
+
+
+def _concentrated(top: np.ndarray, variables: Mapping[str, np.ndarray]) -> tuple[str, float, float] | None:
+    """The variable whose values on the ``top`` samples span the smallest part of its range
+    (at most half of it), with that span (5-95 % quantiles)."""
+    best: tuple[str, float, float] | None = None
+    best_fraction = 0.5
+    for name, x in variables.items():
+        span = float(np.ptp(x))
+        if span <= 0:
+            continue
+        lo, hi = np.quantile(x[top], (0.05, 0.95))
+        fraction = float(hi - lo) / span
+        if fraction < best_fraction:
+            best, best_fraction = (name, float(lo), float(hi)), fraction
+    return best
+
+
+def _probe(a: Mapping[str, Value], b: Mapping[str, Value]) -> str | None:
+    """Where two models differ off the log: with both axes locked, each command swept slowly
+    over [-u_max, u_max] in turn; compared by the rotor speeds."""
+    u_max = float(a.get("u_max", 2.5))  # type: ignore[arg-type]
+    t = np.arange(0.0, 2 * PROBE_SECONDS, 0.01)
+    ramp = u_max * (2.0 * np.abs(((t % PROBE_SECONDS) / PROBE_SECONDS) * 2.0 - 1.0) - 1.0)
+    first = t < PROBE_SECONDS
+    u = np.column_stack([np.where(first, ramp, 0.0), np.where(first, 0.0, ramp)])
+    locked = {"lock_psi": True, "lock_phi": True, "omega_m_start": 0.0, "omega_t_start": 0.0}
+    try:
+        ra, rb = core.simulate(t, u, {**a, **locked}), core.simulate(t, u, {**b, **locked})  # type: ignore[arg-type]
+    except core.CoreError:
+        return None
+    gaps = [np.abs(ra[w] - rb[w]) / max(float(np.ptp(ra[w])), 1e-12) for w in ("omega_m", "omega_t")]
+    gap = np.maximum(*gaps)
+    if not np.max(gap) > 1e-3:
+        return None
+    where = _concentrated(gap >= np.quantile(gap, 1.0 - DIFFER_TOP), {"u_m": u[:, 0], "u_t": u[:, 1]})
+    if where is None:
+        return None
+    return f"while {where[0]} is between {where[1]:.3g} and {where[2]:.3g} (rotor speeds on a slow sweep of the commands)"
 
 
 def where_they_differ(replay: Replay, a: Mapping[str, Value], b: Mapping[str, Value]) -> str | None:
-    """A sentence on where the models with parameter values ``a`` and ``b`` differ: how much
-    (in noise units, per output) and while which input or state is in which range."""
+    """A sentence on where the models with parameter values ``a`` and ``b`` differ: how much on
+    the log (in noise units, per output) and while which input or state is in which range; when
+    the log cannot show a difference, where they differ on a probe of the commands."""
     try:
         ra = core_run(replay, a)
         pa, pb = outputs(replay, ra), simulate_log(replay, b)
@@ -62,27 +107,18 @@ def where_they_differ(replay: Replay, a: Mapping[str, Value], b: Mapping[str, Va
         return None
     gap = np.abs(pa - pb) / replay.sigma
     largest = {c: float(np.max(gap[:, k])) for k, c in enumerate(replay.channels)}
-    score = np.max(gap, axis=1)
-    if not np.any(score > 0):
-        return "their predictions are the same on this log"
-    top = score >= np.quantile(score, 1.0 - DIFFER_TOP)
-    candidates = {"u_m": replay.u[:, 0], "u_t": replay.u[:, 1]}
-    for state in ("psi", "phi", "psi_dot", "phi_dot", "omega_m", "omega_t"):
-        candidates[state] = ra[state]
-    best_name, best_fraction, best_range = None, 1.0, (0.0, 0.0)
-    for name, x in candidates.items():
-        span = float(np.ptp(x))
-        if span <= 0:
-            continue
-        lo, hi = np.quantile(x[top], (0.05, 0.95))
-        fraction = float(hi - lo) / span
-        if fraction < best_fraction:
-            best_name, best_fraction, best_range = name, fraction, (float(lo), float(hi))
     size = ", ".join(f"{c} by up to {v:.2g} x noise" for c, v in largest.items())
-    if best_name is None or best_fraction > 0.5:
+    score = np.max(gap, axis=1)
+    if max(largest.values()) < SAME_ON_LOG:
+        off_log = _probe(a, b)
+        return (f"on this log their predictions differ {size}: the log cannot tell them apart"
+                + (f"; they differ {off_log}" if off_log else ""))
+    variables = {"u_m": replay.u[:, 0], "u_t": replay.u[:, 1],
+                 **{s: ra[s] for s in ("psi", "phi", "psi_dot", "phi_dot", "omega_m", "omega_t")}}
+    where = _concentrated(score >= np.quantile(score, 1.0 - DIFFER_TOP), variables)
+    if where is None:
         return f"their predictions differ {size}, spread over the log"
-    return (f"their predictions differ {size}, most while {best_name} is between {best_range[0]:.3g} and "
-            f"{best_range[1]:.3g}")
+    return f"their predictions differ {size}, most while {where[0]} is between {where[1]:.3g} and {where[2]:.3g}"
 
 
 def _fmt(values: Mapping[str, float], stderr: Mapping[str, float]) -> str:

@@ -12,7 +12,8 @@ chosen from the sensitivity matrix of the fit segment (:func:`select_nominal`):
 * the initial states, always fitted, are projected out first;
 * pivoted Gram-Schmidt (a rank-revealing QR with a threshold) then takes, one at a time, the
   first parameter in the preference order of :data:`PRIORS` whose remaining column (after
-  projecting out the parameters already taken) has a norm of at least :data:`DETERMINED` = 3: an
+  projecting out the parameters already taken) has a norm of at least :data:`DETERMINED` = 3
+  (and keeps :data:`NUMERICAL_FLOOR` of its own norm, above the differences' error): an
   error of one prior SD in what the chosen parameters cannot absorb would raise the fit segment's
   chi-square by at least 9, i.e. show in the residual. The others stay at their nominal values,
   with less effect than that on the residual. The order decides only between parameters that
@@ -77,8 +78,13 @@ PRIORS: tuple[Prior, ...] = (
 PRIOR = {p.name: p for p in PRIORS}
 
 #: A parameter is refitted when an error of one prior SD, beyond what the parameters chosen
-#: before it absorb, changes the fit segment's chi-square by at least DETERMINED**2.
+#: before it absorb, changes the fit segment's chi-square by at least DETERMINED**2 ...
 DETERMINED = 3.0
+#: ... and its remaining column keeps at least this fraction of its own norm: the columns are
+#: forward differences good to about 1e-4 relative (SENSITIVITY_STEP), so a remainder below ten
+#: times that is the differences' error, not information. On the TRAS free response (rotors
+#: off, every torque scales with I_psi) the inertia's remainder was 3.7 of a norm of 2.8e4.
+NUMERICAL_FLOOR = 1e-3
 
 
 @dataclass(frozen=True)
@@ -127,6 +133,7 @@ def select_nominal(replay: Replay, values: Mapping[str, Value], candidates: Sequ
     a = _columns(replay, values, [*nuisance, *names])
     q, _ = np.linalg.qr(a[:, :len(nuisance)]) if nuisance else (np.zeros((a.shape[0], 0)), None)
     rest = a[:, len(nuisance):]
+    own = np.linalg.norm(rest, axis=0)
     rest = rest - q @ (q.T @ rest)
     remaining = list(range(len(names)))
     chosen: list[str] = []
@@ -134,13 +141,15 @@ def select_nominal(replay: Replay, values: Mapping[str, Value], candidates: Sequ
     reasons: dict[str, str] = {}
     while remaining:
         col_norms = np.linalg.norm(rest[:, remaining], axis=0)
-        ok = [i for i, n in enumerate(col_norms) if math.isfinite(n) and n >= DETERMINED]
+        ok = [i for i, n in enumerate(col_norms)
+              if math.isfinite(n) and n >= max(DETERMINED, NUMERICAL_FLOOR * own[remaining[i]])]
         if not ok:
             for i, jj in enumerate(remaining):
                 n = float(col_norms[i])
                 norms[names[jj]] = n
                 reasons[names[jj]] = (f"not determined: one prior SD changes the fit chi-square by {n * n:.3g} "
-                                      f"beyond the parameters refitted (needs {DETERMINED ** 2:g})")
+                                      f"beyond the parameters refitted (needs {DETERMINED ** 2:g}, and "
+                                      f"{NUMERICAL_FLOOR:g} of its own {own[jj] ** 2:.3g})")
             break
         j, norm = remaining[ok[0]], float(col_norms[ok[0]])
         norms[names[j]] = norm

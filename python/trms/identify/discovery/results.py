@@ -104,6 +104,10 @@ class Discovery:
     alternatives_note: str | None = None
     #: Which nominal parameters the baseline refitted, and why (:class:`~trms.identify.discovery.nominal.NominalChoice`).
     nominal_choice: dict[str, object] = field(default_factory=dict)
+    #: The noise covariances of the baseline's and the augmented model's fitted parameters, in
+    #: the order of ``refit["baseline_parameters"]`` and ``refit["parameters"]`` (the verdict's
+    #: estimation-error allowance, :func:`~trms.identify.discovery.verdict.estimation_covariance`).
+    covariances: dict[str, np.ndarray | None] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {

@@ -54,6 +54,7 @@ from trms.identify.discovery.shooting import (
     start_values,
 )
 from trms.identify.discovery.verdict import (
+    estimation_covariance,
     generic_expression,
     noise_consistent,
     prediction_sensitivities,
@@ -465,8 +466,9 @@ def _converge(replay: Replay, st: _State, nominal_params: Sequence[Param]) -> No
 def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], baseline: Fitted,
               choice: NominalChoice, say: Progress) -> Discovery:
     baseline_names = [p.name for p in nominal_params]
+    base_cov = estimation_covariance(baseline.result, baseline_names)
     base_consistent, base_reports = noise_consistent(
-        replay, baseline.prediction, prediction_sensitivities(replay, baseline.values, baseline_names))
+        replay, baseline.prediction, prediction_sensitivities(replay, baseline.values, baseline_names), base_cov)
     decision: dict[str, object] = {
         "baseline_consistent_with_noise": base_consistent,
         "baseline_holdout_noise_ratio": _noise_ratios(replay, base_reports),
@@ -481,7 +483,8 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
         return Discovery(name, (), tuple(st.scores), dict(baseline.values), signature,
                          {"method": "single_shooting", "parameters": baseline_names,
                           "baseline_parameters": baseline_names}, dict(baseline.values),
-                         text, decision, nominal_choice=nominal_info)
+                         text, decision, nominal_choice=nominal_info,
+                         covariances={"baseline": base_cov, "augmented": base_cov})
     say("refit of the nominal parameters with the accepted effects", Stage.REFIT)
     joint = _joint_params(st, nominal_params)
     final, info = final_refit(replay, st.current, joint)
@@ -490,8 +493,10 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
     info["holdout_rmse_baseline"] = channel_rmse(replay, baseline.prediction, hp)
     info["baseline_parameters"] = baseline_names
     info["standard_errors"] = _nominal_se(final, [p.name for p in joint])
+    joint_names = [p.name for p in joint]
+    final_cov = estimation_covariance(final.result, joint_names)
     consistent, reports = noise_consistent(replay, final.prediction,
-                                           prediction_sensitivities(replay, final.values, [p.name for p in joint]))
+                                           prediction_sensitivities(replay, final.values, joint_names), final_cov)
     info["residual_consistent_with_noise"] = consistent
     signature = None if consistent else residual_signature(replay, reports)
     effects_out = tuple(AcceptedEffect(e.name, {n: float(final.values[n]) for n in e.parameters}, e.evidence)
@@ -507,7 +512,8 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
                      "implausible_magnitude": advice})
     text = conclusion.statement(name, effects_out, alternatives, gain, ratios, signature, advice, note)
     return Discovery(name, effects_out, tuple(st.scores), dict(final.values), signature, info,
-                     dict(baseline.values), text, decision, alternatives, note, nominal_info)
+                     dict(baseline.values), text, decision, alternatives, note, nominal_info,
+                     {"baseline": base_cov, "augmented": final_cov})
 
 
 def _noise_ratios(replay: Replay, reports: Sequence) -> dict[str, float]:

@@ -12,6 +12,7 @@ import numpy as np
 from trms.identify.diagnostics import ChannelDiagnostics, NoiseConsistency, channel_report, is_consistent_with_noise
 from trms.identify.discovery.candidates import START_SCALE
 from trms.identify.discovery.shooting import simulate_log
+from trms.identify.fitting import FitResult
 from trms.identify.replay import Replay
 from trms.model import effects
 
@@ -20,19 +21,46 @@ from trms.model import effects
 VERDICT_ALPHA = 0.01
 
 
-def holdout_reports(replay: Replay, prediction: np.ndarray,
-                    sensitivities: np.ndarray | None = None) -> list[ChannelDiagnostics]:
+def holdout_reports(replay: Replay, prediction: np.ndarray, sensitivities: np.ndarray | None = None,
+                    covariance: np.ndarray | None = None) -> list[ChannelDiagnostics]:
     """Residual diagnostics of every channel on the held-out segment.  The residual is binned
     against the *model's* angles (residual against fitted values): binning by the measured
     angle, which carries the same noise, biases the outer bins (errors in variables).
     ``sensitivities`` (:func:`prediction_sensitivities`) are the nuisance directions of the
-    tests (:func:`trms.identify.diagnostics.channel_report`)."""
+    tests (:func:`trms.identify.diagnostics.channel_report`); with the parameters' ``covariance``
+    (:func:`estimation_covariance`) they also give the variance the estimation error adds to
+    each channel's held-out prediction."""
     hp = replay.split.holdout
     inputs = {n: replay.u[hp, k] for k, n in enumerate(("u_m", "u_t")) if np.ptp(replay.u[hp, k]) > 0}
     states = {c: prediction[hp, k] for k, c in enumerate(replay.channels)}
+
+    def variance(k: int) -> float:
+        if sensitivities is None or covariance is None or sensitivities.shape[-1] == 0:
+            return 0.0
+        s = sensitivities[:, k, :]
+        return float(np.mean(np.sum((s @ covariance) * s, axis=1)))
+
     return [channel_report(replay.t[hp], replay.measured[hp, k], prediction[hp, k], inputs, states, name=c,
-                           nuisance=None if sensitivities is None else sensitivities[:, k, :])
+                           nuisance=None if sensitivities is None else sensitivities[:, k, :],
+                           estimation_variance=variance(k))
             for k, c in enumerate(replay.channels)]
+
+
+def estimation_covariance(result: FitResult | None, names: Sequence[str]) -> np.ndarray | None:
+    """The covariance of the fitted ``names`` that measurement noise alone would give: the fit's
+    covariance scaled back from its residual variance to the noise's (the fit is weighted by
+    1/sigma, so noise alone gives a normalised variance of one). A residual that carries a
+    missing effect would otherwise inflate the allowance it is tested against. Parameters the
+    fit did not estimate get zero rows."""
+    if result is None or not result.residual_variance > 0:
+        return None
+    idx = {n: i for i, n in enumerate(result.names)}
+    c = np.zeros((len(names), len(names)))
+    for a, na in enumerate(names):
+        for b, nb in enumerate(names):
+            if na in idx and nb in idx:
+                c[a, b] = result.covariance[idx[na], idx[nb]]
+    return c / result.residual_variance
 
 
 #: Forward-difference step of :func:`prediction_sensitivities`, relative to a parameter's scale:
@@ -63,9 +91,9 @@ def noise_verdicts(reports: Sequence[ChannelDiagnostics]) -> list[NoiseConsisten
     return [is_consistent_with_noise(r, alpha=VERDICT_ALPHA / len(reports)) for r in reports]
 
 
-def noise_consistent(replay: Replay, prediction: np.ndarray,
-                     sensitivities: np.ndarray | None = None) -> tuple[bool, list[ChannelDiagnostics]]:
-    reports = holdout_reports(replay, prediction, sensitivities)
+def noise_consistent(replay: Replay, prediction: np.ndarray, sensitivities: np.ndarray | None = None,
+                     covariance: np.ndarray | None = None) -> tuple[bool, list[ChannelDiagnostics]]:
+    reports = holdout_reports(replay, prediction, sensitivities, covariance)
     return all(noise_verdicts(reports)), reports
 
 
