@@ -101,12 +101,20 @@ def test_real_tras_pitch_shows_a_softening_stiffness(built, tmp_path: Path) -> N
     """The measured free response (yaw held, rotors off, degrees, arbitrary encoder zero): its
     period falls with the amplitude faster than gravity alone allows, which the diagnosis must
     name as the pitch cubic stiffness with a softening (negative) coefficient, and which must
-    at least halve the held-out error of the calibrated paper model."""
+    at least halve the held-out error of the calibrated paper model. The held-out residual is
+    still many times the noise, at the oscillation frequency: the verdict says the effect
+    explains only part of it and names what remains, rather than ``effect_found``."""
     log = TRAS_LOGS / "pitch_free_response.mat"
     proc = run_cli("diagnose", str(log), "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     report = json.loads((tmp_path / "out" / "report.json").read_text())
-    assert report["verdict"] == "effect_found"
+    ratio = report["augmented"]["held_out"]["psi"]["rmse"] / report["noise_sigma"]["psi"]
+    if ratio > 3.0:
+        assert report["verdict"] == "partially_explained", report["statement"]
+        assert "dominant frequency" in report["signature"] and "structure remains" in report["statement"]
+    else:
+        assert report["verdict"] == "effect_found", report["statement"]
+    assert report["nominal"]["refitted"] == ["G_c", "G_s", "f_vpsi", "f_cpsi"]  # not I_psi: rotors off
     assert report["effects"][0]["name"] == "pitch_cubic_stiffness"
     assert report["effects"][0]["parameters"]["C_psi3"] < 0
     assert report["augmented"]["held_out"]["psi"]["rmse"] <= 0.5 * report["baseline"]["held_out"]["psi"]["rmse"]

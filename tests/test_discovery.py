@@ -21,7 +21,7 @@ from trms.identify.discovery import Discovery, discover
 from trms.identify.replay import make_replay
 from trms.model import scenarios
 from trms.model.effects import CATALOG
-from trms.pipeline.diagnose import nominal_parameters
+from trms.pipeline.diagnose import nominal_pool
 from trms.progress import ProgressEvent, Stage
 from trms.tools import bench, sweep
 
@@ -197,7 +197,7 @@ def test_measured_rotor_speeds_still_get_fitted_start_values(tmp_path: Path) -> 
     path = tmp_path / "clean.csv"
     bench.write_closed_loop_log(path, 60.0, 100.0, seed=2)
     replay = make_replay(load_log(path))
-    disc = discover(replay, nominal=nominal_parameters(replay), candidates=())
+    disc = discover(replay, pool=nominal_pool(replay), candidates=())
     assert {"omega_m_start", "omega_t_start"} <= set(disc.refit["parameters"])
     # the fitted start is within 3 standard errors (0.055 rad/s) of the true 0; the first sample is not
     assert abs(disc.baseline["omega_m_start"]) < 0.17 < abs(replay.base["omega_m_start"])
@@ -205,13 +205,13 @@ def test_measured_rotor_speeds_still_get_fitted_start_values(tmp_path: Path) -> 
 
 
 def test_estimation_error_of_the_refitted_parameters_is_not_called_structure(tmp_path: Path) -> None:
-    """Fourteen parameters refitted on 21 s of a clean log: on the held-out segment their
+    """The nominal parameters the log determines refitted on 21 s of a clean log: on the held-out segment their
     estimation error (about 2 standard errors here) is a smooth residual that the plain residual
     tests call structure (psi depends on psi, not white); the verdict allows for it."""
     path = tmp_path / "clean.csv"
     bench.write_closed_loop_log(path, 30.0, 100.0, seed=0)
     replay = make_replay(load_log(path))
-    disc = discover(replay, nominal=nominal_parameters(replay), candidates=())
+    disc = discover(replay, pool=nominal_pool(replay), candidates=())
     plain = discovery.noise_verdicts(discovery.holdout_reports(replay, replay.simulate(disc.baseline)))
     assert not all(plain)
     assert disc.verdict == "no_significant_effect", disc.signature

@@ -30,6 +30,7 @@ from trms.identify.discovery import VERDICT_ALPHA, Discovery, discover, holdout_
 from trms.identify.replay import Replay, make_replay, steady_rotor_speed
 from trms.model import effects, scenarios
 from trms.runtime import core
+from trms.tools import free_sweep
 
 #: Encoder resolution of the synthetic logs (counts per revolution) and the two noise levels [rad].
 CPR = 4096
@@ -249,6 +250,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     help="instead: how often each residual test rejects clean logs against their true model")
     ap.add_argument("--quick", action="store_true",
                     help="tiny run: 2 seeds, clean and one 1-DOF effect, one noise level, 20 s logs")
+    ap.add_argument("--family", choices=("registry", "free"), default="registry",
+                    help="registry: the effect registry's 1-DOF-style cases (default); free: free 2-DOF logs "
+                         "with every nominal parameter uncertain (trms.tools.free_sweep)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -259,6 +263,14 @@ def parser() -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sweep the options describe and print the table; 0 on success."""
+    if args.family == "free":
+        unknown = [n for n in args.effects or () if n not in free_sweep.CASES
+                   and n not in {free_sweep.family(c) for c in free_sweep.CASES}]
+        if unknown:
+            raise SweepError(f"unknown free case {unknown[0]!r}; cases: {', '.join(free_sweep.CASES)}")
+        if args.seeds < 1 or args.jobs < 1:
+            raise SweepError("--seeds and --jobs must be >= 1")
+        return free_sweep.run(args.effects, args.seeds, args.jobs)
     names = args.effects or list(CASES)
     seeds, noises, duration = args.seeds, args.noise, args.duration
     if args.quick:

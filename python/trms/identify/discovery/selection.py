@@ -170,24 +170,25 @@ def _evaluate(replay: Replay, st: _State, cand: Candidate, nominal_params: Seque
     return score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params], weak_t, round_no)
 
 
-#: A candidate fit that stopped on its iteration budget (CANDIDATE_NFEV) having lowered the fit
-#: segment's cost by at least this fraction is refitted to convergence: with a dozen nominal
-#: parameters a budget-limited fit stops far from the optimum (a main-motor dead zone under
-#: commands through zero: 16 x noise after the budget, 2.3 x noise converged), and the
-#: comparison of candidates must see each at its best.
+#: A candidate fit that lowered the fit segment's cost by at least this fraction is refitted to
+#: convergence, all its parameters with the nominal ones (:func:`converged_fit`), so that the
+#: comparison of candidates sees each at its best: with a dozen nominal parameters a fit on its
+#: iteration budget stops far from the optimum (a main-motor dead zone under commands through
+#: zero: 16 x noise after the budget, 2.3 x noise converged), and a stiff candidate fitted alone
+#: (rotor Coulomb friction: its own parameters only) stops on its cost tolerance in a valley
+#: (31 x noise, where the joint refit reaches the noise) and lost to a dead zone at 7 x noise.
 POLISH_GAIN = 0.05
 
 
 def _polish(replay: Replay, st: _State, fitted: Fitted, params: Sequence[Param]) -> Fitted:
-    result = fitted.result
-    if result is None or result.status != 0:  # status 0: the evaluation budget ran out
+    if fitted.result is None:
         return fitted
     before, after = fit_cost(replay, st.baseline.values), fit_cost(replay, fitted.values)
     if not after < (1.0 - POLISH_GAIN) * before:
         return fitted
     try:
         polished = converged_fit(replay, fitted.values, [replace(p, grid=(float(fitted.values[p.name]),))
-                                                          for p in params if p.name in fitted.fitted])
+                                                          for p in params])
     except (CalibrationError, core.CoreError) as exc:
         logger.info("polishing fit failed (%s); keeping the budget-limited one", exc)
         return fitted

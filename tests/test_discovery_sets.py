@@ -1,0 +1,127 @@
+"""Discovery that says what the data can tell (docs/discovery.md): the nominal refit of what a log
+determines, equivalent explanations reported as alternatives, plausibility as advice, the backward
+step's rule and the verdict's allowance for estimation error. Free 2-DOF logs of the sweep's free
+family (:mod:`trms.tools.free_sweep`: every nominal parameter drawn from its prior, 40 s, 1.5 mrad
+noise, 4096-count encoders)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from trms.data import TRAS_LOGS
+from trms.data.logs import load_log
+from trms.identify.diagnostics import channel_report, is_consistent_with_noise
+from trms.identify.discovery import discover, select_nominal
+from trms.identify.discovery.candidates import log_setting, nuisance_names
+from trms.identify.discovery.scoring import set_supports
+from trms.identify.discovery.shooting import Fitted
+from trms.identify.replay import Replay, make_replay
+from trms.pipeline.diagnose import _trim_to_release, nominal_pool
+from trms.tools import free_sweep
+
+
+def _free(values: dict[str, float], seed: int) -> tuple[Replay, dict]:
+    log, truth = free_sweep.free_log(free_sweep.FreeCase("test", values, ()), seed)
+    return make_replay(log), truth
+
+
+def _se(disc, name: str) -> float:
+    return float(disc.refit["standard_errors"][name])
+
+
+def test_a_free_log_determines_every_nominal_parameter_and_the_refit_finds_them() -> None:
+    """Every prior parameter drawn 0-2 SD off: the selection takes all 16 and the baseline's
+    values are within 4 standard errors of the truth (family-wise about 1e-3 for 16 normal
+    estimates), so the residual is noise: no effect."""
+    replay, truth = _free({}, 0)
+    disc = discover(replay, pool=nominal_pool(replay), candidates=())
+    chosen = disc.nominal_choice["chosen"]
+    assert set(chosen) == {n for n in truth if n in nominal_pool(replay)}
+    errors = disc.nominal_choice["baseline_standard_errors"]
+    off = {n: (disc.baseline[n] - truth[n]) / errors[n] for n in chosen}
+    assert all(abs(z) <= 4.0 for z in off.values()), off
+    assert disc.verdict == "no_significant_effect", disc.statement
+
+
+def test_inertia_is_not_refitted_on_a_free_response_with_the_rotors_off() -> None:
+    """Every torque scales with I_psi on a free response: its column lies in the others' span,
+    and what remains of it is the forward differences' error, not information."""
+    replay = make_replay(_trim_to_release(load_log(TRAS_LOGS / "pitch_free_response.mat")))
+    choice = select_nominal(replay, replay.base, nominal_pool(replay), nuisance_names(log_setting(replay)))
+    assert choice.chosen == ("G_c", "G_s", "f_vpsi", "f_cpsi")
+    assert not choice.to_dict()["parameters"]["I_psi"]["refitted"]
+
+
+def test_dead_zone_with_commands_through_zero_is_found() -> None:
+    """Seed 3 drives the main command through zero (-0.3..1.0), so the rotor reverses: the
+    factorial start search at both nominal sets and the polished fit find the dead zone."""
+    replay, _ = _free({"u_dz_m": 0.12}, 3)
+    disc = discover(replay, pool=nominal_pool(replay),
+                    candidates=("input_deadzone", "rotor_coulomb_friction"), max_effects=1)
+    assert [e.name for e in disc.effects] == ["input_deadzone"], disc.statement
+    assert abs(disc.values["u_dz_m"] - 0.12) <= 3.0 * _se(disc, "u_dz_m") + 1e-3, disc.values["u_dz_m"]
+
+
+def test_equivalent_explanations_are_reported_as_ambiguous() -> None:
+    """The main command never goes below 0.7, so a dead zone of 0.12 and a rotor Coulomb
+    friction act alike on this log: the verdict says so, with both and where they differ."""
+    replay, _ = _free({"u_dz_m": 0.12}, 0)
+    assert float(np.min(replay.u[:, 0])) > 0.5
+    disc = discover(replay, pool=nominal_pool(replay),
+                    candidates=("input_deadzone", "rotor_coulomb_friction"), max_effects=1)
+    assert disc.verdict == "ambiguous", disc.statement
+    assert {a.names for a in disc.alternatives} == {("input_deadzone",), ("rotor_coulomb_friction",)}
+    assert all(a.scores["z_vs_best"] < 3.0 for a in disc.alternatives)
+    assert disc.alternatives_note and "u_m" in disc.alternatives_note
+    assert all(a.standard_errors for a in disc.alternatives)
+
+
+def test_an_implausible_magnitude_is_advice_not_a_veto() -> None:
+    """A pitch drag of 0.018, outside the registry's plausible range [1e-5, 5e-3]: still the
+    best explanation, named, and flagged; not replaced by the worse-fitting Stribeck friction."""
+    replay, _ = _free({"c_dpsi": 0.018}, 0)
+    disc = discover(replay, pool=nominal_pool(replay),
+                    candidates=("pitch_quadratic_drag", "stribeck_friction"), max_effects=1)
+    assert [e.name for e in disc.effects] == ["pitch_quadratic_drag"], disc.statement
+    assert disc.decision["implausible_magnitude"] and "Implausible magnitude" in disc.statement
+    assert abs(disc.values["c_dpsi"] - 0.018) <= 3.0 * _se(disc, "c_dpsi") + 1e-4
+
+
+def _fitted(prediction: np.ndarray) -> Fitted:
+    return Fitted({}, (), None, prediction)
+
+
+def test_a_set_keeps_a_member_only_when_it_carries_its_gain() -> None:
+    """The backward step's rule: the same prediction with and without a member (it adds
+    nothing) drops it; a prediction that removes a large systematic error keeps it."""
+    replay, _ = _free({}, 0)
+    rng = np.random.default_rng(1)
+    truth = replay.measured - replay.sigma * rng.standard_normal(replay.measured.shape)
+    bias = 20.0 * replay.sigma * np.sin(np.linspace(0, 30, replay.measured.shape[0]))[:, None]
+    keep, numbers = set_supports(replay, _fitted(truth + bias), _fitted(truth), 1)
+    assert keep and numbers["holdout_improvement"] > 0.9
+    keep, numbers = set_supports(replay, _fitted(truth), _fitted(truth), 1)
+    assert not keep and numbers["holdout_improvement"] == 0.0
+
+
+@pytest.mark.parametrize("ratio", [1.3, 2.0])
+def test_rmse_check_allows_exactly_the_stated_estimation_variance(ratio: float) -> None:
+    """A white residual of ``ratio`` x the measurement noise (the prediction carries its own
+    white error): above 1.5 x sigma the RMSE check fails unless the estimation variance covers
+    the excess, RMSE^2 <= (1.5 sigma)^2 + variance; the other tests see white noise throughout."""
+    rng = np.random.default_rng(4)
+    n, sigma = 4000, 1e-3
+    t = np.arange(n) * 0.01
+    signal = 0.1 * np.sin(t)
+    y = signal + sigma * rng.standard_normal(n)
+    model = signal + math.sqrt(ratio**2 - 1.0) * sigma * rng.standard_normal(n)
+    plain = channel_report(t, y, model, {}, {}, name="psi")
+    excess = plain.metrics.rmse ** 2 - (1.5 * plain.noise.sigma) ** 2
+    allowed = channel_report(t, y, model, {}, {}, name="psi", estimation_variance=max(excess, 0.0) * 1.01)
+    short = channel_report(t, y, model, {}, {}, name="psi", estimation_variance=max(excess, 0.0) * 0.99)
+    assert any("RMSE" in r for r in is_consistent_with_noise(plain).reasons) == (ratio > 1.5)
+    assert not any("RMSE" in r for r in is_consistent_with_noise(allowed).reasons)
+    assert any("RMSE" in r for r in is_consistent_with_noise(short).reasons) == (ratio > 1.5)
