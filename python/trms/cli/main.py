@@ -109,6 +109,10 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     for effect in result.summary["effects"]:  # type: ignore[union-attr]
         params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
         print(f"effect: {effect['name']} ({params})")
+    for alt in result.summary.get("alternatives", [])[1:]:  # type: ignore[union-attr]
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in alt["parameters"].items())
+        print(f"alternative: {' + '.join(alt['names'])} ({params})")
+    print(result.summary.get("statement", ""))
     print(result.table)
     t = result.times
     print(f"time: load {t.load:.2f} s, replay {t.replay:.2f} s, diagnostics {t.diagnostics:.2f} s, "

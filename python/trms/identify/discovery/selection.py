@@ -45,6 +45,7 @@ from trms.identify.discovery.scoring import (
 )
 from trms.identify.discovery.shooting import (
     CANDIDATE_NFEV,
+    FIT_BUDGET,
     Fitted,
     clip_start,
     converged_fit,
@@ -165,34 +166,45 @@ def _evaluate(replay: Replay, st: _State, cand: Candidate, nominal_params: Seque
     except (CalibrationError, core.CoreError) as exc:
         return CandidateScore(cand.name, cand.kind, {}, _unscored(round_no, weak_t),
                               False, f"output-error fit failed: {exc}", "its fit failed to converge from the start")
-    fitted = _polish(replay, st, fitted, [*nominal_params, *cand.params])
     cand, fitted = switch_off_unsupported(replay, cand, fitted)
     return score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params], weak_t, round_no)
 
 
-#: A candidate fit that lowered the fit segment's cost by at least this fraction is refitted to
-#: convergence, all its parameters with the nominal ones (:func:`converged_fit`), so that the
-#: comparison of candidates sees each at its best: with a dozen nominal parameters a fit on its
-#: iteration budget stops far from the optimum (a main-motor dead zone under commands through
-#: zero: 16 x noise after the budget, 2.3 x noise converged), and a stiff candidate fitted alone
-#: (rotor Coulomb friction: its own parameters only) stops on its cost tolerance in a valley
-#: (31 x noise, where the joint refit reaches the noise) and lost to a dead zone at 7 x noise.
+#: The POLISH_COUNT candidates of a round with the lowest fit cost, if they lowered it by at
+#: least POLISH_GAIN, are refitted to convergence with the nominal parameters
+#: (:func:`converged_fit`) and scored again, so that the comparison sees the contenders at their
+#: best: with a dozen nominal parameters a fit on its iteration budget stops far from the
+#: optimum (a main-motor dead zone under commands through zero: 16 x noise after the budget, 2.3
+#: x noise converged), and a stiff candidate fitted alone (rotor Coulomb friction: its own
+#: parameters only) stops on its cost tolerance in a valley (31 x noise, where the joint refit
+#: reaches the noise) and lost to a dead zone at 7 x noise, second by fit cost. Two, not all,
+#: within a candidate fit's budget and one restart: a stiff candidate's simulation costs 30
+#: times a smooth one's (6.5e5 right-hand sides for 18 s of the fit segment).
 POLISH_GAIN = 0.05
+POLISH_COUNT = 2
+POLISH_RESTARTS = 1
 
 
-def _polish(replay: Replay, st: _State, fitted: Fitted, params: Sequence[Param]) -> Fitted:
-    if fitted.result is None:
-        return fitted
-    before, after = fit_cost(replay, st.baseline.values), fit_cost(replay, fitted.values)
-    if not after < (1.0 - POLISH_GAIN) * before:
-        return fitted
-    try:
-        polished = converged_fit(replay, fitted.values, [replace(p, grid=(float(fitted.values[p.name]),))
-                                                          for p in params])
-    except (CalibrationError, core.CoreError) as exc:
-        logger.info("polishing fit failed (%s); keeping the budget-limited one", exc)
-        return fitted
-    return polished if fit_cost(replay, polished.values) < after else fitted
+def _polish_contenders(replay: Replay, st: _State, scored: list[Scored], nominal_params: Sequence[Param],
+                       round_no: int) -> list[Scored]:
+    before = fit_cost(replay, st.baseline.values)
+    costs = {id(s): fit_cost(replay, s.fitted.values) for s in scored}
+    contenders = sorted((s for s in scored if costs[id(s)] < (1.0 - POLISH_GAIN) * before),
+                        key=lambda s: costs[id(s)])[:POLISH_COUNT]
+    out = list(scored)
+    for s in contenders:
+        params = [replace(p, grid=(float(s.fitted.values[p.name]),)) for p in [*nominal_params, *s.candidate.params]]
+        try:
+            polished = converged_fit(replay, s.fitted.values, params, FIT_BUDGET, POLISH_RESTARTS)
+        except (CalibrationError, core.CoreError) as exc:
+            logger.info("polishing %s failed (%s); keeping its first fit", s.candidate.name, exc)
+            continue
+        if not fit_cost(replay, polished.values) < costs[id(s)]:
+            continue
+        cand, fitted = switch_off_unsupported(replay, s.candidate, polished)
+        out[out.index(s)] = score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params],
+                                  s.scores["weak_form_t"], round_no)
+    return out
 
 
 _SCORE_KEYS = ("fit_rmse", "holdout_rmse", "baseline_holdout_rmse", "holdout_improvement", "holdout_z",
@@ -249,6 +261,7 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
     for cand in structural:
         say(f"round {round_no}: {cand.name}")
         _collect(st, scored, _evaluate(replay, st, cand, nominal_params, {}, math.nan, round_no))
+    scored = _polish_contenders(replay, st, scored, nominal_params, round_no)
     generic = None
     if GENERIC in names and not st.generic_done:
         generic = _generic(replay, st, screen, setting, nominal, nominal_params, round_no, say)

@@ -149,17 +149,18 @@ def output_error(replay: Replay, current: Values, params: Sequence[Param],
     return Fitted(values, tuple(p.name for p in params), result, simulate_log(replay, values))
 
 
-def converged_fit(replay: Replay, current: Values, params: Sequence[Param]) -> Fitted:
+def converged_fit(replay: Replay, current: Values, params: Sequence[Param], budget: float = REFIT_BUDGET,
+                  restarts: int = MAX_RESTARTS) -> Fitted:
     """Output-error fit restarted from its own optimum (a fresh trust region) while that lowers
-    the fit cost by more than RESTART_GAIN, at most MAX_RESTARTS times: the trust-region solver
-    stops on its step tolerance in the narrow valleys of a lightly damped oscillation's cost long
-    before the optimum."""
+    the fit cost by more than RESTART_GAIN, at most ``restarts`` times, each fit within
+    ``budget`` right-hand-side evaluations: the trust-region solver stops on its step tolerance
+    in the narrow valleys of a lightly damped oscillation's cost long before the optimum."""
     values = dict(current)
     best: Fitted | None = None
     cost = math.inf
-    for _ in range(MAX_RESTARTS + 1):
+    for _ in range(restarts + 1):
         fitted = output_error(replay, values, params, {}, {p.name: float(values[p.name]) for p in params},
-                              REFIT_NFEV, REFIT_BUDGET)
+                              REFIT_NFEV, budget)
         new = fit_cost(replay, fitted.values)
         if best is not None and not new < cost * (1.0 - RESTART_GAIN):
             return best if cost <= new else fitted
