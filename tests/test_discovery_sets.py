@@ -125,3 +125,53 @@ def test_rmse_check_allows_exactly_the_stated_estimation_variance(ratio: float) 
     assert any("RMSE" in r for r in is_consistent_with_noise(plain).reasons) == (ratio > 1.5)
     assert not any("RMSE" in r for r in is_consistent_with_noise(allowed).reasons)
     assert any("RMSE" in r for r in is_consistent_with_noise(short).reasons) == (ratio > 1.5)
+
+
+def test_free_sweep_runs_a_seeded_case_and_prints_its_tables(capsys: pytest.CaptureFixture[str]) -> None:
+    """The CI's quick, seeded subset of the free family: one clean log, its three tables."""
+    from trms.tools import sweep
+
+    assert sweep.main(["--family", "free", "--seeds", "1", "--effects", "clean", "--jobs", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "| clean | 1 | 1 (100 %) |" in out, out
+    assert "clean logs: a false effect 0 % of 1" in out
+
+
+def test_free_sweep_classifies_outcomes() -> None:
+    """What counts as right: an expected effect named, or inside an ambiguous pair; a single
+    other name is wrong; a catalog name for structure outside the catalog is wrong."""
+    from trms.identify.discovery import Alternative, Discovery
+    from trms.identify.discovery.results import AcceptedEffect
+
+    def disc(verdict: str, named: tuple[str, ...], alts: tuple[tuple[str, ...], ...] = ()) -> Discovery:
+        return Discovery(verdict, tuple(AcceptedEffect(n, {}, {}) for n in named), (), {}, None,
+                         alternatives=tuple(Alternative(a, {}, {}, {}) for a in alts))
+
+    drag = free_sweep.FreeCase("d", {}, ("pitch_quadratic_drag",))
+    assert free_sweep.classify(drag, disc("effect_found", ("pitch_quadratic_drag",))) == "right"
+    assert free_sweep.classify(drag, disc("partially_explained", ("stribeck_friction",))) == "wrong"
+    assert free_sweep.classify(drag, disc("ambiguous", ("stribeck_friction",),
+                                          (("stribeck_friction",), ("pitch_quadratic_drag",)))) == "ambiguous_right"
+    three = (("a",), ("b",), ("pitch_quadratic_drag",))
+    assert free_sweep.classify(drag, disc("ambiguous", ("a",), three)) == "ambiguous_wrong"
+    assert free_sweep.classify(drag, disc("unexplained_residual", ())) == "missed"
+    outside = free_sweep.FreeCase("o", {}, None)
+    assert free_sweep.classify(outside, disc("effect_found", ("generic_term",))) == "generic"
+    assert free_sweep.classify(outside, disc("effect_found", ("sensor_offset",))) == "catalog_name"
+    assert free_sweep.classify(free_sweep.FreeCase("c"), disc("no_significant_effect", ())) == "clean_ok"
+
+
+def test_augmented_fmu_description_says_that_alternatives_exist() -> None:
+    """The augmented FMU carries the best set; its description names the others (XML-escaped)."""
+    import xml.etree.ElementTree as ET
+
+    from trms.identify.discovery import Alternative, Discovery
+    from trms.pipeline.diagnose import _fmu_note
+    from trms.runtime.augment import model_description_with
+
+    alts = (Alternative(("input_deadzone",), {}, {}, {}), Alternative(("rotor_coulomb_friction",), {}, {}, {}))
+    note = _fmu_note(Discovery("ambiguous", (), (), {}, None, alternatives=alts))
+    root = ET.fromstring(model_description_with({}, "log<&>.csv", note=note + " <x>"))
+    description = root.get("description") or ""
+    assert "carries input_deadzone" in description and "rotor_coulomb_friction" in description
+    assert description.endswith("<x>")  # the XML writer escaped it; parsing gives the text back

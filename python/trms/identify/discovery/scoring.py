@@ -89,7 +89,7 @@ class Finding:
     detail: str
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # compared by identity: it holds arrays
 class Scored:
     """A fitted candidate: its scores, the ``problems`` that keep it from being accepted, the
     ``advice`` it comes with (an implausible magnitude never vetoes the best explanation), and
