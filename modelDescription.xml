@@ -1,13 +1,25 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="trms" guid="{3f6b2c0e-7a51-4d8e-9b6f-1c2d3e4f5a60}"
-  description="Twin Rotor MIMO System: Euler-Lagrange model, eqs. (3), (26)-(31), with Tables 1 and 2"
-  version="0.1.0" generationTool="trms" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="trms" guid="{9c1e4b7a-2d63-4f08-a5e1-6b7c8d9e0f12}"
+  description="Twin Rotor MIMO System: Euler-Lagrange model, eqs. (3), (26)-(31), with Tables 1 and 2 of the paper &quot;Complete dynamic model of the Twin Rotor MIMO System (TRMS) with experimental validation&quot;"
+  author="trms developers" version="0.1.0" copyright="Copyright (c) trms developers" license="BSD-3-Clause"
+  generationTool="trms" variableNamingConvention="flat" numberOfEventIndicators="0">
+  <ModelExchange modelIdentifier="trms" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true">
+    <SourceFiles>
+      <File name="trms_vars.c"/>
+      <File name="trms_core.c"/>
+      <File name="trms_solver.c"/>
+      <File name="trms_model.c"/>
+      <File name="trms_resources.c"/>
+      <File name="fmi2Functions.c"/>
+    </SourceFiles>
+  </ModelExchange>
   <CoSimulation modelIdentifier="trms" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true">
     <SourceFiles>
       <File name="trms_vars.c"/>
       <File name="trms_core.c"/>
       <File name="trms_solver.c"/>
       <File name="trms_model.c"/>
+      <File name="trms_resources.c"/>
       <File name="fmi2Functions.c"/>
     </SourceFiles>
   </CoSimulation>
@@ -69,6 +81,10 @@
       <DisplayUnit name="deg/s" factor="57.29577951308232"/>
       <DisplayUnit name="rpm" factor="9.549296585513721"/>
     </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit s="-2" rad="1"/>
+      <DisplayUnit name="deg/s2" factor="57.29577951308232"/>
+    </Unit>
     <Unit name="s">
       <BaseUnit s="1"/>
     </Unit>
@@ -78,9 +94,9 @@
     <Category name="logStatusWarning" description="Warnings"/>
     <Category name="logStatusDiscard" description="Discarded steps: a communication step the solver could not complete, why, and the last successful time"/>
     <Category name="logStatusError" description="Errors: illegal calls, rejected values and FMU states"/>
-    <Category name="logSolver" description="Solver statistics per communication step"/>
+    <Category name="logSolver" description="Solver statistics per communication step (off unless named in fmi2SetDebugLogging)"/>
   </LogCategories>
-  <DefaultExperiment startTime="0" stopTime="120" stepSize="0.01"/>
+  <DefaultExperiment startTime="0" stopTime="120" tolerance="1e-08" stepSize="0.01"/>
   <ModelVariables>
     <!-- index 1 -->
     <ScalarVariable name="u_m" valueReference="0" causality="input" variability="continuous"
@@ -105,22 +121,22 @@
     <!-- index 5 -->
     <ScalarVariable name="psi_dot" valueReference="4" causality="output" variability="continuous"
       description="Pitch rate">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="deg/s" derivative="3"/>
     </ScalarVariable>
     <!-- index 6 -->
     <ScalarVariable name="phi_dot" valueReference="5" causality="output" variability="continuous"
       description="Yaw rate">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="deg/s" derivative="4"/>
     </ScalarVariable>
     <!-- index 7 -->
     <ScalarVariable name="omega_m" valueReference="6" causality="output" variability="continuous"
       description="Main rotor speed omega_m = d(rho_m)/dt">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
     <!-- index 8 -->
     <ScalarVariable name="omega_t" valueReference="7" causality="output" variability="continuous"
       description="Tail rotor speed omega_t = d(rho_t)/dt">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
     <!-- index 9 -->
     <ScalarVariable name="i_m" valueReference="8" causality="output" variability="continuous"
@@ -147,25 +163,25 @@
     <!-- index 13 -->
     <ScalarVariable name="psi_dot_start" valueReference="12" causality="parameter" variability="fixed" initial="exact"
       description="Initial pitch rate">
-      <Real unit="rad/s" start="0.0"/>
+      <Real unit="rad/s" displayUnit="deg/s" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 14 -->
     <ScalarVariable name="phi_dot_start" valueReference="13" causality="parameter" variability="fixed" initial="exact"
       description="Initial yaw rate">
-      <Real unit="rad/s" start="0.0"/>
+      <Real unit="rad/s" displayUnit="deg/s" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 15 -->
     <ScalarVariable name="omega_m_start" valueReference="14" causality="parameter" variability="fixed" initial="exact"
       description="Initial main rotor speed">
-      <Real unit="rad/s" start="0.0"/>
+      <Real unit="rad/s" displayUnit="rpm" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 16 -->
     <ScalarVariable name="omega_t_start" valueReference="15" causality="parameter" variability="fixed" initial="exact"
       description="Initial tail rotor speed">
-      <Real unit="rad/s" start="0.0"/>
+      <Real unit="rad/s" displayUnit="rpm" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 17 -->
@@ -642,18 +658,46 @@
       <Real unit="N.m/rad3" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
+    <!-- index 96 -->
+    <ScalarVariable name="psi_ddot" valueReference="95" causality="local" variability="continuous"
+      description="Pitch acceleration d(psi_dot)/dt: eqs. (26)-(27) solved for psi''">
+      <Real unit="rad/s2" displayUnit="deg/s2" derivative="5"/>
+    </ScalarVariable>
+    <!-- index 97 -->
+    <ScalarVariable name="phi_ddot" valueReference="96" causality="local" variability="continuous"
+      description="Yaw acceleration d(phi_dot)/dt: eqs. (26)-(27) solved for phi''">
+      <Real unit="rad/s2" displayUnit="deg/s2" derivative="6"/>
+    </ScalarVariable>
+    <!-- index 98 -->
+    <ScalarVariable name="omega_m_dot" valueReference="97" causality="local" variability="continuous"
+      description="Main rotor acceleration d(omega_m)/dt: eq. (30), or (28) with full_rotor_dynamics">
+      <Real unit="rad/s2" displayUnit="deg/s2" derivative="7"/>
+    </ScalarVariable>
+    <!-- index 99 -->
+    <ScalarVariable name="omega_t_dot" valueReference="98" causality="local" variability="continuous"
+      description="Tail rotor acceleration d(omega_t)/dt: eq. (31), or (29) with full_rotor_dynamics">
+      <Real unit="rad/s2" displayUnit="deg/s2" derivative="8"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="3"/>
-      <Unknown index="4"/>
-      <Unknown index="5"/>
-      <Unknown index="6"/>
-      <Unknown index="7"/>
-      <Unknown index="8"/>
-      <Unknown index="9"/>
-      <Unknown index="10"/>
+      <Unknown index="3" dependencies="3" dependenciesKind="constant"/>
+      <Unknown index="4" dependencies="4" dependenciesKind="constant"/>
+      <Unknown index="5" dependencies="5" dependenciesKind="constant"/>
+      <Unknown index="6" dependencies="6" dependenciesKind="constant"/>
+      <Unknown index="7" dependencies="7" dependenciesKind="constant"/>
+      <Unknown index="8" dependencies="8" dependenciesKind="constant"/>
+      <Unknown index="9" dependencies="1 7" dependenciesKind="dependent fixed"/>
+      <Unknown index="10" dependencies="2 8" dependenciesKind="dependent fixed"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="5" dependencies="5" dependenciesKind="constant"/>
+      <Unknown index="6" dependencies="6" dependenciesKind="constant"/>
+      <Unknown index="96" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="97" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="98" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="99" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="3"/>
       <Unknown index="4"/>
@@ -663,6 +707,10 @@
       <Unknown index="8"/>
       <Unknown index="9"/>
       <Unknown index="10"/>
+      <Unknown index="96"/>
+      <Unknown index="97"/>
+      <Unknown index="98"/>
+      <Unknown index="99"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

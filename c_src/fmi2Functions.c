@@ -1,8 +1,10 @@
-/* FMI 2.0 Co-Simulation interface of the trms FMU.
+/* FMI 2.0 Model Exchange and Co-Simulation interface of the trms FMU.
  *
  * Generic glue: a state machine that checks every call, value-reference dispatch through the
- * table generated from modelDescription.xml, logging, FMU states. It holds no physics; that is
- * trms_core.c, integrated by trms_solver.c and stepped by the model instance of trms_model.c. */
+ * table generated from modelDescription.xml, logging, FMU states, start values from resources/.
+ * It holds no physics; that is trms_core.c, integrated by trms_solver.c and stepped by the model
+ * instance of trms_model.c (Co-Simulation), or evaluated for the importer's integrator (Model
+ * Exchange). */
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
@@ -13,6 +15,7 @@
 
 #include "fmi2Functions.h"
 #include "trms_model.h"
+#include "trms_resources.h"
 
 /* ---- instance ---------------------------------------------------------------------------- */
 
@@ -26,8 +29,14 @@ typedef enum {
     StepCanceled = 1 << 6,
     Terminated = 1 << 7,
     Error = 1 << 8,
-    Fatal = 1 << 9
+    Fatal = 1 << 9,
+    EventMode = 1 << 10,         /* Model Exchange (FMI 2.0 section 3.2.4) */
+    ContinuousTimeMode = 1 << 11
 } machine_state;
+
+/* The interface an instance was instantiated for; a function's mask names the interfaces it
+ * belongs to besides the states it is legal in. */
+enum { IF_CS = 1 << 14, IF_ME = 1 << 15, IF_BOTH = IF_CS | IF_ME };
 
 enum { LOG_EVENTS, LOG_WARNING, LOG_DISCARD, LOG_ERROR, LOG_SOLVER, N_CATEGORIES };
 static const char *const CATEGORIES[N_CATEGORIES] = {
@@ -58,6 +67,8 @@ typedef struct held_state {
 
 typedef struct instance {
     snapshot s;
+    int interface;      /* IF_CS or IF_ME */
+    trms_params start;  /* the start values: the XML's defaults, or resources/start_values.txt */
     held_state *states; /* live FMU states of this instance, newest first; freed with it */
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
@@ -68,29 +79,59 @@ typedef struct instance {
 
 #define SNAPSHOT_MAGIC 0x54524d53u /* "TRMS" */
 
-/* ---- state masks (FMI 2.0 section 4.2.4, co-simulation state machine) ----------------- */
+/* ---- state masks (FMI 2.0 sections 3.2.3 and 4.2.4: the Model Exchange and Co-Simulation
+ * state machines). The states of the two never overlap, so one mask serves both interfaces; the
+ * IF_ bits say which interface a function belongs to. -------------------------------------- */
 
 #define ANY_STATE (Instantiated | InitializationMode | StepComplete | StepFailed | StepCanceled | \
-                   Terminated | Error)
-#define MASK_SetDebugLogging ANY_STATE
-#define MASK_SetupExperiment Instantiated
-#define MASK_EnterInitializationMode Instantiated
-#define MASK_ExitInitializationMode InitializationMode
-#define MASK_Terminate (StepComplete | StepFailed | StepCanceled)
-#define MASK_Reset ANY_STATE
-#define MASK_GetValue (InitializationMode | StepComplete | StepFailed | StepCanceled | Terminated | Error)
-#define MASK_SetValue (Instantiated | InitializationMode | StepComplete)
-#define MASK_FMUstate ANY_STATE
-#define MASK_DoStep StepComplete
-#define MASK_GetStatus (StepComplete | StepFailed | StepCanceled | Terminated)
-#define MASK_InputDerivatives (Instantiated | InitializationMode | StepComplete)
-#define MASK_OutputDerivatives (StepComplete | StepFailed | StepCanceled | Terminated | Error)
+                   Terminated | Error | EventMode | ContinuousTimeMode)
+#define MASK_SetDebugLogging (ANY_STATE | IF_BOTH)
+#define MASK_SetupExperiment (Instantiated | IF_BOTH)
+#define MASK_EnterInitializationMode (Instantiated | IF_BOTH)
+#define MASK_ExitInitializationMode (InitializationMode | IF_BOTH)
+#define MASK_Terminate (StepComplete | StepFailed | StepCanceled | EventMode | ContinuousTimeMode | IF_BOTH)
+#define MASK_Reset (ANY_STATE | IF_BOTH)
+#define MASK_GetValue (InitializationMode | StepComplete | StepFailed | StepCanceled | Terminated | Error | \
+                       EventMode | ContinuousTimeMode | IF_BOTH)
+#define MASK_SetValue (Instantiated | InitializationMode | StepComplete | EventMode | ContinuousTimeMode | IF_BOTH)
+#define MASK_FMUstate (ANY_STATE | IF_BOTH)
+#define MASK_DoStep (StepComplete | IF_CS)
+#define MASK_CancelStep (StepInProgress | IF_CS)
+#define MASK_GetStatus (StepComplete | StepFailed | StepCanceled | Terminated | IF_CS)
+#define MASK_InputDerivatives (Instantiated | InitializationMode | StepComplete | IF_CS)
+#define MASK_OutputDerivatives (StepComplete | StepFailed | StepCanceled | Terminated | Error | IF_CS)
+#define MASK_EnterEventMode (EventMode | ContinuousTimeMode | IF_ME)
+#define MASK_NewDiscreteStates (EventMode | IF_ME)
+#define MASK_EnterContinuousTimeMode (EventMode | IF_ME)
+#define MASK_CompletedIntegratorStep (ContinuousTimeMode | IF_ME)
+#define MASK_SetTime (EventMode | ContinuousTimeMode | IF_ME)
+#define MASK_SetContinuousStates (ContinuousTimeMode | IF_ME)
+#define MASK_GetDerivatives (InitializationMode | EventMode | ContinuousTimeMode | Terminated | Error | IF_ME)
 
 /* ---- logging ------------------------------------------------------------------------------ */
 
+/* Errors, warnings and discarded steps are always logged; the other categories when enabled. */
+static int logged(const instance *in, int category)
+{
+    return category == LOG_ERROR || category == LOG_WARNING || category == LOG_DISCARD || in->log_on[category];
+}
+
+/* The logger treats the message as a printf format: every '%' doubled. */
+static void escape_format(const char *text, char *escaped, size_t size)
+{
+    size_t j = 0;
+    for (size_t i = 0; text[i] && j + 2 < size; ++i) {
+        if (text[i] == '%') {
+            escaped[j++] = '%';
+        }
+        escaped[j++] = text[i];
+    }
+    escaped[j] = '\0';
+}
+
 static void log_message(instance *in, int category, fmi2Status status, const char *fmt, ...)
 {
-    if (!in->logger || !in->log_on[category]) {
+    if (!in->logger || !logged(in, category)) {
         return;
     }
     char text[sizeof in->msg + 256], escaped[2 * sizeof text];
@@ -98,15 +139,7 @@ static void log_message(instance *in, int category, fmi2Status status, const cha
     va_start(ap, fmt);
     vsnprintf(text, sizeof text, fmt, ap);
     va_end(ap);
-    /* the logger treats the message as a printf format: escape every '%' */
-    size_t j = 0;
-    for (size_t i = 0; text[i] && j + 2 < sizeof escaped; ++i) {
-        if (text[i] == '%') {
-            escaped[j++] = '%';
-        }
-        escaped[j++] = text[i];
-    }
-    escaped[j] = '\0';
+    escape_format(text, escaped, sizeof escaped);
     in->logger(in->env, in->name, status, CATEGORIES[category], escaped);
 }
 
@@ -141,12 +174,26 @@ static fmi2Status discard(instance *in, const char *function, int terminate, con
     return fmi2Discard;
 }
 
+/* An optional function this FMU does not provide, or a variant of one it does not support: the
+ * call returns fmi2Error with one logged line, and the instance stays in its state (a refused
+ * optional call says nothing about the simulation, which may go on). */
+static fmi2Status refuse(instance *in, const char *function, const char *fmt, ...)
+{
+    char text[sizeof in->msg];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(text, sizeof text, fmt, ap);
+    va_end(ap);
+    log_message(in, LOG_ERROR, fmi2Error, "%s: %s; the instance is unchanged", function, text);
+    return fmi2Error;
+}
+
 static int allowed(instance *in, int mask, const char *function)
 {
     if (!in) {
         return 0;
     }
-    if (!(in->s.state & mask)) {
+    if (!(in->s.state & mask) || !(in->interface & mask)) {
         error(in, function, "Illegal call sequence.");
         return 0;
     }
@@ -205,8 +252,8 @@ static void follow_start_values(instance *in)
 /* Inputs are settable in any set-state; fixed parameters only before initialization ends. */
 static int settable(instance *in, const char *function, const trms_var_info *v)
 {
-    if (v->causality == TRMS_OUTPUT) {
-        error(in, function, "output %s cannot be set", v->name);
+    if (v->causality == TRMS_OUTPUT || v->causality == TRMS_LOCAL) {
+        error(in, function, "%s %s cannot be set", v->causality == TRMS_OUTPUT ? "output" : "state derivative", v->name);
         return 0;
     }
     if (v->causality == TRMS_PARAMETER && !(in->s.state & (Instantiated | InitializationMode))) {
@@ -232,16 +279,25 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 {
     CHECK(c, MASK_GetValue, "fmi2GetReal")
     CHECK_ARRAYS("fmi2GetReal", vr, nvr, value)
-    double y[TRMS_NY];
+    double y[TRMS_NY], dx[TRMS_NX];
+    int have_dx = 0;
     outputs(in, y);
     for (size_t k = 0; k < nvr; ++k) {
         const trms_var_info *v = lookup(in, "fmi2GetReal", vr[k], TRMS_REAL);
         if (!v) {
             return fmi2Error;
         }
+        if (v->causality == TRMS_LOCAL && !have_dx) { /* a state derivative: f(x, u) now */
+            if (trms_model_derivatives(&in->s.m, dx) != TRMS_OK) {
+                return error(in, "fmi2GetReal", "%s cannot be evaluated at t = %.17g: the right-hand side is "
+                             "singular or not finite", v->name, in->s.m.time);
+            }
+            have_dx = 1;
+        }
         switch (v->causality) {
         case TRMS_INPUT: value[k] = in->s.m.u[v->index]; break;
         case TRMS_OUTPUT: value[k] = y[v->index]; break;
+        case TRMS_LOCAL: value[k] = dx[v->index]; break;
         default: memcpy(&value[k], param_address(in, v), sizeof(double)); break;
         }
     }
@@ -362,6 +418,8 @@ const char *fmi2GetVersion(void)
 static void set_start_values(instance *in)
 {
     trms_model_reset(&in->s.m);
+    in->s.m.p = in->start;
+    trms_initial_state(&in->s.m.p, in->s.m.x);
     in->s.master_tolerance = 0.0;
     in->s.rel_tol_set = 0;
     in->s.terminated = 0;
@@ -371,7 +429,6 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    (void)fmuResourceLocation;
     (void)visible;
     fmi2CallbackLogger logger = functions ? functions->logger : NULL;
     fmi2ComponentEnvironment env = functions ? functions->componentEnvironment : NULL;
@@ -382,13 +439,27 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     if (!instanceName || !instanceName[0]) {
         problem = "fmi2Instantiate: instanceName is missing";
-    } else if (fmuType != fmi2CoSimulation) {
-        problem = "fmi2Instantiate: this FMU implements Co-Simulation only (fmuType must be fmi2CoSimulation)";
-    } else if (!fmuGUID || strcmp(fmuGUID, trms_guid) != 0) {
-        problem = "fmi2Instantiate: GUID does not match modelDescription.xml of this binary";
+    } else if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
+        problem = "fmi2Instantiate: fmuType must be fmi2ModelExchange or fmi2CoSimulation";
+    }
+    trms_params start;
+    trms_default_params(&start);
+    char why[512] = "";
+    const trms_resource_status found =
+        problem ? TRMS_RESOURCES_NONE : trms_read_start_values(fmuResourceLocation, fmuGUID, trms_guid, &start, why, sizeof why);
+    char text[sizeof why + 128];
+    if (found == TRMS_RESOURCES_BAD) {
+        snprintf(text, sizeof text, "fmi2Instantiate: resources/%s refused, nothing applied: %s",
+                 TRMS_START_VALUES_FILE, why);
+        problem = text;
+    } else if (!problem && found == TRMS_RESOURCES_NONE && (!fmuGUID || strcmp(fmuGUID, trms_guid) != 0)) {
+        problem = "fmi2Instantiate: GUID does not match modelDescription.xml of this binary (an augmented FMU "
+                  "needs its resources/" TRMS_START_VALUES_FILE ", which is missing)";
     }
     if (problem) {
-        logger(env, name, fmi2Error, "logStatusError", problem);
+        char escaped[2 * sizeof text];
+        escape_format(problem, escaped, sizeof escaped);
+        logger(env, name, fmi2Error, "logStatusError", escaped);
         return NULL;
     }
     instance *in = calloc(1, sizeof *in);
@@ -400,8 +471,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     strcpy(in->name, instanceName);
     in->logger = logger;
     in->env = env;
+    in->interface = fmuType == fmi2ModelExchange ? IF_ME : IF_CS;
+    in->start = start;
+    /* loggingOn enables every category but logSolver, one line per step, which the importer
+     * asks for by name in fmi2SetDebugLogging */
     for (int k = 0; k < N_CATEGORIES; ++k) {
-        in->log_on[k] = loggingOn || k == LOG_ERROR || k == LOG_WARNING || k == LOG_DISCARD;
+        in->log_on[k] = loggingOn && k != LOG_SOLVER;
     }
     set_start_values(in);
     in->s.state = Instantiated;
@@ -448,9 +523,9 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
         }
         next[found] = loggingOn != fmi2False;
     }
-    if (nCategories == 0) {
+    if (nCategories == 0) { /* every category, but logSolver only by name */
         for (int j = 0; j < N_CATEGORIES; ++j) {
-            next[j] = loggingOn != fmi2False;
+            next[j] = loggingOn != fmi2False && j != LOG_SOLVER;
         }
     }
     memcpy(in->log_on, next, sizeof next);
@@ -489,10 +564,17 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     if (in->s.master_tolerance > 0.0 && !in->s.rel_tol_set) {
         in->s.m.p.rel_tol = in->s.master_tolerance;
     }
+    if (in->interface == IF_ME && in->s.m.p.T_d > 0.0) {
+        /* u(t - T_d) needs the input history, which only fmi2DoStep sees: FMI 2.0 Model Exchange
+         * has no delayed inputs, so the effect is Co-Simulation only */
+        return error(in, "fmi2ExitInitializationMode", "input delay T_d = %g s (effect input_delay) is available in "
+                     "Co-Simulation only: Model Exchange cannot express a delayed input; set T_d = 0 or use the "
+                     "Co-Simulation interface", in->s.m.p.T_d);
+    }
     if (trms_model_initialize(&in->s.m, in->msg, sizeof in->msg) != TRMS_OK) {
         return error(in, "fmi2ExitInitializationMode", "%s", in->msg);
     }
-    in->s.state = StepComplete;
+    in->s.state = in->interface == IF_ME ? EventMode : StepComplete;
     in->s.terminated = 0;
     log_message(in, LOG_EVENTS, fmi2OK, "fmi2ExitInitializationMode: t = %g", in->s.m.time);
     return fmi2OK;
@@ -554,7 +636,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
 
 fmi2Status fmi2CancelStep(fmi2Component c)
 {
-    CHECK(c, StepInProgress, "fmi2CancelStep")
+    CHECK(c, MASK_CancelStep, "fmi2CancelStep")
     return fmi2Error; /* unreachable: fmi2DoStep never returns fmi2Pending */
 }
 
@@ -563,7 +645,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
 {
     (void)vr; (void)order; (void)value;
     CHECK(c, MASK_InputDerivatives, "fmi2SetRealInputDerivatives")
-    return nvr == 0 ? fmi2OK : error(in, "fmi2SetRealInputDerivatives", "inputs are held constant (canInterpolateInputs=false)");
+    return nvr == 0 ? fmi2OK : refuse(in, "fmi2SetRealInputDerivatives", "inputs are held constant (canInterpolateInputs=false)");
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -571,21 +653,24 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 {
     (void)vr; (void)order; (void)value;
     CHECK(c, MASK_OutputDerivatives, "fmi2GetRealOutputDerivatives")
-    return nvr == 0 ? fmi2OK : error(in, "fmi2GetRealOutputDerivatives", "output derivatives are not provided (maxOutputDerivativeOrder=0)");
+    return nvr == 0 ? fmi2OK : refuse(in, "fmi2GetRealOutputDerivatives", "output derivatives are not provided (maxOutputDerivativeOrder=0)");
 }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
     (void)s; (void)value;
     CHECK(c, MASK_GetStatus, "fmi2GetStatus")
-    return error(in, "fmi2GetStatus", "no asynchronous step is ever pending");
+    return refuse(in, "fmi2GetStatus", "no asynchronous step is ever pending");
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
     CHECK(c, MASK_GetStatus, "fmi2GetRealStatus")
-    if (s != fmi2LastSuccessfulTime || !value) {
-        return error(in, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is available");
+    if (!value) {
+        return error(in, "fmi2GetRealStatus", "value is NULL");
+    }
+    if (s != fmi2LastSuccessfulTime) {
+        return refuse(in, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is available");
     }
     *value = in->s.m.time;
     return fmi2OK;
@@ -595,14 +680,17 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 {
     (void)s; (void)value;
     CHECK(c, MASK_GetStatus, "fmi2GetIntegerStatus")
-    return error(in, "fmi2GetIntegerStatus", "no integer status is defined");
+    return refuse(in, "fmi2GetIntegerStatus", "no integer status is defined");
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
     CHECK(c, MASK_GetStatus, "fmi2GetBooleanStatus")
-    if (s != fmi2Terminated || !value) {
-        return error(in, "fmi2GetBooleanStatus", "only fmi2Terminated is available");
+    if (!value) {
+        return error(in, "fmi2GetBooleanStatus", "value is NULL");
+    }
+    if (s != fmi2Terminated) {
+        return refuse(in, "fmi2GetBooleanStatus", "only fmi2Terminated is available");
     }
     *value = in->s.terminated ? fmi2True : fmi2False; /* set by a discarded step, see discard() */
     return fmi2OK;
@@ -612,7 +700,7 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 {
     (void)s; (void)value;
     CHECK(c, MASK_GetStatus, "fmi2GetStringStatus")
-    return error(in, "fmi2GetStringStatus", "no string status is defined");
+    return refuse(in, "fmi2GetStringStatus", "no string status is defined");
 }
 
 /* ---- FMU states ------------------------------------------------------------------------------ */
@@ -747,7 +835,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
  * A byte string is untrusted input: the checksum catches accidents, and every word is checked
  * before it is used (a valid checksum is easy to forge), so that nothing reaches the model that
  * fmi2SetReal, fmi2ExitInitializationMode or fmi2DoStep would not have produced. */
-enum { FORMAT_VERSION = 4 };
+enum { FORMAT_VERSION = 5 };
 enum { N_WORDS = 2 + TRMS_NX + TRMS_NU + TRMS_N_VARS + 3 + 4 + 2 };
 enum { FIXED_SIZE = 4 + 4 + 8 + 8 * N_WORDS + 8, SAMPLE_WORDS = 1 + TRMS_NU };
 
@@ -836,7 +924,15 @@ static int64_t field_int(cursor *c, int64_t i, int64_t lo, int64_t hi, const cha
 static int valid_state(int64_t state)
 {
     return state == Instantiated || state == InitializationMode || state == StepComplete ||
-           state == StepFailed || state == StepCanceled || state == Terminated || state == Error;
+           state == StepFailed || state == StepCanceled || state == Terminated || state == Error ||
+           state == EventMode || state == ContinuousTimeMode;
+}
+
+/* The states only one interface reaches: an FMU state of the other interface is refused. */
+static int state_of_interface(machine_state state, int interface)
+{
+    const int cs_only = StepComplete | StepFailed | StepCanceled, me_only = EventMode | ContinuousTimeMode;
+    return !(state & (interface == IF_ME ? cs_only : me_only));
 }
 
 static void field_parameter(cursor *c, trms_params *p, const trms_var_info *v)
@@ -1012,10 +1108,19 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (bad) {
         return error(in, "fmi2DeSerializeFMUstate", "%s is out of range: the serialized state is corrupted", bad);
     }
+    if (!state_of_interface(s.state, in->interface)) {
+        return error(in, "fmi2DeSerializeFMUstate", "the serialized state is one of the %s interface, this instance is "
+                     "%s", in->interface == IF_ME ? "Co-Simulation" : "Model Exchange",
+                     in->interface == IF_ME ? "Model Exchange" : "Co-Simulation");
+    }
     /* after initialization the parameters must be ones fmi2ExitInitializationMode accepts */
-    if ((s.state & (StepComplete | StepFailed | StepCanceled | Terminated)) &&
-        trms_check_params(&s.m.p, in->msg, sizeof in->msg) != TRMS_OK) {
+    const int initialized = StepComplete | StepFailed | StepCanceled | Terminated | EventMode | ContinuousTimeMode;
+    if ((s.state & initialized) && trms_check_params(&s.m.p, in->msg, sizeof in->msg) != TRMS_OK) {
         return error(in, "fmi2DeSerializeFMUstate", "the serialized state holds invalid parameters: %s", in->msg);
+    }
+    if ((s.state & initialized) && in->interface == IF_ME && s.m.p.T_d > 0.0) {
+        return error(in, "fmi2DeSerializeFMUstate", "the serialized state has an input delay, which Model Exchange "
+                     "cannot run");
     }
     if (trms_model_reserve(&s.m, (size_t)capacity) != TRMS_OK) {
         return error(in, "fmi2DeSerializeFMUstate", "out of memory for an input history of %lld entries",
@@ -1043,55 +1148,156 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 {
     (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
     CHECK(c, MASK_GetValue, "fmi2GetDirectionalDerivative")
-    return error(in, "fmi2GetDirectionalDerivative", "directional derivatives are not provided");
+    return refuse(in, "fmi2GetDirectionalDerivative", "directional derivatives are not provided "
+                  "(providesDirectionalDerivative=false)");
 }
 
-/* ---- Model Exchange: declared by fmi2Functions.h, not offered by this FMU ------------------- */
+/* ---- Model Exchange (FMI 2.0 chapter 3) -----------------------------------------------------
+ * The continuous states are those of the core, x = (psi, phi, psi_dot, phi_dot, omega_m,
+ * omega_t), with the sensor offsets on the angles: the state variables are the outputs psi and
+ * phi of modelDescription.xml, and the offsets are fixed, so d(psi + psi_offset)/dt = psi_dot.
+ * The right-hand side is C1 in the states (w*|w| and tanh friction), so there are no event
+ * indicators and no events; the inputs' clip, dead zone and saturation act on values the
+ * importer changes only between integrator steps. */
 
-#define NO_MODEL_EXCHANGE(function)                                              \
-    instance *in = (instance *)(c);                                              \
-    return in ? error(in, function, "this FMU implements Co-Simulation only") : fmi2Error;
+static const double *angle_offsets(const instance *in, double offset[TRMS_NX])
+{
+    memset(offset, 0, TRMS_NX * sizeof *offset);
+    offset[TRMS_X_psi] = in->s.m.p.psi_offset;
+    offset[TRMS_X_phi] = in->s.m.p.phi_offset;
+    return offset;
+}
 
-fmi2Status fmi2EnterEventMode(fmi2Component c) { NO_MODEL_EXCHANGE("fmi2EnterEventMode") }
+/* A state-vector argument: not NULL, of the model's length. */
+static int state_vector(instance *in, const char *function, const void *x, size_t nx)
+{
+    if (!x || nx != TRMS_NX) {
+        error(in, function, "the state vector must have nx = %d entries and not be NULL (got %zu)", (int)TRMS_NX, nx);
+        return 0;
+    }
+    return 1;
+}
+
+fmi2Status fmi2EnterEventMode(fmi2Component c)
+{
+    CHECK(c, MASK_EnterEventMode, "fmi2EnterEventMode")
+    in->s.state = EventMode;
+    return fmi2OK;
+}
+
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
 {
-    (void)info;
-    NO_MODEL_EXCHANGE("fmi2NewDiscreteStates")
+    CHECK(c, MASK_NewDiscreteStates, "fmi2NewDiscreteStates")
+    if (!info) {
+        return error(in, "fmi2NewDiscreteStates", "fmi2EventInfo is NULL");
+    }
+    /* no discrete states, no time events: one iteration, nothing changes */
+    info->newDiscreteStatesNeeded = fmi2False;
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return fmi2OK;
 }
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { NO_MODEL_EXCHANGE("fmi2EnterContinuousTimeMode") }
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    CHECK(c, MASK_EnterContinuousTimeMode, "fmi2EnterContinuousTimeMode")
+    in->s.state = ContinuousTimeMode;
+    return fmi2OK;
+}
+
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
                                        fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
 {
-    (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation;
-    NO_MODEL_EXCHANGE("fmi2CompletedIntegratorStep")
+    (void)noSetFMUStatePriorToCurrentPoint;
+    CHECK(c, MASK_CompletedIntegratorStep, "fmi2CompletedIntegratorStep")
+    if (!enterEventMode || !terminateSimulation) {
+        return error(in, "fmi2CompletedIntegratorStep", "enterEventMode or terminateSimulation is NULL");
+    }
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    return fmi2OK;
 }
+
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 {
-    (void)time;
-    NO_MODEL_EXCHANGE("fmi2SetTime")
+    CHECK(c, MASK_SetTime, "fmi2SetTime")
+    if (!isfinite(time)) {
+        return error(in, "fmi2SetTime", "time %g is not finite", time);
+    }
+    in->s.m.time = time;
+    return fmi2OK;
 }
+
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
 {
-    (void)x; (void)nx;
-    NO_MODEL_EXCHANGE("fmi2SetContinuousStates")
+    CHECK(c, MASK_SetContinuousStates, "fmi2SetContinuousStates")
+    if (!state_vector(in, "fmi2SetContinuousStates", x, nx)) {
+        return fmi2Error;
+    }
+    for (int k = 0; k < TRMS_NX; ++k) {
+        if (!isfinite(x[k])) {
+            return error(in, "fmi2SetContinuousStates", "x[%d] = %g (%s) is not finite; nothing was set", k, x[k],
+                         trms_state_info_of(k)->name);
+        }
+    }
+    double offset[TRMS_NX];
+    angle_offsets(in, offset);
+    for (int k = 0; k < TRMS_NX; ++k) {
+        in->s.m.x[k] = x[k] - offset[k];
+    }
+    return fmi2OK;
 }
-fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
-{
-    (void)derivatives; (void)nx;
-    NO_MODEL_EXCHANGE("fmi2GetDerivatives")
-}
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
-{
-    (void)eventIndicators; (void)ni;
-    NO_MODEL_EXCHANGE("fmi2GetEventIndicators")
-}
+
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
 {
-    (void)x; (void)nx;
-    NO_MODEL_EXCHANGE("fmi2GetContinuousStates")
+    CHECK(c, MASK_GetDerivatives, "fmi2GetContinuousStates")
+    if (!state_vector(in, "fmi2GetContinuousStates", x, nx)) {
+        return fmi2Error;
+    }
+    double offset[TRMS_NX];
+    angle_offsets(in, offset);
+    for (int k = 0; k < TRMS_NX; ++k) {
+        x[k] = in->s.m.x[k] + offset[k];
+    }
+    return fmi2OK;
 }
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+{
+    CHECK(c, MASK_GetDerivatives, "fmi2GetDerivatives")
+    if (!state_vector(in, "fmi2GetDerivatives", derivatives, nx)) {
+        return fmi2Error;
+    }
+    double dx[TRMS_NX];
+    const trms_status st = trms_model_derivatives(&in->s.m, dx);
+    if (st != TRMS_OK) {
+        /* FMI 2.0 section 2.1.3: the importer may retry with a smaller step; nothing changes */
+        log_message(in, LOG_DISCARD, fmi2Discard, "fmi2GetDerivatives: the right-hand side is %s at t = %.17g s",
+                    st == TRMS_ERR_SINGULAR ? "singular" : "not finite", in->s.m.time);
+        return fmi2Discard;
+    }
+    memcpy(derivatives, dx, sizeof dx);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+{
+    (void)eventIndicators;
+    CHECK(c, MASK_GetDerivatives, "fmi2GetEventIndicators")
+    return ni == 0 ? fmi2OK : error(in, "fmi2GetEventIndicators", "the FMU has no event indicators (ni = %zu)", ni);
+}
+
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
 {
-    (void)x_nominal; (void)nx;
-    NO_MODEL_EXCHANGE("fmi2GetNominalsOfContinuousStates")
+    CHECK(c, MASK_GetDerivatives, "fmi2GetNominalsOfContinuousStates")
+    if (!state_vector(in, "fmi2GetNominalsOfContinuousStates", x_nominal, nx)) {
+        return fmi2Error;
+    }
+    for (int k = 0; k < TRMS_NX; ++k) {
+        x_nominal[k] = 1.0;
+    }
+    return fmi2OK;
 }

@@ -186,3 +186,8 @@ void trms_model_outputs_of(const trms_model *m, const double x[TRMS_NX], double 
     y[TRMS_Y_psi] += m->p.psi_offset;
     y[TRMS_Y_phi] += m->p.phi_offset;
 }
+
+trms_status trms_model_derivatives(const trms_model *m, double dx[TRMS_NX])
+{
+    return trms_rhs(&m->p, m->x, drive_input(m), dx);
+}

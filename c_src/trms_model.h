@@ -55,6 +55,9 @@ void trms_model_outputs(const trms_model *m, double y[TRMS_NY]);
 /* The same outputs for the state x in place of m->x (a state read from dense output). */
 void trms_model_outputs_of(const trms_model *m, const double x[TRMS_NX], double y[TRMS_NY]);
 
+/* The state derivative dx = f(x, u_d) at m->time, for the command reaching the drives. */
+trms_status trms_model_derivatives(const trms_model *m, double dx[TRMS_NX]);
+
 /* Deep copy for FMU states; reallocates dst's history when the capacities differ. */
 trms_status trms_model_copy(trms_model *dst, const trms_model *src);
 

@@ -4,7 +4,7 @@
 
 #include "trms_vars.h"
 
-const char trms_guid[] = "{3f6b2c0e-7a51-4d8e-9b6f-1c2d3e4f5a60}";
+const char trms_guid[] = "{9c1e4b7a-2d63-4f08-a5e1-6b7c8d9e0f12}";
 
 const trms_var_info trms_vars[TRMS_N_VARS] = {
     {"u_m", TRMS_REAL, TRMS_INPUT, 0, -HUGE_VAL, HUGE_VAL},
@@ -102,6 +102,10 @@ const trms_var_info trms_vars[TRMS_N_VARS] = {
     {"lock_psi", TRMS_BOOLEAN, TRMS_PARAMETER, offsetof(trms_params, lock_psi), -HUGE_VAL, HUGE_VAL},
     {"lock_phi", TRMS_BOOLEAN, TRMS_PARAMETER, offsetof(trms_params, lock_phi), -HUGE_VAL, HUGE_VAL},
     {"C_psi3", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, C_psi3), -HUGE_VAL, HUGE_VAL},
+    {"psi_ddot", TRMS_REAL, TRMS_LOCAL, 2, -HUGE_VAL, HUGE_VAL},
+    {"phi_ddot", TRMS_REAL, TRMS_LOCAL, 3, -HUGE_VAL, HUGE_VAL},
+    {"omega_m_dot", TRMS_REAL, TRMS_LOCAL, 4, -HUGE_VAL, HUGE_VAL},
+    {"omega_t_dot", TRMS_REAL, TRMS_LOCAL, 5, -HUGE_VAL, HUGE_VAL},
 };
 
 void trms_default_params(trms_params *p)

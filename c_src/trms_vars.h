@@ -5,7 +5,7 @@
 
 #include <stddef.h>
 
-enum { TRMS_N_VARS = 95, TRMS_NU = 2, TRMS_NY = 8 };
+enum { TRMS_N_VARS = 99, TRMS_NU = 2, TRMS_NY = 8 };
 
 /* Value references: the index of the variable in modelDescription.xml. */
 typedef enum trms_vr {
@@ -104,6 +104,10 @@ typedef enum trms_vr {
     TRMS_VR_lock_psi = 92,
     TRMS_VR_lock_phi = 93,
     TRMS_VR_C_psi3 = 94,
+    TRMS_VR_psi_ddot = 95,
+    TRMS_VR_phi_ddot = 96,
+    TRMS_VR_omega_m_dot = 97,
+    TRMS_VR_omega_t_dot = 98,
 } trms_vr;
 
 /* Positions in the input vector u[] and the output vector y[]. */
@@ -211,13 +215,14 @@ typedef struct trms_params {
 } trms_params;
 
 typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;
-typedef enum trms_causality { TRMS_INPUT = 0, TRMS_OUTPUT = 1, TRMS_PARAMETER = 2 } trms_causality;
+typedef enum trms_causality { TRMS_INPUT = 0, TRMS_OUTPUT = 1, TRMS_PARAMETER = 2, TRMS_LOCAL = 3 } trms_causality;
 
 typedef struct trms_var_info {
     const char *name;
     trms_kind kind;
     trms_causality causality;
-    size_t index; /* byte offset in trms_params, or position in u[] / y[] */
+    size_t index; /* byte offset in trms_params, position in u[] / y[], or for a local (a state
+                   * derivative) the position of its state in x[] and dx[] */
     double min;   /* the min and max of modelDescription.xml; -HUGE_VAL, HUGE_VAL when */
     double max;   /* it declares none (and for Booleans) */
 } trms_var_info;

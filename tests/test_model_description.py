@@ -9,7 +9,7 @@ import re
 import pytest
 
 from trms.model import codegen
-from trms.model.description import SOURCE_ROOT, default_parameters, parameters, variables
+from trms.model.description import SOURCE_ROOT, STATE_NAMES, default_parameters, parameters, variables
 from trms.runtime import core
 
 REQUIRED_PARAMETERS = """I_m1 I_t1 I_psi I_phi I_c f_vpsi f_cpsi f_vphi f_cphi f_vm f_vt C_Tm_pos C_Tm_neg
@@ -28,13 +28,16 @@ def test_generated_c_matches_xml() -> None:
 def test_c_table_matches_every_variable(built) -> None:
     ffi, lib = core.library()
     kinds = {"Real": lib.TRMS_REAL, "Integer": lib.TRMS_INTEGER, "Boolean": lib.TRMS_BOOLEAN}
-    causalities = {"input": lib.TRMS_INPUT, "output": lib.TRMS_OUTPUT, "parameter": lib.TRMS_PARAMETER}
+    causalities = {"input": lib.TRMS_INPUT, "output": lib.TRMS_OUTPUT, "parameter": lib.TRMS_PARAMETER,
+                   "local": lib.TRMS_LOCAL}
     assert lib.TRMS_N_VARS == len(variables())
     for v in variables():
         row = lib.trms_vars[v.value_reference]
         assert ffi.string(row.name).decode() == v.name
         assert row.kind == kinds[v.type]
         assert row.causality == causalities[v.causality]
+        if v.causality == "local":  # a state derivative: its index is its state's position in x[]
+            assert row.index == STATE_NAMES.index(variables()[v.derivative - 1].name), v.name
 
 
 def test_c_bounds_table_equals_xml_min_max(built) -> None:
@@ -87,11 +90,15 @@ def test_required_names_units_and_documentation() -> None:
 
 
 def test_source_files_match_cmake() -> None:
+    """Both interfaces (<ModelExchange>, <CoSimulation>) list the same sources as CMake."""
     xml = (SOURCE_ROOT / "modelDescription.xml").read_text()
-    listed = re.findall(r'<File name="([^"]+)"/>', xml)
+    blocks = re.findall(r"<SourceFiles>(.*?)</SourceFiles>", xml, re.S)
     cmake = (SOURCE_ROOT / "CMakeLists.txt").read_text()
     model_sources = re.search(r"set\(TRMS_MODEL_SOURCES(.*?)\)", cmake, re.S).group(1).split()
-    assert sorted(listed) == sorted([s.removeprefix("c_src/") for s in model_sources] + ["fmi2Functions.c"])
+    assert len(blocks) == 2
+    for block in blocks:
+        listed = re.findall(r'<File name="([^"]+)"/>', block)
+        assert sorted(listed) == sorted([s.removeprefix("c_src/") for s in model_sources] + ["fmi2Functions.c"])
 
 
 @pytest.mark.parametrize("name", ["modelDescription.xml"])

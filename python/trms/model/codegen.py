@@ -25,7 +25,9 @@ from typing import Literal
 
 from trms.errors import TrmsError
 from trms.markup import html_text, md_cell
-from trms.model.description import MODEL_DESCRIPTION, SOURCE_ROOT, ModelDescriptionError, Variable, guid, variables
+from trms.model import structure
+from trms.model.description import (MODEL_DESCRIPTION, SOURCE_ROOT, STATE_NAMES, ModelDescriptionError, Variable, guid,
+                                    variables)
 from trms.resources import in_checkout
 
 C_SRC = SOURCE_ROOT / "c_src"
@@ -38,7 +40,7 @@ class CodegenError(TrmsError):
 
 _C_TYPES = {"Real": "double", "Integer": "int", "Boolean": "int"}
 _KIND = {"Real": "TRMS_REAL", "Integer": "TRMS_INTEGER", "Boolean": "TRMS_BOOLEAN"}
-_CAUSALITY = {"input": "TRMS_INPUT", "output": "TRMS_OUTPUT", "parameter": "TRMS_PARAMETER"}
+_CAUSALITY = {"input": "TRMS_INPUT", "output": "TRMS_OUTPUT", "parameter": "TRMS_PARAMETER", "local": "TRMS_LOCAL"}
 
 # ---- the one gate from XML data to C text ------------------------------------------------------
 
@@ -182,13 +184,15 @@ def render_header(vs: tuple[Variable, ...]) -> str:
     lines += [f"    {_C_TYPES[v.type]} {name(v)};{_comment(v)}" for v in params]
     lines.append("} trms_params;\n")
     lines.append("typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;")
-    lines.append("typedef enum trms_causality { TRMS_INPUT = 0, TRMS_OUTPUT = 1, TRMS_PARAMETER = 2 } trms_causality;")
+    lines.append("typedef enum trms_causality { TRMS_INPUT = 0, TRMS_OUTPUT = 1, TRMS_PARAMETER = 2, TRMS_LOCAL = 3 } "
+                 "trms_causality;")
     lines.append("")
     lines.append("typedef struct trms_var_info {")
     lines.append("    const char *name;")
     lines.append("    trms_kind kind;")
     lines.append("    trms_causality causality;")
-    lines.append("    size_t index; /* byte offset in trms_params, or position in u[] / y[] */")
+    lines.append("    size_t index; /* byte offset in trms_params, position in u[] / y[], or for a local (a state")
+    lines.append("                   * derivative) the position of its state in x[] and dx[] */")
     lines.append("    double min;   /* the min and max of modelDescription.xml; -HUGE_VAL, HUGE_VAL when */")
     lines.append("    double max;   /* it declares none (and for Booleans) */")
     lines.append("} trms_var_info;\n")
@@ -199,12 +203,25 @@ def render_header(vs: tuple[Variable, ...]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _info_row(v: Variable, inputs: list[str], outputs: list[str], declared: frozenset[str]) -> str:
+def _state_position(v: Variable, vs: tuple[Variable, ...]) -> int:
+    """Where the state that local ``v`` is the derivative of sits in the state vector."""
+    if v.type != "Real" or v.derivative is None or not 1 <= v.derivative <= len(vs):
+        raise ModelDescriptionError(f"local {v.name!r} must be the derivative of a state (derivative=\"index\")")
+    state = vs[v.derivative - 1].name
+    if state not in STATE_NAMES:
+        raise ModelDescriptionError(f"{v.name!r} is the derivative of {state!r}, which is not a state")
+    return STATE_NAMES.index(state)
+
+
+def _info_row(v: Variable, vs: tuple[Variable, ...], inputs: list[str], outputs: list[str],
+              declared: frozenset[str]) -> str:
     name = c_token("identifier", v.name, declared)
     if v.causality == "parameter":
         index = f"offsetof(trms_params, {name})"
     elif v.causality == "input":
         index = c_token("integer", inputs.index(v.name))
+    elif v.causality == "local":
+        index = c_token("integer", _state_position(v, vs))
     else:
         index = c_token("integer", outputs.index(v.name))
     return (f'    {{"{name}", {_KIND[v.type]}, {_CAUSALITY[v.causality]}, {index}, '
@@ -218,7 +235,7 @@ def render_source(vs: tuple[Variable, ...], model_guid: str) -> str:
     lines = [HEADER, "#include <math.h>", "", '#include "trms_vars.h"', "",
              f'const char trms_guid[] = "{c_token("guid", model_guid)}";', ""]
     lines.append("const trms_var_info trms_vars[TRMS_N_VARS] = {")
-    lines += [_info_row(v, inputs, outputs, declared) for v in vs]
+    lines += [_info_row(v, vs, inputs, outputs, declared) for v in vs]
     lines.append("};\n")
     lines.append("void trms_default_params(trms_params *p)")
     lines.append("{")
@@ -329,6 +346,16 @@ def _docs_with_table(table: str) -> str:
     return head + _TABLE_BEGIN + table + _TABLE_END + tail
 
 
+def model_description_text(path: Path = MODEL_DESCRIPTION) -> str:
+    """The XML with its <ModelStructure> generated from :mod:`trms.model.structure`."""
+    text = path.read_text(encoding="utf-8")
+    head, sep, rest = text.partition("  <ModelStructure>")
+    _, sep2, tail = rest.partition("  </ModelStructure>")
+    if not sep or not sep2:
+        raise ModelDescriptionError(f"{path} has no <ModelStructure> element to regenerate")
+    return head + structure.render_model_structure(variables(path)) + tail
+
+
 def generated_files(path: Path = MODEL_DESCRIPTION) -> dict[Path, str]:
     """Every generated file with its content; the source of both `write` and the drift test.
     The documentation's table exists only in a checkout (an installed package has no docs)."""
@@ -339,6 +366,7 @@ def generated_files(path: Path = MODEL_DESCRIPTION) -> dict[Path, str]:
     }
     if in_checkout():
         files[PARAMETER_TABLE] = _docs_with_table(render_parameter_table(vs))
+        files[path] = model_description_text(path)
     return files
 
 
@@ -354,5 +382,5 @@ def write(path: Path = MODEL_DESCRIPTION) -> list[Path]:
     files = generated_files(path)
     stale = stale_files(path)
     for target in stale:
-        target.write_text(files[target])
+        target.write_text(files[target], encoding="utf-8")
     return stale

@@ -49,6 +49,7 @@ class Variable:
     max: float | None
     description: str
     provenance: str | None
+    derivative: int | None = None  # the 1-based index of the state this variable is the derivative of
 
 
 def _parse_start(type_name: str, text: str | None) -> float | int | bool | None:
@@ -83,6 +84,7 @@ def _variable(sv: ET.Element) -> Variable:
         max=_optional_float(type_elem.attrib.get("max")),
         description=sv.attrib.get("description", ""),
         provenance=None if prov is None else prov.attrib["source"],
+        derivative=None if "derivative" not in type_elem.attrib else int(type_elem.attrib["derivative"]),
     )
 
 

@@ -32,7 +32,7 @@ PLATFORM = "linux64"
 #: Files shipped in the FMU's sources/ so that `fmpy compile` can rebuild it elsewhere.
 SOURCE_FILES = (
     "trms_vars.h", "trms_vars.c", "trms_core.h", "trms_core.c", "trms_solver.h", "trms_solver.c",
-    "trms_model.h", "trms_model.c", "fmi2Functions.c", "fmi2/fmi2Functions.h", "fmi2/fmi2FunctionTypes.h",
+    "trms_model.h", "trms_model.c", "trms_resources.h", "trms_resources.c", "fmi2Functions.c", "fmi2/fmi2Functions.h", "fmi2/fmi2FunctionTypes.h",
     "fmi2/fmi2TypesPlatform.h",
 )
 
