@@ -24,8 +24,9 @@ import pytest
 from fmpy import simulate_fmu
 
 from trms.markup import md_cell, visible
-from trms.model import codegen
-from trms.model.description import ModelDescriptionError, Variable, default_parameters, variables
+from trms.model import codegen, documentation
+from trms.model.effects import EFFECTS
+from trms.model.description import ModelDescriptionError, Variable, default_parameters, guid, variables
 from trms.runtime.augment import write_augmented_fmu
 from trms.runtime.builder import SOURCE_FILES
 
@@ -124,7 +125,7 @@ def preprocessor_lines(source: str) -> list[str]:
 @pytest.mark.parametrize("text", [*HOSTILE_TEXTS, payload("/tmp/never")])
 def test_generated_c_carries_no_description_or_provenance(text: str) -> None:
     vs = hostile_variables(text)
-    header, source = codegen.render_header(vs), codegen.render_source(vs, "{3f6b2c0e-7a51-4d8e-9b6f-1c2d3e4f5a60}")
+    header, source = codegen.render_header(vs), codegen.render_source(vs, guid())
     clean_header, clean_source = (p.read_text() for p in (codegen.C_SRC / "trms_vars.h", codegen.C_SRC / "trms_vars.c"))
     assert preprocessor_lines(header) == preprocessor_lines(clean_header)
     assert preprocessor_lines(source) == preprocessor_lines(clean_source)
@@ -145,9 +146,11 @@ def test_hostile_name_or_guid_is_refused_not_rendered() -> None:
 
 def test_documentation_escapes_every_cell() -> None:
     text = '</td></tr><script>alert("x")</script><img src=x onerror=alert(1)>&\0\n'
-    doc = codegen.render_documentation(hostile_variables(text))
+    doc = documentation.render(hostile_variables(text))
     assert "<script" not in doc and "<img" not in doc and "\0" not in doc
-    assert doc.count("<tr>") == len(variables()) + 1 and doc.count("</td>") == 9 * len(variables())
+    effect_rows = sum(len(e.parameters) for e in EFFECTS)  # the catalog table: 5 cells a row
+    assert doc.count("<tr>") == len(variables()) + 1 + effect_rows + 1
+    assert doc.count("</td>") == 10 * len(variables()) + 5 * effect_rows
     assert "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt;" in doc
 
 

@@ -8,7 +8,7 @@ import re
 
 import pytest
 
-from trms.model import codegen
+from trms.model import codegen, documentation
 from trms.model.description import SOURCE_ROOT, STATE_NAMES, default_parameters, parameters, variables
 from trms.runtime import core
 
@@ -103,7 +103,7 @@ def test_source_files_match_cmake() -> None:
 
 @pytest.mark.parametrize("name", ["modelDescription.xml"])
 def test_documentation_lists_every_variable(name: str) -> None:
-    doc = codegen.render_documentation(variables())
+    doc = documentation.render(variables())
     for v in variables():
         assert f"<td>{v.name}</td>" in doc
     assert "(26)" in doc and "(27)" in doc and "(30)" in doc

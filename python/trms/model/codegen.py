@@ -1,5 +1,5 @@
-"""Generate the C variable table, the parameter table of docs/parameters.md and the FMU documentation from
-``modelDescription.xml``.
+"""Generate the C variable table, the parameter table of docs/parameters.md and the <ModelStructure> of
+``modelDescription.xml`` from it (the FMU's documentation is :mod:`trms.model.documentation`).
 
 The C side never spells a value reference, a default or a variable name by hand: it includes
 ``c_src/trms_vars.h`` / ``trms_vars.c`` written here. The generated files are committed so that
@@ -11,8 +11,7 @@ naming the log it came from, and a path is whatever its owner typed. Nothing fro
 generated C except through :func:`c_token`, which emits only identifiers of declared variables,
 finite numbers, a checked GUID, and comment text that cannot end the comment or start a line.
 Descriptions and provenances stay out of the C altogether (the XML and the HTML documentation
-carry them). The HTML cells and the Markdown table cells are escaped by :func:`trms.markup.html_text` and
-:func:`trms.markup.md_cell`.
+carry them). The Markdown table cells are escaped by :func:`trms.markup.md_cell`.
 """
 
 from __future__ import annotations
@@ -24,7 +23,7 @@ from pathlib import Path
 from typing import Literal
 
 from trms.errors import TrmsError
-from trms.markup import html_text, md_cell
+from trms.markup import md_cell
 from trms.model import structure
 from trms.model.description import (MODEL_DESCRIPTION, SOURCE_ROOT, STATE_NAMES, ModelDescriptionError, Variable, guid,
                                     variables)
@@ -245,20 +244,10 @@ def render_source(vs: tuple[Variable, ...], model_guid: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-# ---- HTML and Markdown cells ---------------------------------------------------------------------
+# ---- the parameter table of docs/parameters.md -------------------------------------------------
 
 
-
-def _doc_rows(vs: tuple[Variable, ...]) -> str:
-    rows = []
-    for v in vs:
-        cells = [v.name, str(v.value_reference), v.causality, v.type, v.unit or "", "" if v.start is None else str(v.start),
-                 _range_text(v), v.description, v.provenance or ""]
-        rows.append("<tr>" + "".join(f"<td>{html_text(c)}</td>" for c in cells) + "</tr>")
-    return "\n".join(rows)
-
-
-def _range_text(v: Variable) -> str:
+def range_text(v: Variable) -> str:
     """The declared [min, max] of a variable, empty when it has none."""
     if v.min is None and v.max is None:
         return ""
@@ -267,67 +256,13 @@ def _range_text(v: Variable) -> str:
     return f"[{lo}, {hi}]"
 
 
-_EQUATIONS = """
-<h2>Equations</h2>
-<p>State x = (psi, phi, psi_dot, phi_dot, omega_m, omega_t); inputs u_m, u_t clipped to [-u_max, u_max].</p>
-<pre>
-(3)   i = (k_u*u - k_v*omega)/R                                   (motor inductance neglected)
-(30)  I_m1*omega_m' = k_tm*i_m - f_vm*omega_m - C_Qm*omega_m*|omega_m|
-(31)  I_t1*omega_t' = k_tt*i_t - f_vt*omega_t - C_Qt*omega_t*|omega_t|
-(26)  I_psi*psi'' = -I_t1*omega_t' + H_c*phi''*cos(psi) + H_s*phi''*sin(psi)
-                    + G_c*sin(psi) - G_s*cos(psi) - 1/2*I_c*phi_dot^2*sin(2 psi)
-                    - I_m1*phi_dot*omega_m*sin(psi) + C_Tm*omega_m*|omega_m|*l_m
-                    - C_Rt*omega_t*|omega_t| - f_vpsi*psi_dot - f_cpsi*sgn(psi_dot)
-(27)  (I_phi + I_c*cos^2 psi)*phi'' = -I_m1*omega_m'*cos(psi) + H_c*psi''*cos(psi) + H_s*psi''*sin(psi)
-                    + H_s*psi_dot^2*cos(psi) - H_c*psi_dot^2*sin(psi) + I_c*sin(2 psi)*phi_dot*psi_dot
-                    + I_m1*omega_m*psi_dot*sin(psi) + C_Tt*omega_t*|omega_t|*l_t*cos(psi)
-                    - C_Rm*omega_m*|omega_m|*cos(psi) - f_vphi*phi_dot - f_cphi*sgn(phi_dot) - C_c*(phi - phi_0)
-</pre>
-<p>C_Tm, C_Rm, C_Qm and C_Tt take their _pos value for a non-negative rotor speed and their _neg value
-otherwise. sgn(q_dot) is evaluated as tanh(q_dot/v_c). With full_rotor_dynamics = true, eqs. (28)-(29)
-replace (30)-(31). Eqs. (26)-(27) are solved together as a 2x2 linear system in psi'' and phi''.</p>
-<h2>Effect catalog (all off by default)</h2>
-<pre>
-input_delay               u_d(t) = u_k on [t_k + T_d, t_k+1 + T_d), u_0 before t_0 + T_d
-input_deadzone/saturation u_c = clip(u, u_max); u_e = sign(u_c)*max(|u_c| - u_dz, 0); clip(u_e, u_sat) if u_sat > 0
-sensor_offset             outputs psi = psi_state + psi_offset, phi = phi_state + phi_offset
-rotor_inflow_thrust_loss  T_m = C_Tm*w_m|w_m| - k_inm*|w_m|*l_m*psi_dot
-                          T_t = C_Tt*w_t|w_t| - k_int*|w_t|*l_t*phi_dot*cos(psi)
-rotor_coulomb_friction    Q_m -= f_cm*tanh(w_m/v_c),  Q_t -= f_ct*tanh(w_t/v_c)
-F_psi += - c_dpsi*psi_dot|psi_dot| - S(f_spsi, f_cpsi, v_spsi, psi_dot) - C_psi3*(psi - psi_g)^3
-         + g_psi_psi*psi + g_psi_sinpsi*sin(psi) + g_psi_cospsi*cos(psi) + g_psi_psidot*psi_dot
-         + g_psi_psidot3*psi_dot^3 + g_psi_phi*phi
-F_phi += - c_dphi*phi_dot|phi_dot| - S(f_sphi, f_cphi, v_sphi, phi_dot) - C_c3*(phi - phi_0)^3
-         + g_phi_phi*phi + g_phi_sinphi*sin(phi) + g_phi_cosphi*cos(phi) + g_phi_phidot*phi_dot
-         + g_phi_phidot3*phi_dot^3 + g_phi_psi*psi
-S(f_s, f_c, v_s, q_dot) = (f_s - f_c)*exp(-(q_dot/v_s)^2)*tanh(q_dot/v_c), 0 when f_s = 0
-psi_g = atan2(-G_s, -G_c), the gravity rest angle (pitch_cubic_stiffness; C_psi3 < 0 softens)
-rotor_gyroscopic_coupling full_rotor_dynamics = true
-</pre>
-"""
-
-
-_DOC_COLUMNS = ("name", "vr", "causality", "type", "unit", "start", "range", "description", "provenance")
-
-
-def render_documentation(vs: tuple[Variable, ...]) -> str:
-    head = "<tr>" + "".join(f"<th>{html_text(h)}</th>" for h in _DOC_COLUMNS) + "</tr>"
-    return (
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>trms FMU</title></head><body>\n"
-        "<h1>trms: Twin Rotor MIMO System</h1>\n"
-        "<p>FMI 2.0 Co-Simulation FMU of the Euler-Lagrange TRMS model, eqs. (3), (26)-(31).</p>\n"
-        + _EQUATIONS
-        + f"<h2>Variables</h2>\n<table border=\"1\">\n{head}\n{_doc_rows(vs)}\n</table>\n</body></html>\n"
-    )
-
-
 def render_parameter_table(vs: tuple[Variable, ...]) -> str:
     """The parameter table of docs/parameters.md (a test checks the file carries exactly this)."""
     rows = ["| parameter | default | range | unit | description | provenance |", "|---|---|---|---|---|---|"]
     declared = _declared(vs)
     for v in vs:
         if v.causality == "parameter":
-            cells = [str(v.start), _range_text(v), v.unit or "", v.description, v.provenance or ""]
+            cells = [str(v.start), range_text(v), v.unit or "", v.description, v.provenance or ""]
             name = f"`{c_token('identifier', v.name, declared)}`"
             rows.append("| " + " | ".join([name, *map(md_cell, cells)]) + " |")
     return "\n".join(rows) + "\n"

@@ -2,28 +2,32 @@
 
 An augmented model differs from the reference one only in start values (the fitted nominal
 parameters, the accepted effects' parameters and the log's initial state). FMI requires an FMU
-to hold its declared start values after fmi2Instantiate, and the C defaults are generated from
-the XML (:mod:`trms.model.codegen`), so the augmented FMU is built the way the reference one is: an
-augmented modelDescription.xml (with its own GUID, derived from its content), the variable table
-generated from it, the same C sources, compiled by gcc. Each changed parameter's provenance says
-where it came from.
+to hold its declared start values after fmi2Instantiate, so the augmented FMU carries them twice:
+as start values of its modelDescription.xml (with its own GUID, derived from its content; each
+changed parameter's provenance says where it came from), and in ``resources/start_values.txt``,
+which the binary reads at fmi2Instantiate (``c_src/trms_resources.h``). The binaries and sources
+are the base FMU's, copied: nothing is compiled, so augmentation needs no compiler and gives an
+FMU for every platform the base FMU ships. The start-value file names the augmented GUID and the
+base binary's GUID and ends with an FNV-1a checksum; the binary accepts the augmented GUID only
+with a file that matches it, its own GUID and its checksum, and applies it all or nothing.
 """
 
 from __future__ import annotations
 
 import math
-import shutil
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
+import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 
 from trms.errors import TrmsError
 from trms.markup import visible
 from trms.model import codegen
-from trms.model.description import MODEL_DESCRIPTION, default_parameters, guid, variables
-from trms.runtime.builder import SOURCE_FILES, compile_fmu_binary, pack_fmu
+from trms.model.description import MODEL_DESCRIPTION, default_parameters, guid, parameters
+from trms.runtime.binding import fnv1a
+from trms.runtime.builder import FMU_PATH, ensure_built, pack_members
 
 FITTED_PROVENANCE = "fitted: trms diagnose on {source}"
 
@@ -79,21 +83,45 @@ def model_description_with(values: Mapping[str, float | int | bool], source: str
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
 
 
-def _generated_sources(xml: Path, folder: Path) -> Path:
-    """The FMU's C sources with the variable table generated from the augmented XML."""
-    for name in SOURCE_FILES:
-        (folder / name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy(codegen.C_SRC / name, folder / name)
-    vs = variables(xml)
-    (folder / "trms_vars.h").write_text(codegen.render_header(vs))
-    (folder / "trms_vars.c").write_text(codegen.render_source(vs, guid(xml)))
-    return folder
+START_VALUES = "resources/start_values.txt"
 
 
-def write_augmented_fmu(values: Mapping[str, float | int | bool], source: str, target: Path) -> Path:
+def start_values_text(xml: Path, base_guid: str) -> str:
+    """resources/start_values.txt for the augmented XML: every parameter whose start value
+    differs from the base default, each name and number through :func:`codegen.c_token` (the C
+    reader parses them), then the checksum line (FNV-1a 64, as c_src/trms_resources.c computes it)."""
+    defaults = default_parameters()
+    declared = frozenset(defaults)
+    lines = ["trms-start-values 1", f"guid {codegen.c_token('guid', guid(xml))}",
+             f"base {codegen.c_token('guid', base_guid)}"]
+    for v in parameters(xml):
+        if v.start == defaults.get(v.name):
+            continue
+        name = codegen.c_token("identifier", v.name, declared)
+        if v.type == "Boolean":
+            lines.append(f"{name} {'true' if v.start else 'false'}")
+        else:
+            lines.append(f"{name} {codegen.c_token('real' if v.type == 'Real' else 'integer', v.start)}")
+    body = ("\n".join(lines) + "\n").encode("ascii")
+    return body.decode("ascii") + f"checksum {fnv1a(body):016x}\n"
+
+
+def _base_members(base: Path) -> dict[str, bytes]:
+    """The base FMU's binaries and sources, byte for byte."""
+    with zipfile.ZipFile(base) as zf:
+        return {name: zf.read(name) for name in zf.namelist()
+                if name.startswith(("binaries/", "sources/")) and not name.endswith("/")}
+
+
+def write_augmented_fmu(values: Mapping[str, float | int | bool], source: str, target: Path,
+                        base: Path = FMU_PATH) -> Path:
+    """The augmented FMU at ``target``: the base FMU's binaries with new start values."""
+    if base == FMU_PATH:
+        ensure_built()
+    with zipfile.ZipFile(base) as zf:
+        base_guid = ET.fromstring(zf.read("modelDescription.xml")).attrib["guid"]
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "modelDescription.xml"
         xml.write_text(model_description_with(values, source), encoding="utf-8")
-        sources = _generated_sources(xml, Path(tmp) / "sources")
-        binary = compile_fmu_binary(sources, Path(tmp) / "trms.so")
-        return pack_fmu(binary, target, model_description=xml, sources=sources)
+        members: dict[str, Path | str | bytes] = {**_base_members(base), START_VALUES: start_values_text(xml, base_guid)}
+        return pack_members(members, target, model_description=xml)

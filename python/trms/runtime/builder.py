@@ -78,23 +78,30 @@ def compile_libraries(build_dir: Path = BUILD_DIR, sanitize: bool = False, build
     _run([cmake, "--build", str(build_dir), "--parallel", str(os.cpu_count() or 1)], "cmake build")
 
 
-def _archive_members(binary: Path, model_description: Path, sources: Path) -> dict[str, Path | str]:
-    members: dict[str, Path | str] = {
-        "modelDescription.xml": model_description,
-        f"binaries/{PLATFORM}/trms.so": binary,
-        "documentation/index.html": codegen.render_documentation(codegen.variables(model_description)),
-    }
-    for name in SOURCE_FILES:
-        members[f"sources/{Path(name).name}"] = sources / name
-    return members
-
-
 #: Mode of every archive entry: a regular file readable by all (an FMU is unpacked by whoever
 #: imports it; the entries' modes on the build machine, e.g. 0600 of a temporary file, say nothing).
 ENTRY_MODE = 0o100644
 
+Member = Path | str | bytes
 
-def _entry(arcname: str, src: Path | str) -> zipfile.ZipInfo:
+
+def _generation_time() -> str:
+    """generationDateAndTime: SOURCE_DATE_EPOCH when set (reproducible builds), else now, UTC."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    moment = time.gmtime(int(epoch)) if epoch and epoch.isdigit() else time.gmtime()
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", moment)
+
+
+def stamped_model_description(model_description: Path) -> str:
+    """The XML as packed: the source with its generationDateAndTime (an attribute of the packed
+    FMU, not of the repository's file, which a build must not change)."""
+    text = model_description.read_text(encoding="utf-8")
+    if "generationDateAndTime=" in text:
+        return text
+    return text.replace('generationTool="trms"', f'generationTool="trms" generationDateAndTime="{_generation_time()}"', 1)
+
+
+def _entry(arcname: str, src: Member) -> zipfile.ZipInfo:
     """The archive entry: compressed, mode ENTRY_MODE, the source file's time (now for generated text)."""
     if isinstance(src, Path):
         info = zipfile.ZipInfo.from_file(src, arcname)
@@ -105,18 +112,25 @@ def _entry(arcname: str, src: Path | str) -> zipfile.ZipInfo:
     return info
 
 
-def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTION,
-             sources: Path = codegen.C_SRC) -> Path:
-    """Zip the FMU atomically: a reader never sees a half-written archive. ``sources`` is the
-    folder holding SOURCE_FILES (the repository's c_src/, or a generated copy)."""
-    members = _archive_members(binary, model_description, sources)
+def _content(src: Member) -> bytes:
+    return src.read_bytes() if isinstance(src, Path) else src.encode("utf-8") if isinstance(src, str) else src
+
+
+def pack_members(members: dict[str, Member], fmu: Path, model_description: Path = MODEL_DESCRIPTION) -> Path:
+    """Zip the FMU atomically (a reader never sees a half-written archive): ``members`` (binaries,
+    sources, resources) with the stamped modelDescription.xml and the documentation generated
+    from it."""
+    from trms.model import documentation
+
+    members = {**members, "modelDescription.xml": stamped_model_description(model_description),
+               **documentation.members(model_description)}
     fmu.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=fmu.parent, suffix=".fmu.tmp")
     os.close(fd)
     try:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
             for arcname, src in sorted(members.items()):
-                zf.writestr(_entry(arcname, src), src.read_bytes() if isinstance(src, Path) else src)
+                zf.writestr(_entry(arcname, src), _content(src))
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; an FMU is an ordinary file
@@ -127,15 +141,14 @@ def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTIO
     return fmu
 
 
-def compile_fmu_binary(sources: Path, target: Path) -> Path:
-    """Compile SOURCE_FILES in ``sources`` into an FMU binary with gcc directly (the same flags
-    as CMakeLists.txt's trms target), for FMUs generated at run time such as augmented ones."""
-    gcc = _require("gcc", "install it with `apt-get install gcc`")
-    c_files = [str(sources / name) for name in SOURCE_FILES if name.endswith(".c")]
-    _run([gcc, "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-fno-fast-math",
-          "-Wall", "-Wextra", "-Wpedantic", "-Werror", f"-I{sources}", f"-I{sources / 'fmi2'}", *c_files,
-          "-lm", "-Wl,--no-undefined", "-o", str(target)], "gcc (FMU binary)")
-    return target
+def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTION,
+             sources: Path = codegen.C_SRC) -> Path:
+    """The FMU of one binary for this platform; ``sources`` is the folder holding SOURCE_FILES
+    (the repository's c_src/)."""
+    members: dict[str, Member] = {f"binaries/{PLATFORM}/trms.so": binary}
+    for name in SOURCE_FILES:
+        members[f"sources/{Path(name).name}"] = sources / name
+    return pack_members(members, fmu, model_description)
 
 
 def validate_fmu(fmu: Path) -> None:

@@ -109,7 +109,7 @@ class SetValues(Call):
 
     def _legal(self, m: Machine, vr: int, value: float) -> bool:
         v = self.spec.by_vr(vr)
-        if v is None or v.type != self.type or v.causality == "output":
+        if v is None or v.type != self.type or v.causality in ("output", "local"):
             return False
         if v.causality == "parameter" and not _in(m, PRE_INIT):
             return False
@@ -219,32 +219,45 @@ class GetStatus(Call):
         supported = (self.type, self.kind) in {("Real", 2), ("Boolean", 3)}
         return _ok_if(_in(m, STATUS_STATES) and supported)
 
+    def refusal(self, m: Machine) -> bool:
+        return _in(m, STATUS_STATES)  # a status kind that is not provided
 
-#: Functions this FMU never supports, with arguments that are valid in themselves.
-UNSUPPORTED: dict[str, Callable[[], tuple[object, ...]]] = {
-    "fmi2CancelStep": lambda: (),
-    "fmi2GetStatus": lambda: (0, byref(c_int())),
-    "fmi2GetIntegerStatus": lambda: (0, byref(c_int())),
-    "fmi2GetStringStatus": lambda: (0, None),
-    "fmi2GetString": lambda: (_vrs(0), 1, (c_char_p * 1)()),
-    "fmi2SetString": lambda: (_vrs(0), 1, (c_char_p * 1)(b"text")),
-    "fmi2SetRealInputDerivatives": lambda: (_vrs(0), 1, (c_int * 1)(1), (c_double * 1)(0.0)),
-    "fmi2GetRealOutputDerivatives": lambda: (_vrs(2), 1, (c_int * 1)(1), (c_double * 1)()),
-    "fmi2GetDirectionalDerivative": lambda: (_vrs(2), 1, _vrs(0), 1, (c_double * 1)(1.0), (c_double * 1)()),
+
+_PRE_STEP = {State.INSTANTIATED, State.INITIALIZATION, State.STEP_COMPLETE}
+_AFTER_INIT = {State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED, State.ERROR}
+
+#: Functions this FMU never supports, with arguments that are valid in themselves, and the states
+#: they are legal in: there they are refused and the instance keeps its state; elsewhere the call
+#: is illegal and the instance goes to Error. (fmi2CancelStep is legal only while a step is
+#: pending, which never happens; the String calls name a Real variable: a wrong type, an error.)
+UNSUPPORTED: dict[str, tuple[Callable[[], tuple[object, ...]], set[State]]] = {
+    "fmi2CancelStep": (lambda: (), set()),
+    "fmi2GetStatus": (lambda: (0, byref(c_int())), STATUS_STATES),
+    "fmi2GetIntegerStatus": (lambda: (0, byref(c_int())), STATUS_STATES),
+    "fmi2GetStringStatus": (lambda: (0, None), STATUS_STATES),
+    "fmi2GetString": (lambda: (_vrs(0), 1, (c_char_p * 1)()), set()),
+    "fmi2SetString": (lambda: (_vrs(0), 1, (c_char_p * 1)(b"text")), set()),
+    "fmi2SetRealInputDerivatives": (lambda: (_vrs(0), 1, (c_int * 1)(1), (c_double * 1)(0.0)), _PRE_STEP),
+    "fmi2GetRealOutputDerivatives": (lambda: (_vrs(2), 1, (c_int * 1)(1), (c_double * 1)()), _AFTER_INIT),
+    "fmi2GetDirectionalDerivative": (lambda: (_vrs(2), 1, _vrs(0), 1, (c_double * 1)(1.0), (c_double * 1)()),
+                                     GET_STATES),
 }
 
 
 @dataclass(frozen=True)
 class Unsupported(Call):
-    """A function of UNSUPPORTED: always fmi2Error, whatever the state."""
+    """A function of UNSUPPORTED: always fmi2Error; refused in its legal states, illegal elsewhere."""
 
     function: str  # type: ignore[misc]
 
     def run(self, inst: Instance) -> Outcome:
-        return Outcome(inst.call(self.function, *UNSUPPORTED[self.function]()))
+        return Outcome(inst.call(self.function, *UNSUPPORTED[self.function][0]()))
 
     def expect(self, m: Machine) -> Expect:
         return Expect.ERROR
+
+    def refusal(self, m: Machine) -> bool:
+        return _in(m, UNSUPPORTED[self.function][1])
 
 
 def _vrs(*vrs: int) -> object:

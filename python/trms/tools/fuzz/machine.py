@@ -76,3 +76,8 @@ class Call:
     def next_state(self, m: Machine) -> Machine:
         """The machine after the call returned fmi2OK."""
         return m
+
+    def refusal(self, m: Machine) -> bool:
+        """An fmi2Error that refuses an optional function (or a variant of one) in a state where
+        the function is legal: the instance stays in its state."""
+        return False

@@ -106,7 +106,7 @@ class Session:
             slot.machine = call.next_state(m) if m.known or resets else m
         elif outcome.status == DISCARD:
             slot.machine = replace(m, state=State.STEP_FAILED, time=self._discarded_at(slot, call)) if m.known else m
-        else:
+        elif not (m.known and call.refusal(m)):
             slot.machine = replace(m, state=State.ERROR) if m.known else m
         if record and slot.machine.known:
             slot.machine = replace(slot.machine, history=(*slot.machine.history, (call, outcome)))
@@ -296,12 +296,13 @@ class Session:
 
 
 def bad_instance(binding: Binding, kind: str) -> Instance:
-    """fmi2Instantiate with one bad argument: "guid", "type" (Model Exchange), "name" (empty) or
+    """fmi2Instantiate with one bad argument: "guid", "type" (neither Model Exchange nor
+    Co-Simulation), "name" (empty) or
     "logger" (none in the callbacks)."""
     if kind == "guid":
         return Instance(binding, "bad", guid="{00000000-0000-0000-0000-000000000000}")
     if kind == "type":
-        return Instance(binding, "bad", fmu_type=0)
+        return Instance(binding, "bad", fmu_type=2)
     if kind == "logger":
         return Instance(binding, "bad", with_logger=False)
     return Instance(binding, "")
