@@ -20,6 +20,7 @@ from trms.errors import TrmsError
 FMU_ENV = "TRMS_FMU"
 
 OK, DISCARD, ERROR = 0, 2, 3  # fmi2OK, fmi2Discard, fmi2Error
+MODEL_EXCHANGE, CO_SIMULATION = 0, 1  # fmi2Type
 LOG_CATEGORIES = ("logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError", "logSolver")
 
 
@@ -53,13 +54,16 @@ class Binding:
 
     def __init__(self, unzipdir: str) -> None:
         from fmpy import read_model_description
-        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
+
+        class FMU2Both(FMU2Slave, FMU2Model):  # fmpy binds by the "FMU2" prefix of the class name
+            """Both interfaces' functions of the one library."""
 
         md = read_model_description(unzipdir)
         self.guid: str = md.guid
         self.unzipdir = unzipdir
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName="binding")
+        self.fmu = FMU2Both(guid=md.guid, unzipDirectory=unzipdir,
+                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="binding")
 
     def close(self) -> None:
         self.fmu.freeLibrary()
@@ -69,7 +73,7 @@ class Instance:
     """One FMU instance; every call returns its fmi2Status, every log line is kept."""
 
     def __init__(self, binding: Binding, name: str, logging_on: bool = False, guid: str | None = None,
-                 fmu_type: int = 1, with_logger: bool = True) -> None:
+                 fmu_type: int = CO_SIMULATION, with_logger: bool = True) -> None:
         from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
         self.binding = binding

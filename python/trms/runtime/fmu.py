@@ -27,9 +27,26 @@ def input_table(t: np.ndarray, u: np.ndarray) -> np.ndarray:
     return table
 
 
+def held_input_table(t: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The input table of piecewise-constant inputs for Model Exchange: fmpy interpolates between
+    rows and takes a repeated time as a step, so each change of u at t_k gets the row
+    (t_k, u_{k-1}) before (t_k, u_k); the inputs are then those Co-Simulation holds."""
+    table = input_table(t, u)
+    changed = np.flatnonzero(np.any(u[1:] != u[:-1], axis=1)) + 1
+    before = table[changed - 1].copy()
+    before["time"] = t[changed]
+    merged = np.concatenate([table, before])
+    # stable sort by time, the repeated row (the old value) first
+    order = np.lexsort((np.concatenate([np.ones(t.size), np.zeros(changed.size)]), merged["time"]))
+    return merged[order]
+
+
 def simulate(t: np.ndarray, u: np.ndarray, start_values: Mapping[str, float | int | bool] | None = None,
-             fmu: Path = FMU_PATH, outputs: Sequence[str] = OUTPUT_NAMES) -> dict[str, np.ndarray]:
-    """Simulate on the uniform grid t (t[0] = 0) with inputs u held over each step."""
+             fmu: Path = FMU_PATH, outputs: Sequence[str] = OUTPUT_NAMES, fmi_type: str = "CoSimulation",
+             **options: object) -> dict[str, np.ndarray]:
+    """Simulate on the uniform grid t (t[0] = 0) with inputs u held over each step, through
+    ``fmi_type`` "CoSimulation" or "ModelExchange"; ``options`` go to fmpy's simulate_fmu (for
+    Model Exchange: solver, relative_tolerance, output_interval, fmi_call_logger)."""
     from fmpy import extract, simulate_fmu
 
     if fmu == FMU_PATH:
@@ -40,9 +57,13 @@ def simulate(t: np.ndarray, u: np.ndarray, start_values: Mapping[str, float | in
     with process_tmpdir("fmu") as unzipdir:
         try:
             extract(str(fmu), str(unzipdir))
+            table = held_input_table(t, u) if fmi_type == "ModelExchange" else input_table(t, u)
             result = simulate_fmu(str(unzipdir), start_time=float(t[0]), stop_time=float(t[-1]),
-                                  output_interval=dt, input=input_table(t, u),
+                                  **{"output_interval": dt, **options}, input=table, fmi_type=fmi_type,
                                   start_values=dict(start_values or {}), output=list(outputs), validate=False)
         except Exception as exc:  # fmpy raises plain Exception subclasses for FMI errors
             raise FMUSimulationError(f"{fmu}: {exc}") from exc
+    if fmi_type == "ModelExchange":  # one row per point of t: the last fmpy recorded there (after an event)
+        rows = np.searchsorted(result["time"], t + 1e-9 * np.maximum(1.0, np.abs(t)), side="right") - 1
+        result = result[rows]
     return {name: np.asarray(result[name]) for name in ("time", *outputs)}
