@@ -24,7 +24,9 @@ from trms.tools.fuzz import (
 )
 
 SPEC = Spec.load()
+ME_SPEC = Spec.load(interface="ModelExchange")
 CI_EXAMPLES = 300
+ME_EXAMPLES = 200
 
 
 @settings(max_examples=CI_EXAMPLES, deadline=None, database=None, derandomize=True,
@@ -32,6 +34,30 @@ CI_EXAMPLES = 300
 @given(actions=strategies(SPEC))
 def test_random_call_sequences_follow_fmi(binding: Binding, actions: list[Action]) -> None:
     run_sequence(binding, SPEC, actions)
+
+
+@settings(max_examples=ME_EXAMPLES, deadline=None, database=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(actions=strategies(ME_SPEC))
+def test_random_model_exchange_sequences_follow_fmi(binding: Binding, actions: list[Action]) -> None:
+    """The same actions on Model Exchange instances: the mode transitions, time, states and
+    derivatives among them, and every Co-Simulation function illegal."""
+    run_sequence(binding, ME_SPEC, actions)
+
+
+def test_oracle_catches_an_illegal_model_exchange_call_that_succeeds(binding: Binding,
+                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """fmi2SetContinuousStates in Event Mode (right after initialization) is illegal."""
+    from trms.tools.fuzz import Do
+    from trms.tools.fuzz.me_calls import SetStates
+
+    sequence = [*STEPPING[:2], Do(0, SetStates((0.0,) * 6))]
+    run_sequence(binding, ME_SPEC, sequence)  # the real FMU refuses it
+    real = Instance.call
+    monkeypatch.setattr(Instance, "call",
+                        lambda self, f, *a: OK if f == "fmi2SetContinuousStates" else real(self, f, *a))
+    with pytest.raises(FuzzFailure, match="is illegal but returned fmi2OK"):
+        run_sequence(binding, ME_SPEC, sequence)
 
 
 # The oracle must be able to fail: each of these feeds it a misbehaving FMU.

@@ -104,7 +104,8 @@ def run_sequence(binding: Binding, spec: Spec, actions: Sequence[Action]) -> int
     return session.calls
 
 
-def fuzz(fmu: Path, examples: int, seed: int | None = None, database: Path | None = None) -> None:
+def fuzz(fmu: Path, examples: int, seed: int | None = None, database: Path | None = None,
+         interface: str = "CoSimulation") -> None:
     """Runs `examples` sequences with hypothesis; raises on the first (shrunk) failure."""
     from fmpy import extract
     from hypothesis import HealthCheck, given, settings
@@ -113,7 +114,7 @@ def fuzz(fmu: Path, examples: int, seed: int | None = None, database: Path | Non
 
     unzipdir = tempfile.mkdtemp(prefix="trms-fuzz-")
     binding = Binding(extract(str(fmu), unzipdir))
-    spec = Spec.load(Path(unzipdir, "modelDescription.xml"))  # the variables of this FMU
+    spec = Spec.load(Path(unzipdir, "modelDescription.xml"), interface)  # the variables of this FMU
     try:
         @settings(max_examples=examples, deadline=None, print_blob=True,
                   database=DirectoryBasedExampleDatabase(str(database)) if database else None,
@@ -136,6 +137,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     help=f"FMU to fuzz (default ${FMU_ENV} or build/trms.fmu)")
     ap.add_argument("--seed", type=int, help="hypothesis seed, for a reproducible run")
     ap.add_argument("--database", type=Path, help="directory where hypothesis keeps failing examples")
+    ap.add_argument("--interface", choices=("CoSimulation", "ModelExchange"), default="CoSimulation",
+                    help="the interface the instances are made for (default CoSimulation)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -144,11 +147,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"trms fuzz: {args.fmu} not found: run `python -m trms build` first", file=sys.stderr)
         return 2
     try:
-        fuzz(args.fmu, args.examples, args.seed, args.database)
+        fuzz(args.fmu, args.examples, args.seed, args.database, args.interface)
     except FuzzFailure as exc:
         print(f"trms fuzz: FAILED: {exc}", file=sys.stderr)
         return 1
-    print(f"trms fuzz: {args.examples} sequences against {args.fmu}: no failure")
+    print(f"trms fuzz: {args.examples} {args.interface} sequences against {args.fmu}: no failure")
     return 0
 
 

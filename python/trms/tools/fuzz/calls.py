@@ -57,7 +57,8 @@ class SetupExperiment(Call):
 TRANSITIONS: dict[str, tuple[set[State], State]] = {
     "fmi2EnterInitializationMode": ({State.INSTANTIATED}, State.INITIALIZATION),
     "fmi2ExitInitializationMode": ({State.INITIALIZATION}, State.STEP_COMPLETE),
-    "fmi2Terminate": ({State.STEP_COMPLETE, State.STEP_FAILED}, State.TERMINATED),
+    "fmi2Terminate": ({State.STEP_COMPLETE, State.STEP_FAILED, State.EVENT_MODE, State.CONTINUOUS_TIME},
+                      State.TERMINATED),
     "fmi2Reset": (set(State), State.INSTANTIATED),
 }
 
@@ -81,7 +82,9 @@ class Transition(Call):
 
     def next_state(self, m: Machine) -> Machine:
         target = TRANSITIONS[self.function][1]
-        return Machine() if target is State.INSTANTIATED else replace(m, state=target)
+        if target is State.STEP_COMPLETE and m.me:
+            target = State.EVENT_MODE  # Model Exchange leaves initialization into Event Mode
+        return Machine(interface=m.interface) if target is State.INSTANTIATED else replace(m, state=target)
 
 
 _CTYPES = {"Real": c_double, "Integer": c_int, "Boolean": c_int}
@@ -149,6 +152,10 @@ class GetValues(Call):
 
     def expect(self, m: Machine) -> Expect:
         known = all((v := self.spec.by_vr(vr)) is not None and v.type == self.type for vr in self.vrs)
+        # a state derivative is the right-hand side now, which hostile values may leave non-finite
+        derivative = any((v := self.spec.by_vr(vr)) is not None and v.causality == "local" for vr in self.vrs)
+        if _in(m, GET_STATES) and known and derivative and not m.benign:
+            return Expect.EITHER
         return _ok_if(_in(m, GET_STATES) and known)
 
 
@@ -223,6 +230,7 @@ class GetStatus(Call):
         return _in(m, STATUS_STATES)  # a status kind that is not provided
 
 
+BOTH_INTERFACES = {"fmi2GetDirectionalDerivative"}
 _PRE_STEP = {State.INSTANTIATED, State.INITIALIZATION, State.STEP_COMPLETE}
 _AFTER_INIT = {State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED, State.ERROR}
 
@@ -230,6 +238,7 @@ _AFTER_INIT = {State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED, State.E
 #: they are legal in: there they are refused and the instance keeps its state; elsewhere the call
 #: is illegal and the instance goes to Error. (fmi2CancelStep is legal only while a step is
 #: pending, which never happens; the String calls name a Real variable: a wrong type, an error.)
+#: All but fmi2GetDirectionalDerivative belong to Co-Simulation only (BOTH_INTERFACES).
 UNSUPPORTED: dict[str, tuple[Callable[[], tuple[object, ...]], set[State]]] = {
     "fmi2CancelStep": (lambda: (), set()),
     "fmi2GetStatus": (lambda: (0, byref(c_int())), STATUS_STATES),
@@ -257,7 +266,7 @@ class Unsupported(Call):
         return Expect.ERROR
 
     def refusal(self, m: Machine) -> bool:
-        return _in(m, UNSUPPORTED[self.function][1])
+        return _in(m, UNSUPPORTED[self.function][1]) and (not m.me or self.function in BOTH_INTERFACES)
 
 
 def _vrs(*vrs: int) -> object:

@@ -1,5 +1,6 @@
-"""The model of the FMI 2.0 co-simulation state machine beside every fuzzed instance: its states,
-what a call may return in each, the outcome of a call, and the base of every concrete call."""
+"""The model of the FMI 2.0 state machines (Co-Simulation and Model Exchange) beside every fuzzed
+instance: its states, what a call may return in each, the outcome of a call, and the base of every
+concrete call."""
 
 from __future__ import annotations
 
@@ -23,6 +24,8 @@ class State(Enum):
     STEP_FAILED = "StepFailed"
     TERMINATED = "Terminated"
     ERROR = "Error"
+    EVENT_MODE = "EventMode"  # Model Exchange
+    CONTINUOUS_TIME = "ContinuousTimeMode"
 
 
 class Expect(Enum):
@@ -31,8 +34,12 @@ class Expect(Enum):
     EITHER = "either"
 
 
-GET_STATES = {State.INITIALIZATION, State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED, State.ERROR}
-SET_STATES = {State.INSTANTIATED, State.INITIALIZATION, State.STEP_COMPLETE}
+#: Co-Simulation and Model Exchange states never overlap: one set serves both interfaces.
+GET_STATES = {State.INITIALIZATION, State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED, State.ERROR,
+              State.EVENT_MODE, State.CONTINUOUS_TIME}
+SET_STATES = {State.INSTANTIATED, State.INITIALIZATION, State.STEP_COMPLETE, State.EVENT_MODE, State.CONTINUOUS_TIME}
+ME_DERIVATIVE_STATES = {State.INITIALIZATION, State.EVENT_MODE, State.CONTINUOUS_TIME, State.TERMINATED, State.ERROR}
+CS, ME = "CoSimulation", "ModelExchange"
 PRE_INIT = {State.INSTANTIATED, State.INITIALIZATION}
 STATUS_STATES = {State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED}
 
@@ -53,6 +60,7 @@ class Machine:
     """What the FMI 2.0 state machine says about one instance; None fields: unknown (forged state)."""
 
     state: State | None = State.INSTANTIATED
+    interface: str = CS
     time: float = 0.0
     benign: bool = True  # every parameter and tolerance set so far lies in its benign range
     history: tuple[tuple[Call, Outcome], ...] = ()
@@ -60,6 +68,10 @@ class Machine:
     @property
     def known(self) -> bool:
         return self.state is not None
+
+    @property
+    def me(self) -> bool:
+        return self.interface == ME
 
 
 class Call:

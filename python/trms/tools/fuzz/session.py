@@ -9,7 +9,9 @@ from ctypes import byref, c_double
 from dataclasses import dataclass, field, replace
 
 from trms.runtime.binding import (
+    CO_SIMULATION,
     DISCARD,
+    MODEL_EXCHANGE,
     ERROR,
     OK,
     QUIET_NAN,
@@ -38,7 +40,8 @@ from trms.tools.fuzz.actions import (
     Step,
 )
 from trms.tools.fuzz.calls import DoStep, GetStatus, SetDebugLogging, SetupExperiment, SetValues, Transition
-from trms.tools.fuzz.machine import Call, Expect, FuzzFailure, Machine, Outcome, State
+from trms.tools.fuzz.machine import ME, Call, Expect, FuzzFailure, Machine, Outcome, State
+from trms.tools.fuzz.me_calls import CompletedIntegratorStep, GetVector, ModeTransition, NewDiscreteStates, SetStates, SetTime
 from trms.tools.fuzz.spec import Spec
 from trms.tools.fuzz.state_calls import DeSerialize, ForeignState, FreeStateNull
 
@@ -72,13 +75,17 @@ class Session:
     def __init__(self, binding: Binding, spec: Spec) -> None:
         self.binding = binding
         self.spec = spec
-        self.slots = [Slot(Instance(binding, "fuzz0")), Slot(Instance(binding, "fuzz1"))]
+        self.slots = [Slot(self.instance(name), Machine(interface=spec.interface)) for name in ("fuzz0", "fuzz1")]
         self.blobs: list[Blob] = []
         self.calls = 0
         if not all(slot.inst.component for slot in self.slots):
             raise FuzzFailure("fmi2Instantiate failed with valid arguments")
 
     # -- bookkeeping
+
+    def instance(self, name: str, logging_on: bool = False) -> Instance:
+        """A new instance of the session's interface."""
+        return Instance(self.binding, name, logging_on=logging_on, fmu_type=fmu_type(self.spec.interface))
 
     def close(self) -> None:
         """fmi2FreeInstance in whatever state each instance is, after freeing its FMU states."""
@@ -104,8 +111,10 @@ class Session:
         resets = isinstance(call, Transition) and call.function == "fmi2Reset"
         if outcome.status == OK:
             slot.machine = call.next_state(m) if m.known or resets else m
-        elif outcome.status == DISCARD:
+        elif outcome.status == DISCARD and isinstance(call, DoStep):
             slot.machine = replace(m, state=State.STEP_FAILED, time=self._discarded_at(slot, call)) if m.known else m
+        elif outcome.status == DISCARD:
+            pass  # fmi2GetDerivatives where the right-hand side is not finite: nothing changes
         elif not (m.known and call.refusal(m)):
             slot.machine = replace(m, state=State.ERROR) if m.known else m
         if record and slot.machine.known:
@@ -128,7 +137,8 @@ class Session:
     def _check_status(self, slot: Slot, call: Call, expected: Expect, outcome: Outcome,
                       lines: list[LogLine]) -> None:
         where = f"{slot.inst.name}: {call} in state {slot.machine.state}"
-        discard_allowed = isinstance(call, DoStep) and expected is Expect.EITHER
+        discard_allowed = expected is Expect.EITHER and (isinstance(call, DoStep) or (
+            isinstance(call, GetVector) and call.may_discard(slot.machine)))
         if outcome.status not in (OK, ERROR) and not (outcome.status == DISCARD and discard_allowed):
             raise FuzzFailure(f"{where} returned status {outcome.status}")
         if expected is Expect.OK and outcome.status != OK:
@@ -176,6 +186,9 @@ class Session:
 
     def _Progress(self, slot: Slot, action: Progress) -> None:
         state = slot.machine.state
+        if slot.machine.me and state in (State.EVENT_MODE, State.CONTINUOUS_TIME):
+            self._integrate(slot, action)
+            return
         if state is State.INSTANTIATED:
             if action.setup:
                 self.invoke(slot, SetupExperiment(action.tolerance, 0.0, None))
@@ -188,6 +201,26 @@ class Session:
             self.invoke(slot, DoStep(slot.machine.time, action.h))
         else:
             self.invoke(slot, Transition("fmi2Reset"))
+
+    def _integrate(self, slot: Slot, action: Progress) -> None:
+        """Model Exchange: finish the event iteration, or one explicit Euler step of length h with
+        the inputs u, as an importer's integrator makes it (the new state is computed from what the
+        FMU returned, so the call replays with the same arguments)."""
+        if slot.machine.state is State.EVENT_MODE:
+            self.invoke(slot, NewDiscreteStates())
+            self.invoke(slot, ModeTransition("fmi2EnterContinuousTimeMode"))
+            return
+        inputs = self.spec.of("Real", "input")
+        self.invoke(slot, SetValues("Real", tuple(v.vr for v in inputs), action.u, self.spec))
+        x = self.invoke(slot, GetVector("fmi2GetContinuousStates", 6))
+        dx = self.invoke(slot, GetVector("fmi2GetDerivatives", 6))
+        if x.status != OK or dx.status != OK:
+            return
+        self.invoke(slot, SetTime(slot.machine.time + action.h))
+        state = tuple(a + action.h * b for a, b in zip(x.values, dx.values))
+        # a short step from a moderate state keeps explicit Euler stable and the model in its envelope
+        self.invoke(slot, SetStates(state, benign=action.h <= 1e-2 and max(map(abs, state)) <= 1e3))
+        self.invoke(slot, CompletedIntegratorStep())
 
     def _GetState(self, slot: Slot, action: GetState) -> None:
         from fmpy.fmi2 import fmi2FMUstate
@@ -252,7 +285,7 @@ class Session:
         blob = self.blobs[action.blob % len(self.blobs)]
         data, machine = damage(blob.data, action), blob.machine
         if action.damage is not Damage.NONE and data != blob.data:
-            machine = Machine(state=None)  # forged: whatever it holds is unknown
+            machine = Machine(state=None, interface=self.spec.interface)  # forged: whatever it holds is unknown
         legal = action.damage in (Damage.NONE, Damage.FORGE) or data == blob.data
         existing = slot.states.get(action.slot)
         state = existing.state if existing is not None else fmi2FMUstate()
@@ -273,10 +306,10 @@ class Session:
     def _Reinstantiate(self, slot: Slot, action: Reinstantiate) -> None:
         self._free_states(slot)
         slot.inst.free()
-        slot.inst = Instance(self.binding, slot.inst.name, logging_on=action.logging_on)
+        slot.inst = self.instance(slot.inst.name, logging_on=action.logging_on)
         if not slot.inst.component:
             raise FuzzFailure("fmi2Instantiate failed with valid arguments")
-        slot.machine, slot.error_logging, slot.discard_logging = Machine(), True, True
+        slot.machine, slot.error_logging, slot.discard_logging = Machine(interface=self.spec.interface), True, True
 
     def _BadInstantiate(self, slot: Slot, action: BadInstantiate) -> None:
         inst = bad_instance(self.binding, action.kind)
@@ -293,6 +326,10 @@ class Session:
         for slot in self.slots:
             if slot.machine.known:
                 replay(self.binding, slot)
+
+
+def fmu_type(interface: str) -> int:
+    return MODEL_EXCHANGE if interface == ME else CO_SIMULATION
 
 
 def bad_instance(binding: Binding, kind: str) -> Instance:
@@ -365,7 +402,7 @@ def check_log(where: str, function: str, status: int, lines: Sequence[LogLine], 
 
 def replay(binding: Binding, slot: Slot) -> None:
     """A fresh instance given the same history must give the same statuses, values and state."""
-    clean = Instance(binding, "replay")
+    clean = Instance(binding, "replay", fmu_type=fmu_type(slot.machine.interface))
     try:
         for k, (call, outcome) in enumerate(slot.machine.history):
             again = call.run(clean)

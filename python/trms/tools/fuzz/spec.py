@@ -51,11 +51,18 @@ def _bounds(v: Variable) -> tuple[float, float]:
 @dataclass(frozen=True)
 class Spec:
     vars: tuple[Var, ...]
+    interface: str = "CoSimulation"  # or "ModelExchange": the instances the fuzzer makes
 
     @classmethod
-    def load(cls, path: Path = MODEL_DESCRIPTION) -> Spec:
-        return cls(tuple(Var(v.value_reference, v.name, v.type, v.causality, _benign(v) if v.causality in
-                             ("parameter", "input") else (0.0, 0.0), _bounds(v)) for v in variables(path)))
+    def load(cls, path: Path = MODEL_DESCRIPTION, interface: str = "CoSimulation") -> Spec:
+        """The variables; in Model Exchange an input delay is refused, so T_d = 0 is its benign range."""
+        def benign(v: Variable) -> tuple[float, float]:
+            if v.causality not in ("parameter", "input"):
+                return (0.0, 0.0)
+            return (0.0, 0.0) if interface == "ModelExchange" and v.name == "T_d" else _benign(v)
+
+        return cls(tuple(Var(v.value_reference, v.name, v.type, v.causality, benign(v), _bounds(v))
+                         for v in variables(path)), interface)
 
     def by_vr(self, vr: int) -> Var | None:
         return next((v for v in self.vars if v.vr == vr), None)

@@ -34,6 +34,16 @@ from trms.tools.fuzz.calls import (
     Transition,
     Unsupported,
 )
+from trms.tools.fuzz.me_calls import (
+    ME_TRANSITIONS,
+    VECTOR_GETTERS,
+    CompletedIntegratorStep,
+    GetVector,
+    ModeTransition,
+    NewDiscreteStates,
+    SetStates,
+    SetTime,
+)
 from trms.tools.fuzz.spec import Spec, Var
 from trms.tools.fuzz.state_calls import FOREIGN_STATE_CALLS, GetStateNull, SerializeTooSmall, SetStateNull
 
@@ -98,7 +108,13 @@ def strategies(spec: Spec):  # -> st.SearchStrategy[list[Action]]
         st.builds(SetDebugLogging, st.booleans(),
                   st.none() | st.lists(st.sampled_from([*LOG_CATEGORIES, "logNothing", "%s%n%s%n"]),
                                        max_size=3).map(tuple)),
-        st.just(GetStateNull()), st.just(SetStateNull()), st.just(SerializeTooSmall()))
+        st.just(GetStateNull()), st.just(SetStateNull()), st.just(SerializeTooSmall()),
+        # Model Exchange: legal only in a Model Exchange instance, in its states
+        st.sampled_from(list(ME_TRANSITIONS)).map(ModeTransition), st.just(NewDiscreteStates()),
+        st.just(CompletedIntegratorStep()), st.builds(SetTime, st.floats(0.0, 10.0) | hostile),
+        st.builds(GetVector, st.sampled_from(VECTOR_GETTERS), st.sampled_from([6, 6, 0, 5, 7])),
+        st.builds(lambda x: SetStates(tuple(x), benign=False),
+                  st.lists(st.floats(-2.0, 2.0) | any_float, min_size=0, max_size=7)))
     step_h = st.floats(1e-3, 1.0) | st.floats(1e-9, 1e-3) | st.sampled_from(
         [0.0, -0.01, math.nan, math.inf, -math.inf, 1e300, 5e-324, 1e-300])
     offset = st.sampled_from([0.0, 0.0, 0.0, 0.0, 1e-12, -1e-12, 1e-6, -1.0, math.nan])
