@@ -17,12 +17,16 @@ DRIVER_VARIABLES = ("u_m", "u_t", "psi", "phi", "psi_dot", "phi_dot", "omega_m",
                     "psi_start", "solver")
 
 
-def build(out_dir: Path) -> Path:
-    gcc = shutil.which("gcc")
-    assert gcc, "gcc not found"
-    exe = out_dir / "fmu_driver"
-    subprocess.run([gcc, "-std=c99", "-D_POSIX_C_SOURCE=200809L", "-O2", *WARNINGS,
-                    f"-I{SOURCE_ROOT / 'c_src' / 'fmi2'}", "-o", str(exe), str(SOURCE), "-ldl", "-lm"],
+def build(out_dir: Path, compiler: str = "gcc") -> Path:
+    """The driver for this machine, or with compiler x86_64-w64-mingw32-gcc a Windows executable."""
+    cc = shutil.which(compiler)
+    assert cc, f"{compiler} not found"
+    windows = "mingw" in compiler
+    exe = out_dir / ("fmu_driver.exe" if windows else "fmu_driver")
+    system = ["-static-libgcc"] if windows else ["-D_POSIX_C_SOURCE=200809L"]
+    libraries = ["-lm"] if windows else ["-ldl", "-lm"]
+    subprocess.run([cc, "-std=c99", *system, "-O2", *WARNINGS, *(["-Wno-float-conversion"] if windows else []),
+                    f"-I{SOURCE_ROOT / 'c_src' / 'fmi2'}", "-o", str(exe), str(SOURCE), *libraries],
                    check=True, capture_output=True, text=True)
     return exe
 

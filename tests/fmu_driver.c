@@ -15,8 +15,15 @@
  * <vrs> lists the value references of u_m,u_t,psi,phi,psi_dot,phi_dot,omega_m,omega_t,i_m,i_t,
  * psi_start,solver, comma-separated.
  *
- * Prints key=value lines. Exit status 0 unless the driver itself could not run. */
+ * Prints key=value lines. Exit status 0 unless the driver itself could not run.
+ *
+ * Portable: on Windows (built with mingw-w64, run under wine by tests/test_win64.py) the binary is
+ * trms.dll, loaded with LoadLibrary. */
+#ifdef _WIN32
+#include <windows.h>
+#else
 #include <dlfcn.h>
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -54,6 +61,35 @@ typedef struct {
     long rhs_max;     /* the most in one communication step */
     char last_error[2048]; /* the last message with status fmi2Error or fmi2Discard */
 } log_counts;
+
+#ifdef _WIN32
+static void *dlopen(const char *path, int flags)
+{
+    (void)flags;
+    return (void *)LoadLibraryA(path);
+}
+
+static const char *dlerror(void)
+{
+    return "LoadLibrary failed";
+}
+
+static void *dlsym(void *lib, const char *name)
+{
+    FARPROC f = GetProcAddress((HMODULE)lib, name);
+    void *p;
+    memcpy(&p, &f, sizeof p);
+    return p;
+}
+
+static int dlclose(void *lib)
+{
+    return FreeLibrary((HMODULE)lib) ? 0 : 1;
+}
+
+#define RTLD_NOW 0
+#define RTLD_LOCAL 0
+#endif
 
 static void *symbol(void *lib, const char *name)
 {

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import re
 import subprocess
 import sys
@@ -17,6 +18,7 @@ from fmpy.validation import validate_fmu
 
 from trms.model import scenarios
 from trms.runtime import fmu
+from trms.runtime.builder import MINGW
 
 FMI2_CS_FUNCTIONS = """fmi2GetTypesPlatform fmi2GetVersion fmi2SetDebugLogging fmi2Instantiate fmi2FreeInstance
 fmi2SetupExperiment fmi2EnterInitializationMode fmi2ExitInitializationMode fmi2Terminate fmi2Reset
@@ -53,6 +55,8 @@ def test_archive_layout_and_validation(fmu_path) -> None:
         names = set(zf.namelist())
         xml = zf.read("modelDescription.xml").decode()
     assert {"modelDescription.xml", "binaries/linux64/trms.so", "documentation/index.html"} <= names
+    if shutil.which(MINGW):  # the cross compiler adds the win64 binary (tests/test_win64.py runs it)
+        assert "binaries/win64/trms.dll" in names
     for source in re.findall(r'<File name="([^"]+)"/>', xml):
         assert f"sources/{source}" in names
     assert validate_fmu(str(fmu_path)) == []

@@ -1,4 +1,5 @@
-"""Configure, compile and pack ``trms.fmu`` (and the cffi core library) with CMake and gcc.
+"""Configure, compile and pack ``trms.fmu`` (and the cffi core library) with CMake and gcc, and the
+win64 binary of the same FMU with mingw-w64 when it is installed.
 
 Only the standard library is needed to build; validation uses fmpy. Every step is idempotent:
 CMake rebuilds what changed, and the archive is written to a temporary file, then renamed.
@@ -28,6 +29,12 @@ BUILD_DIR = build_root()
 FMU_PATH = BUILD_DIR / "trms.fmu"
 CORE_LIBRARY = BUILD_DIR / "libtrms_core.so"
 PLATFORM = "linux64"
+#: The cross compiler of the win64 binary (Debian package gcc-mingw-w64-x86-64, part of mingw-w64).
+MINGW = "x86_64-w64-mingw32-gcc"
+#: CMakeLists.txt's TRMS_WARNINGS; mingw-w64's isfinite() macro converts to float in a branch it
+#: never takes, which -Wfloat-conversion reports in every caller: that one warning is off there.
+MINGW_FLAGS = ("-std=c99", "-O2", "-shared", "-fno-fast-math", "-static-libgcc", "-Wall", "-Wextra", "-Wpedantic",
+               "-Werror", "-Wshadow", "-Wconversion", "-Wno-sign-conversion", "-Wno-float-conversion")
 
 #: Files shipped in the FMU's sources/ so that `fmpy compile` can rebuild it elsewhere.
 SOURCE_FILES = (
@@ -141,11 +148,30 @@ def pack_members(members: dict[str, Member], fmu: Path, model_description: Path 
     return fmu
 
 
+def compile_win64(build_dir: Path = BUILD_DIR) -> Path | None:
+    """binaries/win64/trms.dll from the FMU's sources with mingw-w64, or None (with a warning)
+    when it is not installed; rebuilt only when a source is newer."""
+    mingw = shutil.which(MINGW)
+    if mingw is None:
+        log.warning("%s not found: the FMU ships linux64 only (apt-get install mingw-w64 adds win64)", MINGW)
+        return None
+    target = build_dir / "win64" / "trms.dll"
+    sources = [codegen.C_SRC / name for name in SOURCE_FILES]
+    if target.is_file() and all(s.stat().st_mtime <= target.stat().st_mtime for s in sources):
+        return target
+    target.parent.mkdir(parents=True, exist_ok=True)
+    _run([mingw, *MINGW_FLAGS, f"-I{codegen.C_SRC}", f"-I{codegen.C_SRC / 'fmi2'}",
+          *(str(s) for s in sources if s.suffix == ".c"), "-o", str(target)], f"{MINGW} (win64 FMU binary)")
+    return target
+
+
 def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTION,
-             sources: Path = codegen.C_SRC) -> Path:
-    """The FMU of one binary for this platform; ``sources`` is the folder holding SOURCE_FILES
-    (the repository's c_src/)."""
+             sources: Path = codegen.C_SRC, win64: Path | None = None) -> Path:
+    """The FMU of the linux64 binary (and the win64 one when given); ``sources`` is the folder
+    holding SOURCE_FILES (the repository's c_src/)."""
     members: dict[str, Member] = {f"binaries/{PLATFORM}/trms.so": binary}
+    if win64 is not None:
+        members["binaries/win64/trms.dll"] = win64
     for name in SOURCE_FILES:
         members[f"sources/{Path(name).name}"] = sources / name
     return pack_members(members, fmu, model_description)
@@ -162,7 +188,8 @@ def validate_fmu(fmu: Path) -> None:
 
 def build(build_dir: Path = BUILD_DIR, validate: bool = True, sanitize: bool = False) -> BuildResult:
     compile_libraries(build_dir, sanitize=sanitize)
-    fmu = pack_fmu(build_dir / "trms.so", build_dir / "trms.fmu")
+    win64 = None if sanitize else compile_win64(build_dir)
+    fmu = pack_fmu(build_dir / "trms.so", build_dir / "trms.fmu", win64=win64)
     if validate:
         validate_fmu(fmu)
     return BuildResult(fmu=fmu, core_library=build_dir / "libtrms_core.so", build_dir=build_dir)
