@@ -1,7 +1,8 @@
 """Configure, compile and pack ``trms.fmu`` (and the cffi core library) with CMake and gcc, and the
 win64 binary of the same FMU with mingw-w64 when it is installed.
 
-Only the standard library is needed to build; validation uses fmpy. Every step is idempotent:
+Only the standard library is needed to compile; the reference result in the FMU runs the freshly
+built core library (numpy, cffi), validation uses fmpy. Every step is idempotent:
 CMake rebuilds what changed, and the archive is written to a temporary file, then renamed.
 """
 
@@ -123,14 +124,44 @@ def _content(src: Member) -> bytes:
     return src.read_bytes() if isinstance(src, Path) else src.encode("utf-8") if isinstance(src, str) else src
 
 
+#: The reference result in the FMU (as Reference-FMUs ship one): the default experiment of its
+#: modelDescription.xml, outputs every REFERENCE_INTERVAL seconds, the communication step too.
+REFERENCE_RESULT = "documentation/trms_ref.csv"
+REFERENCE_INTERVAL = 0.5
+
+
+def reference_result(model_description: Path = MODEL_DESCRIPTION) -> str | None:
+    """The reference result for these start values, from the core library (the FMU's code, stepped
+    as an FMI master steps the FMU: bit-identical to it); None when the library is not built."""
+    import numpy as np
+
+    from trms.model.description import OUTPUT_NAMES, default_experiment, default_parameters
+    from trms.runtime import core
+
+    if not CORE_LIBRARY.is_file():
+        log.warning("%s not built: the FMU gets no %s", CORE_LIBRARY, REFERENCE_RESULT)
+        return None
+    experiment = default_experiment(model_description)
+    n = int(round((experiment["stopTime"] - experiment["startTime"]) / REFERENCE_INTERVAL))
+    t = experiment["startTime"] + np.arange(n + 1) * REFERENCE_INTERVAL
+    run = core.simulate(t, np.zeros((t.size, 2)), default_parameters(model_description))
+    declared = frozenset(OUTPUT_NAMES)
+    header = ",".join(["time", *(codegen.c_token("identifier", name, declared) for name in OUTPUT_NAMES)])
+    rows = [",".join(codegen.c_token("real", float(v)) for v in (tk, *yk)) for tk, yk in zip(t, run.y)]
+    return "\n".join([header, *rows]) + "\n"
+
+
 def pack_members(members: dict[str, Member], fmu: Path, model_description: Path = MODEL_DESCRIPTION) -> Path:
     """Zip the FMU atomically (a reader never sees a half-written archive): ``members`` (binaries,
-    sources, resources) with the stamped modelDescription.xml and the documentation generated
-    from it."""
+    sources, resources) with the stamped modelDescription.xml, the documentation generated
+    from it and the reference result."""
     from trms.model import documentation
 
     members = {**members, "modelDescription.xml": stamped_model_description(model_description),
                **documentation.members(model_description)}
+    reference = reference_result(model_description)
+    if reference is not None:
+        members[REFERENCE_RESULT] = reference
     fmu.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=fmu.parent, suffix=".fmu.tmp")
     os.close(fd)
