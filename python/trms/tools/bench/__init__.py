@@ -56,6 +56,10 @@ How each figure is obtained:
   units): the total by the bench's own clock, the stages (load, replay, diagnostics,
   discovery, refit, report) as the result's ``times`` reports them. While ``trms.pipeline.diagnose``
   does not exist or does not import, the row says so; nothing is estimated.
+* **Augmented FMU.** The report stage's own work, ``trms.runtime.augment.write_augmented_fmu``
+  (the base binaries with resources/start_values.txt), median of up to 5 writes, against the
+  baseline measured in the same run: what it did before, the variable table generated from the
+  augmented XML and the FMU's sources compiled by gcc. The ratio is baseline / now.
 
 The modules: :mod:`~trms.tools.bench.config` (configuration and helpers), one per benchmark
 (:mod:`~trms.tools.bench.work`, :mod:`~trms.tools.bench.batch`, :mod:`~trms.tools.bench.overhead`,

@@ -15,6 +15,7 @@ import numpy as np
 
 from trms.outputs import atomic_folder, out_path
 from trms.runtime import core
+from trms.tools.bench.augment import augment_timing
 from trms.tools.bench.batch import batch_sweep
 from trms.tools.bench.config import TRIVIAL_FMU, BenchConfig, log
 from trms.tools.bench.loop import closed_loop
@@ -22,6 +23,7 @@ from trms.tools.bench.overhead import build_trivial_fmu, fmu_overhead
 from trms.tools.bench.rss import memory
 from trms.tools.bench.table import (
     Row,
+    augment_rows,
     batch_rows,
     closed_loop_rows,
     fmu_rows,
@@ -59,6 +61,7 @@ def run(config: BenchConfig, build_first: bool = True) -> BenchResult:
     trivial = build_trivial_fmu()
     rows += fmu_rows(fmu_overhead(config, trivial))
     rows += closed_loop_rows(closed_loop(config), config)
+    rows += augment_rows(augment_timing(config))
     rows += memory_rows(memory(config, trivial))
     return BenchResult(config, points, rows, png, time.perf_counter() - start)
 

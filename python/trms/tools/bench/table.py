@@ -6,6 +6,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from trms.tools.bench.augment import AugmentTiming
 from trms.tools.bench.batch import BatchResult
 from trms.tools.bench.config import DIAGNOSE_STAGES, BenchConfig, _fmt, _ms
 from trms.tools.bench.loop import ClosedLoopResult
@@ -119,6 +120,14 @@ def closed_loop_rows(result: ClosedLoopResult, config: BenchConfig) -> list[Row]
     if missing:
         rows.append(Row(f"  stages not reported: {', '.join(missing)}", "-"))
     return [Row(f"{label}, total", _fmt(result.total, "s"), "-", result.total, DIAGNOSE), *rows]
+
+
+def augment_rows(timing: AugmentTiming) -> list[Row]:
+    """Writing the augmented FMU now (base binaries + resources) against compiling it (baseline)."""
+    label = "augmented FMU written, resources vs gcc build (report stage)"
+    if timing.compiled is None:
+        return [Row(label, _fmt(timing.resources, "s"), "gcc not installed")]
+    return [Row(label, _fmt(timing.resources, "s"), _fmt(timing.compiled, "s"), timing.compiled / timing.resources)]
 
 
 def memory_rows(mem: MemoryResult) -> list[Row]:
