@@ -19,6 +19,7 @@ set(TRMS_MODEL_SOURCES
   c_src/trms_core.c
   c_src/trms_solver.c
   c_src/trms_model.c
+  c_src/trms_jacobian.c
   c_src/trms_resources.c)
 
 set(TRMS_WARNINGS -Wall -Wextra -Wpedantic -Werror -Wshadow -Wconversion -Wno-sign-conversion)

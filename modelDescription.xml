@@ -1,22 +1,24 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="trms" guid="{9c1e4b7a-2d63-4f08-a5e1-6b7c8d9e0f12}"
+<fmiModelDescription fmiVersion="2.0" modelName="trms" guid="{5a7d2e91-c4b3-4f6a-8e2d-0b1c9f3a7e45}"
   description="Twin Rotor MIMO System: Euler-Lagrange model, eqs. (3), (26)-(31), with Tables 1 and 2 of the paper &quot;Complete dynamic model of the Twin Rotor MIMO System (TRMS) with experimental validation&quot;"
   author="trms developers" version="0.1.0" copyright="Copyright (c) trms developers" license="BSD-3-Clause"
   generationTool="trms" variableNamingConvention="flat" numberOfEventIndicators="0">
-  <ModelExchange modelIdentifier="trms" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true">
+  <ModelExchange modelIdentifier="trms" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true" providesDirectionalDerivative="true">
     <SourceFiles>
       <File name="trms_vars.c"/>
       <File name="trms_core.c"/>
+      <File name="trms_jacobian.c"/>
       <File name="trms_solver.c"/>
       <File name="trms_model.c"/>
       <File name="trms_resources.c"/>
       <File name="fmi2Functions.c"/>
     </SourceFiles>
   </ModelExchange>
-  <CoSimulation modelIdentifier="trms" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true">
+  <CoSimulation modelIdentifier="trms" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true" providesDirectionalDerivative="true">
     <SourceFiles>
       <File name="trms_vars.c"/>
       <File name="trms_core.c"/>
+      <File name="trms_jacobian.c"/>
       <File name="trms_solver.c"/>
       <File name="trms_model.c"/>
       <File name="trms_resources.c"/>

@@ -1142,14 +1142,78 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     return fmi2OK;
 }
 
+/* ---- directional derivatives (FMI 2.0 sections 2.1.9, 3.2.2, 4.2.1) --------------------------
+ * dvUnknown = J dvKnown with the exact Jacobian of trms_jacobian.c. Unknowns: the outputs and the
+ * state derivatives; knowns: the inputs, and in Model Exchange the continuous states (the
+ * outputs psi .. omega_t). */
+
+/* The column of the known vr in the Jacobian, or -1. */
+static int known_column(const instance *in, fmi2ValueReference vr)
+{
+    const trms_var_info *v = vr < TRMS_N_VARS ? &trms_vars[vr] : NULL;
+    if (v && v->causality == TRMS_INPUT) {
+        return TRMS_NX + (int)v->index;
+    }
+    if (v && in->interface == IF_ME && v->causality == TRMS_OUTPUT && v->index < TRMS_NX) {
+        return (int)v->index; /* the outputs psi .. omega_t are the states x[0..5] */
+    }
+    return -1;
+}
+
+/* The row of the unknown vr: a state derivative (dx) or an output (y), or -1. */
+static int unknown_row(fmi2ValueReference vr)
+{
+    const trms_var_info *v = vr < TRMS_N_VARS ? &trms_vars[vr] : NULL;
+    if (v && v->causality == TRMS_LOCAL) {
+        return (int)v->index;
+    }
+    return v && v->causality == TRMS_OUTPUT ? TRMS_NX + (int)v->index : -1;
+}
+
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[])
 {
-    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
-    CHECK(c, MASK_GetValue, "fmi2GetDirectionalDerivative")
-    return refuse(in, "fmi2GetDirectionalDerivative", "directional derivatives are not provided "
-                  "(providesDirectionalDerivative=false)");
+    static const char *const fn = "fmi2GetDirectionalDerivative";
+    CHECK(c, MASK_GetValue, fn)
+    if ((nUnknown > 0 && (!vUnknown_ref || !dvUnknown)) || (nKnown > 0 && (!vKnown_ref || !dvKnown))) {
+        return error(in, fn, "vUnknown_ref[], dvUnknown[], vKnown_ref[] or dvKnown[] is NULL");
+    }
+    for (size_t k = 0; k < nUnknown; ++k) {
+        if (unknown_row(vUnknown_ref[k]) < 0) {
+            return error(in, fn, "vUnknown_ref[%zu] = %u is not an output or a state derivative", k,
+                         (unsigned)vUnknown_ref[k]);
+        }
+    }
+    for (size_t k = 0; k < nKnown; ++k) {
+        if (known_column(in, vKnown_ref[k]) < 0) {
+            return error(in, fn, "vKnown_ref[%zu] = %u is not an input%s", k, (unsigned)vKnown_ref[k],
+                         in->interface == IF_ME ? " or a continuous state" : "");
+        }
+        if (!isfinite(dvKnown[k])) {
+            return error(in, fn, "dvKnown[%zu] = %g is not finite", k, dvKnown[k]);
+        }
+    }
+    if (in->s.m.p.T_d > 0.0) { /* Co-Simulation only: Model Exchange refuses the delay */
+        return refuse(in, fn, "not provided with an input delay (T_d = %g s): the outputs follow the inputs "
+                      "T_d later", in->s.m.p.T_d);
+    }
+    double J[TRMS_NX + TRMS_NY][TRMS_NX + TRMS_NU];
+    const trms_status st = trms_model_jacobian(&in->s.m, J);
+    if (st != TRMS_OK) { /* as fmi2GetDerivatives: nothing changes, the importer may retry */
+        log_message(in, LOG_DISCARD, fmi2Discard, "%s: the Jacobian is %s at t = %.17g s", fn,
+                    st == TRMS_ERR_SINGULAR ? "singular" : "not finite", in->s.m.time);
+        return fmi2Discard;
+    }
+    for (size_t i = 0; i < nUnknown; ++i) {
+        const double *row = J[unknown_row(vUnknown_ref[i])];
+        double sum = 0.0;
+        for (size_t k = 0; k < nKnown; ++k) {
+            sum += row[known_column(in, vKnown_ref[k])] * dvKnown[k];
+        }
+        dvUnknown[i] = sum;
+    }
+    return fmi2OK;
 }
 
 /* ---- Model Exchange (FMI 2.0 chapter 3) -----------------------------------------------------
@@ -1178,11 +1242,16 @@ static int state_vector(instance *in, const char *function, const void *x, size_
     return 1;
 }
 
+static fmi2Status enter_mode(fmi2Component c, int mask, const char *function, machine_state mode)
+{
+    CHECK(c, mask, function)
+    in->s.state = mode;
+    return fmi2OK;
+}
+
 fmi2Status fmi2EnterEventMode(fmi2Component c)
 {
-    CHECK(c, MASK_EnterEventMode, "fmi2EnterEventMode")
-    in->s.state = EventMode;
-    return fmi2OK;
+    return enter_mode(c, MASK_EnterEventMode, "fmi2EnterEventMode", EventMode);
 }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
@@ -1203,9 +1272,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
 
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
 {
-    CHECK(c, MASK_EnterContinuousTimeMode, "fmi2EnterContinuousTimeMode")
-    in->s.state = ContinuousTimeMode;
-    return fmi2OK;
+    return enter_mode(c, MASK_EnterContinuousTimeMode, "fmi2EnterContinuousTimeMode", ContinuousTimeMode);
 }
 
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,

@@ -51,6 +51,12 @@ trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double
 void trms_outputs(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
                   double y[TRMS_NY]);
 
+/* J = d(dx, y)/d(x, u) at (x, u), exact (forward-mode differentiation of trms_rhs and
+ * trms_outputs, trms_jacobian.c): rows dx[0..NX-1] then y[0..NY-1] (the sensor offsets are
+ * constants), columns x[0..NX-1] then u[0..NU-1], u the command reaching the drives. */
+trms_status trms_jacobian(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
+                          double J[TRMS_NX + TRMS_NY][TRMS_NX + TRMS_NU]);
+
 /* Initial state from the *_start parameters. */
 void trms_initial_state(const trms_params *p, double x[TRMS_NX]);
 

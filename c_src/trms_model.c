@@ -191,3 +191,8 @@ trms_status trms_model_derivatives(const trms_model *m, double dx[TRMS_NX])
 {
     return trms_rhs(&m->p, m->x, drive_input(m), dx);
 }
+
+trms_status trms_model_jacobian(const trms_model *m, double J[TRMS_NX + TRMS_NY][TRMS_NX + TRMS_NU])
+{
+    return trms_jacobian(&m->p, m->x, drive_input(m), J);
+}

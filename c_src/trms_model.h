@@ -58,6 +58,9 @@ void trms_model_outputs_of(const trms_model *m, const double x[TRMS_NX], double 
 /* The state derivative dx = f(x, u_d) at m->time, for the command reaching the drives. */
 trms_status trms_model_derivatives(const trms_model *m, double dx[TRMS_NX]);
 
+/* The Jacobian of trms_jacobian at m->time, for the command reaching the drives. */
+trms_status trms_model_jacobian(const trms_model *m, double J[TRMS_NX + TRMS_NY][TRMS_NX + TRMS_NU]);
+
 /* Deep copy for FMU states; reallocates dst's history when the capacities differ. */
 trms_status trms_model_copy(trms_model *dst, const trms_model *src);
 

@@ -4,7 +4,7 @@
 
 #include "trms_vars.h"
 
-const char trms_guid[] = "{9c1e4b7a-2d63-4f08-a5e1-6b7c8d9e0f12}";
+const char trms_guid[] = "{5a7d2e91-c4b3-4f6a-8e2d-0b1c9f3a7e45}";
 
 const trms_var_info trms_vars[TRMS_N_VARS] = {
     {"u_m", TRMS_REAL, TRMS_INPUT, 0, -HUGE_VAL, HUGE_VAL},

@@ -115,7 +115,8 @@ def test_augmented_fmu_is_written_and_simulated_without_a_compiler(built, tmp_pa
         print(r["psi"][-1])
     """)
     env = {k: v for k, v in os.environ.items() if k != "PATH"} | {"PATH": str(tmp_path / "empty")}
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, cwd=tmp_path)
+    proc = subprocess.run([sys.executable, "-c", script], check=False, capture_output=True, text=True, env=env,
+                          cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert float(proc.stdout.split()[-1]) < 0.0  # the beam fell
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
 import re
+import shutil
 import subprocess
 import sys
 import zipfile

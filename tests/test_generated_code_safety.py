@@ -25,8 +25,8 @@ from fmpy import simulate_fmu
 
 from trms.markup import md_cell, visible
 from trms.model import codegen, documentation
-from trms.model.effects import EFFECTS
 from trms.model.description import ModelDescriptionError, Variable, default_parameters, guid, variables
+from trms.model.effects import EFFECTS
 from trms.runtime.augment import write_augmented_fmu
 from trms.runtime.builder import SOURCE_FILES
 

@@ -92,7 +92,7 @@ def test_required_names_units_and_documentation() -> None:
 def test_source_files_match_cmake() -> None:
     """Both interfaces (<ModelExchange>, <CoSimulation>) list the same sources as CMake."""
     xml = (SOURCE_ROOT / "modelDescription.xml").read_text()
-    blocks = re.findall(r"<SourceFiles>(.*?)</SourceFiles>", xml, re.S)
+    blocks = re.findall(r"<SourceFiles>(.*?)</SourceFiles>", xml, re.DOTALL)
     cmake = (SOURCE_ROOT / "CMakeLists.txt").read_text()
     model_sources = re.search(r"set\(TRMS_MODEL_SOURCES(.*?)\)", cmake, re.S).group(1).split()
     assert len(blocks) == 2

@@ -237,17 +237,15 @@ def test_fmu_state_of_one_interface_is_refused_by_the_other(binding: Binding, me
         cs.free()
 
 
-@pytest.mark.parametrize("fmu_type", [MODEL_EXCHANGE, CO_SIMULATION])
-def test_refused_optional_functions_leave_the_instance_usable(binding: Binding, fmu_type: int) -> None:
-    """fmi2GetDirectionalDerivative is not provided: refused with a message, and the instance
-    goes on (fmi2Terminate afterwards succeeds)."""
-    i = Instance(binding, "opt", fmu_type=fmu_type)
+def test_refused_optional_functions_leave_the_instance_usable(binding: Binding) -> None:
+    """fmi2GetRealOutputDerivatives is not provided (maxOutputDerivativeOrder = 0): refused with a
+    message, and the instance goes on (a step and fmi2Terminate afterwards succeed)."""
+    i = Instance(binding, "opt", fmu_type=CO_SIMULATION)
     try:
         assert initialize(i) == OK
         one = (c_uint * 1)(SPEC.named("psi").vr)
-        known = (c_uint * 1)(SPEC.named("u_m").vr)
-        assert i.call("fmi2GetDirectionalDerivative", one, 1, known, 1, (c_double * 1)(1.0), (c_double * 1)()) == ERROR
+        assert i.call("fmi2GetRealOutputDerivatives", one, 1, (c_int * 1)(1), (c_double * 1)()) == ERROR
         assert last_message(i).endswith("the instance is unchanged")
-        assert i.call("fmi2Terminate") == OK
+        assert i.call("fmi2DoStep", 0.0, 0.01, 1) == OK and i.call("fmi2Terminate") == OK
     finally:
         i.free()

@@ -101,9 +101,9 @@ def probe(binding: Binding) -> tuple[dict[str, set[str]], dict[tuple[str, str], 
                 for known in KNOWNS:
                     step = DELTA * max(1.0, abs(point[known]))
                     moved = _evaluate(i, {**point, known: point[known] + step})
-                    for unknown in seen:
+                    for unknown, knowns in seen.items():
                         if moved[unknown] != base[unknown]:
-                            seen[unknown].add(known)
+                            knowns.add(known)
                             slopes.setdefault((unknown, known), []).append((moved[unknown] - base[unknown]) / step)
         finally:
             i.free()

@@ -25,8 +25,15 @@ from typing import Literal
 from trms.errors import TrmsError
 from trms.markup import md_cell
 from trms.model import structure
-from trms.model.description import (MODEL_DESCRIPTION, SOURCE_ROOT, STATE_NAMES, ModelDescriptionError, Variable, guid,
-                                    variables)
+from trms.model.description import (
+    MODEL_DESCRIPTION,
+    SOURCE_ROOT,
+    STATE_NAMES,
+    ModelDescriptionError,
+    Variable,
+    guid,
+    variables,
+)
 from trms.resources import in_checkout
 
 C_SRC = SOURCE_ROOT / "c_src"

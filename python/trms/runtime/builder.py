@@ -1,8 +1,8 @@
 """Configure, compile and pack ``trms.fmu`` (and the cffi core library) with CMake and gcc, and the
 win64 binary of the same FMU with mingw-w64 when it is installed.
 
-Only the standard library is needed to compile; the reference result in the FMU runs the freshly
-built core library (numpy, cffi), validation uses fmpy. Every step is idempotent:
+Only the standard library is needed to compile; the reference result in the FMU and the
+validation use fmpy. Every step is idempotent:
 CMake rebuilds what changed, and the archive is written to a temporary file, then renamed.
 """
 
@@ -39,7 +39,7 @@ MINGW_FLAGS = ("-std=c99", "-O2", "-shared", "-fno-fast-math", "-static-libgcc",
 
 #: Files shipped in the FMU's sources/ so that `fmpy compile` can rebuild it elsewhere.
 SOURCE_FILES = (
-    "trms_vars.h", "trms_vars.c", "trms_core.h", "trms_core.c", "trms_solver.h", "trms_solver.c",
+    "trms_vars.h", "trms_vars.c", "trms_core.h", "trms_core.c", "trms_jacobian.c", "trms_solver.h", "trms_solver.c",
     "trms_model.h", "trms_model.c", "trms_resources.h", "trms_resources.c", "fmi2Functions.c", "fmi2/fmi2Functions.h", "fmi2/fmi2FunctionTypes.h",
     "fmi2/fmi2TypesPlatform.h",
 )
@@ -125,50 +125,46 @@ def _content(src: Member) -> bytes:
 
 
 #: The reference result in the FMU (as Reference-FMUs ship one): the default experiment of its
-#: modelDescription.xml, outputs every REFERENCE_INTERVAL seconds, the communication step too.
+#: modelDescription.xml run through fmpy on the packed FMU itself, every output every
+#: REFERENCE_INTERVAL seconds (the communication step too).
 REFERENCE_RESULT = "documentation/trms_ref.csv"
 REFERENCE_INTERVAL = 0.5
 
 
-def reference_result(model_description: Path = MODEL_DESCRIPTION) -> str | None:
-    """The reference result for these start values, from the core library (the FMU's code, stepped
-    as an FMI master steps the FMU: bit-identical to it); None when the library is not built."""
-    import numpy as np
+def reference_result(fmu: Path) -> str:
+    """The reference result of the FMU at ``fmu`` (its binary for this platform, its start values),
+    numbers as ``repr`` prints them (they round-trip), names of the declared outputs only."""
+    from fmpy import read_model_description, simulate_fmu
 
-    from trms.model.description import OUTPUT_NAMES, default_experiment, default_parameters
-    from trms.runtime import core
-
-    if not CORE_LIBRARY.is_file():
-        log.warning("%s not built: the FMU gets no %s", CORE_LIBRARY, REFERENCE_RESULT)
-        return None
-    experiment = default_experiment(model_description)
-    n = int(round((experiment["stopTime"] - experiment["startTime"]) / REFERENCE_INTERVAL))
-    t = experiment["startTime"] + np.arange(n + 1) * REFERENCE_INTERVAL
-    run = core.simulate(t, np.zeros((t.size, 2)), default_parameters(model_description))
-    declared = frozenset(OUTPUT_NAMES)
-    header = ",".join(["time", *(codegen.c_token("identifier", name, declared) for name in OUTPUT_NAMES)])
-    rows = [",".join(codegen.c_token("real", float(v)) for v in (tk, *yk)) for tk, yk in zip(t, run.y)]
+    md = read_model_description(str(fmu), validate=False)
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    run = simulate_fmu(str(fmu), output_interval=REFERENCE_INTERVAL, output=outputs, validate=False)
+    declared = frozenset(outputs)
+    header = ",".join(["time", *(codegen.c_token("identifier", name, declared) for name in outputs)])
+    rows = [",".join(codegen.c_token("real", float(row[name])) for name in ("time", *outputs)) for row in run]
     return "\n".join([header, *rows]) + "\n"
 
 
-def pack_members(members: dict[str, Member], fmu: Path, model_description: Path = MODEL_DESCRIPTION) -> Path:
+def pack_members(members: dict[str, Member], fmu: Path, model_description: Path = MODEL_DESCRIPTION,
+                 reference: bool = True) -> Path:
     """Zip the FMU atomically (a reader never sees a half-written archive): ``members`` (binaries,
-    sources, resources) with the stamped modelDescription.xml, the documentation generated
-    from it and the reference result."""
+    sources, resources) with the stamped modelDescription.xml, the documentation generated from
+    it and, with ``reference``, the reference result the packed FMU gives."""
     from trms.model import documentation
 
     members = {**members, "modelDescription.xml": stamped_model_description(model_description),
                **documentation.members(model_description)}
-    reference = reference_result(model_description)
-    if reference is not None:
-        members[REFERENCE_RESULT] = reference
     fmu.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=fmu.parent, suffix=".fmu.tmp")
+    fd, tmp = tempfile.mkstemp(dir=fmu.parent, suffix=".tmp.fmu")
     os.close(fd)
     try:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
             for arcname, src in sorted(members.items()):
                 zf.writestr(_entry(arcname, src), _content(src))
+        if reference:
+            csv = reference_result(Path(tmp))
+            with zipfile.ZipFile(tmp, "a", zipfile.ZIP_DEFLATED) as zf:
+                zf.writestr(_entry(REFERENCE_RESULT, csv), csv)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; an FMU is an ordinary file
@@ -197,7 +193,7 @@ def compile_win64(build_dir: Path = BUILD_DIR) -> Path | None:
 
 
 def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTION,
-             sources: Path = codegen.C_SRC, win64: Path | None = None) -> Path:
+             sources: Path = codegen.C_SRC, win64: Path | None = None, reference: bool = True) -> Path:
     """The FMU of the linux64 binary (and the win64 one when given); ``sources`` is the folder
     holding SOURCE_FILES (the repository's c_src/)."""
     members: dict[str, Member] = {f"binaries/{PLATFORM}/trms.so": binary}
@@ -205,7 +201,7 @@ def pack_fmu(binary: Path, fmu: Path, model_description: Path = MODEL_DESCRIPTIO
         members["binaries/win64/trms.dll"] = win64
     for name in SOURCE_FILES:
         members[f"sources/{Path(name).name}"] = sources / name
-    return pack_members(members, fmu, model_description)
+    return pack_members(members, fmu, model_description, reference)
 
 
 def validate_fmu(fmu: Path) -> None:
@@ -220,7 +216,8 @@ def validate_fmu(fmu: Path) -> None:
 def build(build_dir: Path = BUILD_DIR, validate: bool = True, sanitize: bool = False) -> BuildResult:
     compile_libraries(build_dir, sanitize=sanitize)
     win64 = None if sanitize else compile_win64(build_dir)
-    fmu = pack_fmu(build_dir / "trms.so", build_dir / "trms.fmu", win64=win64)
+    # a sanitized binary runs only with the sanitizer runtimes preloaded: no reference result
+    fmu = pack_fmu(build_dir / "trms.so", build_dir / "trms.fmu", win64=win64, reference=not sanitize)
     if validate:
         validate_fmu(fmu)
     return BuildResult(fmu=fmu, core_library=build_dir / "libtrms_core.so", build_dir=build_dir)

@@ -60,12 +60,17 @@ TRANSITIONS: dict[str, tuple[set[State], State]] = {
     "fmi2Terminate": ({State.STEP_COMPLETE, State.STEP_FAILED, State.EVENT_MODE, State.CONTINUOUS_TIME},
                       State.TERMINATED),
     "fmi2Reset": (set(State), State.INSTANTIATED),
+    "fmi2EnterEventMode": ({State.EVENT_MODE, State.CONTINUOUS_TIME}, State.EVENT_MODE),
+    "fmi2EnterContinuousTimeMode": ({State.EVENT_MODE}, State.CONTINUOUS_TIME),
 }
+#: The transitions of Model Exchange only: illegal on a Co-Simulation instance.
+ME_TRANSITIONS = {"fmi2EnterEventMode", "fmi2EnterContinuousTimeMode"}
 
 
 @dataclass(frozen=True)
 class Transition(Call):
-    """fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2Terminate, fmi2Reset."""
+    """fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2Terminate, fmi2Reset, and the
+    Model Exchange mode changes fmi2EnterEventMode, fmi2EnterContinuousTimeMode."""
 
     function: str  # type: ignore[misc]
 
@@ -74,7 +79,7 @@ class Transition(Call):
 
     def expect(self, m: Machine) -> Expect:
         allowed, _ = TRANSITIONS[self.function]
-        if m.state not in allowed:
+        if m.state not in allowed or (self.function in ME_TRANSITIONS and not m.me):
             return Expect.ERROR
         # the parameters are checked when initialization ends; benign ones always pass
         exit_init = self.function == "fmi2ExitInitializationMode"
@@ -230,7 +235,6 @@ class GetStatus(Call):
         return _in(m, STATUS_STATES)  # a status kind that is not provided
 
 
-BOTH_INTERFACES = {"fmi2GetDirectionalDerivative"}
 _PRE_STEP = {State.INSTANTIATED, State.INITIALIZATION, State.STEP_COMPLETE}
 _AFTER_INIT = {State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED, State.ERROR}
 
@@ -238,7 +242,7 @@ _AFTER_INIT = {State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED, State.E
 #: they are legal in: there they are refused and the instance keeps its state; elsewhere the call
 #: is illegal and the instance goes to Error. (fmi2CancelStep is legal only while a step is
 #: pending, which never happens; the String calls name a Real variable: a wrong type, an error.)
-#: All but fmi2GetDirectionalDerivative belong to Co-Simulation only (BOTH_INTERFACES).
+#: They belong to Co-Simulation only.
 UNSUPPORTED: dict[str, tuple[Callable[[], tuple[object, ...]], set[State]]] = {
     "fmi2CancelStep": (lambda: (), set()),
     "fmi2GetStatus": (lambda: (0, byref(c_int())), STATUS_STATES),
@@ -248,8 +252,6 @@ UNSUPPORTED: dict[str, tuple[Callable[[], tuple[object, ...]], set[State]]] = {
     "fmi2SetString": (lambda: (_vrs(0), 1, (c_char_p * 1)(b"text")), set()),
     "fmi2SetRealInputDerivatives": (lambda: (_vrs(0), 1, (c_int * 1)(1), (c_double * 1)(0.0)), _PRE_STEP),
     "fmi2GetRealOutputDerivatives": (lambda: (_vrs(2), 1, (c_int * 1)(1), (c_double * 1)()), _AFTER_INIT),
-    "fmi2GetDirectionalDerivative": (lambda: (_vrs(2), 1, _vrs(0), 1, (c_double * 1)(1.0), (c_double * 1)()),
-                                     GET_STATES),
 }
 
 
@@ -266,7 +268,7 @@ class Unsupported(Call):
         return Expect.ERROR
 
     def refusal(self, m: Machine) -> bool:
-        return _in(m, UNSUPPORTED[self.function][1]) and (not m.me or self.function in BOTH_INTERFACES)
+        return _in(m, UNSUPPORTED[self.function][1]) and not m.me
 
 
 def _vrs(*vrs: int) -> object:

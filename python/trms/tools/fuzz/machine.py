@@ -89,6 +89,10 @@ class Call:
         """The machine after the call returned fmi2OK."""
         return m
 
+    def may_discard(self, m: Machine) -> bool:
+        """The call may return fmi2Discard (a right-hand side that is not finite) and change nothing."""
+        return False
+
     def refusal(self, m: Machine) -> bool:
         """An fmi2Error that refuses an optional function (or a variant of one) in a state where
         the function is legal: the instance stays in its state."""

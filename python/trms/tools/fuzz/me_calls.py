@@ -1,42 +1,25 @@
-"""The Model Exchange calls of the fuzzer: the mode transitions, time, continuous states and the
-vectors the importer's integrator reads. Each is legal only in a Model Exchange instance, in the
-states FMI 2.0 section 3.2.3 allows; on a Co-Simulation instance it is illegal."""
+"""The Model Exchange calls of the fuzzer (the mode transitions are calls.Transition): the event
+iteration, time, continuous states and the vectors the importer's integrator reads, each legal
+only in a Model Exchange instance, in the states FMI 2.0 section 3.2.3 allows; and directional
+derivatives, of both interfaces."""
 
 from __future__ import annotations
 
 import math
 from ctypes import byref, c_double, c_int
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
+from trms.model.description import STATE_NAMES
 from trms.runtime.binding import OK, Instance
-from trms.tools.fuzz.machine import ME_DERIVATIVE_STATES, Call, Expect, Machine, Outcome, State
+from trms.tools.fuzz.machine import GET_STATES, ME_DERIVATIVE_STATES, Call, Expect, Machine, Outcome, State
+from trms.tools.fuzz.spec import Spec
 
 NX = 6
-
-#: The mode transitions: the states each is legal in, and where it leads.
-ME_TRANSITIONS: dict[str, tuple[set[State], State]] = {
-    "fmi2EnterEventMode": ({State.EVENT_MODE, State.CONTINUOUS_TIME}, State.EVENT_MODE),
-    "fmi2EnterContinuousTimeMode": ({State.EVENT_MODE}, State.CONTINUOUS_TIME),
-}
 
 
 def _me_ok(m: Machine, states: set[State], condition: bool = True) -> Expect:
     return Expect.OK if m.me and m.state in states and condition else Expect.ERROR
-
-
-@dataclass(frozen=True)
-class ModeTransition(Call):
-    function: str  # type: ignore[misc]
-
-    def run(self, inst: Instance) -> Outcome:
-        return Outcome(inst.call(self.function))
-
-    def expect(self, m: Machine) -> Expect:
-        return _me_ok(m, ME_TRANSITIONS[self.function][0])
-
-    def next_state(self, m: Machine) -> Machine:
-        return replace(m, state=ME_TRANSITIONS[self.function][1])
 
 
 @dataclass(frozen=True)
@@ -131,3 +114,49 @@ class GetVector(Call):
 
     def may_discard(self, m: Machine) -> bool:
         return self.function == "fmi2GetDerivatives"
+
+
+@dataclass(frozen=True)
+class DirectionalDerivative(Call):
+    """fmi2GetDirectionalDerivative of `unknowns` by `knowns` (value references, any) with `seed`.
+    Legal: outputs and state derivatives by inputs, and in Model Exchange by the states. A
+    Co-Simulation instance with an input delay refuses it (and keeps its state), which the model
+    does not track: there either status is right."""
+
+    unknowns: tuple[int, ...]
+    knowns: tuple[int, ...]
+    seed: tuple[float, ...]
+    spec: Spec = field(compare=False, repr=False)
+    function: ClassVar[str] = "fmi2GetDirectionalDerivative"
+
+    def run(self, inst: Instance) -> Outcome:
+        from fmpy.fmi2 import fmi2ValueReference
+
+        nu, nk = len(self.unknowns), len(self.knowns)
+        out = (c_double * max(1, nu))()
+        status = inst.call(self.function, (fmi2ValueReference * max(1, nu))(*self.unknowns), nu,
+                           (fmi2ValueReference * max(1, nk))(*self.knowns), nk,
+                           (c_double * max(1, nk))(*self.seed[:nk]), out)
+        return Outcome(status, tuple(out[:nu]) if status == OK else ())
+
+    def _valid(self, m: Machine) -> bool:
+        def role(vr: int) -> tuple[str, str] | None:
+            v = self.spec.by_vr(vr)
+            return None if v is None or v.type != "Real" else (v.causality, v.name)
+
+        unknowns = [role(vr) for vr in self.unknowns]
+        knowns = [role(vr) for vr in self.knowns]
+        return (len(self.seed) >= len(self.knowns) and all(map(math.isfinite, self.seed[:len(self.knowns)]))
+                and all(r is not None and r[0] in ("output", "local") for r in unknowns)
+                and all(r is not None and (r[0] == "input" or (m.me and r[1] in STATE_NAMES)) for r in knowns))
+
+    def expect(self, m: Machine) -> Expect:
+        if not (m.state in GET_STATES and self._valid(m)):
+            return Expect.ERROR
+        return Expect.OK if m.me and m.benign else Expect.EITHER
+
+    def refusal(self, m: Machine) -> bool:
+        return not m.me and m.state in GET_STATES and self._valid(m)
+
+    def may_discard(self, m: Machine) -> bool:
+        return m.state in GET_STATES and self._valid(m) and not m.benign

@@ -11,8 +11,8 @@ from dataclasses import dataclass, field, replace
 from trms.runtime.binding import (
     CO_SIMULATION,
     DISCARD,
-    MODEL_EXCHANGE,
     ERROR,
+    MODEL_EXCHANGE,
     OK,
     QUIET_NAN,
     Binding,
@@ -41,7 +41,7 @@ from trms.tools.fuzz.actions import (
 )
 from trms.tools.fuzz.calls import DoStep, GetStatus, SetDebugLogging, SetupExperiment, SetValues, Transition
 from trms.tools.fuzz.machine import ME, Call, Expect, FuzzFailure, Machine, Outcome, State
-from trms.tools.fuzz.me_calls import CompletedIntegratorStep, GetVector, ModeTransition, NewDiscreteStates, SetStates, SetTime
+from trms.tools.fuzz.me_calls import CompletedIntegratorStep, GetVector, NewDiscreteStates, SetStates, SetTime
 from trms.tools.fuzz.spec import Spec
 from trms.tools.fuzz.state_calls import DeSerialize, ForeignState, FreeStateNull
 
@@ -137,8 +137,7 @@ class Session:
     def _check_status(self, slot: Slot, call: Call, expected: Expect, outcome: Outcome,
                       lines: list[LogLine]) -> None:
         where = f"{slot.inst.name}: {call} in state {slot.machine.state}"
-        discard_allowed = expected is Expect.EITHER and (isinstance(call, DoStep) or (
-            isinstance(call, GetVector) and call.may_discard(slot.machine)))
+        discard_allowed = expected is Expect.EITHER and (isinstance(call, DoStep) or call.may_discard(slot.machine))
         if outcome.status not in (OK, ERROR) and not (outcome.status == DISCARD and discard_allowed):
             raise FuzzFailure(f"{where} returned status {outcome.status}")
         if expected is Expect.OK and outcome.status != OK:
@@ -208,7 +207,7 @@ class Session:
         FMU returned, so the call replays with the same arguments)."""
         if slot.machine.state is State.EVENT_MODE:
             self.invoke(slot, NewDiscreteStates())
-            self.invoke(slot, ModeTransition("fmi2EnterContinuousTimeMode"))
+            self.invoke(slot, Transition("fmi2EnterContinuousTimeMode"))
             return
         inputs = self.spec.of("Real", "input")
         self.invoke(slot, SetValues("Real", tuple(v.vr for v in inputs), action.u, self.spec))

@@ -35,11 +35,10 @@ from trms.tools.fuzz.calls import (
     Unsupported,
 )
 from trms.tools.fuzz.me_calls import (
-    ME_TRANSITIONS,
     VECTOR_GETTERS,
     CompletedIntegratorStep,
+    DirectionalDerivative,
     GetVector,
-    ModeTransition,
     NewDiscreteStates,
     SetStates,
     SetTime,
@@ -110,9 +109,12 @@ def strategies(spec: Spec):  # -> st.SearchStrategy[list[Action]]
                                        max_size=3).map(tuple)),
         st.just(GetStateNull()), st.just(SetStateNull()), st.just(SerializeTooSmall()),
         # Model Exchange: legal only in a Model Exchange instance, in its states
-        st.sampled_from(list(ME_TRANSITIONS)).map(ModeTransition), st.just(NewDiscreteStates()),
+        st.just(NewDiscreteStates()),
         st.just(CompletedIntegratorStep()), st.builds(SetTime, st.floats(0.0, 10.0) | hostile),
         st.builds(GetVector, st.sampled_from(VECTOR_GETTERS), st.sampled_from([6, 6, 0, 5, 7])),
+        st.builds(lambda unknowns, knowns, seed: DirectionalDerivative(tuple(unknowns), tuple(knowns), tuple(seed), spec),
+                  st.lists(vrs_any, max_size=4), st.lists(vrs_any, max_size=4),
+                  st.lists(st.floats(-2.0, 2.0) | hostile, min_size=4, max_size=4)),
         st.builds(lambda x: SetStates(tuple(x), benign=False),
                   st.lists(st.floats(-2.0, 2.0) | any_float, min_size=0, max_size=7)))
     step_h = st.floats(1e-3, 1.0) | st.floats(1e-9, 1e-3) | st.sampled_from(
