@@ -143,16 +143,23 @@ static void log_message(instance *in, int category, fmi2Status status, const cha
     in->logger(in->env, in->name, status, CATEGORIES[category], escaped);
 }
 
+/* One line "<function>: <text><suffix>" on `category`, the text formatted from fmt and ap. */
+static void report(instance *in, int category, fmi2Status status, const char *function, const char *suffix,
+                   const char *fmt, va_list ap)
+{
+    char text[sizeof in->msg];
+    vsnprintf(text, sizeof text, fmt, ap);
+    log_message(in, category, status, "%s: %s%s", function, text, suffix);
+}
+
 /* Every fmi2Error puts the instance into the Error state: FMI 2.0 allows only getters,
  * fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance after it. Values are left as they were. */
 static fmi2Status error(instance *in, const char *function, const char *fmt, ...)
 {
-    char text[sizeof in->msg];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(text, sizeof text, fmt, ap);
+    report(in, LOG_ERROR, fmi2Error, function, "", fmt, ap);
     va_end(ap);
-    log_message(in, LOG_ERROR, fmi2Error, "%s: %s", function, text);
     in->s.state = Error;
     return fmi2Error;
 }
@@ -163,12 +170,10 @@ static fmi2Status error(instance *in, const char *function, const char *fmt, ...
  * FMU state. `terminate` is what fmi2GetBooleanStatus(fmi2Terminated) then says. */
 static fmi2Status discard(instance *in, const char *function, int terminate, const char *fmt, ...)
 {
-    char text[sizeof in->msg];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(text, sizeof text, fmt, ap);
+    report(in, LOG_DISCARD, fmi2Discard, function, "", fmt, ap);
     va_end(ap);
-    log_message(in, LOG_DISCARD, fmi2Discard, "%s: %s", function, text);
     in->s.state = StepFailed;
     in->s.terminated = terminate;
     return fmi2Discard;
@@ -179,12 +184,10 @@ static fmi2Status discard(instance *in, const char *function, int terminate, con
  * optional call says nothing about the simulation, which may go on). */
 static fmi2Status refuse(instance *in, const char *function, const char *fmt, ...)
 {
-    char text[sizeof in->msg];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(text, sizeof text, fmt, ap);
+    report(in, LOG_ERROR, fmi2Error, function, "; the instance is unchanged", fmt, ap);
     va_end(ap);
-    log_message(in, LOG_ERROR, fmi2Error, "%s: %s; the instance is unchanged", function, text);
     return fmi2Error;
 }
 
@@ -1232,15 +1235,26 @@ static const double *angle_offsets(const instance *in, double offset[TRMS_NX])
     return offset;
 }
 
-/* A state-vector argument: not NULL, of the model's length. */
-static int state_vector(instance *in, const char *function, const void *x, size_t nx)
+/* The instance of a call with a state-vector argument, legal in `mask`, the vector not NULL and
+of the model's length; NULL (the error logged) otherwise. */
+static instance *with_state_vector(fmi2Component c, int mask, const char *function, const void *x, size_t nx)
 {
+    instance *in = (instance *)c;
+    if (!allowed(in, mask, function)) {
+        return NULL;
+    }
     if (!x || nx != TRMS_NX) {
         error(in, function, "the state vector must have nx = %d entries and not be NULL (got %zu)", (int)TRMS_NX, nx);
-        return 0;
+        return NULL;
     }
-    return 1;
+    return in;
 }
+
+#define CHECK_STATES(c, mask, function, x, nx)                       \
+    instance *in = with_state_vector(c, mask, function, x, nx);     \
+    if (!in) {                                                       \
+        return fmi2Error;                                            \
+    }
 
 static fmi2Status enter_mode(fmi2Component c, int mask, const char *function, machine_state mode)
 {
@@ -1300,10 +1314,7 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
 {
-    CHECK(c, MASK_SetContinuousStates, "fmi2SetContinuousStates")
-    if (!state_vector(in, "fmi2SetContinuousStates", x, nx)) {
-        return fmi2Error;
-    }
+    CHECK_STATES(c, MASK_SetContinuousStates, "fmi2SetContinuousStates", x, nx)
     for (int k = 0; k < TRMS_NX; ++k) {
         if (!isfinite(x[k])) {
             return error(in, "fmi2SetContinuousStates", "x[%d] = %g (%s) is not finite; nothing was set", k, x[k],
@@ -1320,10 +1331,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
 {
-    CHECK(c, MASK_GetDerivatives, "fmi2GetContinuousStates")
-    if (!state_vector(in, "fmi2GetContinuousStates", x, nx)) {
-        return fmi2Error;
-    }
+    CHECK_STATES(c, MASK_GetDerivatives, "fmi2GetContinuousStates", x, nx)
     double offset[TRMS_NX];
     angle_offsets(in, offset);
     for (int k = 0; k < TRMS_NX; ++k) {
@@ -1334,10 +1342,7 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
 {
-    CHECK(c, MASK_GetDerivatives, "fmi2GetDerivatives")
-    if (!state_vector(in, "fmi2GetDerivatives", derivatives, nx)) {
-        return fmi2Error;
-    }
+    CHECK_STATES(c, MASK_GetDerivatives, "fmi2GetDerivatives", derivatives, nx)
     double dx[TRMS_NX];
     const trms_status st = trms_model_derivatives(&in->s.m, dx);
     if (st != TRMS_OK) {
@@ -1359,10 +1364,7 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], s
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
 {
-    CHECK(c, MASK_GetDerivatives, "fmi2GetNominalsOfContinuousStates")
-    if (!state_vector(in, "fmi2GetNominalsOfContinuousStates", x_nominal, nx)) {
-        return fmi2Error;
-    }
+    CHECK_STATES(c, MASK_GetDerivatives, "fmi2GetNominalsOfContinuousStates", x_nominal, nx)
     for (int k = 0; k < TRMS_NX; ++k) {
         x_nominal[k] = 1.0;
     }

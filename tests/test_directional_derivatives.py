@@ -10,13 +10,10 @@ converges. A control shows the comparison fails for a Jacobian of slightly diffe
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from ctypes import c_double, c_uint
-from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract
 
 from trms.model.description import default_parameters
 from trms.runtime import core
@@ -99,13 +96,6 @@ def test_jacobian_of_the_outputs_is_eq_3(built) -> None:
 
 
 # ---- through the FMI interface -------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def binding(fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Binding]:
-    b = Binding(extract(str(fmu_path), str(tmp_path_factory.mktemp("dd"))))
-    yield b
-    b.close()
 
 
 def vrs(*names: str) -> object:

@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract
 from fmpy.fmi2 import fmi2EventInfo, fmi2FMUstate
 
 from solver_bounds import error_bound
@@ -112,13 +111,6 @@ def test_fmpy_simulate_cli_model_exchange_falls_to_rest(fmu_copy, tmp_path) -> N
 
 
 # ---- the Model Exchange state machine ------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def binding(fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Binding]:
-    b = Binding(extract(str(fmu_path), str(tmp_path_factory.mktemp("me"))))
-    yield b
-    b.close()
 
 
 @pytest.fixture()

@@ -13,13 +13,11 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 import zipfile
-from collections.abc import Iterator
 from ctypes import c_double, c_int, c_uint
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract
 
 from trms.model import structure
 from trms.model.description import INPUT_NAMES, STATE_NAMES, variables
@@ -39,13 +37,6 @@ MODES = {
 POINTS = 6
 #: A relative perturbation far above rounding, far below the scale of the nonlinearities.
 DELTA = 1e-6
-
-
-@pytest.fixture(scope="module")
-def binding(fmu_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Binding]:
-    b = Binding(extract(str(fmu_path), str(tmp_path_factory.mktemp("structure"))))
-    yield b
-    b.close()
 
 
 def _vrs(*names: str) -> c_uint:
