@@ -15,7 +15,8 @@
  * <vrs> lists the value references of u_m,u_t,psi,phi,psi_dot,phi_dot,omega_m,omega_t,i_m,i_t,
  * psi_start,solver, comma-separated.
  *
- * Prints key=value lines. Exit status 0 unless the driver itself could not run.
+ * Prints key=value lines. Exit status 0 unless the driver itself could not run. The environment
+ * variable TRMS_DRIVER_RESOURCES, when set, is the fmuResourceLocation (a file URI).
  *
  * Portable: on Windows (built with mingw-w64, run under wine by tests/test_win64.py) the binary is
  * trms.dll, loaded with LoadLibrary. */
@@ -156,7 +157,10 @@ static fmi2Component instantiate(const api *a, const char *guid, log_counts *cou
     cb->freeMemory = NULL;
     cb->stepFinished = NULL;
     cb->componentEnvironment = counts;
-    return a->instantiate("driver", fmi2CoSimulation, guid, "", cb, fmi2False, logging_on ? fmi2True : fmi2False);
+    /* the FMU's resources/ as a file URI (an augmented FMU's start values), when given */
+    const char *resources = getenv("TRMS_DRIVER_RESOURCES");
+    return a->instantiate("driver", fmi2CoSimulation, guid, resources ? resources : "", cb, fmi2False,
+                          logging_on ? fmi2True : fmi2False);
 }
 
 static double square(double t, double mean, double amplitude, double period)
