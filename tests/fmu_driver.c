@@ -15,8 +15,16 @@
  * <vrs> lists the value references of u_m,u_t,psi,phi,psi_dot,phi_dot,omega_m,omega_t,i_m,i_t,
  * psi_start,solver, comma-separated.
  *
- * Prints key=value lines. Exit status 0 unless the driver itself could not run. */
+ * Prints key=value lines. Exit status 0 unless the driver itself could not run. The environment
+ * variable TRMS_DRIVER_RESOURCES, when set, is the fmuResourceLocation (a file URI).
+ *
+ * Portable: on Windows (built with mingw-w64, run under wine by tests/test_win64.py) the binary is
+ * trms.dll, loaded with LoadLibrary. */
+#ifdef _WIN32
+#include <windows.h>
+#else
 #include <dlfcn.h>
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -54,6 +62,35 @@ typedef struct {
     long rhs_max;     /* the most in one communication step */
     char last_error[2048]; /* the last message with status fmi2Error or fmi2Discard */
 } log_counts;
+
+#ifdef _WIN32
+static void *dlopen(const char *path, int flags)
+{
+    (void)flags;
+    return (void *)LoadLibraryA(path);
+}
+
+static const char *dlerror(void)
+{
+    return "LoadLibrary failed";
+}
+
+static void *dlsym(void *lib, const char *name)
+{
+    FARPROC f = GetProcAddress((HMODULE)lib, name);
+    void *p;
+    memcpy(&p, &f, sizeof p);
+    return p;
+}
+
+static int dlclose(void *lib)
+{
+    return FreeLibrary((HMODULE)lib) ? 0 : 1;
+}
+
+#define RTLD_NOW 0
+#define RTLD_LOCAL 0
+#endif
 
 static void *symbol(void *lib, const char *name)
 {
@@ -120,7 +157,10 @@ static fmi2Component instantiate(const api *a, const char *guid, log_counts *cou
     cb->freeMemory = NULL;
     cb->stepFinished = NULL;
     cb->componentEnvironment = counts;
-    return a->instantiate("driver", fmi2CoSimulation, guid, "", cb, fmi2False, logging_on ? fmi2True : fmi2False);
+    /* the FMU's resources/ as a file URI (an augmented FMU's start values), when given */
+    const char *resources = getenv("TRMS_DRIVER_RESOURCES");
+    return a->instantiate("driver", fmi2CoSimulation, guid, resources ? resources : "", cb, fmi2False,
+                          logging_on ? fmi2True : fmi2False);
 }
 
 static double square(double t, double mean, double amplitude, double period)

@@ -1,5 +1,5 @@
-"""Generate the C variable table, the parameter table of docs/parameters.md and the FMU documentation from
-``modelDescription.xml``.
+"""Generate the C variable table, the parameter table of docs/parameters.md and the <ModelStructure> of
+``modelDescription.xml`` from it (the FMU's documentation is :mod:`trms.model.documentation`).
 
 The C side never spells a value reference, a default or a variable name by hand: it includes
 ``c_src/trms_vars.h`` / ``trms_vars.c`` written here. The generated files are committed so that
@@ -11,8 +11,7 @@ naming the log it came from, and a path is whatever its owner typed. Nothing fro
 generated C except through :func:`c_token`, which emits only identifiers of declared variables,
 finite numbers, a checked GUID, and comment text that cannot end the comment or start a line.
 Descriptions and provenances stay out of the C altogether (the XML and the HTML documentation
-carry them). The HTML cells and the Markdown table cells are escaped by :func:`trms.markup.html_text` and
-:func:`trms.markup.md_cell`.
+carry them). The Markdown table cells are escaped by :func:`trms.markup.md_cell`.
 """
 
 from __future__ import annotations
@@ -24,8 +23,17 @@ from pathlib import Path
 from typing import Literal
 
 from trms.errors import TrmsError
-from trms.markup import html_text, md_cell
-from trms.model.description import MODEL_DESCRIPTION, SOURCE_ROOT, ModelDescriptionError, Variable, guid, variables
+from trms.markup import md_cell
+from trms.model import structure
+from trms.model.description import (
+    MODEL_DESCRIPTION,
+    SOURCE_ROOT,
+    STATE_NAMES,
+    ModelDescriptionError,
+    Variable,
+    guid,
+    variables,
+)
 from trms.resources import in_checkout
 
 C_SRC = SOURCE_ROOT / "c_src"
@@ -38,7 +46,7 @@ class CodegenError(TrmsError):
 
 _C_TYPES = {"Real": "double", "Integer": "int", "Boolean": "int"}
 _KIND = {"Real": "TRMS_REAL", "Integer": "TRMS_INTEGER", "Boolean": "TRMS_BOOLEAN"}
-_CAUSALITY = {"input": "TRMS_INPUT", "output": "TRMS_OUTPUT", "parameter": "TRMS_PARAMETER"}
+_CAUSALITY = {"input": "TRMS_INPUT", "output": "TRMS_OUTPUT", "parameter": "TRMS_PARAMETER", "local": "TRMS_LOCAL"}
 
 # ---- the one gate from XML data to C text ------------------------------------------------------
 
@@ -182,13 +190,15 @@ def render_header(vs: tuple[Variable, ...]) -> str:
     lines += [f"    {_C_TYPES[v.type]} {name(v)};{_comment(v)}" for v in params]
     lines.append("} trms_params;\n")
     lines.append("typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;")
-    lines.append("typedef enum trms_causality { TRMS_INPUT = 0, TRMS_OUTPUT = 1, TRMS_PARAMETER = 2 } trms_causality;")
+    lines.append("typedef enum trms_causality { TRMS_INPUT = 0, TRMS_OUTPUT = 1, TRMS_PARAMETER = 2, TRMS_LOCAL = 3 } "
+                 "trms_causality;")
     lines.append("")
     lines.append("typedef struct trms_var_info {")
     lines.append("    const char *name;")
     lines.append("    trms_kind kind;")
     lines.append("    trms_causality causality;")
-    lines.append("    size_t index; /* byte offset in trms_params, or position in u[] / y[] */")
+    lines.append("    size_t index; /* byte offset in trms_params, position in u[] / y[], or for a local (a state")
+    lines.append("                   * derivative) the position of its state in x[] and dx[] */")
     lines.append("    double min;   /* the min and max of modelDescription.xml; -HUGE_VAL, HUGE_VAL when */")
     lines.append("    double max;   /* it declares none (and for Booleans) */")
     lines.append("} trms_var_info;\n")
@@ -199,12 +209,25 @@ def render_header(vs: tuple[Variable, ...]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _info_row(v: Variable, inputs: list[str], outputs: list[str], declared: frozenset[str]) -> str:
+def _state_position(v: Variable, vs: tuple[Variable, ...]) -> int:
+    """Where the state that local ``v`` is the derivative of sits in the state vector."""
+    if v.type != "Real" or v.derivative is None or not 1 <= v.derivative <= len(vs):
+        raise ModelDescriptionError(f"local {v.name!r} must be the derivative of a state (derivative=\"index\")")
+    state = vs[v.derivative - 1].name
+    if state not in STATE_NAMES:
+        raise ModelDescriptionError(f"{v.name!r} is the derivative of {state!r}, which is not a state")
+    return STATE_NAMES.index(state)
+
+
+def _info_row(v: Variable, vs: tuple[Variable, ...], inputs: list[str], outputs: list[str],
+              declared: frozenset[str]) -> str:
     name = c_token("identifier", v.name, declared)
     if v.causality == "parameter":
         index = f"offsetof(trms_params, {name})"
     elif v.causality == "input":
         index = c_token("integer", inputs.index(v.name))
+    elif v.causality == "local":
+        index = c_token("integer", _state_position(v, vs))
     else:
         index = c_token("integer", outputs.index(v.name))
     return (f'    {{"{name}", {_KIND[v.type]}, {_CAUSALITY[v.causality]}, {index}, '
@@ -218,7 +241,7 @@ def render_source(vs: tuple[Variable, ...], model_guid: str) -> str:
     lines = [HEADER, "#include <math.h>", "", '#include "trms_vars.h"', "",
              f'const char trms_guid[] = "{c_token("guid", model_guid)}";', ""]
     lines.append("const trms_var_info trms_vars[TRMS_N_VARS] = {")
-    lines += [_info_row(v, inputs, outputs, declared) for v in vs]
+    lines += [_info_row(v, vs, inputs, outputs, declared) for v in vs]
     lines.append("};\n")
     lines.append("void trms_default_params(trms_params *p)")
     lines.append("{")
@@ -228,20 +251,10 @@ def render_source(vs: tuple[Variable, ...], model_guid: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-# ---- HTML and Markdown cells ---------------------------------------------------------------------
+# ---- the parameter table of docs/parameters.md -------------------------------------------------
 
 
-
-def _doc_rows(vs: tuple[Variable, ...]) -> str:
-    rows = []
-    for v in vs:
-        cells = [v.name, str(v.value_reference), v.causality, v.type, v.unit or "", "" if v.start is None else str(v.start),
-                 _range_text(v), v.description, v.provenance or ""]
-        rows.append("<tr>" + "".join(f"<td>{html_text(c)}</td>" for c in cells) + "</tr>")
-    return "\n".join(rows)
-
-
-def _range_text(v: Variable) -> str:
+def range_text(v: Variable) -> str:
     """The declared [min, max] of a variable, empty when it has none."""
     if v.min is None and v.max is None:
         return ""
@@ -250,67 +263,13 @@ def _range_text(v: Variable) -> str:
     return f"[{lo}, {hi}]"
 
 
-_EQUATIONS = """
-<h2>Equations</h2>
-<p>State x = (psi, phi, psi_dot, phi_dot, omega_m, omega_t); inputs u_m, u_t clipped to [-u_max, u_max].</p>
-<pre>
-(3)   i = (k_u*u - k_v*omega)/R                                   (motor inductance neglected)
-(30)  I_m1*omega_m' = k_tm*i_m - f_vm*omega_m - C_Qm*omega_m*|omega_m|
-(31)  I_t1*omega_t' = k_tt*i_t - f_vt*omega_t - C_Qt*omega_t*|omega_t|
-(26)  I_psi*psi'' = -I_t1*omega_t' + H_c*phi''*cos(psi) + H_s*phi''*sin(psi)
-                    + G_c*sin(psi) - G_s*cos(psi) - 1/2*I_c*phi_dot^2*sin(2 psi)
-                    - I_m1*phi_dot*omega_m*sin(psi) + C_Tm*omega_m*|omega_m|*l_m
-                    - C_Rt*omega_t*|omega_t| - f_vpsi*psi_dot - f_cpsi*sgn(psi_dot)
-(27)  (I_phi + I_c*cos^2 psi)*phi'' = -I_m1*omega_m'*cos(psi) + H_c*psi''*cos(psi) + H_s*psi''*sin(psi)
-                    + H_s*psi_dot^2*cos(psi) - H_c*psi_dot^2*sin(psi) + I_c*sin(2 psi)*phi_dot*psi_dot
-                    + I_m1*omega_m*psi_dot*sin(psi) + C_Tt*omega_t*|omega_t|*l_t*cos(psi)
-                    - C_Rm*omega_m*|omega_m|*cos(psi) - f_vphi*phi_dot - f_cphi*sgn(phi_dot) - C_c*(phi - phi_0)
-</pre>
-<p>C_Tm, C_Rm, C_Qm and C_Tt take their _pos value for a non-negative rotor speed and their _neg value
-otherwise. sgn(q_dot) is evaluated as tanh(q_dot/v_c). With full_rotor_dynamics = true, eqs. (28)-(29)
-replace (30)-(31). Eqs. (26)-(27) are solved together as a 2x2 linear system in psi'' and phi''.</p>
-<h2>Effect catalog (all off by default)</h2>
-<pre>
-input_delay               u_d(t) = u_k on [t_k + T_d, t_k+1 + T_d), u_0 before t_0 + T_d
-input_deadzone/saturation u_c = clip(u, u_max); u_e = sign(u_c)*max(|u_c| - u_dz, 0); clip(u_e, u_sat) if u_sat > 0
-sensor_offset             outputs psi = psi_state + psi_offset, phi = phi_state + phi_offset
-rotor_inflow_thrust_loss  T_m = C_Tm*w_m|w_m| - k_inm*|w_m|*l_m*psi_dot
-                          T_t = C_Tt*w_t|w_t| - k_int*|w_t|*l_t*phi_dot*cos(psi)
-rotor_coulomb_friction    Q_m -= f_cm*tanh(w_m/v_c),  Q_t -= f_ct*tanh(w_t/v_c)
-F_psi += - c_dpsi*psi_dot|psi_dot| - S(f_spsi, f_cpsi, v_spsi, psi_dot) - C_psi3*(psi - psi_g)^3
-         + g_psi_psi*psi + g_psi_sinpsi*sin(psi) + g_psi_cospsi*cos(psi) + g_psi_psidot*psi_dot
-         + g_psi_psidot3*psi_dot^3 + g_psi_phi*phi
-F_phi += - c_dphi*phi_dot|phi_dot| - S(f_sphi, f_cphi, v_sphi, phi_dot) - C_c3*(phi - phi_0)^3
-         + g_phi_phi*phi + g_phi_sinphi*sin(phi) + g_phi_cosphi*cos(phi) + g_phi_phidot*phi_dot
-         + g_phi_phidot3*phi_dot^3 + g_phi_psi*psi
-S(f_s, f_c, v_s, q_dot) = (f_s - f_c)*exp(-(q_dot/v_s)^2)*tanh(q_dot/v_c), 0 when f_s = 0
-psi_g = atan2(-G_s, -G_c), the gravity rest angle (pitch_cubic_stiffness; C_psi3 < 0 softens)
-rotor_gyroscopic_coupling full_rotor_dynamics = true
-</pre>
-"""
-
-
-_DOC_COLUMNS = ("name", "vr", "causality", "type", "unit", "start", "range", "description", "provenance")
-
-
-def render_documentation(vs: tuple[Variable, ...]) -> str:
-    head = "<tr>" + "".join(f"<th>{html_text(h)}</th>" for h in _DOC_COLUMNS) + "</tr>"
-    return (
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>trms FMU</title></head><body>\n"
-        "<h1>trms: Twin Rotor MIMO System</h1>\n"
-        "<p>FMI 2.0 Co-Simulation FMU of the Euler-Lagrange TRMS model, eqs. (3), (26)-(31).</p>\n"
-        + _EQUATIONS
-        + f"<h2>Variables</h2>\n<table border=\"1\">\n{head}\n{_doc_rows(vs)}\n</table>\n</body></html>\n"
-    )
-
-
 def render_parameter_table(vs: tuple[Variable, ...]) -> str:
     """The parameter table of docs/parameters.md (a test checks the file carries exactly this)."""
     rows = ["| parameter | default | range | unit | description | provenance |", "|---|---|---|---|---|---|"]
     declared = _declared(vs)
     for v in vs:
         if v.causality == "parameter":
-            cells = [str(v.start), _range_text(v), v.unit or "", v.description, v.provenance or ""]
+            cells = [str(v.start), range_text(v), v.unit or "", v.description, v.provenance or ""]
             name = f"`{c_token('identifier', v.name, declared)}`"
             rows.append("| " + " | ".join([name, *map(md_cell, cells)]) + " |")
     return "\n".join(rows) + "\n"
@@ -329,6 +288,16 @@ def _docs_with_table(table: str) -> str:
     return head + _TABLE_BEGIN + table + _TABLE_END + tail
 
 
+def model_description_text(path: Path = MODEL_DESCRIPTION) -> str:
+    """The XML with its <ModelStructure> generated from :mod:`trms.model.structure`."""
+    text = path.read_text(encoding="utf-8")
+    head, sep, rest = text.partition("  <ModelStructure>")
+    _, sep2, tail = rest.partition("  </ModelStructure>")
+    if not sep or not sep2:
+        raise ModelDescriptionError(f"{path} has no <ModelStructure> element to regenerate")
+    return head + structure.render_model_structure(variables(path)) + tail
+
+
 def generated_files(path: Path = MODEL_DESCRIPTION) -> dict[Path, str]:
     """Every generated file with its content; the source of both `write` and the drift test.
     The documentation's table exists only in a checkout (an installed package has no docs)."""
@@ -339,6 +308,7 @@ def generated_files(path: Path = MODEL_DESCRIPTION) -> dict[Path, str]:
     }
     if in_checkout():
         files[PARAMETER_TABLE] = _docs_with_table(render_parameter_table(vs))
+        files[path] = model_description_text(path)
     return files
 
 
@@ -354,5 +324,5 @@ def write(path: Path = MODEL_DESCRIPTION) -> list[Path]:
     files = generated_files(path)
     stale = stale_files(path)
     for target in stale:
-        target.write_text(files[target])
+        target.write_text(files[target], encoding="utf-8")
     return stale

@@ -57,14 +57,20 @@ class SetupExperiment(Call):
 TRANSITIONS: dict[str, tuple[set[State], State]] = {
     "fmi2EnterInitializationMode": ({State.INSTANTIATED}, State.INITIALIZATION),
     "fmi2ExitInitializationMode": ({State.INITIALIZATION}, State.STEP_COMPLETE),
-    "fmi2Terminate": ({State.STEP_COMPLETE, State.STEP_FAILED}, State.TERMINATED),
+    "fmi2Terminate": ({State.STEP_COMPLETE, State.STEP_FAILED, State.EVENT_MODE, State.CONTINUOUS_TIME},
+                      State.TERMINATED),
     "fmi2Reset": (set(State), State.INSTANTIATED),
+    "fmi2EnterEventMode": ({State.EVENT_MODE, State.CONTINUOUS_TIME}, State.EVENT_MODE),
+    "fmi2EnterContinuousTimeMode": ({State.EVENT_MODE}, State.CONTINUOUS_TIME),
 }
+#: The transitions of Model Exchange only: illegal on a Co-Simulation instance.
+ME_TRANSITIONS = {"fmi2EnterEventMode", "fmi2EnterContinuousTimeMode"}
 
 
 @dataclass(frozen=True)
 class Transition(Call):
-    """fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2Terminate, fmi2Reset."""
+    """fmi2EnterInitializationMode, fmi2ExitInitializationMode, fmi2Terminate, fmi2Reset, and the
+    Model Exchange mode changes fmi2EnterEventMode, fmi2EnterContinuousTimeMode."""
 
     function: str  # type: ignore[misc]
 
@@ -73,7 +79,7 @@ class Transition(Call):
 
     def expect(self, m: Machine) -> Expect:
         allowed, _ = TRANSITIONS[self.function]
-        if m.state not in allowed:
+        if m.state not in allowed or (self.function in ME_TRANSITIONS and not m.me):
             return Expect.ERROR
         # the parameters are checked when initialization ends; benign ones always pass
         exit_init = self.function == "fmi2ExitInitializationMode"
@@ -81,7 +87,9 @@ class Transition(Call):
 
     def next_state(self, m: Machine) -> Machine:
         target = TRANSITIONS[self.function][1]
-        return Machine() if target is State.INSTANTIATED else replace(m, state=target)
+        if target is State.STEP_COMPLETE and m.me:
+            target = State.EVENT_MODE  # Model Exchange leaves initialization into Event Mode
+        return Machine(interface=m.interface) if target is State.INSTANTIATED else replace(m, state=target)
 
 
 _CTYPES = {"Real": c_double, "Integer": c_int, "Boolean": c_int}
@@ -109,7 +117,7 @@ class SetValues(Call):
 
     def _legal(self, m: Machine, vr: int, value: float) -> bool:
         v = self.spec.by_vr(vr)
-        if v is None or v.type != self.type or v.causality == "output":
+        if v is None or v.type != self.type or v.causality in ("output", "local"):
             return False
         if v.causality == "parameter" and not _in(m, PRE_INIT):
             return False
@@ -149,6 +157,10 @@ class GetValues(Call):
 
     def expect(self, m: Machine) -> Expect:
         known = all((v := self.spec.by_vr(vr)) is not None and v.type == self.type for vr in self.vrs)
+        # a state derivative is the right-hand side now, which hostile values may leave non-finite
+        derivative = any((v := self.spec.by_vr(vr)) is not None and v.causality == "local" for vr in self.vrs)
+        if _in(m, GET_STATES) and known and derivative and not m.benign:
+            return Expect.EITHER
         return _ok_if(_in(m, GET_STATES) and known)
 
 
@@ -219,32 +231,44 @@ class GetStatus(Call):
         supported = (self.type, self.kind) in {("Real", 2), ("Boolean", 3)}
         return _ok_if(_in(m, STATUS_STATES) and supported)
 
+    def refusal(self, m: Machine) -> bool:
+        return _in(m, STATUS_STATES)  # a status kind that is not provided
 
-#: Functions this FMU never supports, with arguments that are valid in themselves.
-UNSUPPORTED: dict[str, Callable[[], tuple[object, ...]]] = {
-    "fmi2CancelStep": lambda: (),
-    "fmi2GetStatus": lambda: (0, byref(c_int())),
-    "fmi2GetIntegerStatus": lambda: (0, byref(c_int())),
-    "fmi2GetStringStatus": lambda: (0, None),
-    "fmi2GetString": lambda: (_vrs(0), 1, (c_char_p * 1)()),
-    "fmi2SetString": lambda: (_vrs(0), 1, (c_char_p * 1)(b"text")),
-    "fmi2SetRealInputDerivatives": lambda: (_vrs(0), 1, (c_int * 1)(1), (c_double * 1)(0.0)),
-    "fmi2GetRealOutputDerivatives": lambda: (_vrs(2), 1, (c_int * 1)(1), (c_double * 1)()),
-    "fmi2GetDirectionalDerivative": lambda: (_vrs(2), 1, _vrs(0), 1, (c_double * 1)(1.0), (c_double * 1)()),
+
+_PRE_STEP = {State.INSTANTIATED, State.INITIALIZATION, State.STEP_COMPLETE}
+_AFTER_INIT = {State.STEP_COMPLETE, State.STEP_FAILED, State.TERMINATED, State.ERROR}
+
+#: Functions this FMU never supports, with arguments that are valid in themselves, and the states
+#: they are legal in: there they are refused and the instance keeps its state; elsewhere the call
+#: is illegal and the instance goes to Error. (fmi2CancelStep is legal only while a step is
+#: pending, which never happens; the String calls name a Real variable: a wrong type, an error.)
+#: They belong to Co-Simulation only.
+UNSUPPORTED: dict[str, tuple[Callable[[], tuple[object, ...]], set[State]]] = {
+    "fmi2CancelStep": (lambda: (), set()),
+    "fmi2GetStatus": (lambda: (0, byref(c_int())), STATUS_STATES),
+    "fmi2GetIntegerStatus": (lambda: (0, byref(c_int())), STATUS_STATES),
+    "fmi2GetStringStatus": (lambda: (0, None), STATUS_STATES),
+    "fmi2GetString": (lambda: (_vrs(0), 1, (c_char_p * 1)()), set()),
+    "fmi2SetString": (lambda: (_vrs(0), 1, (c_char_p * 1)(b"text")), set()),
+    "fmi2SetRealInputDerivatives": (lambda: (_vrs(0), 1, (c_int * 1)(1), (c_double * 1)(0.0)), _PRE_STEP),
+    "fmi2GetRealOutputDerivatives": (lambda: (_vrs(2), 1, (c_int * 1)(1), (c_double * 1)()), _AFTER_INIT),
 }
 
 
 @dataclass(frozen=True)
 class Unsupported(Call):
-    """A function of UNSUPPORTED: always fmi2Error, whatever the state."""
+    """A function of UNSUPPORTED: always fmi2Error; refused in its legal states, illegal elsewhere."""
 
     function: str  # type: ignore[misc]
 
     def run(self, inst: Instance) -> Outcome:
-        return Outcome(inst.call(self.function, *UNSUPPORTED[self.function]()))
+        return Outcome(inst.call(self.function, *UNSUPPORTED[self.function][0]()))
 
     def expect(self, m: Machine) -> Expect:
         return Expect.ERROR
+
+    def refusal(self, m: Machine) -> bool:
+        return _in(m, UNSUPPORTED[self.function][1]) and not m.me
 
 
 def _vrs(*vrs: int) -> object:
