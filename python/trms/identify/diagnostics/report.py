@@ -44,7 +44,7 @@ class ChannelDiagnostics:
     binned: dict[str, BinnedResidual]
     noise: NoiseEstimate
     residual: np.ndarray = field(repr=False)
-    #: Mean variance the prediction may carry from its parameters' estimation error (added to the
+    #: Mean square the prediction may carry from its parameters' estimation error (added to the
     #: noise variance in the RMSE check of :func:`is_consistent_with_noise`).
     estimation_variance: float = 0.0
 

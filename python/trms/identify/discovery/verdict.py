@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from scipy import stats
 
 from trms.identify.diagnostics import ChannelDiagnostics, NoiseConsistency, channel_report, is_consistent_with_noise
 from trms.identify.discovery.candidates import START_SCALE
@@ -28,8 +29,9 @@ def holdout_reports(replay: Replay, prediction: np.ndarray, sensitivities: np.nd
     angle, which carries the same noise, biases the outer bins (errors in variables).
     ``sensitivities`` (:func:`prediction_sensitivities`) are the nuisance directions of the
     tests (:func:`trms.identify.diagnostics.channel_report`); with the parameters' ``covariance``
-    (:func:`estimation_covariance`) they also give the variance the estimation error adds to
-    each channel's held-out prediction."""
+    (:func:`estimation_covariance`) they also bound the mean square the estimation error adds to
+    each channel's held-out prediction, at the channel's share of VERDICT_ALPHA
+    (:func:`estimation_quantile`)."""
     hp = replay.split.holdout
     inputs = {n: replay.u[hp, k] for k, n in enumerate(("u_m", "u_t")) if np.ptp(replay.u[hp, k]) > 0}
     states = {c: prediction[hp, k] for k, c in enumerate(replay.channels)}
@@ -37,13 +39,30 @@ def holdout_reports(replay: Replay, prediction: np.ndarray, sensitivities: np.nd
     def variance(k: int) -> float:
         if sensitivities is None or covariance is None or sensitivities.shape[-1] == 0:
             return 0.0
-        s = sensitivities[:, k, :]
-        return float(np.mean(np.sum((s @ covariance) * s, axis=1)))
+        return estimation_quantile(sensitivities[:, k, :], covariance, VERDICT_ALPHA / len(replay.channels))
 
     return [channel_report(replay.t[hp], replay.measured[hp, k], prediction[hp, k], inputs, states, name=c,
                            nuisance=None if sensitivities is None else sensitivities[:, k, :],
                            estimation_variance=variance(k))
             for k, c in enumerate(replay.channels)]
+
+
+def estimation_quantile(s: np.ndarray, covariance: np.ndarray, alpha: float) -> float:
+    """The upper ``alpha`` quantile of the mean square the estimation error adds to a held-out
+    prediction with sensitivities ``s`` (samples x parameters): with ``delta ~ N(0, C)`` it is
+    ``delta' M delta``, ``M = s' s / n``, a weighted sum of chi-square(1) variables whose weights are
+    the eigenvalues of ``L' M L`` (``C = L L'``), referred to a scaled chi-square of the same mean
+    and variance (Satterthwaite). Its mean, ``mean(s C s')``, would be exceeded by one estimation
+    error in three when one direction dominates."""
+    m = s.T @ s / s.shape[0]
+    w, v = np.linalg.eigh(0.5 * (covariance + covariance.T))
+    root = v * np.sqrt(np.clip(w, 0.0, None))
+    lam = np.clip(np.linalg.eigvalsh(root.T @ m @ root), 0.0, None)
+    mean, square = float(np.sum(lam)), float(np.sum(lam * lam))
+    if not mean > 0.0:
+        return 0.0
+    g, h = square / mean, mean * mean / square
+    return float(g * stats.chi2.ppf(1.0 - alpha, h))
 
 
 def estimation_covariance(result: FitResult | None, names: Sequence[str]) -> np.ndarray | None:
