@@ -310,7 +310,8 @@ def summary_lines(outcomes: Sequence[FreeOutcome]) -> str:
         f"- effect size >= 3 x noise, one effect: right or inside an ambiguous pair {rate(big, 'right', 'ambiguous_right')}",
         f"- logs with effects: a wrong single name {rate(effect_logs, 'wrong')}, ambiguous "
         f"{rate(effect_logs, 'ambiguous_right', 'ambiguous_wrong')}",
-        f"- clean logs: a false effect {rate(clean, 'false_effect')}",
+        f"- clean logs: a false effect {rate(clean, 'false_effect')}, no_significant_effect "
+        f"{100 * sum(o.verdict == 'no_significant_effect' for o in clean) / max(len(clean), 1):.0f} %",
         f"- outside the catalog: given a catalog name {rate(ooc, 'catalog_name')}",
     ])
 

@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from trms.identify.discovery.results import AcceptedEffect, Alternative
-from trms.identify.discovery.scoring import Scored, implausible, improvement_z
+from trms.identify.discovery.scoring import Scored, gap_z, implausible
 from trms.identify.discovery.shooting import core_run, outputs, simulate_log
 from trms.identify.replay import Replay
 from trms.model.description import Value
@@ -37,9 +37,7 @@ def _stderr(s: Scored) -> dict[str, float]:
 
 def alternative_of(replay: Replay, names: Sequence[str], s: Scored, best: Scored) -> Alternative:
     """The set ``names`` with ``s`` as its member from ``s``'s round, scored against ``best``."""
-    hp = replay.split.holdout
-    z = 0.0 if s is best else improvement_z(replay.measured[hp] - s.fitted.prediction[hp],
-                                            replay.measured[hp] - best.fitted.prediction[hp], replay.sigma)
+    z = 0.0 if s is best else gap_z(replay, best, s)
     scores = {"holdout_rmse": s.scores["holdout_rmse"], "holdout_improvement": s.scores["holdout_improvement"],
               "holdout_z": s.scores["holdout_z"], "z_vs_best": z, "round": s.scores["round"]}
     return Alternative(tuple(names), s.effect_values, _stderr(s), scores,

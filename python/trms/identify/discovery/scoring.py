@@ -131,7 +131,13 @@ def score(replay: Replay, baseline: Fitted, cand: Candidate, fitted: Fitted,
     advice = [Finding("implausible magnitude", m) for m in implausible(cand, values, result)]
     overlaps: list[str] = []
     if result is not None and cand.params:
-        rel = [result.relative_stderr[p.name] for p in cand.params]
+        # a parameter that cannot be told from its off value is that part of the effect absent
+        # (one motor's dead zone): its relative error says nothing about the rest
+        off = off_values(cand)
+        present = [p.name for p in cand.params if p.name in result.stderr and not (
+            isinstance(off.get(p.name), float) and abs(values[p.name] - float(off[p.name]))  # type: ignore[arg-type]
+            <= PLAUSIBILITY_SE * result.stderr[p.name])] or [p.name for p in cand.params]
+        rel = [result.relative_stderr[n] for n in present]
         scores["max_relative_se"] = float(max(rel))
         if not max(rel) < REL_SE_LIMIT:
             problems.append(Finding("its value is not determined by the log",
@@ -261,14 +267,27 @@ def clearly_better(replay: Replay, better: Scored, than: Scored) -> bool:
     return gain >= MIN_RELATIVE_IMPROVEMENT and improvement_z(e0, e1, replay.sigma) >= ACCEPT_Z
 
 
+def gap_z(replay: Replay, best: Scored, other: Scored) -> float:
+    """How many standard errors of a held-out MSE ``best``'s held-out MSE is below ``other``'s:
+    ``(MSE_other - MSE_best) / SE``, ``SE = MSE_best * sqrt(2 / n_eff)`` (the sampling error of a
+    mean square of ``n_eff`` independent Gaussian residuals, ``n_eff`` reduced for the
+    residual's autocorrelation). Not the paired test of :func:`improvement_z`: two hypotheses
+    that describe the log alike (a dead zone and a Coulomb friction while the rotor never
+    reverses) reach fits whose predictions differ by a tenth of the noise, and the paired test
+    calls even that difference significant (5.8 standard errors for a held-out RMSE 0.4 % apart)."""
+    hp = replay.split.holdout
+    zb = (replay.measured[hp] - best.fitted.prediction[hp]) / replay.sigma
+    zo = (replay.measured[hp] - other.fitted.prediction[hp]) / replay.sigma
+    mse_b, mse_o = float(np.mean(zb * zb)), float(np.mean(zo * zo))
+    se = mse_b * math.sqrt(2.0 / _effective_n(zb))
+    return (mse_o - mse_b) / se if se > 0.0 else math.inf
+
+
 def indistinguishable(replay: Replay, best: Scored, other: Scored) -> bool:
     """``other`` explains the held-out segment as well as ``best`` can be told apart from: the
-    best one's held-out MSE is lower by fewer than ACCEPT_Z standard errors of its chance part
-    (:func:`improvement_z`), the level at which a candidate is accepted over its baseline."""
-    hp = replay.split.holdout
-    z = improvement_z(replay.measured[hp] - other.fitted.prediction[hp],
-                      replay.measured[hp] - best.fitted.prediction[hp], replay.sigma)
-    return z < ACCEPT_Z
+    best one's held-out MSE is lower by fewer than ACCEPT_Z standard errors of a held-out MSE
+    (:func:`gap_z`), the level at which a candidate is accepted over its baseline."""
+    return gap_z(replay, best, other) < ACCEPT_Z
 
 
 def set_supports(replay: Replay, without: Fitted, with_: Fitted, extra: int) -> tuple[bool, dict[str, float]]:

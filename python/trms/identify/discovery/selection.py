@@ -37,7 +37,7 @@ from trms.identify.discovery.scoring import (
     channel_rmse,
     clearly_better,
     implausible,
-    improvement_z,
+    gap_z,
     indistinguishable,
     score,
     set_supports,
@@ -329,13 +329,13 @@ def _choose(replay: Replay, st: _State, scored: list[Scored], generic: Scored | 
             continue
         if s in equivalents:
             _record(st, s, False, f"equivalent to {chosen.candidate.name} on the held-out segment "  # type: ignore[union-attr]
-                                  f"({_z_against(replay, chosen, s):.1f} standard errors apart): an alternative",
+                                  f"({gap_z(replay, chosen, s):.1f} standard errors apart): an alternative",
                     f"explains as well as {chosen.candidate.name}: an alternative")  # type: ignore[union-attr]
         elif s.problems:
             _record_rejected(st, s)
         else:
             _record(st, s, False, f"passes, but {chosen.candidate.name} explains more "  # type: ignore[union-attr]
-                                  f"({_z_against(replay, chosen, s):.1f} standard errors better on the held-out segment)",
+                                  f"({gap_z(replay, chosen, s):.1f} standard errors better on the held-out segment)",
                     f"{chosen.candidate.name} explains clearly more")  # type: ignore[union-attr]
     if generic is not None and generic is not chosen:
         _record_rejected(st, generic, [gen_note] if gen_note is not None else [])
@@ -343,12 +343,6 @@ def _choose(replay: Replay, st: _State, scored: list[Scored], generic: Scored | 
         return None
     _record(st, chosen, True, "accepted: " + _why(chosen), "accepted")
     return Pick(chosen, equivalents)
-
-
-def _z_against(replay: Replay, best: Scored, other: Scored) -> float:
-    hp = replay.split.holdout
-    return improvement_z(replay.measured[hp] - other.fitted.prediction[hp],
-                         replay.measured[hp] - best.fitted.prediction[hp], replay.sigma)
 
 
 def _why(s: Scored) -> str:
