@@ -132,9 +132,10 @@ def alternatives_md(summary: Mapping[str, object]) -> list[str]:
     alternatives = summary.get("alternatives") or []
     if not alternatives:
         return []
-    lines = ["## Alternatives", "", "Explanations the held-out evidence cannot tell apart; the first is in the "
-             "augmented FMU.", "", "| effects | parameters | held-out RMSE [x noise] | improvement | "
-             "best better by [SE] | note |", "|---|---|---|---|---|---|"]
+    lines = ["## Alternatives", "",
+             "Explanations the held-out evidence cannot tell apart; the first is in the augmented FMU.", "",
+             "| effects | parameters | held-out RMSE [x noise] | improvement | best better by [SE] | note |",
+             "|---|---|---|---|---|---|"]
     for a in alternatives:  # type: ignore[union-attr]
         sc = a["scores"]
         note = "; ".join(a.get("implausible") or []) or ""
@@ -154,8 +155,9 @@ def nominal_md(summary: Mapping[str, object]) -> list[str]:
         return []
     refit = summary.get("refit") or {}
     errors = refit.get("standard_errors") or nominal.get("choice", {}).get("baseline_standard_errors") or {}  # type: ignore[union-attr]
-    lines = ["## Nominal parameters refitted", "", "The log determines these (docs/discovery.md#nominal-refit); "
-             "the others keep their nominal values.", "", "| parameter | nominal refit (baseline) | augmented |",
+    lines = ["## Nominal parameters refitted", "",
+             "The log determines these (docs/discovery.md#nominal-refit); the others keep their nominal values.", "",
+             "| parameter | nominal refit (baseline) | augmented |",
              "|---|---|---|"]
     for n in refitted:
         se = f" ± {errors[n]:.2g}" if n in errors else ""
