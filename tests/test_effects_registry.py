@@ -243,6 +243,15 @@ def test_pitch_comparison_terms_are_calibrates_tables() -> None:
     assert [t.name for t in (effects.pitch_term(n) for n in PITCH_SCALES_7488DEC) if t.shape] == ["v_spsi"]
 
 
+#: Effects whose start search was widened after the record (every search sees its whole range:
+#: the full factorial grid at both nominal sets, docs/discovery.md); all else is as recorded.
+BROADENED = {"input_delay", "input_deadzone", "rotor_coulomb_friction"}
+
+
+def _expected(setting: str) -> dict[str, tuple]:
+    return {name: (*rec[:3], rec[3] or name in BROADENED) for name, rec in CANDIDATES_7488DEC[setting].items()}
+
+
 def _as_recorded(c: candidates.Candidate) -> tuple:
     return c.kind, tuple((p.name, p.bounds, p.grid, p.scale) for p in c.params), dict(c.fixed), c.broad_start
 
@@ -251,7 +260,7 @@ def _as_recorded(c: candidates.Candidate) -> tuple:
 def test_candidates_from_the_registry_are_the_pre_registry_ones(setting: str) -> None:
     s = SETTINGS[setting]
     built = {name: candidates.build_candidate(name, s, BASE) for name in CANDIDATES_7488DEC[setting]}
-    assert {name: _as_recorded(c) for name, c in built.items()} == CANDIDATES_7488DEC[setting]
+    assert {name: _as_recorded(c) for name, c in built.items()} == _expected(setting)
     for c in built.values():
         for p in c.params:  # the weak-form sign rule
             assert p.sign == (1.0 if p.scale is None else None) or c.kind != "torque", p.name
