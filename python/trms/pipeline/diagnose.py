@@ -253,7 +253,7 @@ class _StageClock:
 
 
 @dataclass
-class _Analysis:
+class Analysis:
     """Everything a diagnosis computes before anything is written."""
 
     log: Log
@@ -283,14 +283,14 @@ def run(lg: Log, out: Path | None = None, *, fit_fraction: float = 0.6, max_effe
     times = times or StageTimes()
     emit = progress or silent
     if out is None:
-        analysis = _analyse(lg, fit_fraction, max_effects, emit, times)
+        analysis = analyse(lg, fit_fraction, max_effects, emit, times)
         return DiagnoseResult(None, analysis.discovery.verdict, analysis.table(), analysis.summary(None, times), times)
     with atomic_folder(out, inputs=[*inputs, lg.source], force=force) as tmp:
-        analysis = _analyse(lg, fit_fraction, max_effects, emit, times)
+        analysis = analyse(lg, fit_fraction, max_effects, emit, times)
         return _write(analysis, out, tmp, emit, times)
 
 
-def _analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, times: StageTimes) -> _Analysis:
+def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, times: StageTimes) -> Analysis:
     clock = time.perf_counter()
     lg = _decimate(_trim_to_release(lg))
     replay = make_replay(lg, fit_fraction=fit_fraction)
@@ -310,27 +310,42 @@ def _analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, tim
     base_m = metrics(replay.measured, before, replay.channels, replay.split.holdout)
     aug_m = metrics(replay.measured, after, replay.channels, replay.split.holdout)
     times.diagnostics = time.perf_counter() - clock
-    return _Analysis(lg, replay, disc, nominal_names, before, after, diag, base_m, aug_m)  # type: ignore[arg-type]
+    return Analysis(lg, replay, disc, nominal_names, before, after, diag, base_m, aug_m)  # type: ignore[arg-type]
 
 
-def _write(a: _Analysis, out: Path, tmp: Path, emit: Reporter, times: StageTimes) -> DiagnoseResult:
-    """The report stage: the augmented FMU (checked against the metrics), plots, JSON, Markdown."""
-    clock = time.perf_counter()
-    emit(ProgressEvent(Stage.REPORT, "writing the report and the augmented FMU"))
+def augmented_fmu(a: Analysis, tmp: Path) -> tuple[Path, float]:
+    """The augmented FMU in ``tmp``, and its fmpy replay's largest relative deviation from the
+    reported metrics (raises when above FMU_CHECK_RTOL)."""
     replay = a.replay
     fmu_path = write_augmented_fmu(replay.values(a.discovery.values), a.log.source, tmp / "trms_augmented.fmu")
     deviation = _check_fmu(fmu_path, replay, a.augmented_metrics)
     if deviation > FMU_CHECK_RTOL:
         raise DiagnoseError(f"the augmented FMU replayed through fmpy deviates by {deviation:.3g} (relative) "
                             "from the reported metrics")
-    figures = _figures(tmp, replay, a.before, a.after)
-    times.report = time.perf_counter() - clock
+    return fmu_path, deviation
+
+
+def documents(a: Analysis, out: Path, tmp: Path, deviation: float, times: StageTimes,
+              clock: float) -> dict[str, object]:
+    """Plots, report.md and report.json in ``tmp`` (``out`` is the folder's final name); the
+    report stage's time, measured from ``clock``, covers all of them but the JSON dump."""
+    figures = _figures(tmp, a.replay, a.before, a.after)
     summary = a.summary(Path(os.path.abspath(out)) / "trms_augmented.fmu", times)
     summary["fmu_check"] = {"max_relative_deviation": deviation, "tolerance": FMU_CHECK_RTOL}
-    text = a.table()
+    (tmp / "report.md").write_text(markdown(summary, a.table(), figures), encoding="utf-8")
+    times.report = time.perf_counter() - clock
+    summary["stage_seconds"] = asdict(times)
     write_json(tmp / "report.json", summary)
-    (tmp / "report.md").write_text(markdown(summary, text, figures), encoding="utf-8")
-    return DiagnoseResult(out, a.discovery.verdict, text, summary, times)
+    return summary
+
+
+def _write(a: Analysis, out: Path, tmp: Path, emit: Reporter, times: StageTimes) -> DiagnoseResult:
+    """The report stage: the augmented FMU (checked against the metrics), plots, JSON, Markdown."""
+    clock = time.perf_counter()
+    emit(ProgressEvent(Stage.REPORT, "writing the report and the augmented FMU"))
+    _, deviation = augmented_fmu(a, tmp)
+    summary = documents(a, out, tmp, deviation, times, clock)
+    return DiagnoseResult(out, a.discovery.verdict, a.table(), summary, times)
 
 
 def diagnose(path: Path, out: Path | None = None, config: ExperimentConfig | Mapping[str, object] | None = None,

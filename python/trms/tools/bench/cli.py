@@ -18,6 +18,7 @@ from trms.runtime import core
 from trms.tools.bench.batch import batch_sweep
 from trms.tools.bench.config import TRIVIAL_FMU, BenchConfig, log
 from trms.tools.bench.loop import closed_loop
+from trms.tools.bench.report import report_stage
 from trms.tools.bench.overhead import build_trivial_fmu, fmu_overhead
 from trms.tools.bench.rss import memory
 from trms.tools.bench.table import (
@@ -70,6 +71,10 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     ap.add_argument("--points", action="store_true", help="also print every work-precision point")
     ap.add_argument("--no-build", action="store_true", help="use build/ as it is instead of rebuilding first")
     ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    ap.add_argument("--report-stage", action="store_true",
+                    help="only the report stage of diagnose against its augmented-FMU part (a ratio)")
+    ap.add_argument("--seconds", type=float, default=20.0, help="--report-stage: seconds of the demo log (default 20)")
+    ap.add_argument("--rounds", type=int, default=5, help="--report-stage: rounds (default 5)")
     return ap
 
 
@@ -81,8 +86,12 @@ def command(args: argparse.Namespace) -> int:
         log.addHandler(handler)
         log.setLevel(logging.INFO)
         log.propagate = False
-    out = out_path(args.out)
     before = CpuMeter.now()
+    if args.report_stage:
+        print("\n".join(report_stage(args.seconds, args.rounds).lines()))
+        print(machine_note(before, CpuMeter.now()))
+        return 0
+    out = out_path(args.out)
     with atomic_folder(out, force=args.force) as tmp:  # replaces only an earlier bench output
         config = BenchConfig.quick(tmp) if args.quick else replace(BenchConfig(), out=tmp)
         result = run(config, build_first=not args.no_build)
