@@ -11,7 +11,7 @@ Stages (timed separately, see :class:`StageTimes`):
    then candidates are tried; its last step is
 4. **refit** of the nominal parameters together with the accepted effects;
 5. **diagnostics** of the baseline and augmented residuals per channel (:mod:`trms.identify.diagnostics`);
-6. **report**: ``report.json``, ``report.md`` with PNG plots, and ``trms_augmented.fmu`` whose
+6. **report**: ``report.json``, ``report.md`` and ``report.html`` with PNG plots, and ``trms_augmented.fmu`` whose
    start values carry the fitted parameters. The FMU is replayed through fmpy on the log and its
    metrics are checked against the reported "after" numbers before anything is published.
 """
@@ -36,7 +36,11 @@ from trms.identify.replay import Replay, make_replay
 from trms.identify.tras.experiments import free_response_start, is_pwm
 from trms.markup import visible
 from trms.outputs import atomic_folder, check_folder
-from trms.pipeline.report import markdown, metrics, plot_autocorrelation, plot_residuals, plot_traces, table, write_json
+from trms.pipeline import html_report
+from trms.pipeline.document import content
+from trms.pipeline.effect_curves import EffectCurve, effect_curve
+from trms.pipeline.figures import LogView, write_figures
+from trms.pipeline.report import markdown, metrics, table, write_json
 from trms.progress import ProgressEvent, Reporter, Stage, silent
 from trms.runtime import fmu
 from trms.runtime.augment import write_augmented_fmu
@@ -158,15 +162,18 @@ def _check_fmu(fmu_path: Path, replay: Replay, reported: Mapping[str, object]) -
     return worst
 
 
-def _figures(out: Path, replay: Replay, before: np.ndarray, after: np.ndarray) -> list[str]:
-    boundary = float(replay.t[replay.split.boundary])
-    plot_traces(out / "traces.png", replay.t, replay.channels, replay.measured, before, after, boundary)
-    plot_residuals(out / "residuals.png", replay.t, replay.channels, replay.measured - before, replay.measured - after)
-    lags = min(AUTOCORRELATION_LAGS, replay.split.n - replay.split.boundary - 1)
-    hold = replay.split.holdout
-    plot_autocorrelation(out / "autocorrelation.png", replay.channels, (replay.measured - before)[hold],
-                         (replay.measured - after)[hold], lags)
-    return ["traces.png", "residuals.png", "autocorrelation.png"]
+def _views(a: Analysis) -> list[LogView]:
+    r = a.replay
+    return [LogView(visible(os.path.basename(r.log.source)), r.t, r.channels, r.measured, a.before, a.after, r.u,
+                    r.split.boundary)]
+
+
+def _curves(a: Analysis) -> list[EffectCurve]:
+    r = a.replay
+    measured = {c: r.log.channels[c] for c in r.channels}
+    values = r.values(a.discovery.values)
+    return [effect_curve(e.name, visible(os.path.basename(r.log.source)), r.t, r.u, measured, values)
+            for e in a.discovery.effects]
 
 
 def _trim_to_release(lg: Log) -> Log:
@@ -327,12 +334,14 @@ def augmented_fmu(a: Analysis, tmp: Path) -> tuple[Path, float]:
 
 def documents(a: Analysis, out: Path, tmp: Path, deviation: float, times: StageTimes,
               clock: float) -> dict[str, object]:
-    """Plots, report.md and report.json in ``tmp`` (``out`` is the folder's final name); the
+    """Plots, report.md, report.html and report.json in ``tmp`` (``out`` is the folder's final name); the
     report stage's time, measured from ``clock``, covers all of them but the JSON dump."""
-    figures = _figures(tmp, a.replay, a.before, a.after)
+    figures = write_figures(tmp, _views(a), _curves(a), AUTOCORRELATION_LAGS)
     summary = a.summary(Path(os.path.abspath(out)) / "trms_augmented.fmu", times)
     summary["fmu_check"] = {"max_relative_deviation": deviation, "tolerance": FMU_CHECK_RTOL}
-    (tmp / "report.md").write_text(markdown(summary, a.table(), figures), encoding="utf-8")
+    page = content(summary, figures)
+    (tmp / "report.md").write_text(markdown(page), encoding="utf-8")
+    (tmp / "report.html").write_text(html_report.render(page, tmp), encoding="utf-8")
     times.report = time.perf_counter() - clock
     summary["stage_seconds"] = asdict(times)
     write_json(tmp / "report.json", summary)

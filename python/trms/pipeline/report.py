@@ -1,4 +1,5 @@
-"""The outputs of ``trms diagnose``: metrics tables, ``report.json``, ``report.md`` with PNG plots.
+"""The outputs of ``trms diagnose``: metrics tables, ``report.json`` and ``report.md`` (the plots are
+:mod:`trms.pipeline.figures`, ``report.html`` is :mod:`trms.pipeline.html_report`).
 
 The folder is written through :func:`trms.outputs.atomic_folder` (complete or absent, never
 half-written, and never in place of something trms did not write). Text from the log (its path,
@@ -14,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from trms.identify.diagnostics import autocorrelation, confidence_band, fit_percent, rmse
+from trms.identify.diagnostics import fit_percent, rmse
 from trms.markup import md_cell, md_code, md_text
+from trms.pipeline.document import Content
 
 Metrics = dict[str, dict[str, dict[str, float]]]  # segment -> channel -> {rmse, fit_percent}
 SEGMENTS = ("held_out", "whole")
@@ -63,90 +65,72 @@ def write_json(path: Path, data: Mapping[str, object]) -> None:
     path.write_text(json.dumps(_finite(data), indent=2) + "\n")
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + [
+        "| " + " | ".join(md_cell(v) for v in row) + " |" for row in rows]
 
 
-def plot_traces(path: Path, t: np.ndarray, channels: Sequence[str], measured: np.ndarray,
-                baseline: np.ndarray, augmented: np.ndarray, boundary: float) -> None:
-    plt = _pyplot()
-    fig, axes = plt.subplots(len(channels), 1, figsize=(9, 2.6 * len(channels)), sharex=True,
-                             constrained_layout=True, squeeze=False)
-    for k, (ax, name) in enumerate(zip(axes[:, 0], channels)):
-        ax.plot(t, measured[:, k], "k", lw=0.8, label="measured")
-        ax.plot(t, baseline[:, k], lw=0.9, label="baseline")
-        ax.plot(t, augmented[:, k], lw=0.9, label="augmented")
-        ax.axvline(boundary, color="grey", ls="--", lw=0.8)
-        ax.set_ylabel(name)
-        ax.legend(loc="upper right", fontsize="small")
-    axes[-1, 0].set_xlabel("time [s]  (dashed: start of the held-out segment)")
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+def _md_parameters(rows: Sequence[Mapping[str, str]]) -> list[str]:
+    return _md_table(("parameter", "value ± standard error", "unit", "relative SE", "plausible range"),
+                     [(r["name"], r["value"], r["unit"], r["relative_se"], r["plausible"]) for r in rows])
 
 
-def plot_residuals(path: Path, t: np.ndarray, channels: Sequence[str], before: np.ndarray,
-                   after: np.ndarray) -> None:
-    plt = _pyplot()
-    fig, axes = plt.subplots(len(channels), 1, figsize=(9, 2.4 * len(channels)), sharex=True,
-                             constrained_layout=True, squeeze=False)
-    for k, (ax, name) in enumerate(zip(axes[:, 0], channels)):
-        ax.plot(t, before[:, k], lw=0.8, label="before")
-        ax.plot(t, after[:, k], lw=0.8, label="after")
-        ax.set_ylabel(f"residual {name}")
-        ax.legend(loc="upper right", fontsize="small")
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+def _md_effects(c: Content) -> list[str]:
+    lines = ["## Accepted effects", ""]
+    if not c.effects:
+        return [*lines, "None.", ""]
+    for e in c.effects:
+        lines += [f"### {md_code(e['name'])}", "", md_text(e["meaning"]), ""]
+        if e["plausibility"] != "plausible":
+            lines += [f"**Plausibility: {md_text(e['plausibility'])}**", ""]
+        lines += [*_md_parameters(e["parameters"]), ""]  # type: ignore[arg-type]
+    return lines
 
 
-def plot_autocorrelation(path: Path, channels: Sequence[str], before: np.ndarray, after: np.ndarray,
-                         max_lag: int) -> None:
-    plt = _pyplot()
-    fig, axes = plt.subplots(len(channels), 1, figsize=(9, 2.4 * len(channels)), constrained_layout=True,
-                             squeeze=False)
-    band = confidence_band(before.shape[0])
-    for k, (ax, name) in enumerate(zip(axes[:, 0], channels)):
-        lags = np.arange(max_lag + 1)
-        for label, res in (("before", before[:, k]), ("after", after[:, k])):
-            ax.plot(lags, autocorrelation(res - res.mean(), max_lag), lw=0.9, label=label)
-        ax.axhspan(-band, band, color="grey", alpha=0.25, label="95 % band of white noise")
-        ax.set_ylabel(f"acf {name}")
-        ax.legend(loc="upper right", fontsize="small")
-    axes[-1, 0].set_xlabel("lag [samples]")
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+def _md_alternatives(c: Content) -> list[str]:
+    lines = ["## Alternatives", ""]
+    if not c.alternatives:
+        return [*lines, "This report lists no alternatives.", ""]
+    if c.alternatives_note:
+        lines += [md_text(c.alternatives_note), ""]
+    rows = [(str(a["names"]) + (" (best: in the augmented FMU)" if a["best"] else ""),
+             ", ".join(f"{p['name']} = {p['value']} {p['unit']}".strip() for p in a["parameters"]),  # type: ignore[attr-defined]
+             str(a["improvement"]), str(a["z"]), str(a["rmse"]), str(a["implausible"])) for a in c.alternatives]
+    return [*lines, *_md_table(("effects", "parameters", "held-out improvement", "standard errors",
+                                "held-out RMSE / σ", "implausible"), rows), ""]
 
 
-def markdown(summary: Mapping[str, object], table_text: str, figures: Sequence[str]) -> str:
-    lines = [f"# trms diagnose: {md_text(summary['log'])}", "", f"**Verdict: {md_code(summary['verdict'])}**", ""]
-    effects = summary.get("effects") or []
-    if effects:
-        lines.append("Accepted effects, best first:")
-        lines.append("")
-        for e in effects:
-            params = ", ".join(f"{md_code(k)} = {v:.4g}" for k, v in e["parameters"].items())
-            lines.append(f"- {md_code(e['name'])}: {params}")
-        lines.append("")
-    if summary.get("signature"):
-        lines += [f"Remaining structure: {md_text(summary['signature'])}", ""]
-    lines += ["## Before and after", "", "```", table_text.replace("`", "'"), "```", ""]
-    candidates = summary.get("candidates") or []
-    if candidates:
-        lines += ["## Candidates tried", "", "| candidate | kind | held-out improvement | accepted | reason |",
-                  "|---|---|---|---|---|"]
-        for c in candidates:
-            improvement = c["scores"].get("holdout_improvement")
-            shown = "" if improvement is None else f"{100 * improvement:.1f} %"
-            lines.append(f"| {md_code(c['name'])} | {md_cell(c['kind'])} | {shown} | {c['accepted']} | "
-                         f"{md_cell(c['reason'])} |")
-        lines.append("")
-    lines += ["## Plots", ""] + [f"![{md_text(name)}]({name})" for name in figures]
-    notes = summary.get("notes") or []
-    if notes:
-        lines += ["", "## Notes", ""] + [f"- {md_text(n)}" for n in notes]
+def _md_refit(c: Content) -> list[str]:
+    lines = ["## Nominal parameters refitted", ""]
+    if not c.refit:
+        return [*lines, "No nominal parameter was refitted.", ""]
+    method = f" ({md_text(c.refit_method)})" if c.refit_method else ""
+    lines += [f"Refitted by output error on the fit segment{method}: baseline without, augmented with the "
+              "accepted effects. Provenance: the default's source in modelDescription.xml.", ""]
+    rows = [(r["name"], r["baseline"], r["augmented"], r["unit"], r["provenance"]) for r in c.refit]
+    return [*lines, *_md_table(("parameter", "baseline", "augmented", "unit", "provenance of the default"), rows), ""]
+
+
+def markdown(c: Content) -> str:
+    """report.md: the same content as report.html, as Markdown; every text from data through
+    :mod:`trms.markup`."""
+    lines = [f"# trms diagnose: {md_code(c.log)}", "", f"**{md_text(c.sentence)}** ({md_code(c.verdict)})", ""]
+    lines += [f"- {md_text(e)}" for e in c.evidence] + ([""] if c.evidence else [])
+    if c.signature:
+        lines += [f"Remaining structure: {md_text(c.signature)}", ""]
+    lines += ["## Before and after", "",
+              *_md_table(("channel", "segment", "RMSE before", "RMSE after", "unit", "change", "fit % before",
+                          "fit % after"),
+                         [(r["channel"], r["segment"], r["rmse_before"], r["rmse_after"], r["unit"], r["change"],
+                           r["fit_before"], r["fit_after"]) for r in c.metrics]), ""]
+    lines += _md_effects(c) + _md_alternatives(c) + _md_refit(c)
+    lines += ["## Candidates tried", "", "One reason each; every rule and number is in report.json.", "",
+              *_md_table(("round", "candidate", "kind", "held-out improvement", "accepted", "reason"),
+                         [(r["round"], r["name"], r["kind"], r["improvement"], r["accepted"], r["reason"])
+                          for r in c.candidates]), ""]
+    lines += ["## Plots", ""]
+    for f in c.figures:
+        image = [f"![{md_text(f['title'])}]({f['file']})", ""] if f["file"] else []
+        lines += [*image, f"*{md_text(f['title'])}.* {md_text(f['caption'])}", ""]
+    lines += ["## Notes", ""] + ([f"- {md_text(n)}" for n in c.notes] or ["None."])
     return "\n".join(lines) + "\n"
