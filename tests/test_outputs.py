@@ -25,6 +25,7 @@ from trms import outputs
 from trms.data import synth
 from trms.markup import display, md_text
 from trms.outputs import MARKER, OutputError, atomic_folder, check_folder
+from trms.pipeline.document import content
 from trms.pipeline.report import markdown
 
 DEMO = synth.default_log_path()
@@ -280,11 +281,11 @@ def test_markdown_report_escapes_log_names_notes_and_reasons() -> None:
                "candidates": [{"name": "input_delay", "kind": "structural", "scores": {}, "accepted": False,
                                "reason": HOSTILE}],
                "notes": [HOSTILE], "signature": None}
-    text = markdown(summary, "table", ["traces.png"])
+    figures = [{"file": "traces.png", "title": "traces", "caption": HOSTILE}]
+    text = markdown(content(summary, figures))
     assert "<script>" not in text and "\n#include" not in text
-    assert text.count("\n") == markdown({**summary, "log": "x", "notes": ["x"],
-                                         "candidates": [{**summary["candidates"][0], "reason": "x"}]},
-                                        "table", ["traces.png"]).count("\n")
+    plain = {**summary, "log": "x", "notes": ["x"], "candidates": [{**summary["candidates"][0], "reason": "x"}]}
+    assert text.count("\n") == markdown(content(plain, [{**figures[0], "caption": "x"}])).count("\n")
     assert md_text("a|b") == "a\\|b"
 
 

@@ -53,7 +53,7 @@ _PATTERNS: tuple[_Pattern, ...] = (
     _p(r"^(output-error fit failed|refit of .* failed)", lambda m: "the fit did not converge from any start"),
     _p(r"^grid prescreen: no start value", lambda m: "no start value on its grid fits better than the baseline"),
     _p(r"^weak-form prescreen: t = " + _NUMBER,
-       lambda m: f"the residual torque has the wrong sign for it (weak-form t = {_sig(m[1])})"),
+       lambda m: f"the residual torque has the wrong sign for it (its weak-form t is {_sig(m[1])})"),
     _p(r"^no library term has a determined", lambda m: "no term of the generic library is determined by this log"),
     _p(r"^passes, but " + _NAME + " improves", lambda m: f"passes every rule, but {m[1]} improves the held-out error more"),
     _p(r"^explains no better than the catalog effect " + _NAME,

@@ -114,7 +114,7 @@ def _md_refit(c: Content) -> list[str]:
 def markdown(c: Content) -> str:
     """report.md: the same content as report.html, as Markdown; every text from data through
     :mod:`trms.markup`."""
-    lines = [f"# trms diagnose: {md_code(c.log)}", "", f"**{md_text(c.sentence)}** ({md_code(c.verdict)})", ""]
+    lines = [f"# trms diagnose: {md_text(c.log)}", "", f"**{md_text(c.sentence)}** ({md_code(c.verdict)})", ""]
     lines += [f"- {md_text(e)}" for e in c.evidence] + ([""] if c.evidence else [])
     if c.signature:
         lines += [f"Remaining structure: {md_text(c.signature)}", ""]
