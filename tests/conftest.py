@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
+import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from fmpy import extract
 
+from trms.data import synth
 from trms.runtime.binding import FMU_ENV, Binding
 from trms.runtime.builder import BuildResult, build
 
@@ -17,6 +21,17 @@ from trms.runtime.builder import BuildResult, build
 @pytest.fixture(scope="session")
 def built() -> BuildResult:
     return build()
+
+
+@pytest.fixture(scope="session")
+def demo_report(built: BuildResult, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    """``trms diagnose`` on the bundled demo log, once per session: the report folder and report.json."""
+    out = tmp_path_factory.mktemp("diagnose") / "out"
+    proc = subprocess.run([sys.executable, "-m", "trms", "diagnose", str(synth.default_log_path()), "--out", str(out)],
+                          check=False, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "RMSE before" in proc.stdout and "verdict: effect_found" in proc.stdout
+    return out, json.loads((out / "report.json").read_text())
 
 
 @pytest.fixture(scope="session")

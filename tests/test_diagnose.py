@@ -24,15 +24,6 @@ def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "trms", *args], capture_output=True, text=True)
 
 
-@pytest.fixture(scope="module")
-def demo_report(built, tmp_path_factory) -> tuple[Path, dict]:
-    out = tmp_path_factory.mktemp("diagnose") / "out"
-    proc = run_cli("diagnose", str(synth.default_log_path()), "--out", str(out))
-    assert proc.returncode == 0, proc.stderr
-    assert "RMSE before" in proc.stdout and "verdict: effect_found" in proc.stdout
-    return out, json.loads((out / "report.json").read_text())
-
-
 def test_report_contract(demo_report) -> None:
     out, report = demo_report
     assert CONTRACT <= set(report)
@@ -41,7 +32,8 @@ def test_report_contract(demo_report) -> None:
             for channel in ("psi", "phi"):
                 assert set(report[part][segment][channel]) == {"rmse", "fit_percent"}
     assert {c["name"] for c in report["candidates"]} >= {"pitch_quadratic_drag", "input_delay", "generic_term"}
-    for name in ("report.md", "traces.png", "residuals.png", "autocorrelation.png", "trms_augmented.fmu"):
+    for name in ("report.md", "report.html", "traces.png", "residuals.png", "autocorrelation.png",
+                 "crosscorrelation.png", "effects.png", "trms_augmented.fmu"):
         assert (out / name).is_file()
     assert Path(report["fmu"]) == (out / "trms_augmented.fmu").resolve()
 

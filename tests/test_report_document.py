@@ -22,11 +22,11 @@ from trms.pipeline.report import markdown
 #: their sentence must hold.
 REASONS = [
     ("held-out RMSE improvement 3.2 % < 10 %", "its held-out gain (3 %) is below the 10 % threshold"),
-    ("BIC does not decrease (+6.84); held-out RMSE improvement 0.3 % < 10 %; held-out MSE decrease 0.99 "
-     "standard errors < 3", "its held-out gain (0.3 %) is below the 10 % threshold"),
+    (("BIC does not decrease (+6.84); held-out RMSE improvement 0.3 % < 10 %; held-out MSE decrease 0.99 "
+      "standard errors < 3"), "its held-out gain (0.3 %) is below the 10 % threshold"),
     ("held-out MSE decrease 2.3 standard errors < 3", "could be chance (needs 3)"),
-    ("output-error fit failed: simulation failed at {'f_vpsi': 0.0024, 'f_cpsi': 0.000569, 'f_sphi': 0.00406}: "
-     "parameter f_sphi = 0.00406011 must be 0 (off) or at least the Coulomb level f_cphi",
+    (("output-error fit failed: simulation failed at {'f_vpsi': 0.0024, 'f_cpsi': 0.000569, 'f_sphi': 0.00406}: "
+      "parameter f_sphi = 0.00406011 must be 0 (off) or at least the Coulomb level f_cphi"),
      "the model could not be simulated at a trial value"),
     ("output-error fit failed: start value f_cpsi = 1.15695e-10 is outside its bounds [5.69e-06, 0.05]",
      "a start value lies outside the fit's bounds"),
@@ -37,14 +37,14 @@ REASONS = [
     ("not observable in this log (its axis is locked or its input is zero)", "not observable in this log"),
     ("passes, but pitch_quadratic_drag improves the held-out RMSE more", "pitch_quadratic_drag improves"),
     ("explains no better than the catalog effect yaw_quadratic_drag (catalog preferred)", "yaw_quadratic_drag"),
-    ("switching the effect off at the refitted nominal values changes the held-out RMSE by only 0.4 % "
-     "(0.86 standard errors): the gain is the nominal refit's", "refitting the nominal parameters"),
+    (("switching the effect off at the refitted nominal values changes the held-out RMSE by only 0.4 % "
+      "(0.86 standard errors): the gain is the nominal refit's"), "refitting the nominal parameters"),
     ("cable_cubic_stiffness: C_c3 = 1.65858e-15 outside the plausible range [0.0001, 0.05]",
      "its fitted C_c3 lies outside the plausible range"),
     ("relative standard error 2.4 >= 0.5", "not determined by the log"),
     ("|corr(c_dpsi, f_vpsi)| = 0.991 > 0.98", "c_dpsi cannot be told apart from the accepted f_vpsi"),
-    ("BIC does not decrease (+8.9); held-out MSE decrease -0.83 standard errors < 3; the baseline held-out "
-     "residual is already consistent with noise", "already consistent with noise"),
+    (("BIC does not decrease (+8.9); held-out MSE decrease -0.83 standard errors < 3; the baseline held-out "
+      "residual is already consistent with noise"), "already consistent with noise"),
     ("accepted: held-out RMSE -59 % (28.2 standard errors), BIC -308", "cuts the held-out error by 59 %"),
     ("no library term has a determined weak-form coefficient", "generic library"),
 ]

@@ -65,7 +65,7 @@ class _States:
 
 
 def _smooth(y: np.ndarray, dt: float, deriv: int) -> np.ndarray:
-    window = max(SMOOTH_ORDER + 2, int(round(SMOOTH_SPAN / dt)) | 1)
+    window = max(SMOOTH_ORDER + 2, round(SMOOTH_SPAN / dt) | 1)
     return signal.savgol_filter(y, window, SMOOTH_ORDER, deriv=deriv, delta=dt)
 
 

@@ -20,8 +20,9 @@ from trms.model.description import INPUT_NAMES, variable
 from trms.pipeline.effect_curves import EffectCurve
 
 COLOURS = {"measured": "black", "baseline": "tab:orange", "augmented": "tab:blue"}
-STYLES = {"measured": dict(lw=0.7, alpha=0.8), "baseline": dict(lw=1.2, ls="--"), "augmented": dict(lw=1.0)}
-HOLDOUT_SHADE = dict(color="grey", alpha=0.12, lw=0)
+STYLES: dict[str, dict[str, object]] = {"measured": {"lw": 0.7, "alpha": 0.8}, "baseline": {"lw": 1.2, "ls": "--"},
+                                        "augmented": {"lw": 1.0}}
+HOLDOUT_SHADE: dict[str, object] = {"color": "grey", "alpha": 0.12, "lw": 0}
 #: The zoom spans this long around a turning point (the slowest tenth of the measured trace's slope).
 ZOOM_SECONDS = 0.3
 TURNING_QUANTILE = 0.1
@@ -97,7 +98,7 @@ def zoom_window(view: LogView, k: int) -> slice:
     slope = np.abs(np.gradient(view.measured[:, k]))
     calm = slope <= np.quantile(slope, TURNING_QUANTILE)
     centre = int(np.argmax(np.where(calm, diff, -1.0)))
-    half = max(int(round(ZOOM_SECONDS / (2 * view.dt))), 2)
+    half = max(round(ZOOM_SECONDS / (2 * view.dt)), 2)
     start = min(max(centre - half, 0), max(diff.size - 2 * half - 1, 0))
     return slice(start, min(start + 2 * half + 1, diff.size))
 

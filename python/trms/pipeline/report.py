@@ -105,8 +105,8 @@ def _md_refit(c: Content) -> list[str]:
     if not c.refit:
         return [*lines, "No nominal parameter was refitted.", ""]
     method = f" ({md_text(c.refit_method)})" if c.refit_method else ""
-    lines += [f"Refitted by output error on the fit segment{method}: baseline without, augmented with the "
-              "accepted effects. Provenance: the default's source in modelDescription.xml.", ""]
+    lines += [(f"Refitted by output error on the fit segment{method}: baseline without, augmented with the "
+               "accepted effects. Provenance: the default's source in modelDescription.xml."), ""]
     rows = [(r["name"], r["baseline"], r["augmented"], r["unit"], r["provenance"]) for r in c.refit]
     return [*lines, *_md_table(("parameter", "baseline", "augmented", "unit", "provenance of the default"), rows), ""]
 

@@ -18,8 +18,8 @@ from trms.runtime import core
 from trms.tools.bench.batch import batch_sweep
 from trms.tools.bench.config import TRIVIAL_FMU, BenchConfig, log
 from trms.tools.bench.loop import closed_loop
-from trms.tools.bench.report import report_stage
 from trms.tools.bench.overhead import build_trivial_fmu, fmu_overhead
+from trms.tools.bench.report import report_stage
 from trms.tools.bench.rss import memory
 from trms.tools.bench.table import (
     Row,

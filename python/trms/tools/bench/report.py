@@ -42,7 +42,7 @@ class ReportStageResult:
 
 
 def _head(lg: Log, seconds: float) -> Log:
-    n = int(round(seconds / lg.dt)) + 1
+    n = round(seconds / lg.dt) + 1
     return Log(lg.time[:n], {c: v[:n] for c, v in lg.channels.items()}, lg.source, list(lg.notes), lg.config)
 
 
