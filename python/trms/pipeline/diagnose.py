@@ -51,6 +51,8 @@ log = logging.getLogger(__name__)
 #: compiled code on the same grid, so only the order of operations in the metric can differ.
 FMU_CHECK_RTOL = 1e-9
 AUTOCORRELATION_LAGS = 200
+#: What discovery may report beyond the verdict, effects and candidates, passed on when present.
+OPTIONAL_KEYS = ("statement", "decision", "alternatives", "alternatives_note", "nominal_choice")
 
 
 class DiagnoseError(TrmsError, RuntimeError):
@@ -219,6 +221,7 @@ def _summary(lg: Log, replay: Replay, disc: Discovery, nominal: tuple[str, ...],
     return {
         "log": visible(lg.source),  # undecodable bytes of a file name as escapes: JSON is Unicode
         "verdict": disc.verdict,
+        **{k: d[k] for k in OPTIONAL_KEYS if d.get(k) is not None},
         "effects": d["effects"],
         "candidates": d["candidates"],
         "signature": disc.signature,

@@ -54,6 +54,13 @@ def uncertain(value: float, se: float | None) -> str:
     return body if exponent == 0 else f"({body}) × 10{str(exponent).translate(_SUPERSCRIPT)}"
 
 
+def _count(value: object) -> str:
+    """A score such as a z or a BIC difference: one decimal below 10, none above."""
+    if number(value) == "n/a":
+        return "n/a"
+    return f"{value:.1f}" if abs(value) < 10 else f"{value:.0f}"  # type: ignore[arg-type]
+
+
 def percent(fraction: object) -> str:
     return "n/a" if number(fraction) == "n/a" else f"{100 * float(fraction):.1f} %"  # type: ignore[arg-type]
 
@@ -92,6 +99,10 @@ def _effect_names(summary: Mapping[str, object]) -> str:
 
 
 def verdict_sentence(summary: Mapping[str, object]) -> str:
+    """Discovery's own statement of the verdict when the summary has one, else the verdict's sentence."""
+    statement = summary.get("statement")
+    if isinstance(statement, str) and statement.strip():
+        return statement.strip()
     verdict = str(summary.get("verdict"))
     template = VERDICTS.get(verdict, "Verdict: {verdict}.")
     text = template.format(effects=_effect_names(summary), verdict=verdict)
@@ -123,7 +134,7 @@ def evidence(summary: Mapping[str, object]) -> list[str]:
         ev = e.get("evidence") or {}
         if "relative_improvement" in ev:
             out.append(f"{e['name']}: held-out error {percent(-ev['relative_improvement'])} "
-                       f"({number(ev.get('holdout_z'), 2)} standard errors), BIC {number(ev.get('bic_delta'), 3)}")
+                       f"({_count(ev.get('holdout_z'))} standard errors), BIC {_count(ev.get('bic_delta'))}")
     return out
 
 
@@ -181,13 +192,22 @@ def alternative_blocks(summary: Mapping[str, object]) -> list[dict[str, object]]
 
 
 def refit_rows(summary: Mapping[str, object]) -> list[Row]:
+    """The refitted nominal parameters, before and after (± their standard errors when the summary
+    has them), and why each was refitted (discovery's reason when it gives one) beside the
+    default's source."""
     nominal = summary.get("nominal") or {}
     ses = (summary.get("refit") or {}).get("standard_errors") or {}  # type: ignore[union-attr]
+    choice = summary.get("nominal_choice") or {}
+    base_ses = choice.get("baseline_standard_errors") or {}  # type: ignore[union-attr]
+    why = choice.get("parameters") or {}  # type: ignore[union-attr]
     rows: list[Row] = []
     for name in nominal.get("refitted") or []:  # type: ignore[union-attr]
-        after = nominal["augmented"][name]  # type: ignore[index]
-        rows.append({"name": name, "unit": unit(name), "baseline": number(nominal["baseline"][name]),  # type: ignore[index]
-                     "augmented": uncertain(float(after), ses.get(name)), "provenance": _provenance(name)})
+        reason = (why.get(name) or {}).get("reason")  # type: ignore[union-attr]
+        provenance = _provenance(name) + (f"; refitted: {reason}" if isinstance(reason, str) and reason else "")
+        rows.append({"name": name, "unit": unit(name),
+                     "baseline": uncertain(float(nominal["baseline"][name]), base_ses.get(name)),  # type: ignore[index]
+                     "augmented": uncertain(float(nominal["augmented"][name]), ses.get(name)),  # type: ignore[index]
+                     "provenance": provenance})
     return rows
 
 

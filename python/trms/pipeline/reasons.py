@@ -92,10 +92,10 @@ def short_reason(reason: str) -> str:
 
 
 def candidate_reason(candidate: Mapping[str, object]) -> str:
-    """The sentence shown for a candidate: its own ``summary`` when it has one, else
+    """The sentence shown for a candidate: its own ``summary`` when it has one (other than the
+    full reason, which discovery writes there when it has no short one), else
     :func:`short_reason` of its ``reason``."""
-    summary = candidate.get("summary")
-    if isinstance(summary, str) and summary.strip():
+    summary, reason = candidate.get("summary"), candidate.get("reason")
+    if isinstance(summary, str) and summary.strip() and summary != reason:
         return summary.strip()
-    reason = candidate.get("reason")
     return short_reason(reason) if isinstance(reason, str) else GENERIC
