@@ -127,6 +127,19 @@ def test_cross_correlation_false_alarm_rate_with_coloured_residual() -> None:
 def test_cross_correlation_with_constant_input_is_not_applicable() -> None:
     cc = D.cross_correlation(white(7), np.zeros(N))
     assert not cc.applicable and cc.passed
+    assert D.cross_correlation_curve(white(7), np.zeros(N)) is None
+
+
+def test_cross_correlation_curve_is_the_tests_ccf_and_band_without_the_matrix() -> None:
+    """The plots' curve (two FFTs) against the test's (Bartlett's full covariance), on a coloured
+    residual and a step input, where the band is wider than z/sqrt(N): the same numbers."""
+    e = np.convolve(white(8), np.ones(20) / 20, mode="same")
+    u = np.sign(np.sin(np.arange(N) / 50.0))
+    full, curve = D.cross_correlation(e, u, 120), D.cross_correlation_curve(e, u, 120)
+    assert curve is not None and full.band > 2 * D.confidence_band(N)
+    np.testing.assert_allclose(curve.ccf, full.ccf, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(curve.lags, full.lags)
+    assert curve.band == pytest.approx(full.band, rel=1e-12)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trms.identify.diagnostics import autocorrelation, confidence_band, cross_correlation
+from trms.identify.diagnostics import autocorrelation, confidence_band, cross_correlation_curve
 from trms.model.description import INPUT_NAMES, variable
 from trms.pipeline.effect_curves import EffectCurve
 
@@ -190,8 +190,8 @@ def plot_crosscorrelation(path: Path, views: Sequence[LogView], max_lag: int) ->
                 ax = axes[k, len(INPUT_NAMES) * col + j]
                 band = None
                 for key, pred in (("baseline", view.baseline), ("augmented", view.augmented)):
-                    cc = cross_correlation((view.measured - pred)[hold, k], view.u[hold, j], lags, name=inp)
-                    if cc.applicable:
+                    cc = cross_correlation_curve((view.measured - pred)[hold, k], view.u[hold, j], lags, name=inp)
+                    if cc is not None:
                         ax.plot(cc.lags * view.dt, cc.ccf, color=COLOURS[key], lw=0.9, label=key)
                         band = cc.band
                 if band is None:

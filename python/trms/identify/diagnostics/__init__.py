@@ -32,7 +32,12 @@ inputs), :mod:`~trms.identify.diagnostics.spectrum`, :mod:`~trms.identify.diagno
 
 from trms.identify.diagnostics.binned import BinnedResidual, bin_residual
 from trms.identify.diagnostics.common import DEFAULT_CONFIDENCE, DEFAULT_MAX_LAG, DiagnosticsError, confidence_band
-from trms.identify.diagnostics.correlation import CrossCorrelation, cross_correlation
+from trms.identify.diagnostics.correlation import (
+    CrossCorrelation,
+    CrossCorrelationCurve,
+    cross_correlation,
+    cross_correlation_curve,
+)
 from trms.identify.diagnostics.metrics import FitMetrics, fit_metrics, fit_percent, rmse
 from trms.identify.diagnostics.noise import NoiseEstimate, detect_hold, detect_quantum, noise_estimate, noise_sigma
 from trms.identify.diagnostics.report import (
@@ -72,6 +77,7 @@ __all__ = [
     "BinnedResidual",
     "ChannelDiagnostics",
     "CrossCorrelation",
+    "CrossCorrelationCurve",
     "DiagnosticsError",
     "FitMetrics",
     "LjungBox",
@@ -86,6 +92,7 @@ __all__ = [
     "channel_report",
     "confidence_band",
     "cross_correlation",
+    "cross_correlation_curve",
     "detect_hold",
     "detect_quantum",
     "fit_metrics",

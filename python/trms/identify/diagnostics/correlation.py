@@ -74,6 +74,47 @@ def _bartlett_covariance(a: np.ndarray, b: np.ndarray, lags: np.ndarray) -> np.n
     return cov
 
 
+def _bartlett_variance(a: np.ndarray, b: np.ndarray, max_lag: int) -> float:
+    """The diagonal of :func:`_bartlett_covariance` (the variance of every estimate under
+    independence), without the matrix: the same window, taper and sums."""
+    n = a.size
+    window = min(n // 4, 2 * max_lag + int(math.sqrt(n)))
+    k = np.arange(-window, window + 1)
+    taper = 1.0 - np.abs(k) / (window + 1.0)
+    rho_a, rho_b = autocorrelation(a, window), autocorrelation(b, window)
+    return float(np.sum(rho_a[np.abs(k)] * taper * rho_b[np.abs(k)])) / n
+
+
+@dataclass(frozen=True)
+class CrossCorrelationCurve:
+    """The cross-correlation of :class:`CrossCorrelation` and its ``band``, without the test:
+    what a plot needs, at the cost of two FFTs."""
+
+    name: str
+    lags: np.ndarray
+    ccf: np.ndarray
+    band: float
+
+
+def cross_correlation_curve(e: np.ndarray, u: np.ndarray, max_lag: int = DEFAULT_MAX_LAG,
+                            confidence: float = DEFAULT_CONFIDENCE, name: str = "u") -> CrossCorrelationCurve | None:
+    """``ccf`` and ``band`` as :func:`cross_correlation` gives them (Bartlett's band at every lag),
+    or None when the input is constant or the residual zero."""
+    a = _series(e, "residual")
+    b = _series(u, f"input {name!r}")
+    _same_length(a, b, "residual", f"input {name!r}")
+    _check_lags(max_lag, a.size)
+    a = a - a.mean()
+    if _is_constant(b) or not np.any(a):
+        return None
+    b = b - b.mean()
+    lags = np.arange(-max_lag, max_lag + 1)
+    nfft = 1 << (2 * a.size - 1).bit_length()
+    ccf = _correlate(a, b)[lags % nfft] / math.sqrt(float(np.dot(a, a)) * float(np.dot(b, b)))
+    band = _z(confidence) * math.sqrt(max(_bartlett_variance(a, b, max_lag), 0.0))
+    return CrossCorrelationCurve(name, lags, ccf, band)
+
+
 def cross_correlation(
     e: np.ndarray,
     u: np.ndarray,
