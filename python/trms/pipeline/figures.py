@@ -73,10 +73,21 @@ def _pyplot():
     return plt
 
 
+#: Fixed margins around and between panels [in]: matplotlib's constrained layout measured every
+#: line's extent and took half of the report's plotting time.
+MARGIN = {"left": 0.9, "right": 0.15, "bottom": 0.5, "top": 0.3, "between_x": 1.1, "between_y": 0.75}
+
+
 def _grid(rows: int, cols: int, width: float, height: float):
+    """A figure of rows x cols panels, each ``width`` x ``height`` inches with its margins."""
     plt = _pyplot()
-    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), constrained_layout=True,
-                             squeeze=False)
+    w, h = width * cols, height * rows
+    m = MARGIN
+    inner_w = (w - m["left"] - m["right"] - (cols - 1) * m["between_x"]) / cols
+    inner_h = (h - m["bottom"] - m["top"] - (rows - 1) * m["between_y"]) / rows
+    fig, axes = plt.subplots(rows, cols, figsize=(w, h), squeeze=False, gridspec_kw={
+        "left": m["left"] / w, "right": 1 - m["right"] / w, "bottom": m["bottom"] / h, "top": 1 - m["top"] / h,
+        "wspace": m["between_x"] / inner_w, "hspace": m["between_y"] / inner_h})
     return plt, fig, axes
 
 
