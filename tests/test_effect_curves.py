@@ -41,7 +41,7 @@ def _worst(c) -> float:
 
 
 @pytest.mark.parametrize("name, values, words", [
-    ("input_delay", {"T_d": 0.05}, "commands"),
+    ("input_delay", {"T_d": 0.05}, "rotors or their commands"),
     ("sensor_offset", {"psi_offset": 0.05}, "changes no torque"),
     ("no_such_effect", {}, "not in the effect registry"),
 ])

@@ -122,7 +122,7 @@ def effect_curve(name: str, label: str, t: np.ndarray, u: np.ndarray, measured: 
     if effect is None:
         return EffectCurve(name, label, skipped=f"{name} is not in the effect registry")
     if not any(axis in effect.dof for axis in _AXES):
-        return EffectCurve(name, label, skipped="it acts on the rotors' commands, not as a torque on the beam")
+        return EffectCurve(name, label, skipped="it acts on the rotors or their commands, not as a torque on the beam")
     off = {**values, **effect.off_values()}
     try:
         st = _states(t, u, measured, off)
