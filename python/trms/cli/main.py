@@ -113,7 +113,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     t = result.times
     print(f"time: load {t.load:.2f} s, replay {t.replay:.2f} s, diagnostics {t.diagnostics:.2f} s, "
           f"discovery {t.discovery:.2f} s, refit {t.refit:.2f} s, report {t.report:.2f} s")
-    print(f"wrote {display(result.out)}/report.json, report.md, trms_augmented.fmu")
+    print(f"wrote {display(result.out)}/report.html, report.md, report.json, trms_augmented.fmu")
     return 0
 
 

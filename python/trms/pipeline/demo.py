@@ -55,7 +55,7 @@ def run_closed_loop(out: Path, shown: Path | None = None) -> None:
         print(f"effect: {effect['name']} ({params})")
     print(result.table)
     shown = shown or out
-    print(f"report: {shown / 'report.md'}, {shown / 'report.json'}, {shown / 'trms_augmented.fmu'}")
+    print(f"report: {shown / 'report.html'}, {shown / 'report.md'}, {shown / 'report.json'}, {shown / 'trms_augmented.fmu'}")
 
 
 def run_demo(out: Path, duration: float = 60.0, force: bool = False) -> None:
