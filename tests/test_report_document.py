@@ -5,12 +5,15 @@ and text from the log escaped in both writers."""
 
 from __future__ import annotations
 
+import os
 import re
 from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
 
+from hostile_paths import NAMES
+from trms.markup import visible
 from trms.pipeline import html_report
 from trms.pipeline.document import VERDICTS, content, uncertain
 from trms.pipeline.reasons import GENERIC, candidate_reason, short_reason
@@ -217,3 +220,20 @@ def test_markdown_escapes_every_text_from_the_log(tmp_path: Path) -> None:
     assert "<script>" not in text and "<img" not in text and "<b>" not in text
     assert "Messung\\_ψ\\_°" in text and "&lt;script&gt;" in text
     assert not any(line.startswith("<img") for line in text.splitlines())
+
+
+# ---- hostile log names (tests/hostile_paths.py) ----------------------------------------------
+
+
+@pytest.mark.parametrize("case", NAMES, ids=[c[0] for c in NAMES])
+def test_hostile_log_names_are_the_pages_text_and_nothing_else(case: tuple[str, str | bytes, str]) -> None:
+    """diagnose puts ``visible(source)`` into the summary: each hostile name of the loader's corpus
+    must come out of the page's parser as that text, one title and one heading, no element of its own."""
+    name = visible(os.fsdecode(case[1]))
+    page = html_report.render(content(summary(log=name)), Path("."))
+    parsed = _Collect()
+    parsed.feed(page)
+    assert parsed.tags.count("title") == 1 and parsed.tags.count("h1") == 1 and "b" not in parsed.tags
+    assert "".join(parsed.text).count(name) == 2  # the title and the heading
+    heading = markdown(content(summary(log=name))).splitlines()[0]
+    assert "<" not in heading and "\n" not in heading and heading.startswith("# trms diagnose: ")
