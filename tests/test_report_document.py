@@ -127,9 +127,13 @@ def test_effects_show_units_ranges_meaning_and_standard_errors() -> None:
     assert c.candidates[0]["reason"] == "the fit could not start: a start value lies outside the fit's bounds"
 
 
-def test_refit_standard_errors_are_shown_when_present() -> None:
-    c = content(summary(refit={"method": "multiple_shooting", "standard_errors": {"f_vpsi": 1.2e-4}}))
-    assert c.refit[0]["augmented"] == "(2.40 ± 0.12) × 10⁻³"
+def test_refit_standard_errors_and_reasons_are_shown_when_present() -> None:
+    s = summary(refit={"method": "multiple_shooting", "standard_errors": {"f_vpsi": 1.2e-4}})
+    s["nominal"]["choice"] = {"baseline_standard_errors": {"f_vpsi": 3e-5},  # type: ignore[index]
+                              "parameters": {"f_vpsi": {"reason": "the log determines it"}}}
+    c = content(s)
+    assert c.refit[0]["augmented"] == "(2.40 ± 0.12) × 10⁻³" and c.refit[0]["baseline"] == "(4.170 ± 0.030) × 10⁻³"
+    assert c.refit[0]["provenance"] == "default 0.0024 (Table 2 tuned); refitted: the log determines it"
     assert c.refit_method == "multiple shooting"
 
 
@@ -145,7 +149,7 @@ ALTERNATIVES = [
     {"names": ["pitch_quadratic_drag"], "parameters": {"c_dpsi": 1.0e-3}, "standard_errors": {"c_dpsi": 2e-5},
      "scores": {"holdout_rmse": 1.02, "holdout_improvement": 0.58, "holdout_z": 28.0}, "implausible": []},
     {"names": ["pitch_cubic_stiffness", "stribeck_friction"], "parameters": {"C_psi3": -0.03, "f_spsi": 1e-3},
-     "standard_errors": {}, "scores": {"holdout_rmse": 1.10, "holdout_improvement": 0.51, "holdout_z": 25.0},
+     "standard_errors": {}, "scores": {"holdout_rmse": 1.10, "holdout_improvement": 0.51, "holdout_z": 25.0, "z_vs_best": 1.24},
      "implausible": ["f_spsi"]},
 ]
 
@@ -157,6 +161,7 @@ def test_alternatives_are_listed_best_first_with_their_note() -> None:
     assert [a["best"] for a in c.alternatives] == [True, False]
     assert c.alternatives[0]["improvement"] == "58.0 %" and c.alternatives[1]["implausible"] == "f_spsi"
     assert c.alternatives[0]["parameters"][0]["value"] == "(1.000 ± 0.020) × 10⁻³"
+    assert [a["z_vs_best"] for a in c.alternatives] == ["", "1.2"]
     page = html_report.render(c, Path("."))
     assert "they differ in how the pitch damping grows with speed" in page
     assert "pitch_cubic_stiffness + stribeck_friction" in page and "best: in the augmented FMU" in page

@@ -186,6 +186,7 @@ def alternative_blocks(summary: Mapping[str, object]) -> list[dict[str, object]]
                     "parameters": [_parameter_row(n, v, ses.get(n)) for n, v in (alt.get("parameters") or {}).items()],
                     "improvement": percent(scores.get("holdout_improvement")),
                     "z": number(scores.get("holdout_z"), 3),
+                    "z_vs_best": "" if k == 0 else number(scores.get("z_vs_best"), 2),
                     "rmse": number(scores.get("holdout_rmse"), 3),
                     "implausible": ", ".join(map(str, alt.get("implausible") or [])) or "none"})
     return out
@@ -197,7 +198,7 @@ def refit_rows(summary: Mapping[str, object]) -> list[Row]:
     default's source."""
     nominal = summary.get("nominal") or {}
     ses = (summary.get("refit") or {}).get("standard_errors") or {}  # type: ignore[union-attr]
-    choice = summary.get("nominal_choice") or {}
+    choice = nominal.get("choice") or {}  # type: ignore[union-attr]
     base_ses = choice.get("baseline_standard_errors") or {}  # type: ignore[union-attr]
     why = choice.get("parameters") or {}  # type: ignore[union-attr]
     rows: list[Row] = []

@@ -91,13 +91,15 @@ def _md_alternatives(c: Content) -> list[str]:
     lines = ["## Alternatives", ""]
     if not c.alternatives:
         return [*lines, "This report lists no alternatives.", ""]
+    lines += ["Explanations the held-out evidence cannot tell apart; the first is in the augmented FMU.", ""]
     if c.alternatives_note:
-        lines += [md_text(c.alternatives_note), ""]
+        lines += [f"Where they differ: {md_text(c.alternatives_note)}", ""]
     rows = [(str(a["names"]) + (" (best: in the augmented FMU)" if a["best"] else ""),
              ", ".join(f"{p['name']} = {p['value']} {p['unit']}".strip() for p in a["parameters"]),  # type: ignore[attr-defined]
-             str(a["improvement"]), str(a["z"]), str(a["rmse"]), str(a["implausible"])) for a in c.alternatives]
-    return [*lines, *_md_table(("effects", "parameters", "held-out improvement", "standard errors",
-                                "held-out RMSE / σ", "implausible"), rows), ""]
+             str(a["improvement"]), str(a["z"]), str(a["rmse"]), str(a["z_vs_best"]), str(a["implausible"]))
+            for a in c.alternatives]
+    return [*lines, *_md_table(("effects", "parameters", "held-out improvement", "held-out z", "held-out RMSE / σ",
+                                "best better by [SE]", "implausible"), rows), ""]
 
 
 def _md_refit(c: Content) -> list[str]:

@@ -54,6 +54,7 @@ from trms.identify.discovery.shooting import (
     start_values,
 )
 from trms.identify.discovery.verdict import (
+    estimation_covariance,
     generic_expression,
     noise_consistent,
     prediction_sensitivities,
@@ -169,24 +170,25 @@ def _evaluate(replay: Replay, st: _State, cand: Candidate, nominal_params: Seque
     return score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params], weak_t, round_no)
 
 
-#: A candidate fit that stopped on its iteration budget (CANDIDATE_NFEV) having lowered the fit
-#: segment's cost by at least this fraction is refitted to convergence: with a dozen nominal
-#: parameters a budget-limited fit stops far from the optimum (a main-motor dead zone under
-#: commands through zero: 16 x noise after the budget, 2.3 x noise converged), and the
-#: comparison of candidates must see each at its best.
+#: A candidate fit that lowered the fit segment's cost by at least this fraction is refitted to
+#: convergence, all its parameters with the nominal ones (:func:`converged_fit`), so that the
+#: comparison of candidates sees each at its best: with a dozen nominal parameters a fit on its
+#: iteration budget stops far from the optimum (a main-motor dead zone under commands through
+#: zero: 16 x noise after the budget, 2.3 x noise converged), and a stiff candidate fitted alone
+#: (rotor Coulomb friction: its own parameters only) stops on its cost tolerance in a valley
+#: (31 x noise, where the joint refit reaches the noise) and lost to a dead zone at 7 x noise.
 POLISH_GAIN = 0.05
 
 
 def _polish(replay: Replay, st: _State, fitted: Fitted, params: Sequence[Param]) -> Fitted:
-    result = fitted.result
-    if result is None or result.status != 0:  # status 0: the evaluation budget ran out
+    if fitted.result is None:
         return fitted
     before, after = fit_cost(replay, st.baseline.values), fit_cost(replay, fitted.values)
     if not after < (1.0 - POLISH_GAIN) * before:
         return fitted
     try:
         polished = converged_fit(replay, fitted.values, [replace(p, grid=(float(fitted.values[p.name]),))
-                                                          for p in params if p.name in fitted.fitted])
+                                                          for p in params])
     except (CalibrationError, core.CoreError) as exc:
         logger.info("polishing fit failed (%s); keeping the budget-limited one", exc)
         return fitted
@@ -465,8 +467,9 @@ def _converge(replay: Replay, st: _State, nominal_params: Sequence[Param]) -> No
 def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], baseline: Fitted,
               choice: NominalChoice, say: Progress) -> Discovery:
     baseline_names = [p.name for p in nominal_params]
+    base_cov = estimation_covariance(baseline.result, baseline_names)
     base_consistent, base_reports = noise_consistent(
-        replay, baseline.prediction, prediction_sensitivities(replay, baseline.values, baseline_names))
+        replay, baseline.prediction, prediction_sensitivities(replay, baseline.values, baseline_names), base_cov)
     decision: dict[str, object] = {
         "baseline_consistent_with_noise": base_consistent,
         "baseline_holdout_noise_ratio": _noise_ratios(replay, base_reports),
@@ -481,7 +484,8 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
         return Discovery(name, (), tuple(st.scores), dict(baseline.values), signature,
                          {"method": "single_shooting", "parameters": baseline_names,
                           "baseline_parameters": baseline_names}, dict(baseline.values),
-                         text, decision, nominal_choice=nominal_info)
+                         text, decision, nominal_choice=nominal_info,
+                         covariances={"baseline": base_cov, "augmented": base_cov})
     say("refit of the nominal parameters with the accepted effects", Stage.REFIT)
     joint = _joint_params(st, nominal_params)
     final, info = final_refit(replay, st.current, joint)
@@ -490,8 +494,10 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
     info["holdout_rmse_baseline"] = channel_rmse(replay, baseline.prediction, hp)
     info["baseline_parameters"] = baseline_names
     info["standard_errors"] = _nominal_se(final, [p.name for p in joint])
+    joint_names = [p.name for p in joint]
+    final_cov = estimation_covariance(final.result, joint_names)
     consistent, reports = noise_consistent(replay, final.prediction,
-                                           prediction_sensitivities(replay, final.values, [p.name for p in joint]))
+                                           prediction_sensitivities(replay, final.values, joint_names), final_cov)
     info["residual_consistent_with_noise"] = consistent
     signature = None if consistent else residual_signature(replay, reports)
     effects_out = tuple(AcceptedEffect(e.name, {n: float(final.values[n]) for n in e.parameters}, e.evidence)
@@ -507,7 +513,8 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
                      "implausible_magnitude": advice})
     text = conclusion.statement(name, effects_out, alternatives, gain, ratios, signature, advice, note)
     return Discovery(name, effects_out, tuple(st.scores), dict(final.values), signature, info,
-                     dict(baseline.values), text, decision, alternatives, note, nominal_info)
+                     dict(baseline.values), text, decision, alternatives, note, nominal_info,
+                     {"baseline": base_cov, "augmented": final_cov})
 
 
 def _noise_ratios(replay: Replay, reports: Sequence) -> dict[str, float]:
