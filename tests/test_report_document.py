@@ -130,7 +130,7 @@ def test_effects_show_units_ranges_meaning_and_standard_errors() -> None:
 def test_refit_standard_errors_and_reasons_are_shown_when_present() -> None:
     s = summary(refit={"method": "multiple_shooting", "standard_errors": {"f_vpsi": 1.2e-4}})
     s["nominal"]["choice"] = {"baseline_standard_errors": {"f_vpsi": 3e-5},  # type: ignore[index]
-                              "parameters": {"f_vpsi": {"reason": "the log determines it"}}}
+                              "parameters": {"f_vpsi": {"refitted": True, "reason": "determined: one prior SD changes chi2 by 1.6e+06"}}}
     c = content(s)
     assert c.refit[0]["augmented"] == "(2.40 ± 0.12) × 10⁻³" and c.refit[0]["baseline"] == "(4.170 ± 0.030) × 10⁻³"
     assert c.refit[0]["provenance"] == "default 0.0024 (Table 2 tuned); refitted: the log determines it"

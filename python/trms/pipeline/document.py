@@ -194,8 +194,8 @@ def alternative_blocks(summary: Mapping[str, object]) -> list[dict[str, object]]
 
 def refit_rows(summary: Mapping[str, object]) -> list[Row]:
     """The refitted nominal parameters, before and after (± their standard errors when the summary
-    has them), and why each was refitted (discovery's reason when it gives one) beside the
-    default's source."""
+    has them), the default's source, and whether discovery chose it because the log determines
+    it (its numbers stay in report.json)."""
     nominal = summary.get("nominal") or {}
     ses = (summary.get("refit") or {}).get("standard_errors") or {}  # type: ignore[union-attr]
     choice = nominal.get("choice") or {}  # type: ignore[union-attr]
@@ -203,8 +203,8 @@ def refit_rows(summary: Mapping[str, object]) -> list[Row]:
     why = choice.get("parameters") or {}  # type: ignore[union-attr]
     rows: list[Row] = []
     for name in nominal.get("refitted") or []:  # type: ignore[union-attr]
-        reason = (why.get(name) or {}).get("reason")  # type: ignore[union-attr]
-        provenance = _provenance(name) + (f"; refitted: {reason}" if isinstance(reason, str) and reason else "")
+        chosen = (why.get(name) or {}).get("refitted")  # type: ignore[union-attr]
+        provenance = _provenance(name) + ("; refitted: the log determines it" if chosen else "")
         rows.append({"name": name, "unit": unit(name),
                      "baseline": uncertain(float(nominal["baseline"][name]), base_ses.get(name)),  # type: ignore[index]
                      "augmented": uncertain(float(nominal["augmented"][name]), ses.get(name)),  # type: ignore[index]
