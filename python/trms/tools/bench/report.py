@@ -2,7 +2,7 @@
 
     python -m trms bench --report-stage [--seconds 20] [--rounds 5]
 
-The report stage writes the augmented FMU (gcc, then an fmpy replay that checks the reported
+The report stage writes the augmented FMU (then an fmpy replay of it checks the reported
 numbers) and the documents (plots, report.md, report.html, report.json). The FMU part does not
 depend on how the documents look, so it is the baseline: the figure is the median over ``rounds``
 of documents seconds / FMU seconds, each pair run back to back on one analysis of the first
@@ -36,7 +36,7 @@ class ReportStageResult:
     def lines(self) -> list[str]:
         fmu, docs = statistics.median(self.fmu_seconds), statistics.median(self.document_seconds)
         return [f"report stage on {self.samples} samples, {len(self.fmu_seconds)} rounds (medians):",
-                f"  augmented FMU (baseline: build + fmpy check) {fmu:8.2f} s",
+                f"  augmented FMU (baseline: write + fmpy check) {fmu:8.2f} s",
                 f"  documents (plots, Markdown, HTML, JSON)     {docs:8.2f} s",
                 f"  ratio documents / FMU                        {self.ratio:8.3f}"]
 
