@@ -30,7 +30,7 @@ def test_report_contract(demo_report) -> None:
     for part in ("baseline", "augmented"):
         for segment in ("held_out", "whole"):
             for channel in ("psi", "phi"):
-                assert set(report[part][segment][channel]) == {"rmse", "fit_percent"}
+                assert set(report[part][segment][channel]) == {"rmse", "fit_percent", "noise_ratio"}
     assert {c["name"] for c in report["candidates"]} >= {"pitch_quadratic_drag", "input_delay", "generic_term"}
     for name in ("report.md", "report.html", "traces.png", "residuals.png", "autocorrelation.png",
                  "crosscorrelation.png", "effects.png", "trms_augmented.fmu"):
@@ -56,10 +56,11 @@ def test_augmented_fmu_reproduces_reported_numbers(demo_report) -> None:
     replay = make_replay(lg)
     run = fmu.simulate(lg.time - lg.time[0], replay.u, {}, fmu=out / "trms_augmented.fmu", outputs=replay.channels)
     predicted = np.column_stack([run[c] for c in replay.channels])
-    again = metrics(replay.measured, predicted, replay.channels, slice(report["split"]["held_out"]["first_sample"], None))
+    again = metrics(replay.measured, predicted, replay.channels, slice(report["split"]["held_out"]["first_sample"], None),
+                    replay.sigma)
     for segment in ("held_out", "whole"):
         for channel in replay.channels:
-            for key in ("rmse", "fit_percent"):
+            for key in ("rmse", "fit_percent", "noise_ratio"):
                 assert again[segment][channel][key] == pytest.approx(report["augmented"][segment][channel][key], rel=1e-9)
 
 

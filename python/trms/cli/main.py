@@ -112,6 +112,8 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     for alt in result.summary.get("alternatives", [])[1:]:  # type: ignore[union-attr]
         params = ", ".join(f"{k} = {v:.4g}" for k, v in alt["parameters"].items())
         print(f"alternative: {' + '.join(alt['names'])} ({params})")
+    for c in result.summary.get("cautions", []):  # type: ignore[union-attr]
+        print(f"caution: {c['parameter']} = {c['value']:.4g}: {c['detail']}")
     print(result.summary.get("statement", ""))
     print(result.table)
     t = result.times

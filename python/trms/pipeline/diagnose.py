@@ -142,12 +142,14 @@ def _check_fmu(fmu_path: Path, replay: Replay, reported: Mapping[str, object]) -
     t0 = replay.t[0]
     result = fmu.simulate(replay.t - t0, replay.u, {}, fmu=fmu_path, outputs=replay.channels)
     predicted = np.column_stack([result[c] for c in replay.channels])
-    again = metrics(replay.measured, predicted, replay.channels, replay.split.holdout)
+    again = metrics(replay.measured, predicted, replay.channels, replay.split.holdout, replay.sigma)
     worst = 0.0
     for segment, per_channel in again.items():
         for name, vals in per_channel.items():
             for key, value in vals.items():
                 ref = reported[segment][name][key]  # type: ignore[index]
+                if not (math.isfinite(value) and math.isfinite(ref)):  # fit % of a flat channel
+                    continue
                 worst = max(worst, abs(value - ref) / max(abs(ref), 1e-300))
     return worst
 
@@ -180,26 +182,47 @@ def _trim_to_release(lg: Log) -> Log:
     return trimmed
 
 
-#: Logs sampled faster than this are averaged down to it before the replay: the beam's dynamics
-#: lie below a few Hz, and every output-error simulation costs at least one solver step per sample.
+#: Logs sampled faster than this are thinned to it before the replay: the beam's dynamics lie
+#: below a few Hz, and every output-error simulation costs at least one solver step per sample.
 MAX_RATE = 200.0  # Hz
+#: The channels the replay holds between samples (the commands).
+INPUTS = ("u_m", "u_t")
 
 
-def _decimate(lg: Log) -> Log:
-    """Block means of k samples (a boxcar anti-alias filter, which also averages the encoder
-    quantisation), at the block's mean time; inputs are averaged too, so a command that switches
-    inside a block is smeared over one block (k/rate seconds), which the note states."""
-    k = int(math.floor((1.0 / lg.dt) / MAX_RATE))
+def decimation_factor(dt: float) -> int:
+    """Samples per replay interval: the sample rate, rounded to a millionth, over MAX_RATE.  The
+    rounding keeps a float sample time (dt = 0.0010000000000000002) from giving 4 on one log and
+    5 on the next."""
+    rate = round(1.0 / dt, 6)
+    return max(1, int(math.floor(rate / MAX_RATE)))
+
+
+def decimate(lg: Log) -> Log:
+    """Every k-th sample of the outputs, with each input averaged over the k samples it is held
+    for until the next kept sample.
+
+    The replay holds input j over [t_j, t_j+1) (zero-order hold, as an FMI master does), so the
+    input mean over exactly that interval keeps its integral, and the kept output samples stay
+    where they were measured.  Block means of the outputs were tried and rejected: placing a
+    block's mean input at the block's mean time delays every command by (k-1)/2 samples (2 ms at
+    1 kHz), which on a clean 1 kHz PRBS log left a held-out pitch residual 22 x the noise, and the
+    mean of quantised encoder samples is no longer on the encoder's lattice, so its noise level
+    reads 16 % low.  Thinning keeps the measured noise and its estimate exact; the price is the
+    sqrt(k) averaging gain, which the note states."""
+    k = decimation_factor(lg.dt)
     if k < 2:
         return lg
-    n = (len(lg) // k) * k
+    n = (len(lg) - 1) // k * k + 1  # the last kept sample is a measured one
+    kept = slice(0, n, k)
 
-    def blocks(x: np.ndarray) -> np.ndarray:
-        return x[:n].reshape(-1, k).mean(axis=1)
+    def held_mean(u: np.ndarray) -> np.ndarray:
+        means = u[: n - 1].reshape(-1, k).mean(axis=1)
+        return np.append(means, u[n - 1])
 
-    note = (f"sampled at {1.0 / lg.dt:.0f} Hz: averaged over blocks of {k} samples to {1.0 / (k * lg.dt):.0f} Hz "
-            f"for the replay (commands switching inside a block are smeared over {k * lg.dt:.3g} s)")
-    return Log(blocks(lg.time), {c: blocks(v) for c, v in lg.channels.items()}, lg.source, [*lg.notes, note], lg.config)
+    channels = {c: held_mean(v) if c in INPUTS else v[kept] for c, v in lg.channels.items()}
+    note = (f"sampled at {1.0 / lg.dt:.0f} Hz: every {k}th sample kept for the replay "
+            f"({1.0 / (k * lg.dt):.0f} Hz); each command averaged over the {k} samples it is held for")
+    return Log(lg.time[kept], channels, lg.source, [*lg.notes, note], lg.config)
 
 
 def _fmu_note(disc: Discovery) -> str:
@@ -240,7 +263,8 @@ def _summary(lg: Log, replay: Replay, disc: Discovery, nominal: tuple[str, ...],
         "refit": disc.refit,
         "diagnostics": diag,
         "parameters": {k: v for k, v in replay.values(disc.values).items() if not isinstance(v, bool)},
-        "notes": list(lg.notes),
+        "notes": [*lg.notes, *disc.notes, *(f"caution: {c}" for c in disc.cautions)],
+        "cautions": [c.to_dict() for c in disc.cautions],
         "stage_seconds": asdict(times),
     }
 
@@ -305,7 +329,7 @@ def run(lg: Log, out: Path | None = None, *, fit_fraction: float = 0.6, max_effe
 
 def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, times: StageTimes) -> Analysis:
     clock = time.perf_counter()
-    lg = _decimate(_trim_to_release(lg))
+    lg = decimate(_trim_to_release(lg))
     replay = make_replay(lg, fit_fraction=fit_fraction)
     pool = nominal_pool(replay)
     times.replay = time.perf_counter() - clock
@@ -323,8 +347,8 @@ def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, time
                                              disc.covariances.get("baseline")),
             "augmented": _channel_diagnostics(replay, after, disc.values, disc.refit["parameters"],
                                               disc.covariances.get("augmented"))}
-    base_m = metrics(replay.measured, before, replay.channels, replay.split.holdout)
-    aug_m = metrics(replay.measured, after, replay.channels, replay.split.holdout)
+    base_m = metrics(replay.measured, before, replay.channels, replay.split.holdout, replay.sigma)
+    aug_m = metrics(replay.measured, after, replay.channels, replay.split.holdout, replay.sigma)
     times.diagnostics = time.perf_counter() - clock
     return Analysis(lg, replay, disc, nominal_names, before, after, diag, base_m, aug_m)  # type: ignore[arg-type]
 

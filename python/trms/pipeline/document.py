@@ -138,6 +138,15 @@ def evidence(summary: Mapping[str, object]) -> list[str]:
     return out
 
 
+def fit_cell(entry: Mapping[str, float]) -> str:
+    """fit % where it means something, else RMSE in noise units (a flat channel)."""
+    fit = entry.get("fit_percent")
+    if fit is not None and math.isfinite(fit):
+        return f"{fit:.1f}"
+    ratio = entry.get("noise_ratio")
+    return f"flat, {ratio:.2f}x noise" if ratio is not None and math.isfinite(ratio) else "n/a"
+
+
 def metric_rows(summary: Mapping[str, object]) -> list[Row]:
     rows: list[Row] = []
     base, aug = summary.get("baseline") or {}, summary.get("augmented") or {}
@@ -147,8 +156,8 @@ def metric_rows(summary: Mapping[str, object]) -> list[Row]:
             change = after["rmse"] / before["rmse"] - 1 if before["rmse"] else math.nan
             rows.append({"channel": ch, "unit": unit(ch), "segment": segment.replace("_", "-"),
                          "rmse_before": number(before["rmse"]), "rmse_after": number(after["rmse"]),
-                         "change": percent(change), "fit_before": f"{before['fit_percent']:.1f}",
-                         "fit_after": f"{after['fit_percent']:.1f}"})
+                         "change": percent(change), "fit_before": fit_cell(before),
+                         "fit_after": fit_cell(after)})
     return rows
 
 

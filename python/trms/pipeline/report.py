@@ -17,32 +17,45 @@ import numpy as np
 
 from trms.identify.diagnostics import fit_percent, rmse
 from trms.markup import md_cell, md_code, md_text
-from trms.pipeline.document import Content
+from trms.pipeline.document import Content, fit_cell
 
 Metrics = dict[str, dict[str, dict[str, float]]]  # segment -> channel -> {rmse, fit_percent}
 SEGMENTS = ("held_out", "whole")
 
 
-def metrics(measured: np.ndarray, predicted: np.ndarray, channels: Sequence[str], holdout: slice) -> Metrics:
-    """RMSE and NRMSE fit % (MATLAB ``compare``) per channel, on the held-out part and the whole log."""
+#: A channel whose standard deviation over a segment is at most this multiple of its noise is
+#: flat there: fit % divides the error by the channel's own variation, which is then mostly noise
+#: (at 3 sigma a ninth of its variance), so the score says nothing; RMSE / noise is shown instead.
+FLAT_NOISE_RATIO = 3.0
+
+
+def metrics(measured: np.ndarray, predicted: np.ndarray, channels: Sequence[str], holdout: slice,
+            sigma: Sequence[float] | None = None) -> Metrics:
+    """RMSE, RMSE / noise and NRMSE fit % (MATLAB ``compare``) per channel, on the held-out part and
+    the whole log; fit % is NaN where the channel is flat (:data:`FLAT_NOISE_RATIO`)."""
     out: Metrics = {}
     for segment, sl in (("held_out", holdout), ("whole", slice(None))):
         out[segment] = {}
         for k, name in enumerate(channels):
             y, yhat = measured[sl, k], predicted[sl, k]
-            out[segment][name] = {"rmse": rmse(y, yhat), "fit_percent": float(fit_percent(y, yhat))}
+            entry = {"rmse": rmse(y, yhat), "fit_percent": float(fit_percent(y, yhat))}
+            if sigma is not None:
+                entry["noise_ratio"] = entry["rmse"] / float(sigma[k])
+                if float(np.std(y)) <= FLAT_NOISE_RATIO * float(sigma[k]):
+                    entry["fit_percent"] = math.nan
+            out[segment][name] = entry
     return out
 
 
 def table(baseline: Metrics, augmented: Metrics) -> str:
     """The before/after table printed on the terminal and written into report.md."""
-    head = f"{'channel':8s} {'segment':9s} {'RMSE before':>12s} {'RMSE after':>12s} {'fit% before':>11s} {'fit% after':>10s}"
+    head = f"{'channel':8s} {'segment':9s} {'RMSE before':>12s} {'RMSE after':>12s} {'fit% before':>20s} {'fit% after':>20s}"
     lines = [head, "-" * len(head)]
     for segment in SEGMENTS:
         for name, before in baseline[segment].items():
             after = augmented[segment][name]
             lines.append(f"{name:8s} {segment:9s} {before['rmse']:12.4g} {after['rmse']:12.4g} "
-                         f"{before['fit_percent']:11.1f} {after['fit_percent']:10.1f}")
+                         f"{fit_cell(before):>20s} {fit_cell(after):>20s}")
     return "\n".join(lines)
 
 

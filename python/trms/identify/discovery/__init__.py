@@ -19,7 +19,7 @@ Method:
    the fit segment (:func:`trms.identify.fitting.fit`), so every candidate is compared with a
    model that had the same chance to absorb the residual.
 2. **Weak form.** For each free degree of freedom the residual generalised torque is projected on
-   compactly supported C2 bumps ``phi_k`` (support ``2*WINDOW_HALF_WIDTH``, disjoint supports on
+   compactly supported C2 bumps ``phi_k`` (support ``2*half_width``, disjoint supports on
    the fit segment). The inertial terms are moved onto the test functions by parts
    (``int phi_k I_psi psi'' dt = I_psi int phi_k'' psi dt``), so no second derivative of encoder
    data is taken; the velocities inside the other terms come from a Savitzky-Golay estimate, the

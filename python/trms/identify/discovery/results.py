@@ -5,10 +5,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from trms.errors import TrmsError
+
+if TYPE_CHECKING:
+    from trms.identify.discovery.cautions import Caution
 
 #: The verdicts of :func:`trms.identify.discovery.discover` (docs/discovery.md#verdicts):
 #: ``effect_found`` -- accepted effects, and the augmented held-out residual is consistent with
@@ -108,6 +112,10 @@ class Discovery:
     #: the order of ``refit["baseline_parameters"]`` and ``refit["parameters"]`` (the verdict's
     #: estimation-error allowance, :func:`~trms.identify.discovery.verdict.estimation_covariance`).
     covariances: dict[str, np.ndarray | None] = field(default_factory=dict)
+    #: What the search could not do on this log and did instead (e.g. an undetermined weak form).
+    notes: tuple[str, ...] = ()
+    #: What the final fit cannot vouch for (:mod:`~trms.identify.discovery.cautions`).
+    cautions: tuple[Caution, ...] = ()
 
     def to_dict(self) -> dict:
         return {
@@ -122,4 +130,6 @@ class Discovery:
             "signature": self.signature,
             "refit": _json(self.refit),
             "nominal_choice": _json(self.nominal_choice),
+            "notes": list(self.notes),
+            "cautions": [c.to_dict() for c in self.cautions],
         }

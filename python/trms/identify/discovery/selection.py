@@ -27,6 +27,7 @@ from trms.identify.discovery.candidates import (
     nominal_param,
     nuisance_names,
 )
+from trms.identify.discovery.cautions import cautions
 from trms.identify.discovery.nominal import NominalChoice, select_nominal
 from trms.identify.discovery.results import AcceptedEffect, Alternative, CandidateScore, Discovery, DiscoveryError
 from trms.identify.discovery.scoring import (
@@ -102,6 +103,12 @@ class _State:
     #: Per accepted effect (by name): the round's fit of it and the candidates the held-out
     #: evidence cannot tell from it.
     picks: dict[str, Pick] = field(default_factory=dict)
+    #: The discovery's notes for the report (:attr:`Discovery.notes`), each once.
+    notes: list[str] = field(default_factory=list)
+
+    def note(self, text: str) -> None:
+        if text not in self.notes:
+            self.notes.append(text)
 
 
 def _check_names(candidates: Sequence[str] | None, nominal: Sequence[str], replay: Replay) -> tuple[str, ...]:
@@ -250,7 +257,11 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
     torque.sort(key=lambda item: -item[0] if math.isfinite(item[0]) else math.inf)
     scored: list[Scored] = []
     for t, cand, hint in torque:
-        if not (math.isfinite(t) and t > -PRESCREEN_T):
+        if not math.isfinite(t) and screen.undetermined:
+            st.note(f"the weak form is undetermined on this fit segment ({screen.wf.phi.shape[0]} test functions "
+                    f"for {len(screen.nominal) + 1} regressors per axis): torque candidates were fitted by "
+                    f"output error without its prescreen")
+        elif t <= -PRESCREEN_T:
             st.scores.append(CandidateScore(cand.name, "torque", {}, _unscored(round_no, t),
                                             False, f"weak-form prescreen: t = {t:.2f} (needs > -{PRESCREEN_T:g}, "
                                                    f"i.e. not the wrong sign)",
@@ -283,9 +294,11 @@ def _generic(replay: Replay, st: _State, screen: WeakScreen, setting: LogSetting
         return None
     estimates, tvals = stlsq(screen, st.current, library)
     if not estimates:
+        k = screen.wf.phi.shape[0]
         st.scores.append(CandidateScore(GENERIC, "generic", {}, _unscored(round_no), False,
-                                        "no library term has a determined weak-form coefficient",
-                                        "no term of the library is determined by the log"))
+                                        f"no library term has a determined weak-form coefficient ({k} test "
+                                        f"functions on the fit segment, {len(screen.nominal)} nominal regressors "
+                                        f"per axis)", "no term of the library is determined by the log"))
         return None
     say(f"round {round_no}: generic_term ({', '.join(estimates)})")
     params = tuple(generic_param(n) for n in estimates)
@@ -492,7 +505,8 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
                          {"method": "single_shooting", "parameters": baseline_names,
                           "baseline_parameters": baseline_names}, dict(baseline.values),
                          text, decision, nominal_choice=nominal_info,
-                         covariances={"baseline": base_cov, "augmented": base_cov})
+                         covariances={"baseline": base_cov, "augmented": base_cov}, notes=tuple(st.notes),
+                         cautions=cautions(replay, baseline, nominal_params))
     say("refit of the nominal parameters with the accepted effects", Stage.REFIT)
     joint = _joint_params(st, nominal_params)
     final, info = final_refit(replay, st.current, joint)
@@ -521,7 +535,8 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
     text = conclusion.statement(name, effects_out, alternatives, gain, ratios, signature, advice, note)
     return Discovery(name, effects_out, tuple(st.scores), dict(final.values), signature, info,
                      dict(baseline.values), text, decision, alternatives, note, nominal_info,
-                     {"baseline": base_cov, "augmented": final_cov})
+                     {"baseline": base_cov, "augmented": final_cov}, tuple(st.notes),
+                     cautions(replay, final, joint))
 
 
 def _noise_ratios(replay: Replay, reports: Sequence) -> dict[str, float]:

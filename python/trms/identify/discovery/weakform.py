@@ -3,7 +3,7 @@ regressors of candidate parameters, their t-statistics, and sequentially thresho
 squares (STLSQ) of the generic library.
 
 For each free degree of freedom the residual is projected on compactly supported C2 bumps
-``phi_k`` (support ``2*WINDOW_HALF_WIDTH``, disjoint supports on the fit segment). The inertial
+``phi_k`` (support ``2*half_width``, disjoint supports on the fit segment; :func:`half_width`). The inertial
 terms are moved onto the test functions by parts (``int phi_k I_psi psi'' dt = I_psi int phi_k''
 psi dt``), so no second derivative of encoder data is taken; the velocities inside the other
 terms come from a Savitzky-Golay estimate, the rotor speeds from the replay's own simulation when
@@ -36,8 +36,18 @@ STLSQ_T = 3.0
 GENERIC_MAX_TERMS = 3
 
 
-#: Test functions: C2 bumps (1 - s^2)^3 of this half-width [s].
+#: Test functions: C2 bumps (1 - s^2)^3 of this half-width [s] on a long fit segment: wide enough
+#: that the by-parts derivatives (1/h^2) do not amplify the encoder noise, narrow against the
+#: beam's pitch period (about 2-3 s) so that each bump sees one phase of the motion.
 WINDOW_HALF_WIDTH = 0.5
+#: Fewest test functions wanted on a fit segment: the regression per DOF has the candidate's and
+#: the refitted nominal parameters' columns and needs residual degrees of freedom for its t.  18
+#: is what the 18 s fit segment of a 30 s sweep log has at the full width, so logs of 30 s and
+#: longer keep it; on a shorter segment the bumps narrow to reach this count ...
+MIN_TEST_FUNCTIONS = 18
+#: ... but not below this half-width [s]: half the Savitzky-Golay span the velocities inside the
+#: torque terms are smoothed over, below which a bump resolves only the smoothing.
+MIN_HALF_WIDTH = 0.1
 #: Savitzky-Golay smoothing of angles for the velocities inside torque terms.
 SMOOTH_SPAN = 0.2  # s
 SMOOTH_ORDER = 3
@@ -71,6 +81,13 @@ def _bumps(t: np.ndarray, half_width: float) -> tuple[np.ndarray, np.ndarray, np
     return phi * dt, np.where(inside, dphi, 0.0) * dt, np.where(inside, ddphi, 0.0) * dt
 
 
+def half_width(duration: float) -> float:
+    """Test-function half-width for a fit segment of ``duration`` seconds: WINDOW_HALF_WIDTH, or
+    narrower so that the segment holds MIN_TEST_FUNCTIONS disjoint bumps, never below
+    MIN_HALF_WIDTH (a 5.4 s segment gets 0.15 s and 18 bumps, an 18 s one keeps 0.5 s)."""
+    return min(WINDOW_HALF_WIDTH, max(MIN_HALF_WIDTH, duration / (2.0 * MIN_TEST_FUNCTIONS)))
+
+
 def _smooth(y: np.ndarray, dt: float, deriv: int) -> np.ndarray:
     window = max(SMOOTH_ORDER + 2, int(round(SMOOTH_SPAN / dt)) | 1)
     window = min(window, (y.size - 1) | 1 if y.size % 2 == 0 else y.size)
@@ -95,7 +112,7 @@ def _weak_form(replay: Replay, current: Values, setting: LogSetting) -> _WeakFor
             angles[:, k] = x[:, k] = simulated[angle][:n] - float(full.get(f"{angle}_offset", 0.0))
     for k, rotor in ((4, "omega_m"), (5, "omega_t")):
         x[:, k] = replay.log.channels[rotor][:n] if rotor in replay.log.channels else simulated[rotor]
-    phi, dphi, ddphi = _bumps(t, WINDOW_HALF_WIDTH)
+    phi, dphi, ddphi = _bumps(t, half_width(float(t[-1] - t[0])))
     dofs = tuple(d for d, on in (("psi", setting.pitch), ("phi", setting.yaw)) if on)
     return _WeakForm(dofs, phi, dphi, ddphi, x, angles, replay.u[:n])
 
@@ -200,6 +217,12 @@ class WeakScreen:
     wf: _WeakForm
     r0: dict[str, np.ndarray]
     nominal: tuple[_Regressor, ...]
+
+    @property
+    def undetermined(self) -> bool:
+        """Too few test functions for a candidate's regression with the nominal regressors to
+        leave the 3 residual degrees of freedom a t needs (:func:`weak_form_t`)."""
+        return self.wf.phi.shape[0] - (len(self.nominal) + 1) < 3
 
 
 def weak_screen(replay: Replay, current: Values, setting: LogSetting, nominal: Sequence[str]) -> WeakScreen:
