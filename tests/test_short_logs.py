@@ -10,12 +10,19 @@ import pytest
 from trms.data.logs import ExperimentConfig, Log
 from trms.data.synth import SynthSpec, synthesize
 from trms.identify.discovery import discover
-from trms.identify.discovery.weakform import MIN_HALF_WIDTH, MIN_TEST_FUNCTIONS, WINDOW_HALF_WIDTH, half_width
+from trms.identify.discovery.weakform import (
+    MIN_HALF_WIDTH,
+    MIN_TEST_FUNCTIONS,
+    SPARE_TEST_FUNCTIONS,
+    WINDOW_HALF_WIDTH,
+    half_width,
+    bump_count,
+)
 from trms.identify.replay import make_replay
 
 #: The nominal parameters a free 2-DOF log determines (the demo's refit list): 16 weak-form
-#: regressors per axis, more than a 5.4 s fit segment's 18 test functions can carry with 3
-#: residual degrees of freedom.
+#: regressors per axis, more than the 18 test functions of a 3.6 s fit segment at the narrowest
+#: width (0.1 s) can carry with 3 residual degrees of freedom.
 NOMINAL = ("G_c", "G_s", "f_vpsi", "f_cpsi", "C_c", "phi_0", "f_vphi", "f_cphi", "C_Tm_pos", "C_Tt_pos",
            "C_Rm_pos", "C_Rt", "I_psi", "I_phi", "k_tm", "k_tt")
 
@@ -28,11 +35,17 @@ def test_half_width_adapts_to_the_fit_segment(duration: float, width: float) -> 
         assert math.floor(duration / (2 * half_width(duration)) + 1e-9) >= MIN_TEST_FUNCTIONS
 
 
+def test_count_follows_the_regression() -> None:
+    assert bump_count(4, 0) == MIN_TEST_FUNCTIONS
+    assert bump_count(16, 6) == 16 + 6 + SPARE_TEST_FUNCTIONS
+    assert half_width(24.0, bump_count(16, 6)) == pytest.approx(24.0 / (2 * 28))
+
+
 def test_undetermined_weak_form_does_not_switch_discovery_off() -> None:
-    """A 9 s log (5.4 s fit segment) with a pitch drag: with 16 nominal regressors every torque
+    """A 6 s log (3.6 s fit segment) with a pitch drag: with 16 nominal regressors every torque
     candidate's weak-form t is NaN, yet the drag gets its output-error fit and held-out scores
     (before, it was dropped unfitted with "t = nan"), and the discovery says why."""
-    spec = SynthSpec(duration=9.0, sample_rate=100.0, excitation="prbs", seed=3,
+    spec = SynthSpec(duration=6.0, sample_rate=100.0, excitation="prbs", seed=3,
                      effects={"pitch_quadratic_drag": {"c_dpsi": 0.01}})
     synth = synthesize(spec)
     channels = {"u_m": synth.u[:, 0], "u_t": synth.u[:, 1], "psi": synth.measured["psi"], "phi": synth.measured["phi"]}

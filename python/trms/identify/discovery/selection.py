@@ -237,7 +237,8 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
            round_no: int, say: Progress) -> Pick | None:
     nominal_params = _joint_params(st, [nominal_param(n, float(st.current[n])) for n in nominal])
     done = {e.name for e in st.accepted} | set(effects.active(st.current))
-    screen = weak_screen(replay, st.current, setting, nominal)
+    screen = weak_screen(replay, st.current, setting, nominal,
+                         generic_library(setting, nominal) if GENERIC in names else ())
     torque: list[tuple[float, Candidate, dict[str, float]]] = []
     structural: list[Candidate] = []
     for name in names:

@@ -40,11 +40,13 @@ GENERIC_MAX_TERMS = 3
 #: that the by-parts derivatives (1/h^2) do not amplify the encoder noise, narrow against the
 #: beam's pitch period (about 2-3 s) so that each bump sees one phase of the motion.
 WINDOW_HALF_WIDTH = 0.5
-#: Fewest test functions wanted on a fit segment: the regression per DOF has the candidate's and
-#: the refitted nominal parameters' columns and needs residual degrees of freedom for its t.  18
-#: is what the 18 s fit segment of a 30 s sweep log has at the full width, so logs of 30 s and
-#: longer keep it; on a shorter segment the bumps narrow to reach this count ...
+#: Fewest test functions wanted on a fit segment.  18 is what the 18 s fit segment of a 30 s sweep
+#: log has at the full width, so logs of 30 s and longer keep that width unless their regression
+#: needs more (:func:`bump_count`); on a shorter segment the bumps narrow ...
 MIN_TEST_FUNCTIONS = 18
+#: Residual degrees of freedom a weak-form regression keeps beyond its columns: 3 for its t
+#: (:func:`weak_form_t`), and 3 more so that the t's scale estimate is not a coin toss.
+SPARE_TEST_FUNCTIONS = 6
 #: ... but not below this half-width [s]: half the Savitzky-Golay span the velocities inside the
 #: torque terms are smoothed over, below which a bump resolves only the smoothing.
 MIN_HALF_WIDTH = 0.1
@@ -81,11 +83,18 @@ def _bumps(t: np.ndarray, half_width: float) -> tuple[np.ndarray, np.ndarray, np
     return phi * dt, np.where(inside, dphi, 0.0) * dt, np.where(inside, ddphi, 0.0) * dt
 
 
-def half_width(duration: float) -> float:
+def bump_count(nominal: int, library: int) -> int:
+    """Test functions the widest weak-form regression needs: the refitted nominal parameters'
+    columns and the larger of one candidate's or the generic library's (per DOF), plus the spare
+    degrees of freedom; never fewer than MIN_TEST_FUNCTIONS."""
+    return max(MIN_TEST_FUNCTIONS, nominal + max(library, 1) + SPARE_TEST_FUNCTIONS)
+
+
+def half_width(duration: float, count: int = MIN_TEST_FUNCTIONS) -> float:
     """Test-function half-width for a fit segment of ``duration`` seconds: WINDOW_HALF_WIDTH, or
-    narrower so that the segment holds MIN_TEST_FUNCTIONS disjoint bumps, never below
-    MIN_HALF_WIDTH (a 5.4 s segment gets 0.15 s and 18 bumps, an 18 s one keeps 0.5 s)."""
-    return min(WINDOW_HALF_WIDTH, max(MIN_HALF_WIDTH, duration / (2.0 * MIN_TEST_FUNCTIONS)))
+    narrower so that the segment holds ``count`` disjoint bumps, never below MIN_HALF_WIDTH (with
+    18 wanted, a 5.4 s segment gets 0.15 s, an 18 s one keeps 0.5 s)."""
+    return min(WINDOW_HALF_WIDTH, max(MIN_HALF_WIDTH, duration / (2.0 * count)))
 
 
 def _smooth(y: np.ndarray, dt: float, deriv: int) -> np.ndarray:
@@ -94,7 +103,7 @@ def _smooth(y: np.ndarray, dt: float, deriv: int) -> np.ndarray:
     return signal.savgol_filter(y, window, SMOOTH_ORDER, deriv=deriv, delta=dt)
 
 
-def _weak_form(replay: Replay, current: Values, setting: LogSetting) -> _WeakForm:
+def _weak_form(replay: Replay, current: Values, setting: LogSetting, count: int) -> _WeakForm:
     n = replay.split.boundary
     t = replay.t[:n] - replay.t[0]
     dt = replay.log.dt
@@ -112,7 +121,7 @@ def _weak_form(replay: Replay, current: Values, setting: LogSetting) -> _WeakFor
             angles[:, k] = x[:, k] = simulated[angle][:n] - float(full.get(f"{angle}_offset", 0.0))
     for k, rotor in ((4, "omega_m"), (5, "omega_t")):
         x[:, k] = replay.log.channels[rotor][:n] if rotor in replay.log.channels else simulated[rotor]
-    phi, dphi, ddphi = _bumps(t, half_width(float(t[-1] - t[0])))
+    phi, dphi, ddphi = _bumps(t, half_width(float(t[-1] - t[0]), count))
     dofs = tuple(d for d, on in (("psi", setting.pitch), ("phi", setting.yaw)) if on)
     return _WeakForm(dofs, phi, dphi, ddphi, x, angles, replay.u[:n])
 
@@ -225,8 +234,13 @@ class WeakScreen:
         return self.wf.phi.shape[0] - (len(self.nominal) + 1) < 3
 
 
-def weak_screen(replay: Replay, current: Values, setting: LogSetting, nominal: Sequence[str]) -> WeakScreen:
-    wf = _weak_form(replay, current, setting)
+def weak_screen(replay: Replay, current: Values, setting: LogSetting, nominal: Sequence[str],
+                library: Sequence[str] = ()) -> WeakScreen:
+    """The weak form on the fit segment, with as many test functions as a regression on the
+    nominal regressors and the largest per-DOF part of the generic ``library`` needs."""
+    per_dof = max((sum(n.startswith(f"g_{d}_") for n in library) for d in ("psi", "phi")), default=0)
+    count = bump_count(sum(n not in START_SCALE for n in nominal), per_dof)
+    wf = _weak_form(replay, current, setting, count)
     r0 = _weak_residual(wf, current)
     regs = tuple(_regressor(wf, current, n, *_points(n, current, None), r0=r0)
                  for n in nominal if n not in START_SCALE)
