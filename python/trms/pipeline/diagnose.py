@@ -31,6 +31,7 @@ import numpy as np
 from trms.data.logs import ExperimentConfig, Log, find_sidecar, load_log
 from trms.errors import TrmsError
 from trms.identify import discovery
+from trms.identify.diagnostics import ChannelDiagnostics
 from trms.identify.discovery import Discovery, discover
 from trms.identify.discovery.candidates import log_setting
 from trms.identify.discovery.nominal import pool as nominal_candidates
@@ -122,13 +123,8 @@ def nominal_pool(replay: Replay) -> tuple[str, ...]:
     return nominal_candidates(replay, setting, pwm)
 
 
-def _channel_diagnostics(replay: Replay, predicted: np.ndarray, values: Mapping[str, float | int | bool],
-                         fitted: Sequence[str], covariance: object) -> dict[str, dict[str, object]]:
-    """Held-out diagnostics of a prediction whose parameters ``fitted`` were estimated on the fit
-    segment (their estimation error is allowed for, as in the verdict)."""
-    cov = np.asarray(covariance, dtype=float) if covariance is not None else None
-    reports = discovery.holdout_reports(replay, predicted,
-                                        discovery.prediction_sensitivities(replay, values, fitted), cov)
+def _channel_diagnostics(reports: Sequence[ChannelDiagnostics]) -> dict[str, dict[str, object]]:
+    """report.json's view of the held-out diagnostics the verdict was decided on."""
     return {rep.name: {"rmse": rep.metrics.rmse, "fit_percent": rep.metrics.fit_percent,
                        "white": rep.whiteness.passed, "ljung_box_p": rep.whiteness.p_value,
                        "whiteness_null": rep.whiteness.null,
@@ -343,10 +339,7 @@ def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, time
     emit(ProgressEvent(Stage.DIAGNOSTICS, "diagnostics of the baseline and augmented residuals"))
     before = replay.simulate(disc.baseline)
     after = replay.simulate(disc.values)
-    diag = {"baseline": _channel_diagnostics(replay, before, disc.baseline, disc.refit["baseline_parameters"],
-                                             disc.covariances.get("baseline")),
-            "augmented": _channel_diagnostics(replay, after, disc.values, disc.refit["parameters"],
-                                              disc.covariances.get("augmented"))}
+    diag = {part: _channel_diagnostics(disc.reports[part]) for part in ("baseline", "augmented")}
     base_m = metrics(replay.measured, before, replay.channels, replay.split.holdout, replay.sigma)
     aug_m = metrics(replay.measured, after, replay.channels, replay.split.holdout, replay.sigma)
     times.diagnostics = time.perf_counter() - clock

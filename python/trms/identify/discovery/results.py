@@ -12,6 +12,7 @@ import numpy as np
 from trms.errors import TrmsError
 
 if TYPE_CHECKING:
+    from trms.identify.diagnostics import ChannelDiagnostics
     from trms.identify.discovery.cautions import Caution
 
 #: The verdicts of :func:`trms.identify.discovery.discover` (docs/discovery.md#verdicts):
@@ -108,10 +109,10 @@ class Discovery:
     alternatives_note: str | None = None
     #: Which nominal parameters the baseline refitted, and why (:class:`~trms.identify.discovery.nominal.NominalChoice`).
     nominal_choice: dict[str, object] = field(default_factory=dict)
-    #: The noise covariances of the baseline's and the augmented model's fitted parameters, in
-    #: the order of ``refit["baseline_parameters"]`` and ``refit["parameters"]`` (the verdict's
-    #: estimation-error allowance, :func:`~trms.identify.discovery.verdict.estimation_covariance`).
-    covariances: dict[str, np.ndarray | None] = field(default_factory=dict)
+    #: The held-out residual diagnostics the verdict was decided on, of the baseline and of the
+    #: augmented model (:func:`~trms.identify.discovery.verdict.holdout_reports`, the fitted
+    #: parameters' estimation error allowed for); the report shows these, not a recomputation.
+    reports: dict[str, tuple[ChannelDiagnostics, ...]] = field(default_factory=dict)
     #: What the search could not do on this log and did instead (e.g. an undetermined weak form).
     notes: tuple[str, ...] = ()
     #: What the final fit cannot vouch for (:mod:`~trms.identify.discovery.cautions`).

@@ -506,7 +506,7 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
                          {"method": "single_shooting", "parameters": baseline_names,
                           "baseline_parameters": baseline_names}, dict(baseline.values),
                          text, decision, nominal_choice=nominal_info,
-                         covariances={"baseline": base_cov, "augmented": base_cov}, notes=tuple(st.notes),
+                         reports={"baseline": tuple(base_reports), "augmented": tuple(base_reports)}, notes=tuple(st.notes),
                          cautions=cautions(replay, baseline, nominal_params))
     say("refit of the nominal parameters with the accepted effects", Stage.REFIT)
     joint = _joint_params(st, nominal_params)
@@ -536,7 +536,7 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
     text = conclusion.statement(name, effects_out, alternatives, gain, ratios, signature, advice, note)
     return Discovery(name, effects_out, tuple(st.scores), dict(final.values), signature, info,
                      dict(baseline.values), text, decision, alternatives, note, nominal_info,
-                     {"baseline": base_cov, "augmented": final_cov}, tuple(st.notes),
+                     {"baseline": tuple(base_reports), "augmented": tuple(reports)}, tuple(st.notes),
                      cautions(replay, final, joint))
 
 
