@@ -547,14 +547,16 @@ def test_sidecar_unknown_key_rejected(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "content,words",
     [
-        ('{"locked": "roll"}', "locked must be one of"),
-        ('{"rotors_off": "yes"}', "rotors_off must be true or false"),
-        ('{"offsets": {"pitch": 0.1}}', "offsets has unknown channel 'pitch'"),
+        ('{"locked": "roll"}', '--locked / sidecar "locked": must be one of'),
+        ('{"rotors_off": "yes"}', '--rotors-off / sidecar "rotors_off": must be true or false'),
+        ('{"multi_turn_yaw": 1}', '--multi-turn-yaw / sidecar "multi_turn_yaw": must be true or false'),
+        ('{"offsets": {"pitch": 0.1}}', '--offset / sidecar "offsets": unknown channel \'pitch\''),
+        ('{"defaults": {"x": 0}}', '--default / sidecar "defaults": unknown channel \'x\''),
         ('{"units": {"psi": "grad"}}', "unknown unit 'grad' for psi"),
         ('{"units": {"omega_m": "deg"}}', "'deg' is a angle unit but omega_m"),
-        ('{"sample_time": -1}', "sample_time must be > 0"),
+        ('{"sample_time": -1}', '--sample-time / sidecar "sample_time": must be > 0'),
         ('{"offsets": {"psi": "0.1"}}', "must be a finite number"),
-        ('{"column_map": {"psi": ""}}', "column_map['psi'] must be a non-empty string"),
+        ('{"column_map": {"psi": ""}}', '--map / sidecar "column_map"[\'psi\'] must be a non-empty string'),
         ('[1, 2]', "expected a JSON object"),
         ('{"locked": "yaw",}', "invalid JSON at line 1"),
     ],
@@ -606,7 +608,7 @@ def test_resolve_config_overlay_updates_the_sidecar(tmp_path: Path) -> None:
     assert resolve_config(log, overlay={}) == resolve_config(log)
     with pytest.raises(LogConfigError) as info:
         resolve_config(log, overlay={"units": {"psi": "furlong"}})
-    assert str(info.value).startswith("config: units: unknown unit 'furlong' for psi")
+    assert str(info.value).startswith('config: --unit / sidecar "units": unknown unit \'furlong\' for psi')
 
 
 def test_command_line_options_are_laid_over_the_sidecar(tmp_path: Path) -> None:
@@ -1014,6 +1016,18 @@ def test_time_in_other_unit_labelled_seconds(tmp_path: Path, t: np.ndarray, unit
     assert load_log(write_csv(tmp_path / "fixed.csv", cols)).dt == pytest.approx(0.01 if unit == "ms" else 0.001)
 
 
+def test_unlabelled_millisecond_time_is_refused_at_once(tmp_path: Path) -> None:
+    """60 000 samples with time 0..59 999: read as seconds a 1 Hz log over 16.7 h; the one unit that
+    makes it plausible is ms (1 kHz over 60 s).  Refused before any fit could start."""
+    path = time_csv(tmp_path / "t.csv", np.arange(60_000, dtype=float))
+    start = time.perf_counter()
+    err = error_of(path)
+    assert time.perf_counter() - start < 5.0
+    assert isinstance(err, LogDataError)
+    assert "sample interval 1 s (1 Hz) is implausible for a rig log" in str(err)
+    assert "time looks like milliseconds: use time[ms] in the header or --unit time=ms" in str(err)
+
+
 def test_time_interval_message_names_interval_and_rate(tmp_path: Path) -> None:
     err = error_of(time_csv(tmp_path / "t.csv", np.arange(1000) * 10.0))
     assert "time column 1 'time': sample interval 10 s (0.1 Hz) is implausible" in str(err)
@@ -1069,7 +1083,7 @@ def test_mat_time_in_milliseconds(tmp_path: Path) -> None:
 def test_sample_time_option_is_checked(value: float, words: str) -> None:
     with pytest.raises(LogConfigError) as info:
         ExperimentConfig(locked="both", rotors_off=True, sample_time=value)
-    assert "sample_time: sample interval" in str(info.value) and words in str(info.value)
+    assert '"sample_time": sample interval' in str(info.value) and words in str(info.value)
 
 
 def test_span_over_a_day_is_refused(tmp_path: Path) -> None:

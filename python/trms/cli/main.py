@@ -61,13 +61,49 @@ def _cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
-def _pairs(items: list[str] | None, what: str, number: bool = False) -> dict[str, object]:
+def _pairs(items: list[str] | None, flag: str, number: bool = False) -> dict[str, object]:
+    """``CHANNEL=VALUE`` options as a mapping; a malformed one, a non-number where a number is
+    meant and a channel given twice are refused naming the flag (the values are checked by
+    :class:`~trms.data.logs.ExperimentConfig`, whose messages name the flag and the sidecar key)."""
+    from trms.data.logs import LogConfigError
+
     out: dict[str, object] = {}
     for item in items or []:
-        name, sep, value = item.partition("=")
-        if not sep or not name:
-            raise ValueError(f"{what} {item!r} must look like NAME=VALUE")
-        out[name] = float(value) if number else value
+        name, sep, value = (part.strip() for part in item.partition("="))
+        if not sep or not name or not value:
+            raise LogConfigError(f"{flag} {item!r}: must look like CHANNEL=VALUE")
+        if name in out:
+            raise LogConfigError(f"{flag} {item!r}: {name} is given twice")
+        out[name] = _number(flag, item, value) if number else value
+    return out
+
+
+def _number(flag: str, item: str, text: str) -> float:
+    """A float option value, with a message naming the flag (``float()`` alone names nothing)."""
+    from trms.data.logs import LogConfigError
+
+    try:
+        return float(text)
+    except ValueError:
+        raise LogConfigError(f"{flag} {item!r}: {text!r} is not a number") from None
+
+
+#: The form of ``--input``: a step, the only command description there is.
+_INPUT_FORM = "CHANNEL=step:t=T,from=A,to=B"
+
+
+def _inputs(items: list[str] | None) -> dict[str, object]:
+    """``--input u_t=step:t=5,from=0,to=-0.2`` as the sidecar's ``inputs`` entry."""
+    from trms.data.logs import LogConfigError
+
+    out: dict[str, object] = {}
+    for channel, spec in _pairs(items, "--input").items():
+        kind, _, body = str(spec).partition(":")
+        if kind.strip() != "step":
+            raise LogConfigError(f"--input {channel}={spec}: only steps are described, as {_INPUT_FORM}")
+        item = f"{channel}={spec}"
+        step = _pairs([p for p in body.split(",") if p.strip()], f"--input {item}:", number=True)
+        out[channel] = {"step": step}
     return out
 
 
@@ -87,12 +123,16 @@ def _overlay(args: argparse.Namespace) -> dict[str, object]:
         overlay["rotors_off"] = True
     if args.rig_signs:
         overlay["rig_sign_convention"] = True
-    if args.sample_time:
+    if args.multi_turn_yaw:
+        overlay["multi_turn_yaw"] = True
+    if args.sample_time is not None:
         overlay["sample_time"] = args.sample_time
     for key, flag, items, number in (("offsets", "--offset", args.offset, True), ("column_map", "--map", args.map, False),
-                                     ("units", "--unit", args.unit, False)):
+                                     ("units", "--unit", args.unit, False), ("defaults", "--default", args.default, True)):
         if items:
             overlay[key] = _pairs(items, flag, number)
+    if args.input:
+        overlay["inputs"] = _inputs(args.input)
     return overlay
 
 
@@ -169,7 +209,7 @@ def parser() -> argparse.ArgumentParser:
                    help="with --from-geometry: evaluate the equations exactly as printed, not as the authors computed")
     p.set_defaults(func=_cmd_params)
     g = sub.add_parser("diagnose", parents=[shared], help="replay a rig log, find the missing effect, write an augmented FMU")
-    g.add_argument("log", help="CSV or MATLAB .mat log")
+    g.add_argument("log", help="CSV or MATLAB .mat log, or a JSON sidecar naming the files to merge")
     g.add_argument("--out", required=True,
                    help="output folder (written atomically; an existing one is replaced only if trms wrote it)")
     _force_argument(g)
@@ -183,6 +223,13 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--map", action="append", metavar="CHANNEL=SOURCE",
                    help="column map, e.g. psi=SD1.signals(2).values or u_m=Pitch_char[:,0]")
     g.add_argument("--unit", action="append", metavar="CHANNEL=UNIT", help="unit override, e.g. psi=deg")
+    g.add_argument("--default", action="append", metavar="CHANNEL=VALUE",
+                   help="constant value (SI, model signs) of a channel the log lacks, e.g. u_m=0; with "
+                        "--locked pitch, psi=VALUE is the clamp angle")
+    g.add_argument("--input", action="append", metavar=_INPUT_FORM,
+                   help="a command the rig did not log, as a step, e.g. u_t=step:t=5,from=0,to=-0.2")
+    g.add_argument("--multi-turn-yaw", action="store_true",
+                   help="the yaw has no stops and may turn several times (no one-turn range check)")
     g.add_argument("--sample-time", type=float, help="sample time in s for logs without a time vector")
     g.add_argument("--fit-fraction", type=float, default=0.6, help="fraction of the log fitted (rest held out)")
     g.add_argument("--max-effects", type=int, default=3, help="most effects accepted")

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trms.data.logs import ExperimentConfig, Log, find_sidecar, load_log
+from trms.data.logs import ExperimentConfig, Log, find_sidecar, load_log, resolve_config
 from trms.errors import TrmsError
 from trms.identify import discovery
 from trms.identify.discovery import Discovery, discover
@@ -372,10 +372,11 @@ def diagnose(path: Path, out: Path | None = None, config: ExperimentConfig | Map
              **kw: object) -> DiagnoseResult:
     """Load ``path`` (CSV or .mat) and run :func:`run`; a bad log or a bad ``out`` raises (LogError,
     OutputError) before any work is done or anything is written. ``out`` never replaces or contains
-    an input: the log, its sidecar (given, or found beside it) and the files in ``protect`` (e.g.
-    the sidecar a caller already read into ``config``)."""
+    an input: the log, its sidecar (given, or found beside it), the files it merges and the files in
+    ``protect`` (e.g. the sidecar a caller already read into ``config``)."""
     found = find_sidecar(path) if sidecar is None and path.is_file() else None
-    inputs = [p for p in (path, sidecar, found, *protect) if p is not None]
+    merged = [Path(part.path) for part in resolve_config(path, sidecar, config).files]
+    inputs = [p for p in (path, sidecar, found, *protect, *merged) if p is not None]
     if out is not None:
         check_folder(out, inputs=inputs, force=force)
     times = StageTimes()

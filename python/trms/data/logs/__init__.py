@@ -44,9 +44,16 @@ Decisions (documented here because they define what "valid" means):
   non-linear sensor conversions such as ``tacho_tras``) are added with :func:`register_unit`.
 * **Degrees rule.** Neither axis of the rig can span 2*pi: pitch is mechanically limited to about
   +-1.6 rad and yaw to about +-3 rad (cable and stops), so even with the encoder zero anywhere in
-  that travel, a reading in rad cannot exceed 2*pi in magnitude.  A rad column with
-  ``max |x| > 2*pi`` is therefore rejected as "looks like degrees"; a deg column beyond +-360 deg
-  is rejected as implausible.  Small motions logged in degrees but labelled rad cannot be detected.
+  that travel, a reading in rad cannot exceed 2*pi in magnitude.  The rule is applied to the
+  angle as the model sees it, after units, offsets and signs (a declared offset may bring a
+  reading into range): a rad column beyond ``2*pi`` is rejected as "looks like degrees", a column
+  in another unit beyond one turn as implausible.  A yaw without stops
+  (``ExperimentConfig.multi_turn_yaw``, the Inteco TRAS) is not checked.  Small motions logged in
+  degrees but labelled rad cannot be detected.
+* **Several files** (``ExperimentConfig.files``) are each read and checked as one log, then merged
+  on the first file's time base, cut to the span all of them cover, the others' channels
+  linearly interpolated (:mod:`~trms.data.logs.merge`).  **Commands described as steps**
+  (``ExperimentConfig.inputs``) are laid on the final time base.
 * **Sampling.** Let ``dt`` be the median step.  A rate ``1/dt`` outside 20 Hz .. 20 kHz or a span
   over a day (:data:`SAMPLE_RATE_RANGE_HZ`, :data:`MAX_LOG_SPAN_S`) is refused, naming the time
   unit (ms, us, min) that would make it plausible; the same holds for ``sample_time``.  If every
@@ -74,7 +81,8 @@ and spans), :mod:`~trms.data.logs.files` (opening files safely, the size limits)
 :mod:`~trms.data.logs.config` (:class:`ExperimentConfig`, sidecars, :func:`resolve_config`),
 :mod:`~trms.data.logs.records` (:class:`Log`), :mod:`~trms.data.logs.lines` and
 :mod:`~trms.data.logs.csv` (the CSV reader), :mod:`~trms.data.logs.mat` (the .mat reader),
-:mod:`~trms.data.logs.validate` (the checks common to both) and :mod:`~trms.data.logs.tras` (the
+:mod:`~trms.data.logs.validate` (the checks common to both), :mod:`~trms.data.logs.merge` (files
+merged on time) and :mod:`~trms.data.logs.tras` (the
 TRAS presets and static thrust files).  This module reads a log with them (:func:`load_log`)
 and re-exports their public names.
 """
@@ -89,12 +97,22 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, BinaryIO
 
+import numpy as np
+
 from trms.data.logs import config as _config
 from trms.data.logs import files as _files
 from trms.data.logs import sampling as _sampling
 from trms.data.logs import validate as _validate
-from trms.data.logs.channels import CHANNELS, LOCKED_VALUES, SI_UNITS, SIGN_FLIPPED_CHANNELS
-from trms.data.logs.config import MAX_SIDECAR_BYTES, ExperimentConfig, find_sidecar, load_sidecar, resolve_config
+from trms.data.logs.channels import CHANNELS, LOCKED_VALUES, SI_UNITS, SIGN_FLIPPED_CHANNELS, TIME
+from trms.data.logs.config import (
+    MAX_SIDECAR_BYTES,
+    ExperimentConfig,
+    LogFile,
+    StepInput,
+    find_sidecar,
+    load_sidecar,
+    resolve_config,
+)
 from trms.data.logs.csv import _read_csv
 from trms.data.logs.errors import LogConfigError, LogDataError, LogError, LogFileError, LogFormatError, display_path
 from trms.data.logs.files import (
@@ -110,18 +128,22 @@ from trms.data.logs.files import (
     _read_head,
 )
 from trms.data.logs.mat import _read_mat
-from trms.data.logs.records import Log, _RawLog
+from trms.data.logs.merge import _merge, _Part
+from trms.data.logs.records import Log, _check_required, _RawLog
 from trms.data.logs.sampling import MAX_LOG_SPAN_S, SAMPLE_RATE_RANGE_HZ
 from trms.data.logs.tras import StaticThrust, load_static_thrust, tras_presets
 from trms.data.logs.units import Unit, known_units, register_unit, tacho_tras_to_rad_s
 from trms.data.logs.validate import (
     ANGLE_LIMIT_RAD,
     RESAMPLE_JITTER_LIMIT,
+    _apply_inputs,
     _apply_offsets_and_sign,
+    _check_angle_ranges,
     _check_finite,
     _check_increasing,
     _check_time_scale,
     _convert_units,
+    _declared_units,
     _fill_defaults,
     _regularise_time,
     _time_vector,
@@ -147,9 +169,11 @@ __all__ = [
     "LogConfigError",
     "LogDataError",
     "LogError",
+    "LogFile",
     "LogFileError",
     "LogFormatError",
     "StaticThrust",
+    "StepInput",
     "Unit",
     "display_path",
     "find_sidecar",
@@ -210,31 +234,38 @@ def load_log(
 
     The config comes from ``config`` (object or dict), else the JSON ``sidecar``, else a
     sidecar found next to the log (:func:`find_sidecar`), else defaults (free 2-DOF, plain SI
-    names): see :func:`resolve_config`.  Raises :class:`LogError` (one line: problem, file, column, row) on any bad input.
+    names): see :func:`resolve_config`.  When the config names ``files``, the log is their merge
+    (:mod:`~trms.data.logs.merge`) and ``path`` is the sidecar or one of the files.  Raises
+    :class:`LogError` (one line: problem, file, column, row) on any bad input.
     ``max_*`` raise (or lower) a limit for this call; None means the package's ``DEFAULT_MAX_*``.
     """
     path = _as_path(path)
     limits = _Limits.resolve(max_rows, max_file_bytes, max_line_bytes, max_columns)
     notes: list[str] = []
-    with _open_regular(path, limits.file_bytes, "max_file_bytes") as fh:
-        head = _read_head(path, fh)
+    if path.suffix.lower() == ".json":
         cfg = resolve_config(path, sidecar, config, notes=notes)
-        raw = _read_raw(path, fh, head, cfg, limits, notes)
-    notes += raw.notes
-    if raw.n_rows < max(min_samples, 2):
-        raise LogDataError(
-            f"log too short: {raw.n_rows} samples, need at least {min_samples} "
-            "to split into estimation and validation parts",
-            path=path,
-        )
-    _check_finite(path, raw)
-    si = _convert_units(path, raw, cfg, notes)
-    t = _time_vector(path, raw, cfg, si, notes)
-    _check_increasing(path, raw, t)
-    _check_time_scale(path, raw, cfg, t)
-    t = _regularise_time(path, raw, t, si, notes)
-    _apply_offsets_and_sign(si, cfg, notes)
+        if not cfg.files:
+            raise LogConfigError('a JSON file given as the log must name the log\'s files (sidecar "files")',
+                                 path=path)
+        parts = _load_files(cfg, limits, notes)
+    else:
+        with _open_regular(path, limits.file_bytes, "max_file_bytes") as fh:
+            head = _read_head(path, fh)
+            cfg = resolve_config(path, sidecar, config, notes=notes)
+            single = None if cfg.files else _read_file(path, fh, head, cfg, cfg.required_channels(), limits,
+                                                        min_samples, notes)
+        if single is None:
+            _check_among_files(path, cfg)
+            parts = _load_files(cfg, limits, notes)
+        else:
+            parts = [single]
+    t, si = _combined(path, parts, cfg, min_samples, notes)
+    unused = sorted(set(cfg.offsets) - set(si))
+    if unused:
+        notes.append(f"offsets for absent channels ignored: {', '.join(unused)}")
     _fill_defaults(si, cfg, t.size, notes)
+    _apply_inputs(path, t, si, cfg, notes)
+    cfg = cfg.with_declared_units({k: v for part in parts for k, v in part.units.items()})
     ordered = {ch: si[ch] for ch in CHANNELS if ch in si}
     log = Log(time=t, channels=ordered, source=str(path), notes=notes, config=cfg)
     shown = display_path(path)
@@ -245,13 +276,88 @@ def load_log(
     return log
 
 
-def _read_raw(
-    path: Path, fh: BinaryIO, head: bytes, cfg: ExperimentConfig, limits: _Limits,
+def _combined(
+    path: Path, parts: list[_Part], cfg: ExperimentConfig, min_samples: int, notes: list[str]
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """One file as it is; several merged on time, then checked for what the experiment needs."""
+    if len(parts) == 1 and not cfg.files:
+        return parts[0].time, dict(parts[0].channels)
+    t, si = _merge(path, parts, notes)
+    listing = "; ".join(f"{display_path(p.path)}: {p.listing}" for p in parts)
+    needed = tuple(ch for ch in cfg.required_channels() if ch != TIME)
+    _check_required(path, cfg, set(si), listing, needed)
+    if t.size < min_samples:
+        raise LogDataError(f"merged log too short: {t.size} samples in the common time span, need at "
+                           f"least {min_samples} to split into estimation and validation parts", path=path)
+    return t, si
+
+
+def _check_among_files(path: Path, cfg: ExperimentConfig) -> None:
+    """A data file given as the log with a config naming ``files`` must be one of them: the
+    merge would otherwise silently not contain the file the user named."""
+    for part in cfg.files:
+        try:
+            if os.path.samefile(path, part.path):
+                return
+        except OSError:
+            continue  # a listed file that is missing is reported when it is loaded
+    raise LogConfigError('the log is not one of the files named in "files": give the sidecar itself '
+                         "as the log", path=path)
+
+
+def _load_files(cfg: ExperimentConfig, limits: _Limits, notes: list[str]) -> list[_Part]:
+    """Every file of a merged log, each validated on its own (what the experiment needs is
+    checked on the merge)."""
+    required = (TIME,) if cfg.sample_time is None else ()
+    return [_load_file(Path(f.path), cfg.for_file(f), required, limits, 2, notes) for f in cfg.files]
+
+
+def _load_file(
+    path: Path, cfg: ExperimentConfig, required: tuple[str, ...], limits: _Limits, min_rows: int,
     notes: list[str],
+) -> _Part:
+    """Open one file of a merged log (the same safety as a single log) and validate it; its notes
+    name it."""
+    own: list[str] = []
+    with _open_regular(path, limits.file_bytes, "max_file_bytes") as fh:
+        part = _read_file(path, fh, _read_head(path, fh), cfg, required, limits, min_rows, own)
+    notes += [f"{display_path(path)}: {note}" for note in own]
+    return part
+
+
+def _read_file(
+    path: Path, fh: BinaryIO, head: bytes, cfg: ExperimentConfig, required: tuple[str, ...],
+    limits: _Limits, min_rows: int, notes: list[str],
+) -> _Part:
+    """One file read and validated: units, a regular time base, offsets, signs, angle ranges."""
+    raw = _read_raw(path, fh, head, cfg, required, limits, notes)
+    notes += raw.notes
+    if raw.n_rows < max(min_rows, 2):
+        raise LogDataError(
+            f"log too short: {raw.n_rows} samples, need at least {min_rows} "
+            "to split into estimation and validation parts",
+            path=path,
+        )
+    _check_finite(path, raw)
+    si = _convert_units(path, raw, cfg, notes)
+    t = _time_vector(path, raw, cfg, si, notes)
+    _check_increasing(path, raw, t)
+    _check_time_scale(path, raw, cfg, t)
+    t = _regularise_time(path, raw, t, si, notes)
+    _apply_offsets_and_sign(si, cfg, notes)
+    _check_angle_ranges(path, raw, cfg, si)
+    where = {ch: col.where for ch, col in raw.columns.items()}
+    return _Part(path=path, time=t, channels=si, where=where, listing=raw.listing,
+                 units=_declared_units(raw, cfg))
+
+
+def _read_raw(
+    path: Path, fh: BinaryIO, head: bytes, cfg: ExperimentConfig, required: tuple[str, ...],
+    limits: _Limits, notes: list[str],
 ) -> _RawLog:
     """Dispatch on content and suffix: MATLAB .mat or CSV."""
     if path.suffix.lower() == ".mat" or _is_mat(head) or _is_hdf5_mat(head):
         if path.suffix.lower() != ".mat":
             notes.append("file content is a MATLAB .mat file despite its suffix")
-        return _read_mat(path, fh, head, cfg, limits.rows)
-    return _read_csv(path, fh, head, cfg, limits)
+        return _read_mat(path, fh, head, cfg, limits.rows, required)
+    return _read_csv(path, fh, head, cfg, limits, required)

@@ -7,6 +7,8 @@ TIME = "time"
 CHANNELS: tuple[str, ...] = (
     "u_m", "u_t", "psi", "phi", "omega_m", "omega_t", "psi_dot", "phi_dot",
 )
+#: The command channels (the model's inputs ``u``).
+COMMANDS: tuple[str, ...] = ("u_m", "u_t")
 _ALL_NAMES: tuple[str, ...] = (TIME, *CHANNELS)
 
 _QUANTITY: dict[str, str] = {

@@ -197,9 +197,11 @@ class _CsvLayout:
 
 
 def _read_csv(
-    path: Path, fh: BinaryIO, head: bytes, config: ExperimentConfig, limits: _Limits
+    path: Path, fh: BinaryIO, head: bytes, config: ExperimentConfig, limits: _Limits,
+    required: tuple[str, ...],
 ) -> _RawLog:
-    """Read a CSV log in one streaming pass, keeping only the mapped columns."""
+    """Read a CSV log in one streaming pass, keeping only the mapped columns; the ``required``
+    channels are checked against the header before any data row is read."""
     _reject_utf16(path, head)
     reader = _LineReader(fh, path, limits)
     header_line, header, notes, data_chunks = _read_header(path, reader.chunks())
@@ -208,7 +210,7 @@ def _read_csv(
     cells = _parse_header(path, header, delimiter, header_line, limits.columns)
     mapping, map_notes = _map_csv_columns(path, cells, config)
     notes += map_notes
-    _check_required(path, config, set(mapping), _header_listing(cells))
+    _check_required(path, config, set(mapping), _header_listing(cells), required)
     if not any(ch != TIME for ch in mapping):
         raise LogFormatError(
             f"no model channel in header ({_header_listing(cells)}); "
@@ -226,7 +228,8 @@ def _read_csv(
                     header_name=mapping[ch].name)
         for k, ch in enumerate(channels)
     }
-    return _RawLog(columns=columns, n_rows=rows.count, first_line=header_line + 1, notes=notes)
+    return _RawLog(columns=columns, n_rows=rows.count, first_line=header_line + 1, notes=notes,
+                   listing=_header_listing(cells))
 
 
 class _CsvRows:

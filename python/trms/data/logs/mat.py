@@ -274,7 +274,8 @@ def _mat_paths(variables: Mapping[str, Any], config: ExperimentConfig) -> dict[s
 
 
 def _read_mat(
-    path: Path, fh: BinaryIO, head: bytes, config: ExperimentConfig, max_rows: int
+    path: Path, fh: BinaryIO, head: bytes, config: ExperimentConfig, max_rows: int,
+    required: tuple[str, ...],
 ) -> _RawLog:
     """Read channels from a .mat file through column_map paths (see ExperimentConfig)."""
     variables = _loadmat(path, fh, head)
@@ -290,7 +291,7 @@ def _read_mat(
         ch: _Column(values=_resolve_mat_path(path, variables, spec), where=spec, unit=None)
         for ch, spec in paths.items()
     }
-    _check_required(path, config, set(paths), listing)
+    _check_required(path, config, set(paths), listing, required)
     lengths = {ch: col.values.size for ch, col in columns.items()}
     n_rows = lengths.get(TIME, max(lengths.values()))
     for ch, n in lengths.items():
@@ -305,4 +306,4 @@ def _read_mat(
         raise LogDataError(f"too many rows: {n_rows} samples exceed max_rows={max_rows}",
                            path=path)
     notes = [f"{ch} <- {col.where}" for ch, col in columns.items()]
-    return _RawLog(columns=columns, n_rows=n_rows, first_line=None, notes=notes)
+    return _RawLog(columns=columns, n_rows=n_rows, first_line=None, notes=notes, listing=listing)

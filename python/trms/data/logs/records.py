@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trms.data.logs.channels import _DESCRIPTION, TIME
+from trms.data.logs.channels import _DESCRIPTION, COMMANDS, TIME
 from trms.data.logs.config import ExperimentConfig
 from trms.data.logs.errors import LogFormatError
 
@@ -59,6 +59,7 @@ class _RawLog:
     n_rows: int
     first_line: int | None  # CSV: file line number of data row 1; None for .mat
     notes: list[str]
+    listing: str = ""  # what the file holds (header cells, .mat variables), for messages
 
     def row(self, index: int) -> str:
         """Human row label for a 0-based data index: CSV rows also give the file line."""
@@ -68,24 +69,28 @@ class _RawLog:
 
 
 def _check_required(
-    path: Path, config: ExperimentConfig, available: set[str], listing: str
+    path: Path, config: ExperimentConfig, available: set[str], listing: str,
+    required: tuple[str, ...],
 ) -> None:
-    """Fail on the first channel the experiment needs but the file does not provide."""
-    for name in config.required_channels():
+    """Fail on the first channel of ``required`` (what the experiment needs of this file) that the
+    file does not provide."""
+    for name in required:
         if name not in available:
-            why = _why_required(name, config)
             raise LogFormatError(
-                f"missing column {name!r} ({_DESCRIPTION[name]}, {why}); found: {listing}; "
-                f"map it with column_map in a sidecar or adjust the experiment config",
+                f"missing column {name!r} ({_DESCRIPTION[name]}, {_why_required(name, config)}); "
+                f"found: {listing}; map it with --map {name}=COLUMN / sidecar \"column_map\"",
                 path=path,
                 column=name,
             )
 
 
 def _why_required(name: str, config: ExperimentConfig) -> str:
-    """Explain which config setting makes a channel mandatory (helps fixing the sidecar)."""
+    """Explain which setting makes a channel mandatory, and the flag or key that lifts it."""
     if name == TIME:
-        return "required unless sample_time is set"
-    if name in ("u_m", "u_t"):
-        return "required unless rotors_off or a default is set"
-    return f"required for locked={config.locked!r}"
+        return "required unless --sample-time / sidecar \"sample_time\" is set"
+    if name in COMMANDS:
+        return (f"required unless the rotors were off (--rotors-off / sidecar \"rotors_off\") or it "
+                f"is given: --default {name}=0 / sidecar \"defaults\", or a step --input / sidecar "
+                "\"inputs\"")
+    return (f"required for locked={config.locked!r}; a clamped axis: --locked / sidecar "
+            f"\"locked\"")

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from trms.data.logs.channels import _QUANTITY, SI_UNITS, SIGN_FLIPPED_CHANNELS, TIME
-from trms.data.logs.config import ExperimentConfig
+from trms.data.logs.config import ExperimentConfig, key_label
 from trms.data.logs.errors import LogConfigError, LogDataError, LogFormatError, display_path
 from trms.data.logs.records import _Column, _RawLog
 from trms.data.logs.sampling import (
@@ -53,7 +53,8 @@ def _check_finite(path: Path, raw: _RawLog) -> None:
 def _convert_units(
     path: Path, raw: _RawLog, config: ExperimentConfig, notes: list[str]
 ) -> dict[str, np.ndarray]:
-    """Convert every column to SI, applying config.units overrides and the degrees rule."""
+    """Convert every column to SI, applying config.units overrides (the angle ranges are checked
+    later, on the model's values: :func:`_check_angle_ranges`)."""
     out: dict[str, np.ndarray] = {}
     for channel, col in raw.columns.items():
         unit_name = _unit_name(channel, col, config)
@@ -69,8 +70,6 @@ def _convert_units(
         except LogConfigError as exc:  # config units were validated already: header unit
             raise LogFormatError(f"{col.where}: {exc.problem}", path=path,
                                  column=col.where) from None
-        if _QUANTITY[channel] == "angle":
-            _check_angle_range(path, raw, channel, col, unit)
         out[channel] = unit.convert(col.values)
         if not unit.is_identity:
             notes.append(f"{channel}: converted {unit.name} -> {SI_UNITS[channel]}"
@@ -83,28 +82,49 @@ def _unit_name(channel: str, col: _Column, config: ExperimentConfig) -> str:
     return config.units.get(channel) or col.unit or SI_UNITS[channel]
 
 
-def _check_angle_range(path: Path, raw: _RawLog, channel: str, col: _Column, unit: Unit) -> None:
-    """Degrees rule of the :mod:`trms.data.logs` docstring: no angle of this rig exceeds 2*pi rad."""
-    magnitude = np.abs(col.values)
-    i = int(np.argmax(magnitude))
+def _declared_units(raw: _RawLog, config: ExperimentConfig) -> dict[str, str]:
+    """The unit each model channel was declared in, by the config or the file's header (not the
+    SI unit assumed for an unlabelled column): what :meth:`ExperimentConfig.is_pwm` reads."""
+    return {
+        channel: config.units.get(channel) or col.unit or ""
+        for channel, col in raw.columns.items()
+        if channel != TIME and (channel in config.units or col.unit)
+    }
+
+
+def _check_angle_ranges(
+    path: Path, raw: _RawLog, config: ExperimentConfig, si: dict[str, np.ndarray]
+) -> None:
+    """Degrees rule of the :mod:`trms.data.logs` docstring, on the angles as the model sees them
+    (units, offsets and signs applied: an offset may bring a reading into range).  A yaw without
+    stops (``multi_turn_yaw``) may turn several times and is not checked."""
+    for channel, col in raw.columns.items():
+        if _QUANTITY[channel] != "angle" or (channel == "phi" and config.multi_turn_yaw):
+            continue
+        unit = _unit_for(channel, _unit_name(channel, col, config))
+        _check_angle_range(path, raw, channel, col, unit, si[channel], config.offsets.get(channel, 0.0))
+
+
+def _check_angle_range(
+    path: Path, raw: _RawLog, channel: str, col: _Column, unit: Unit, model: np.ndarray, offset: float
+) -> None:
+    """No angle of this rig exceeds 2*pi rad: a radian column beyond it holds degrees, a column in
+    another unit beyond it has a wrong unit or holds encoder counts."""
+    i = int(np.argmax(np.abs(model)))
+    if abs(float(model[i])) <= ANGLE_LIMIT_RAD:
+        return
     peak = float(col.values[i])
-    if unit.is_identity and abs(peak) > ANGLE_LIMIT_RAD:
-        raise LogDataError(
-            f"{col.where} reaches {peak:.4g} rad at {raw.row(i)}, beyond +-2*pi which this rig "
-            f"cannot reach: looks like degrees: use {channel}[deg] or units {{\"{channel}\": "
-            f"\"deg\"}}",
-            path=path,
-            column=col.where,
-            row=i + 1,
-        )
-    if not unit.is_identity and abs(float(unit.convert(np.array([peak]))[0])) > ANGLE_LIMIT_RAD:
-        raise LogDataError(
-            f"{col.where} reaches {peak:.4g} {unit.name} at {raw.row(i)}, beyond one turn: "
-            "implausible for this rig (wrong unit or encoder counts?)",
-            path=path,
-            column=col.where,
-            row=i + 1,
-        )
+    after = f" ({float(model[i]):.4g} rad after the offset {offset:.6g} rad)" if offset else ""
+    if unit.is_identity:
+        problem = (f"{col.where} reaches {peak:.4g} rad at {raw.row(i)}{after}, beyond +-2*pi which "
+                   f"this rig cannot reach: looks like degrees: use {channel}[deg], --unit "
+                   f"{channel}=deg or units {{\"{channel}\": \"deg\"}}")
+    else:
+        problem = (f"{col.where} reaches {peak:.4g} {unit.name} at {raw.row(i)}{after}, beyond one "
+                   "turn: implausible for this rig (wrong unit or encoder counts?)")
+    if channel == "phi":
+        problem += '; a yaw without stops: --multi-turn-yaw / sidecar "multi_turn_yaw": true'
+    raise LogDataError(problem, path=path, column=col.where, row=i + 1)
 
 
 def _time_vector(
@@ -123,7 +143,8 @@ def _time_vector(
                 )
         return t
     if config.sample_time is None:
-        raise LogFormatError("no time vector: map 'time' or set sample_time", path=path)
+        raise LogFormatError("no time vector: map it (--map time=COLUMN / sidecar \"column_map\") or set "
+                             "--sample-time / sidecar \"sample_time\"", path=path)
     notes.append(f"time built from sample_time = {config.sample_time} s")
     return np.arange(raw.n_rows, dtype=np.float64) * config.sample_time
 
@@ -222,9 +243,6 @@ def _apply_offsets_and_sign(
             values = -values
             notes.append(f"{channel}: negated (rig sign convention)")
         si[channel] = values
-    unused = sorted(set(config.offsets) - set(si))
-    if unused:
-        notes.append(f"offsets for absent channels ignored: {', '.join(unused)}")
 
 
 def _fill_defaults(
@@ -238,3 +256,22 @@ def _fill_defaults(
             continue
         si[channel] = np.full(n, value, dtype=np.float64)
         notes.append(f"{channel}: not in log, set to constant {value:g} {SI_UNITS[channel]}")
+
+
+def _apply_inputs(
+    path: Path, t: np.ndarray, si: dict[str, np.ndarray], config: ExperimentConfig, notes: list[str]
+) -> None:
+    """The commands described as steps (``config.inputs``), on the log's time base: the step
+    must lie within the log, and a command the log holds is not replaced."""
+    for channel, step in config.inputs.items():
+        where = f"{key_label('inputs')}[{channel!r}]"
+        if channel in si:
+            raise LogConfigError(f"{where}: {channel} is in the log already; describe only a command "
+                                 "the rig did not log", path=path)
+        if not float(t[0]) <= step.t <= float(t[-1]):
+            raise LogConfigError(f"{where}: step time {step.t:g} s is outside the log "
+                                 f"({float(t[0]):.6g} to {float(t[-1]):.6g} s)", path=path)
+        si[channel] = np.where(t < step.t, step.before, step.after).astype(np.float64)
+        unit = "PWM duty" if config.is_pwm(channel) else SI_UNITS[channel]
+        notes.append(f"{channel}: not in log, a step from {step.before:g} to {step.after:g} {unit} "
+                     f"at t = {step.t:g} s (described)")

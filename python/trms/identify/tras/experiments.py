@@ -115,8 +115,9 @@ def measured_channel(log: Log, name: str, experiment: str) -> np.ndarray:
 
 
 def is_pwm(log: Log, channel: str) -> bool:
-    """The channel is a PWM duty (unit "pwm" or its alias "duty"), not the paper's control signal."""
-    return log.config.units.get(channel, "").strip().casefold() in ("pwm", "duty")
+    """The channel is a PWM duty, not the paper's control signal, whether the sidecar or the
+    file's header declared it (:meth:`~trms.data.logs.ExperimentConfig.is_pwm`)."""
+    return log.config.is_pwm(channel)
 
 
 def free_response_start(t: np.ndarray, x: np.ndarray, smooth: float = 0.1) -> int:
