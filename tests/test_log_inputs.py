@@ -208,6 +208,18 @@ def test_files_that_do_not_overlap_are_refused(tmp_path: Path, capsys: pytest.Ca
     assert "do not overlap" in cli_refuses(capsys, tmp_path, str(side), "--out", str(tmp_path / "out"))
 
 
+def test_diagnose_never_writes_over_a_merged_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The folder holding the merged files (not the sidecar given as the log) is an input too."""
+    merge_folder(tmp_path, np.arange(5000) * 1e-3, np.arange(500) * 0.01)
+    sidecar = json.loads(json.dumps(MERGE))
+    for part in sidecar["files"]:
+        part["path"] = f"data/{part['path']}"
+    side = tmp_path / "run.json"
+    side.write_text(json.dumps(sidecar))
+    err = cli_refuses(capsys, tmp_path, str(side), "--out", str(tmp_path / "data"), "--force")
+    assert "which trms never replaces" in err
+
+
 @pytest.mark.parametrize("change, words", [
     (lambda s: s["files"][1]["column_map"].update(psi="w_main"), "psi is mapped in both 'angle.mat' and"),
     (lambda s: s.update(column_map={"psi": "x"}), '--map / sidecar "column_map": with "files"'),

@@ -271,7 +271,7 @@ def test_column_map_and_units_override_for_csv(tmp_path: Path) -> None:
 def test_column_map_to_missing_header(tmp_path: Path) -> None:
     path = write_lines(tmp_path / "x.csv", csv_lines())
     err = error_of(path, config=ExperimentConfig(column_map={"psi": "Pitch"}))
-    assert "column_map maps psi to 'Pitch'" in str(err) and "not in the header" in str(err)
+    assert '--map / sidecar "column_map" maps psi to \'Pitch\'' in str(err) and "not in the header" in str(err)
 
 
 def test_custom_unit_registry(tmp_path: Path) -> None:

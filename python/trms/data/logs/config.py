@@ -198,7 +198,8 @@ class ExperimentConfig:
     files
         Several files merged on time into one log (:class:`LogFile`: a path, or a path with its
         own column map and units); the first gives the time base.  In a sidecar, relative paths
-        are relative to the sidecar's folder.
+        are relative to the sidecar's folder (in a config given in Python, to the working
+        directory, as any path).
     """
 
     locked: str | None = None

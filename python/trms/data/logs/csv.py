@@ -14,7 +14,7 @@ from typing import BinaryIO
 import numpy as np
 
 from trms.data.logs.channels import _ALL_NAMES, CHANNELS, TIME
-from trms.data.logs.config import ExperimentConfig
+from trms.data.logs.config import ExperimentConfig, key_label
 from trms.data.logs.errors import LogDataError, LogError, LogFormatError, _shorten
 from trms.data.logs.files import _Limits, _reject_utf16
 from trms.data.logs.lines import _Chunk, _LineReader
@@ -135,7 +135,7 @@ def _map_csv_columns(
         found = by_key.get(unicodedata.normalize("NFKC", wanted).strip().casefold())
         if not found:
             raise LogFormatError(
-                f"column_map maps {channel} to {wanted!r}, which is not in the header "
+                f"{key_label('column_map')} maps {channel} to {wanted!r}, which is not in the header "
                 f"({_header_listing(cells)})",
                 path=path,
                 column=wanted,

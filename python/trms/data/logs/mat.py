@@ -283,8 +283,8 @@ def _read_mat(
     listing = _describe_mat(variables)
     if not any(ch != TIME for ch in paths):
         raise LogFormatError(
-            f"no channel mapping for this .mat file: give column_map in a sidecar "
-            f"(e.g. {{\"psi\": \"SD1.signals(2).values\"}}); file contains: {listing}",
+            f"no channel mapping for this .mat file: give --map / sidecar \"column_map\" "
+            f"(e.g. psi=SD1.signals(2).values); file contains: {listing}",
             path=path,
         )
     columns = {
