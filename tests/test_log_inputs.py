@@ -30,8 +30,10 @@ from trms.data.logs import (
     load_log,
     load_sidecar,
 )
+from trms.identify.replay import make_replay
 from trms.identify.tras.experiments import is_pwm
 from trms.model.description import default_parameters
+from trms.pipeline.diagnose import nominal_pool
 
 N = 1000  # samples of the test logs: 10 s at 100 Hz
 DT = 0.01
@@ -135,6 +137,13 @@ def test_pwm_is_recognised_wherever_it_is_declared(tmp_path: Path, header: str, 
     assert log.config.is_pwm("u_t") is pwm and is_pwm(log, "u_t") is pwm
     assert not is_pwm(log, "u_m")
     np.testing.assert_array_equal(log.channels["u_t"], np.where(log.time < 5, 0.0, 0.4))
+
+
+@pytest.mark.parametrize("header, refit", [("u_t[pwm]", True), ("u_t", False)])
+def test_a_pwm_header_offers_the_drive_gain_for_refit(tmp_path: Path, header: str, refit: bool) -> None:
+    """diagnose's nominal pool gains k_ut for a PWM tail command, declared in the header alone."""
+    log = load_log(rotor_log(tmp_path / "r.csv", header), ExperimentConfig(locked="both", defaults={"u_m": 0.0}))
+    assert ("k_ut" in nominal_pool(make_replay(log))) is refit
 
 
 def test_declared_units_do_not_change_the_config_given(tmp_path: Path) -> None:
