@@ -53,6 +53,7 @@ from trms.identify.discovery.shooting import (
     final_refit,
     fit_cost,
     output_error,
+    prediction_cost,
     start_values,
 )
 from trms.identify.discovery.verdict import (
@@ -194,8 +195,8 @@ POLISH_RESTARTS = 1
 
 def _polish_contenders(replay: Replay, st: _State, scored: list[Scored], nominal_params: Sequence[Param],
                        round_no: int) -> list[Scored]:
-    before = fit_cost(replay, st.baseline.values)
-    costs = {id(s): fit_cost(replay, s.fitted.values) for s in scored}
+    before = prediction_cost(replay, st.baseline.prediction)
+    costs = {id(s): prediction_cost(replay, s.fitted.prediction) for s in scored}
     contenders = sorted((s for s in scored if costs[id(s)] < (1.0 - POLISH_GAIN) * before),
                         key=lambda s: costs[id(s)])[:POLISH_COUNT]
     out = list(scored)
@@ -206,7 +207,7 @@ def _polish_contenders(replay: Replay, st: _State, scored: list[Scored], nominal
         except (CalibrationError, core.CoreError) as exc:
             logger.info("polishing %s failed (%s); keeping its first fit", s.candidate.name, exc)
             continue
-        if not fit_cost(replay, polished.values) < costs[id(s)]:
+        if not prediction_cost(replay, polished.prediction) < costs[id(s)]:
             continue
         cand, fitted = switch_off_unsupported(replay, s.candidate, polished)
         out[out.index(s)] = score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params],
@@ -481,7 +482,7 @@ def _converge(replay: Replay, st: _State, nominal_params: Sequence[Param]) -> No
     except (CalibrationError, core.CoreError) as exc:
         logger.info("joint refit after acceptance failed (%s); keeping the candidate's fit", exc)
         return
-    if fit_cost(replay, fitted.values) < fit_cost(replay, st.baseline.values):
+    if prediction_cost(replay, fitted.prediction) < prediction_cost(replay, st.baseline.prediction):
         st.baseline, st.current = fitted, dict(fitted.values)
 
 

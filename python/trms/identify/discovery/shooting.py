@@ -76,12 +76,21 @@ class Fitted:
     prediction: np.ndarray
 
 
+def prediction_cost(replay: Replay, prediction: np.ndarray) -> float:
+    """Mean squared residual in noise units on the fit segment, of a prediction that covers it
+    (a :class:`Fitted`'s own: the fit segment's samples of a whole-log run are bit-identical to
+    a run that stops at the boundary, so nothing needs simulating again)."""
+    fit = replay.split.fit
+    e = (replay.measured[fit] - prediction[fit]) / replay.sigma
+    cost = float(np.mean(e * e))
+    return cost if math.isfinite(cost) else math.inf
+
+
 def fit_cost(replay: Replay, values: Mapping[str, float | int | bool]) -> float:
     try:
-        e = (replay.measured[replay.split.fit] - simulate_log(replay, values, replay.split.boundary)) / replay.sigma
+        return prediction_cost(replay, simulate_log(replay, values, replay.split.boundary))
     except core.CoreError:
         return math.inf
-    return float(np.mean(e * e))
 
 
 def start_values(replay: Replay, current: Values, params: Sequence[Param],
@@ -161,7 +170,7 @@ def converged_fit(replay: Replay, current: Values, params: Sequence[Param], budg
     for _ in range(restarts + 1):
         fitted = output_error(replay, values, params, {}, {p.name: float(values[p.name]) for p in params},
                               REFIT_NFEV, budget)
-        new = fit_cost(replay, fitted.values)
+        new = prediction_cost(replay, fitted.prediction)
         if best is not None and not new < cost * (1.0 - RESTART_GAIN):
             return best if cost <= new else fitted
         best, cost, values = fitted, new, dict(fitted.values)
@@ -275,7 +284,7 @@ def final_refit(replay: Replay, current: Values, params: Sequence[Param]) -> tup
         return single, info
     values = {**current, **{p.name: ms.values[p.name] for p in params}}
     fitted = Fitted(values, tuple(p.name for p in params), ms, simulate_log(replay, values))
-    if single is not None and fit_cost(replay, single.values) < fit_cost(replay, values):
+    if single is not None and prediction_cost(replay, single.prediction) < prediction_cost(replay, fitted.prediction):
         info["method"] = "single_shooting (multiple shooting did not lower the cost)"
         return single, info
     info["method"] = "multiple_shooting"
