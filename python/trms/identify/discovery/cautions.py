@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
 
 from trms.identify.discovery.candidates import Param
+from trms.identify.discovery.results import Caution
 from trms.identify.discovery.shooting import Fitted
 from trms.identify.replay import Replay, steady_rotor_speed
 
@@ -26,23 +26,6 @@ NOT_DETERMINED_REL_SE = 1.0
 #: from rest to the steady speed of the first command (the two starts a rig run can have):
 #: a rotor still spinning down from an earlier run is within it.
 START_SPEED_SLACK = 0.05
-
-KINDS = ("at_bound", "not_determined", "implausible_start")
-
-
-@dataclass(frozen=True)
-class Caution:
-    kind: str  # one of KINDS
-    parameter: str
-    value: float
-    detail: str
-
-    def to_dict(self) -> dict[str, object]:
-        return asdict(self)
-
-    def __str__(self) -> str:
-        return f"{self.parameter} = {self.value:.4g}: {self.detail}"
-
 
 def _on_bound(value: float, bound: float) -> bool:
     if not math.isfinite(bound):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -13,7 +13,6 @@ from trms.errors import TrmsError
 
 if TYPE_CHECKING:
     from trms.identify.diagnostics import ChannelDiagnostics
-    from trms.identify.discovery.cautions import Caution
 
 #: The verdicts of :func:`trms.identify.discovery.discover` (docs/discovery.md#verdicts):
 #: ``effect_found`` -- accepted effects, and the augmented held-out residual is consistent with
@@ -61,6 +60,27 @@ class CandidateScore:
         return {"name": self.name, "kind": self.kind, "parameters": _json(self.parameters),
                 "scores": _json(self.scores), "accepted": self.accepted, "reason": self.reason,
                 "summary": self.summary or self.reason}
+
+
+#: The kinds of :class:`Caution` (:mod:`~trms.identify.discovery.cautions`).
+CAUTION_KINDS = ("at_bound", "not_determined", "implausible_start")
+
+
+@dataclass(frozen=True)
+class Caution:
+    """Something the final fit cannot vouch for: a parameter on its fit bound, one the log does
+    not determine, or an implausible fitted start state."""
+
+    kind: str  # one of CAUTION_KINDS
+    parameter: str
+    value: float
+    detail: str
+
+    def to_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+    def __str__(self) -> str:
+        return f"{self.parameter} = {self.value:.4g}: {self.detail}"
 
 
 @dataclass(frozen=True)
