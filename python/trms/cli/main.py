@@ -4,6 +4,7 @@
     python -m trms demo [--out DIR]      the paper's four open-loop tests through fmpy
     python -m trms params --from-geometry  parameters derived from Table 1, eqs. (33)-(44)
     python -m trms diagnose LOG --out DIR  replay a rig log, find the missing effect, augmented FMU
+    python -m trms diagnose-many 'GLOB' --out DIR  many logs: a report folder each and a summary table
     python -m trms synth OUT.csv [...]   synthetic rig log with ground truth
     python -m trms bench [--quick]       benchmark table, every figure against a baseline run
     python -m trms fuzz [--examples N]   random FMI call sequences against the FMU
@@ -123,6 +124,19 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_diagnose_many(args: argparse.Namespace) -> int:
+    from trms.parallel import engine_from
+    from trms.pipeline.many import SUMMARY_CSV, SUMMARY_MD, diagnose_many, summary_markdown
+
+    result = diagnose_many(args.logs, out_path(args.out), engine_from(args), force=args.force,
+                           fit_fraction=args.fit_fraction, max_effects=args.max_effects)
+    channels = list(dict.fromkeys(c for o in result.outcomes for c in o.rmse_before))
+    print(summary_markdown(result.outcomes, channels), end="")
+    print(f"wrote {display(result.out)}/{SUMMARY_CSV}, {SUMMARY_MD} and "
+          f"{len(result.outcomes) - result.failed} report folders")
+    return 1 if result.failed else 0
+
+
 def _cmd_tras(args: argparse.Namespace) -> int:
     from trms.identify.tras.calibration import calibrate_tras
 
@@ -189,6 +203,19 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--fit-fraction", type=float, default=0.6, help="fraction of the log fitted (rest held out)")
     g.add_argument("--max-effects", type=int, default=3, help="most effects accepted")
     g.set_defaults(func=_cmd_diagnose)
+    from trms.parallel import add_arguments as engine_arguments
+
+    m = sub.add_parser("diagnose-many", parents=[shared],
+                       help="diagnose many logs: one report folder each under --out, summary.csv and summary.md")
+    m.add_argument("logs", nargs="+", metavar="LOG",
+                   help="logs or quoted glob patterns ('runs/**/*.csv'), expanded by trms; .json files are skipped")
+    m.add_argument("--out", required=True,
+                   help="output folder (written atomically; an existing one is replaced only if trms wrote it)")
+    _force_argument(m)
+    m.add_argument("--fit-fraction", type=float, default=0.6, help="fraction of each log fitted (rest held out)")
+    m.add_argument("--max-effects", type=int, default=3, help="most effects accepted per log")
+    engine_arguments(m, "worker processes of the pool or the LocalCluster (default: one per core)")
+    m.set_defaults(func=_cmd_diagnose_many)
     ct = sub.add_parser("calibrate-tras", parents=[shared],
                         help="section 3.5 subsystem fits and static thrust on the Inteco TRAS logs")
     ct.add_argument("dir", nargs="?", default=str(TRAS_LOGS),

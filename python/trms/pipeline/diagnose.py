@@ -313,10 +313,12 @@ class Analysis:
 
 def run(lg: Log, out: Path | None = None, *, fit_fraction: float = 0.6, max_effects: int = 3,
         progress: Reporter | None = None, times: StageTimes | None = None,
-        force: bool = False, inputs: Sequence[Path] = ()) -> DiagnoseResult:
+        force: bool = False, inputs: Sequence[Path] = (), published_as: Path | None = None) -> DiagnoseResult:
     """The whole loop on a loaded log. With ``out``, the report folder is written atomically
     (:func:`trms.outputs.atomic_folder`: an existing ``out`` is replaced only if trms wrote it,
-    or with ``force``; ``inputs`` are never replaced or contained); without, nothing is written."""
+    or with ``force``; ``inputs`` are never replaced or contained); without, nothing is written.
+    ``published_as`` is where the folder will end up when the caller moves it (``diagnose-many``):
+    report.json names the FMU there (default: ``out``)."""
     times = times or StageTimes()
     emit = progress or silent
     if out is None:
@@ -324,7 +326,7 @@ def run(lg: Log, out: Path | None = None, *, fit_fraction: float = 0.6, max_effe
         return DiagnoseResult(None, analysis.discovery.verdict, analysis.table(), analysis.summary(None, times), times)
     with atomic_folder(out, inputs=[*inputs, lg.source], force=force) as tmp:
         analysis = analyse(lg, fit_fraction, max_effects, emit, times)
-        return _write(analysis, out, tmp, emit, times)
+        return _write(analysis, published_as or out, tmp, emit, times)
 
 
 def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, times: StageTimes) -> Analysis:

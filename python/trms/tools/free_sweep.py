@@ -17,11 +17,12 @@ rate of right answers (the effect named, or inside an ``ambiguous`` set of at mo
 the effect size in noise units, the held-out excess of the baseline after the nominal refit over
 the noise floor, ``sqrt(max(r^2 - 1, 0))`` with ``r`` the pooled held-out RMSE in noise units.
 
-    python -m trms sweep --family free [--seeds N] [--jobs N] [--effects NAME ...]
+    python -m trms sweep --family free [--seeds N] [--jobs N] [--scheduler S] [--effects NAME ...]
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import statistics
 import time
@@ -39,6 +40,7 @@ from trms.identify.discovery.nominal import pool as nominal_pool
 from trms.identify.replay import make_replay, steady_rotor_speed
 from trms.model import effects, scenarios
 from trms.model.description import Value, default_parameters
+from trms.parallel import Engine, map_tasks
 from trms.runtime import core
 
 DURATION = 40.0
@@ -218,6 +220,14 @@ class FreeOutcome:
     outcome: str
     seconds: float
 
+    def result(self) -> FreeOutcome:
+        """The outcome without its wall time: what must not depend on where it ran."""
+        return dataclasses.replace(self, seconds=0.0)
+
+    def describe(self) -> str:
+        return (f"{self.case} seed {self.seed}: {self.verdict} {'+'.join(self.named) or '-'} "
+                f"(size {self.size:.1f}; {self.outcome}), {self.seconds:.0f} s")
+
 
 def classify(case: FreeCase, disc: Discovery) -> str:
     """``right`` (every expected effect named), ``ambiguous_right`` (inside an ambiguous set of
@@ -316,19 +326,11 @@ def summary_lines(outcomes: Sequence[FreeOutcome]) -> str:
     ])
 
 
-def run(names: Sequence[str] | None, seeds: int, jobs: int) -> int:
-    """The free family over ``seeds`` seeds per case; prints the three tables."""
-    import concurrent.futures
-    import sys
-
+def run(names: Sequence[str] | None, seeds: int, engine: Engine) -> int:
+    """The free family over ``seeds`` seeds per case on ``engine``; prints the three tables."""
     chosen = [n for n in CASES if names is None or n in names or family(n) in names]
     runs = [(n, s) for n in chosen for s in range(seeds)]
-    outcomes = []
-    with concurrent.futures.ProcessPoolExecutor(jobs) as pool:
-        for k, o in enumerate(pool.map(_run_free, runs), 1):
-            print(f"  [{k}/{len(runs)}] {o.case} seed {o.seed}: {o.verdict} {'+'.join(o.named) or '-'} "
-                  f"(size {o.size:.1f}; {o.outcome}), {o.seconds:.0f} s", file=sys.stderr, flush=True)
-            outcomes.append(o)
+    outcomes = map_tasks(_run_free, runs, engine, label="free sweep", describe=FreeOutcome.describe)
     print(outcome_table(outcomes), detection_curves(outcomes), summary_lines(outcomes), sep="\n\n")
     return 0
 

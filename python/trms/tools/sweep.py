@@ -6,20 +6,24 @@ discovered; the table gives, per effect and noise level, how often the effect is
 (detection rate), how often a clean log is reported with an effect (false-discovery rate), and
 the median relative held-out RMSE improvement of the accepted model.
 
-    python -m trms sweep [--seeds N] [--jobs N] [--quick] [--effects NAME ...]
+    python -m trms sweep [--seeds N] [--jobs N] [--scheduler S] [--quick] [--effects NAME ...]
     python -m trms sweep --null-size [--seeds N]
+
+The logs run through :func:`trms.parallel.map_tasks`: a process pool by default, ``--scheduler
+local`` a Dask LocalCluster, ``--scheduler tcp://HOST:8786`` a Dask cluster. Every log's seed is
+its own (the case, seed index and noise level name it), so the table is the same whatever runs it.
 """
 
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
+import dataclasses
+import logging
 import math
-import os
 import statistics
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,8 +33,12 @@ from trms.errors import TrmsError
 from trms.identify.discovery import VERDICT_ALPHA, Discovery, discover, holdout_reports, noise_verdicts
 from trms.identify.replay import Replay, make_replay, steady_rotor_speed
 from trms.model import effects, scenarios
+from trms.parallel import Engine, engine_from, map_tasks
+from trms.parallel import add_arguments as engine_arguments
 from trms.runtime import core
 from trms.tools import free_sweep
+
+log = logging.getLogger(__name__)
 
 #: Encoder resolution of the synthetic logs (counts per revolution) and the two noise levels [rad].
 CPR = 4096
@@ -170,6 +178,14 @@ class Outcome:
     improvement: float
     seconds: float
 
+    def result(self) -> Outcome:
+        """The outcome without its wall time: what must not depend on where it ran."""
+        return dataclasses.replace(self, seconds=0.0)
+
+    def describe(self) -> str:
+        return (f"{self.case} noise {self.noise:g} seed {self.seed}: {self.verdict}"
+                f"{' (' + self.first + ')' if self.first else ''}, {self.seconds:.1f} s")
+
 
 def run_case(case: Case, seed: int, noise: float, duration: float = DURATION) -> tuple[Outcome, Discovery]:
     replay = synthetic_replay(case, seed, noise, duration)
@@ -227,14 +243,15 @@ def _false_discovery(case: Case, o: Outcome) -> bool:
     return o.first is not None and o.first != case.expected
 
 
-def table(rows: Sequence[Row]) -> str:
+def table(rows: Sequence[Row], timed: bool = True) -> str:
+    """The sweep's table; ``timed=False`` leaves out the wall times (what two runs must share)."""
     lines = ["| effect | noise [rad] | runs | detection rate | false-discovery rate "
-             "| median held-out improvement | median time [s] |",
-             "|---|---|---|---|---|---|---|"]
+             "| median held-out improvement |" + (" median time [s] |" if timed else ""),
+             "|---|---|---|---|---|---|" + ("---|" if timed else "")]
     for r in rows:
         det = "-" if r.detection_rate is None else f"{100 * r.detection_rate:.0f} %"
         lines.append(f"| {r.effect} | {r.noise:g} | {r.runs} | {det} | {100 * r.false_discovery_rate:.0f} % | "
-                     f"{100 * r.median_improvement:.0f} % | {r.median_seconds:.1f} |")
+                     f"{100 * r.median_improvement:.0f} % |" + (f" {r.median_seconds:.1f} |" if timed else ""))
     return "\n".join(lines)
 
 
@@ -244,8 +261,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--effects", nargs="*", default=None, help=f"cases (default all): {', '.join(CASES)}")
     ap.add_argument("--noise", type=float, nargs="*", default=list(NOISE_LEVELS), help="noise levels [rad]")
     ap.add_argument("--duration", type=float, default=DURATION, help=f"log length [s] (default {DURATION:g})")
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                    help="worker processes (default: one per core)")
+    engine_arguments(ap, "worker processes of the pool or the LocalCluster (default: one per core)")
     ap.add_argument("--null-size", action="store_true",
                     help="instead: how often each residual test rejects clean logs against their true model")
     ap.add_argument("--quick", action="store_true",
@@ -268,9 +284,9 @@ def run(args: argparse.Namespace) -> int:
                    and n not in {free_sweep.family(c) for c in free_sweep.CASES}]
         if unknown:
             raise SweepError(f"unknown free case {unknown[0]!r}; cases: {', '.join(free_sweep.CASES)}")
-        if args.seeds < 1 or args.jobs < 1:
-            raise SweepError("--seeds and --jobs must be >= 1")
-        return free_sweep.run(args.effects, args.seeds, args.jobs)
+        if args.seeds < 1:
+            raise SweepError("--seeds must be >= 1")
+        return free_sweep.run(args.effects, args.seeds, engine_from(args))
     names = args.effects or list(CASES)
     seeds, noises, duration = args.seeds, args.noise, args.duration
     if args.quick:
@@ -283,21 +299,28 @@ def run(args: argparse.Namespace) -> int:
     if args.null_size:
         print(null_table({noise: null_size(seeds, noise, duration) for noise in noises}, seeds))
         return 0
-    if args.jobs < 1:
-        raise SweepError(f"--jobs must be >= 1, got {args.jobs}")
-    runs = [(name, seed, noise, duration) for name in names for noise in noises for seed in range(seeds)]
-    outcomes = []
-    with concurrent.futures.ProcessPoolExecutor(args.jobs) as pool:
-        for k, outcome in enumerate(pool.map(_outcome, runs), 1):
-            print(f"  [{k}/{len(runs)}] {outcome.case} noise {outcome.noise:g} seed {outcome.seed}: "
-                  f"{outcome.verdict}{' (' + outcome.first + ')' if outcome.first else ''}, "
-                  f"{outcome.seconds:.1f} s", file=sys.stderr, flush=True)
-            outcomes.append(outcome)
-    print(table(summarise(outcomes)))
+    engine = engine_from(args)
+    print(table(summarise(sweep(tasks(names, seeds, noises, duration), engine))))
     return 0
 
 
-def _outcome(run: tuple[str, int, float, float]) -> Outcome:
+#: One log of the sweep: case name, seed, noise level [rad], duration [s].
+Task = tuple[str, int, float, float]
+
+
+def tasks(names: Sequence[str], seeds: int, noises: Sequence[float], duration: float = DURATION) -> list[Task]:
+    """The sweep's logs, in the table's order."""
+    return [(name, seed, noise, duration) for name in names for noise in noises for seed in range(seeds)]
+
+
+def sweep(runs: Sequence[Task], engine: Engine, task: Callable[[Task], Outcome] | None = None) -> list[Outcome]:
+    """The outcome of every log of ``runs`` on ``engine``, in the order of ``runs`` (``task``
+    replaces :func:`outcome`, e.g. to wrap it)."""
+    return map_tasks(task or outcome, runs, engine, label="sweep", describe=Outcome.describe)
+
+
+def outcome(run: Task) -> Outcome:
+    """The outcome of one log of the sweep."""
     name, seed, noise, duration = run
     return run_case(CASES[name], seed, noise, duration)[0]
 

@@ -56,6 +56,11 @@ How each figure is obtained:
   units): the total by the bench's own clock, the stages (load, replay, diagnostics,
   discovery, refit, report) as the result's ``times`` reports them. While ``trms.pipeline.diagnose``
   does not exist or does not import, the row says so; nothing is estimated.
+* **Cluster sweep** (:mod:`~trms.tools.bench.cluster`, also alone: ``python -m trms bench --cluster``):
+  the sweep of ``cluster_logs`` 10 s logs on a Dask LocalCluster of one worker, then of two, each
+  started and warmed before its clock starts; the ratio is one worker's wall time over two
+  workers', and the row beneath says whether the two tables (wall times left out) are equal.
+  Not run with ``--quick``.
 * **Augmented FMU.** The report stage's own work, ``trms.runtime.augment.write_augmented_fmu``
   (the base binaries with resources/start_values.txt), median of up to 5 writes, against the
   baseline measured in the same run: what it did before, the variable table generated from the
@@ -74,6 +79,7 @@ from collections.abc import Sequence
 
 from trms.tools.bench.batch import BatchResult, batch_sweep, perturbed_values
 from trms.tools.bench.cli import BenchResult, CpuMeter, add_arguments, command, machine_note, run
+from trms.tools.bench.cluster import ClusterResult, cluster_sweep
 from trms.tools.bench.config import (
     DIAGNOSE_STAGES,
     SWEPT,
@@ -89,6 +95,7 @@ from trms.tools.bench.overhead import FmuTiming, build_trivial_fmu, fmu_overhead
 from trms.tools.bench.rss import MemoryResult, memory, rss_probe
 from trms.tools.bench.table import (
     BATCH,
+    CLUSTER,
     DIAGNOSE,
     FMU_FLOOR,
     REAL_TIME,
@@ -97,6 +104,7 @@ from trms.tools.bench.table import (
     Target,
     batch_rows,
     closed_loop_rows,
+    cluster_rows,
     fmu_rows,
     format_table,
     memory_rows,
@@ -120,6 +128,7 @@ from trms.tools.bench.work import (
 
 __all__ = [
     "BATCH",
+    "CLUSTER",
     "DENSE",
     "DIAGNOSE",
     "DIAGNOSE_STAGES",
@@ -137,6 +146,7 @@ __all__ = [
     "BenchError",
     "BenchResult",
     "ClosedLoopResult",
+    "ClusterResult",
     "CpuMeter",
     "EqualError",
     "FmuTiming",
@@ -153,6 +163,8 @@ __all__ = [
     "cheapest_meeting",
     "closed_loop",
     "closed_loop_rows",
+    "cluster_rows",
+    "cluster_sweep",
     "command",
     "fmu_overhead",
     "fmu_rows",

@@ -8,16 +8,20 @@ import os
 import resource
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from trms.outputs import atomic_folder, out_path
+from trms.parallel import SchedulerError, require_dask
+from trms.progress import progress_bar
 from trms.runtime import core
 from trms.tools.bench.augment import augment_timing
 from trms.tools.bench.batch import batch_sweep
-from trms.tools.bench.config import TRIVIAL_FMU, BenchConfig, log
+from trms.tools.bench.cluster import cluster_sweep
+from trms.tools.bench.config import TRIVIAL_FMU, BenchConfig, BenchError, log
 from trms.tools.bench.loop import closed_loop
 from trms.tools.bench.overhead import build_trivial_fmu, fmu_overhead
 from trms.tools.bench.report import report_stage
@@ -27,6 +31,7 @@ from trms.tools.bench.table import (
     augment_rows,
     batch_rows,
     closed_loop_rows,
+    cluster_rows,
     fmu_rows,
     format_table,
     memory_rows,
@@ -45,7 +50,8 @@ class BenchResult:
     seconds: float
 
 
-def run(config: BenchConfig, build_first: bool = True) -> BenchResult:
+def run(config: BenchConfig, build_first: bool = True, progress: bool | None = None) -> BenchResult:
+    """Every benchmark, with a progress bar over them on stderr (``progress`` None: when it is a terminal)."""
     start = time.perf_counter()
     if build_first:
         from trms.runtime.builder import build
@@ -56,15 +62,38 @@ def run(config: BenchConfig, build_first: bool = True) -> BenchResult:
     points = work_precision(config)
     png = plot_work_precision(points, config.out / "work_precision.png", config.target_error, config.duration)
     rows = work_rows(points, config)
-    log.info("batch sweep: %d runs", config.batch_runs)
-    rows += batch_rows(batch_sweep(config, config.comm_steps[0]), config.comm_steps[0])
-    log.info("building %s", TRIVIAL_FMU)
-    trivial = build_trivial_fmu()
-    rows += fmu_rows(fmu_overhead(config, trivial))
-    rows += closed_loop_rows(closed_loop(config), config)
-    rows += augment_rows(augment_timing(config))
-    rows += memory_rows(memory(config, trivial))
+    trivial: list[Path] = []
+
+    def fmu() -> list[Row]:
+        log.info("building %s", TRIVIAL_FMU)
+        trivial.append(build_trivial_fmu())
+        return fmu_rows(fmu_overhead(config, trivial[0]))
+
+    stages: list[tuple[str, Callable[[], list[Row]]]] = [
+        ("batch sweep", lambda: batch_rows(batch_sweep(config, config.comm_steps[0]), config.comm_steps[0])),
+        ("FMU overhead", fmu),
+        ("closed loop", lambda: closed_loop_rows(closed_loop(config), config)),
+        ("augmented FMU", lambda: augment_rows(augment_timing(config))),
+        ("memory", lambda: memory_rows(memory(config, trivial[0]))),
+        ("cluster sweep", lambda: _cluster(config.cluster_logs)),
+    ]
+    with progress_bar(len(stages), "bench", progress, loggers=[log]) as bar:
+        for name, stage in stages:
+            bar.set_postfix_str(name)
+            log.info("%s", name)
+            rows += stage()
+            bar.update(1)
     return BenchResult(config, points, rows, png, time.perf_counter() - start)
+
+
+def _cluster(logs: int) -> list[Row]:
+    if not logs:
+        return cluster_rows(None)
+    try:
+        require_dask()
+    except SchedulerError as exc:
+        return cluster_rows(None, str(exc))
+    return cluster_rows(cluster_sweep(logs))
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -73,7 +102,12 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     ap.add_argument("--force", action="store_true", help="replace an existing --out that trms did not write")
     ap.add_argument("--points", action="store_true", help="also print every work-precision point")
     ap.add_argument("--no-build", action="store_true", help="use build/ as it is instead of rebuilding first")
-    ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines nor progress bar on stderr")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar on stderr (the lines stay)")
+    ap.add_argument("--cluster", action="store_true",
+                    help="only the sweep on a 2-worker Dask LocalCluster against one worker (a ratio)")
+    ap.add_argument("--cluster-logs", type=int, default=BenchConfig.cluster_logs,
+                    help=f"logs of the cluster sweep (default {BenchConfig.cluster_logs})")
     ap.add_argument("--report-stage", action="store_true",
                     help="only the report stage of diagnose against its augmented-FMU part (a ratio)")
     ap.add_argument("--seconds", type=float, default=20.0, help="--report-stage: seconds of the demo log (default 20)")
@@ -94,10 +128,18 @@ def command(args: argparse.Namespace) -> int:
         print("\n".join(report_stage(args.seconds, args.rounds).lines()))
         print(machine_note(before, CpuMeter.now()))
         return 0
+    if args.cluster:
+        if args.cluster_logs < 2:
+            raise BenchError(f"--cluster-logs must be >= 2, got {args.cluster_logs}")
+        print(format_table(cluster_rows(cluster_sweep(args.cluster_logs))))
+        print(machine_note(before, CpuMeter.now()))
+        return 0
     out = out_path(args.out)
+    progress = False if args.quiet or args.no_progress else None
     with atomic_folder(out, force=args.force) as tmp:  # replaces only an earlier bench output
-        config = BenchConfig.quick(tmp) if args.quick else replace(BenchConfig(), out=tmp)
-        result = run(config, build_first=not args.no_build)
+        config = BenchConfig.quick(tmp) if args.quick else replace(BenchConfig(), out=tmp,
+                                                                     cluster_logs=args.cluster_logs)
+        result = run(config, build_first=not args.no_build, progress=progress)
     if args.points:
         print(work_table(result.work))
         print()

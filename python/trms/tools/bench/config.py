@@ -53,6 +53,7 @@ class BenchConfig:
     batch_workers: int = 2
     instances: int = 1000
     log_rate: float = 100.0
+    cluster_logs: int = 6  #: logs of the LocalCluster sweep (0: not run)
     out: Path = Path("out/bench")
 
     @classmethod
@@ -61,7 +62,7 @@ class BenchConfig:
         return cls(duration=2.0, comm_steps=(0.01,), core_rel_tols=(1e-4, 1e-7), rk4_steps=(1e-2, 1e-3),
                    scipy_rtols=(("RK45", (1e-4, 1e-7)), ("DOP853", (1e-6,)), ("LSODA", (1e-9,))),
                    segment_rtols=(1e-7,),
-                   budget=0.02, rounds=1, batch_runs=4, instances=10, out=out)
+                   budget=0.02, rounds=1, batch_runs=4, instances=10, cluster_logs=0, out=out)
 
 
 def _seconds(fn: Callable[[], object]) -> float:

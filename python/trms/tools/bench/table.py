@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 from trms.tools.bench.augment import AugmentTiming
 from trms.tools.bench.batch import BatchResult
+from trms.tools.bench.cluster import ClusterResult
 from trms.tools.bench.config import DIAGNOSE_STAGES, BenchConfig, _fmt, _ms
 from trms.tools.bench.loop import ClosedLoopResult
 from trms.tools.bench.overhead import FmuTiming
@@ -47,6 +48,7 @@ SPEEDUP = Target(">=", 300.0, ">= 300x")
 FMU_FLOOR = Target("<=", 1.5, "<= 1.5x")
 BATCH = Target(">=", 1.7, ">= 1.7x")
 DIAGNOSE = Target("<=", 30.0, "< 30 s")
+CLUSTER = Target(">=", 1.7, ">= 1.7x")
 
 
 def work_rows(points: Sequence[WorkPoint], config: BenchConfig) -> list[Row]:
@@ -139,6 +141,18 @@ def memory_rows(mem: MemoryResult) -> list[Row]:
         rows.append(Row(f"peak RSS increment, {label}", _fmt(ours, "KiB"),
                         f"{_fmt(floor, 'KiB')} (trivial FMU)", ours / floor if floor > 0 else math.nan))
     return rows
+
+
+def cluster_rows(result: ClusterResult | None, reason: str = "not run with --quick (python -m trms bench --cluster)"
+                 ) -> list[Row]:
+    """The sweep on a 2-worker LocalCluster against one worker, and whether both gave one table
+    (None: not run, for ``reason``)."""
+    label = "sweep on a 2-worker Dask LocalCluster vs 1 worker"
+    if result is None:
+        return [Row(label, reason)]
+    return [Row(f"{label} ({result.logs} logs of 10 s)", _fmt(result.two_workers, "s"),
+                _fmt(result.one_worker, "s"), result.ratio, CLUSTER),
+            Row("  same table on 1 and 2 workers", "yes" if result.equal else "NO")]
 
 
 def format_table(rows: Sequence[Row]) -> str:
