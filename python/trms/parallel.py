@@ -157,8 +157,9 @@ def _dask(fn: Callable[[T], R], tasks: list[T], engine: Engine) -> Iterator[tupl
         try:
             for future in as_completed(futures):
                 yield index[future.key], future.result()
-        finally:
-            client.cancel(futures)
+        except BaseException:
+            client.cancel(futures)  # a failed or interrupted run leaves nothing queued on a shared scheduler
+            raise
 
 
 def require_dask() -> None:
@@ -172,6 +173,19 @@ def require_dask() -> None:
 
 
 @contextmanager
+def quiet_dask() -> Iterator[None]:
+    """Dask's own INFO lines (scheduler, nannies, connections) only with --debug."""
+    logger = logging.getLogger("distributed")
+    previous = logger.level
+    if not logging.getLogger().isEnabledFor(logging.DEBUG):
+        logger.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        logger.setLevel(previous)
+
+
+@contextmanager
 def _client(engine: Engine) -> Iterator[Client]:
     """A Dask client: of a fresh LocalCluster for ``local``, else of the scheduler at the address.
     A LocalCluster's scheduler runs here and takes :attr:`Engine.retries` as its allowed failures;
@@ -181,7 +195,7 @@ def _client(engine: Engine) -> Iterator[Client]:
     from distributed import Client, LocalCluster
 
     if engine.scheduler == LOCAL:
-        with dask.config.set({"distributed.scheduler.allowed-failures": engine.retries}), \
+        with quiet_dask(), dask.config.set({"distributed.scheduler.allowed-failures": engine.retries}), \
                 LocalCluster(n_workers=engine.jobs, threads_per_worker=1, processes=True,
                              dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
                 Client(cluster) as client:
@@ -191,7 +205,10 @@ def _client(engine: Engine) -> Iterator[Client]:
         client = Client(engine.scheduler, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError) as exc:
         raise SchedulerError(f"cannot reach the Dask scheduler at {engine.scheduler}: {exc}") from None
-    with client:
+    with quiet_dask(), client:
         workers = len(client.scheduler_info().get("workers", {}))
         log.info("Dask scheduler %s: %d workers", engine.scheduler, workers)
+        if not workers:
+            log.warning("the Dask scheduler at %s has no workers yet: the tasks wait for one to join "
+                        "(dask worker %s)", engine.scheduler, engine.scheduler)
         yield client

@@ -50,13 +50,13 @@ def silent(event: ProgressEvent) -> None:
 
 @contextmanager
 def progress_bar(total: int, label: str, enabled: bool | None = None,
-                 loggers: list[logging.Logger] | None = None) -> Iterator[tqdm]:
+                 loggers: list[logging.Logger] | None = None, unit: str = "log") -> Iterator[tqdm]:
     """A tqdm bar of ``total`` steps on stderr with the estimated time left; ``enabled`` None
     shows it when stderr is a terminal. While it is shown, the console handlers of ``loggers``
     (default: the root logger's) write above the bar instead of through it."""
     show = sys.stderr.isatty() if enabled is None else enabled
     with tqdm(total=total, desc=label, file=sys.stderr, disable=not show, dynamic_ncols=True,
-              unit="task", leave=True) as bar:
+              unit=unit, leave=True) as bar:
         if not show:
             yield bar
             return

@@ -77,7 +77,7 @@ def run(config: BenchConfig, build_first: bool = True, progress: bool | None = N
         ("memory", lambda: memory_rows(memory(config, trivial[0]))),
         ("cluster sweep", lambda: _cluster(config.cluster_logs)),
     ]
-    with progress_bar(len(stages), "bench", progress, loggers=[log]) as bar:
+    with progress_bar(len(stages), "bench", progress, loggers=[log], unit="benchmark") as bar:
         for name, stage in stages:
             bar.set_postfix_str(name)
             log.info("%s", name)

@@ -17,7 +17,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from trms.parallel import Engine
+from trms.parallel import Engine, quiet_dask
 from trms.tools import sweep
 from trms.tools.bench.config import log
 
@@ -56,8 +56,8 @@ def timed_sweep(runs: Sequence[sweep.Task], workers: int) -> tuple[float, list[s
     """Wall seconds and outcomes of the sweep on a warmed LocalCluster of ``workers`` workers."""
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster:
+    with quiet_dask(), LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                    silence_logs=logging.ERROR) as cluster:
         with Client(cluster) as client:
             client.run(_warm)
         start = time.perf_counter()
