@@ -159,8 +159,8 @@ def test_diagnose_many_bad_arguments(tmp_path: Path) -> None:
 def test_one_bad_log_alone_exits_1(tmp_path: Path) -> None:
     (tmp_path / "a.csv").write_text("not a log\n")
     out = tmp_path / "o"
-    assert cli_main(["diagnose-many", str(tmp_path / "a.csv"), "--out", str(out), "--scheduler", "serial",
-                     "--no-progress"]) == 1
+    assert cli_main(["diagnose-many", str(tmp_path / "a.csv"), "--out", str(out), "--jobs", "1",
+                     "--no-progress"]) == 1  # the default back-end: a process pool
     (row,) = csv.DictReader((out / many.SUMMARY_CSV).open(encoding="utf-8"))
     assert row["error"] and not row["report"]
 
@@ -211,3 +211,15 @@ def test_sweep_options_and_bench_row() -> None:
     assert slow[0].met == "no" and slow[1].value == "NO"
     assert bench.cluster_rows(None)[0].ratio is None
     assert [t[:2] for t in cluster_tasks(3)] == [("clean", 0), ("stribeck_friction", 0), ("clean", 1)]
+
+
+def test_expand_patterns(tmp_path: Path) -> None:
+    for name in ("run[1].csv", "a.csv", "a.csv.json", "sub/b.csv"):
+        (tmp_path / name).parent.mkdir(exist_ok=True)
+        (tmp_path / name).write_text("x\n")
+    assert [p.name for p in many.expand([str(tmp_path / "run[1].csv")])] == ["run[1].csv"]  # a literal name
+    assert [p.name for p in many.expand([str(tmp_path / "*"), str(tmp_path / "a.csv")])] == ["a.csv", "run[1].csv"]
+    assert [p.name for p in many.expand([str(tmp_path / "**" / "*.csv")])] == ["a.csv", "run[1].csv", "b.csv"]
+    for bad in (tmp_path / "sub", tmp_path / "*.mat", tmp_path / "missing.csv"):
+        with pytest.raises(many.ManyError):
+            many.expand([str(bad)])

@@ -119,9 +119,10 @@ def expand(patterns: Sequence[str]) -> list[Path]:
 
 
 def _matches(pattern: str) -> list[Path]:
-    if glob.has_magic(pattern):
-        return [Path(p) for p in sorted(glob.glob(pattern, recursive=True))]
     path = Path(pattern)
+    if glob.has_magic(pattern):
+        found = [Path(p) for p in sorted(glob.glob(pattern, recursive=True))]
+        return found or ([path] if path.is_file() else [])  # a file whose name holds [ or *
     if path.is_dir():
         raise ManyError(f"{display(pattern)} is a folder: give the logs, e.g. '{display(pattern)}/*.csv'")
     return [path] if os.path.lexists(path) else []

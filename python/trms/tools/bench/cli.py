@@ -59,10 +59,13 @@ def run(config: BenchConfig, build_first: bool = True, progress: bool | None = N
         log.info("building build/trms.fmu and build/libtrms_core.so")
         build()
     core.simulate(np.array([0.0, config.comm_steps[0]]), np.zeros((2, 2)))  # load the library once
-    points = work_precision(config)
-    png = plot_work_precision(points, config.out / "work_precision.png", config.target_error, config.duration)
-    rows = work_rows(points, config)
+    points: list[WorkPoint] = []
     trivial: list[Path] = []
+
+    def work() -> list[Row]:
+        points.extend(work_precision(config))
+        plot_work_precision(points, config.out / "work_precision.png", config.target_error, config.duration)
+        return work_rows(points, config)
 
     def fmu() -> list[Row]:
         log.info("building %s", TRIVIAL_FMU)
@@ -70,6 +73,7 @@ def run(config: BenchConfig, build_first: bool = True, progress: bool | None = N
         return fmu_rows(fmu_overhead(config, trivial[0]))
 
     stages: list[tuple[str, Callable[[], list[Row]]]] = [
+        ("work precision", work),
         ("batch sweep", lambda: batch_rows(batch_sweep(config, config.comm_steps[0]), config.comm_steps[0])),
         ("FMU overhead", fmu),
         ("closed loop", lambda: closed_loop_rows(closed_loop(config), config)),
@@ -77,13 +81,14 @@ def run(config: BenchConfig, build_first: bool = True, progress: bool | None = N
         ("memory", lambda: memory_rows(memory(config, trivial[0]))),
         ("cluster sweep", lambda: _cluster(config.cluster_logs)),
     ]
+    rows: list[Row] = []
     with progress_bar(len(stages), "bench", progress, loggers=[log], unit="benchmark") as bar:
         for name, stage in stages:
             bar.set_postfix_str(name)
             log.info("%s", name)
             rows += stage()
             bar.update(1)
-    return BenchResult(config, points, rows, png, time.perf_counter() - start)
+    return BenchResult(config, points, rows, config.out / "work_precision.png", time.perf_counter() - start)
 
 
 def _cluster(logs: int) -> list[Row]:
