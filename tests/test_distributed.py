@@ -197,6 +197,24 @@ def test_progress_bar_on_stderr_only(capsys: pytest.CaptureFixture[str]) -> None
     assert map_tasks(abs, [-1, -2], Engine("serial", 1, progress=True), label="things") == [1, 2]
     out, err = capsys.readouterr()
     assert out == "" and "things" in err and "2/2" in err
+    map_tasks(abs, [-1, -2], Engine("serial", 1), label="things")  # stderr is no terminal here: no bar
+    assert capsys.readouterr() == ("", "")
+
+
+def test_all_logs_diagnosed_exits_0(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def fake(task: many.LogTask) -> many.LogOutcome:
+        return many.LogOutcome(task.path, task.name, "no_significant_effect", (), {"psi": 1e-3}, {"psi": 1e-3}, 0.1,
+                               files={"report.json": b"{}", "figures/a.png": b"png"})
+
+    monkeypatch.setattr(many, "diagnose_one", fake)
+    for name in ("a.csv", "b.csv"):
+        (tmp_path / name).write_text("x\n")
+    out = tmp_path / "o"
+    assert cli_main(["diagnose-many", str(tmp_path / "*.csv"), "--out", str(out), "--scheduler", "serial"]) == 0
+    assert (out / "a" / "report.json").read_bytes() == b"{}" and (out / "b" / "figures" / "a.png").is_file()
+    with pytest.raises(many.ManyError):  # a file path that would leave its report folder
+        many._write_files(tmp_path / "c", {"../escape": b""})
+    assert not (tmp_path / "escape").exists()
 
 
 def test_sweep_options_and_bench_row() -> None:
