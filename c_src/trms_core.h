@@ -57,6 +57,22 @@ void trms_outputs(const trms_params *p, const double x[TRMS_NX], const double u[
 trms_status trms_jacobian(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
                           double J[TRMS_NX + TRMS_NY][TRMS_NX + TRMS_NU]);
 
+/* Most sensitivity directions trms_rhs_tangent (and trms_simulate_sens) carries at once. */
+enum { TRMS_NSENS_MAX = 32 };
+
+/* Forward sensitivities of dx = f(x, u) and y = g(x, u) along n <= TRMS_NSENS_MAX directions,
+ * exact (forward mode, trms_jacobian.c): S is NX x n row-major, S[i][j] = dx_i/dtheta_j;
+ * slot[vr] is the direction of Real parameter vr (TRMS_VR_*), or -1 when it is held constant
+ * (slot = NULL: all constant). Writes dS = df/dx S + df/dtheta (NX x n, the right-hand side of
+ * the variational equations) and dY = dg/dx S + dg/dtheta (NY x n; the sensor offsets are added
+ * by the caller); either may be NULL. u is held: it has no sensitivity. Piecewise parts take the
+ * derivative of the piece the point lies in, as trms_jacobian. Integer and Boolean parameters
+ * (full_rotor_dynamics, lock_*) only choose the piece; a selected parameter trms_rhs does not
+ * read gets a zero column here (the *_start and *_offset parameters act through the initial
+ * state and the outputs; T_d and the solver settings have no derivative, trms_sens.h). */
+trms_status trms_rhs_tangent(const trms_params *p, const int slot[TRMS_N_VARS], int n, const double x[TRMS_NX],
+                             const double *S, const double u[TRMS_NU], double *dS, double *dY);
+
 /* Initial state from the *_start parameters. */
 void trms_initial_state(const trms_params *p, double x[TRMS_NX]);
 

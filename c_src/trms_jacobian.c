@@ -1,231 +1,346 @@
-/* The Jacobian of the right-hand side and of the outputs, d(dx, y)/d(x, u), exact: forward-mode
- * differentiation of the same expressions trms_core.c evaluates. Every intermediate carries its
- * value and its gradient with respect to the knowns k = (x[0..5], u_m, u_t); each operation
- * applies its derivative rule (sum, product, quotient, chain rule). Where trms_rhs is
- * piecewise (the clip, dead zone and saturation of the drive command, the sign-switched
- * coefficients, |w|) the derivative is that of the piece the point lies in, as trms_rhs
+/* The Jacobian of the right-hand side and of the outputs, d(dx, y)/d(x, u), and their tangents
+ * along chosen directions of (x, u, parameters), exact: forward-mode differentiation of the
+ * same expressions trms_core.c evaluates. Every intermediate carries its value and its gradient
+ * with respect to the knowns (the x, u of trms_jacobian; the sensitivity directions of
+ * trms_rhs_tangent); each operation applies its derivative rule (sum, product, quotient, chain
+ * rule). Every parameter is read through PAR: a constant, or a known when the caller selected it
+ * (its partial derivative df/dtheta). Where trms_rhs is piecewise (the clip, dead zone and
+ * saturation of the drive command, the sign-switched coefficients, |w|, the effects switched off
+ * by a zero parameter) the derivative is that of the piece the point lies in, as trms_rhs
  * evaluates that piece. Pure: no FMI types, no globals, no allocation.
- * tests/test_directional_derivatives.py checks it against central differences of trms_rhs. */
+ * tests/test_directional_derivatives.py checks trms_jacobian against central differences of
+ * trms_rhs, tests/test_sensitivities.py the parameter derivatives through trms_simulate_sens. */
 #include "trms_core.h"
 
 #include <math.h>
 #include <string.h>
 
-enum { K = TRMS_NX + TRMS_NU };
+/* A value and its gradient d[0..n-1] (n = 0: a constant, d unused). The gradients live in an
+ * arena the evaluation owns (on the caller's stack), so a dual is small to pass and return and
+ * an operation costs what its gradient's length asks, nothing for constants. */
+typedef struct arena {
+    double *buf;
+    size_t used, cap;
+    int overflow;      /* more gradient storage asked for than cap: the result is void */
+    double spill[TRMS_NSENS_MAX];
+} arena;
 
 typedef struct {
-    double v;    /* value */
-    double d[K]; /* gradient with respect to the knowns */
+    double v;
+    int n;
+    double *d;
+    arena *ar;
 } dual;
+
+/* The parameter selection: slot[vr] is the gradient entry of parameter vr, or -1 (a constant). */
+typedef struct {
+    const trms_params *p;
+    const int *slot;
+    arena *ar;
+} knowns;
+
+static double *take(arena *ar, int n)
+{
+    if (ar->used + (size_t)n > ar->cap) {
+        ar->overflow = 1;
+        return ar->spill;
+    }
+    double *d = ar->buf + ar->used;
+    ar->used += (size_t)n;
+    return d;
+}
 
 static dual cst(double v)
 {
-    dual r;
-    r.v = v;
-    memset(r.d, 0, sizeof r.d);
+    dual r = {v, 0, NULL, NULL};
     return r;
 }
 
-static dual known(double v, int k)
+static dual known(arena *ar, double v, int k)
 {
-    dual r = cst(v);
+    dual r = {v, k + 1, take(ar, k + 1), ar};
+    memset(r.d, 0, sizeof(double) * (size_t)k);
     r.d[k] = 1.0;
     return r;
 }
 
-static dual add(dual a, dual b)
+/* parameter vr of value v: a known when selected */
+static dual par(const knowns *kn, double v, int vr)
 {
-    a.v += b.v;
-    for (int k = 0; k < K; ++k) a.d[k] += b.d[k];
-    return a;
+    return kn->slot && kn->slot[vr] >= 0 ? known(kn->ar, v, kn->slot[vr]) : cst(v);
 }
+#define PAR(name) par(kn, kn->p->name, TRMS_VR_##name)
 
-static dual sub(dual a, dual b)
+/* value v, gradient ca * a + cb * b */
+static dual combine(double v, double ca, dual a, double cb, dual b)
 {
-    a.v -= b.v;
-    for (int k = 0; k < K; ++k) a.d[k] -= b.d[k];
-    return a;
-}
-
-static dual scale(dual a, double c)
-{
-    a.v *= c;
-    for (int k = 0; k < K; ++k) a.d[k] *= c;
-    return a;
-}
-
-static dual mul(dual a, dual b)
-{
-    dual r;
-    r.v = a.v * b.v;
-    for (int k = 0; k < K; ++k) r.d[k] = a.d[k] * b.v + a.v * b.d[k];
-    return r;
-}
-
-static dual quotient(dual a, dual b)
-{
-    dual r;
-    r.v = a.v / b.v;
-    for (int k = 0; k < K; ++k) r.d[k] = (a.d[k] - r.v * b.d[k]) / b.v;
+    if (a.n < b.n) { /* a is the shorter: swap, so that b.n <= a.n below */
+        const dual t = a;
+        const double ct = ca;
+        a = b, ca = cb, b = t, cb = ct;
+    }
+    dual r = {v, a.n, NULL, a.ar};
+    if (a.n == 0) {
+        return r;
+    }
+    double *d = r.d = take(r.ar, a.n);
+    const double *da = a.d, *db = b.d;
+    int k = 0;
+    if (b.n == a.n) { /* the common case: both carry every direction */
+        for (; k < a.n; ++k) d[k] = ca * da[k] + cb * db[k];
+        return r;
+    }
+    for (; k < b.n; ++k) d[k] = ca * da[k] + cb * db[k];
+    for (; k < a.n; ++k) d[k] = ca * da[k];
     return r;
 }
 
 /* f(a) with f(a.v) = value and f'(a.v) = slope: the chain rule */
 static dual apply(dual a, double value, double slope)
 {
-    a.v = value;
-    for (int k = 0; k < K; ++k) a.d[k] *= slope;
-    return a;
+    dual r = {value, a.n, NULL, a.ar};
+    if (a.n == 0) {
+        return r;
+    }
+    r.d = take(a.ar, a.n);
+    for (int k = 0; k < a.n; ++k) r.d[k] = slope * a.d[k];
+    return r;
+}
+
+static dual add(dual a, dual b) { return combine(a.v + b.v, 1.0, a, 1.0, b); }
+static dual sub(dual a, dual b) { return combine(a.v - b.v, 1.0, a, -1.0, b); }
+static dual scale(dual a, double c) { return apply(a, a.v * c, c); }
+static dual mul(dual a, dual b) { return combine(a.v * b.v, b.v, a, a.v, b); }
+
+static dual quotient(dual a, dual b)
+{
+    const double q = a.v / b.v;
+    return combine(q, 1.0 / b.v, a, -q / b.v, b);
 }
 
 static dual d_sin(dual a) { return apply(a, sin(a.v), cos(a.v)); }
 static dual d_cos(dual a) { return apply(a, cos(a.v), -sin(a.v)); }
 static dual d_abs(dual a) { return apply(a, fabs(a.v), a.v >= 0.0 ? 1.0 : -1.0); }
+static dual d_exp(dual a) { const double e = exp(a.v); return apply(a, e, e); }
+static dual d_tanh(dual a) { const double t = tanh(a.v); return apply(a, t, 1.0 - t * t); }
 static dual cube(dual a) { return apply(a, a.v * a.v * a.v, 3.0 * a.v * a.v); }
+static dual neg(dual a) { return scale(a, -1.0); }
+
+/* atan2(y, x): d = (x dy - y dx) / (x^2 + y^2) */
+static dual d_atan2(dual y, dual x)
+{
+    const double r2 = x.v * x.v + y.v * y.v;
+    return combine(atan2(y.v, x.v), x.v / r2, y, -y.v / r2, x);
+}
 
 /* w*|w|, the speed law of thrust, torque and drag: slope 2|w| */
 static dual signed_square(dual w) { return apply(w, w.v * fabs(w.v), 2.0 * fabs(w.v)); }
 
 /* ---- the pieces of trms_core.c, differentiated ---------------------------------------- */
 
-static dual clip(dual u, double u_max)
+/* clip(u, u_max): u inside, +-u_max (its derivative) when clipped */
+static dual clip(dual u, dual u_max)
 {
-    return u.v > u_max ? cst(u_max) : (u.v < -u_max ? cst(-u_max) : u);
+    return u.v > u_max.v ? u_max : (u.v < -u_max.v ? neg(u_max) : u);
 }
 
-static dual dead_zone(dual u, double u_dz)
+/* sign(u)*(|u| - u_dz) outside the dead zone, 0 inside */
+static dual dead_zone(dual u, dual u_dz)
 {
-    if (!(fabs(u.v) - u_dz > 0.0)) {
+    if (!(fabs(u.v) - u_dz.v > 0.0)) {
         return cst(copysign(0.0, u.v));
     }
-    return add(u, cst(u.v >= 0.0 ? -u_dz : u_dz)); /* sign(u)*(|u| - u_dz) */
+    return u.v >= 0.0 ? sub(u, u_dz) : add(u, u_dz);
 }
 
-static dual drive_command(dual u, double u_max, double u_dz, double u_sat)
+static dual drive_command(dual u, dual u_max, dual u_dz, dual u_sat)
 {
     const dual v = dead_zone(clip(u, u_max), u_dz);
-    return u_sat > 0.0 ? clip(v, u_sat) : v;
+    return u_sat.v > 0.0 ? clip(v, u_sat) : v;
 }
 
-static double by_sign(double w, double c_pos, double c_neg)
+static dual by_sign(double w, dual c_pos, dual c_neg)
 {
     return w >= 0.0 ? c_pos : c_neg;
 }
 
-static dual coulomb(double f_c, dual q, double v_c)
+/* f_c * tanh(q / v_c) */
+static dual coulomb(dual f_c, dual q, dual v_c)
 {
-    const double t = tanh(q.v / v_c);
-    return apply(q, f_c * t, f_c * (1.0 - t * t) / v_c);
+    return mul(f_c, d_tanh(quotient(q, v_c)));
 }
 
-static dual stribeck(double f_s, double f_c, double v_s, dual q, double v_c)
+/* (f_s - f_c) * exp(-(q/v_s)^2) * tanh(q/v_c); off (and a constant) for f_s = 0 */
+static dual stribeck(dual f_s, dual f_c, dual v_s, dual q, dual v_c)
 {
-    if (!(f_s > 0.0)) {
+    if (!(f_s.v > 0.0)) {
         return cst(0.0);
     }
-    const double r = q.v / v_s, e = exp(-r * r), t = tanh(q.v / v_c);
-    return apply(q, (f_s - f_c) * e * t, (f_s - f_c) * (e * (-2.0 * r / v_s) * t + e * (1.0 - t * t) / v_c));
+    const dual r = quotient(q, v_s);
+    return mul(mul(sub(f_s, f_c), d_exp(neg(mul(r, r)))), d_tanh(quotient(q, v_c)));
 }
 
-static dual lin2(double a, dual x, double b, dual y) { return add(scale(x, a), scale(y, b)); }
+static dual lin2(dual a, dual x, dual b, dual y) { return add(mul(a, x), mul(b, y)); }
 
-trms_status trms_jacobian(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
-                          double J[TRMS_NX + TRMS_NY][TRMS_NX + TRMS_NU])
+/* The tangents of dx = f(x, u) (dx may be NULL: outputs only) and y = g(x, u) of trms_core.c. */
+static trms_status tangent(const knowns *kn, const dual X[TRMS_NX], const dual U[TRMS_NU], dual *dx, dual y[TRMS_NY])
 {
-    dual X[TRMS_NX], U[TRMS_NU];
-    for (int k = 0; k < TRMS_NX; ++k) X[k] = known(x[k], k);
-    for (int k = 0; k < TRMS_NU; ++k) U[k] = known(u[k], TRMS_NX + k);
+    const trms_params *p = kn->p;
     const dual psi = X[TRMS_X_psi], phi = X[TRMS_X_phi], psi_dot = X[TRMS_X_psi_dot], phi_dot = X[TRMS_X_phi_dot];
     const dual w_m = X[TRMS_X_omega_m], w_t = X[TRMS_X_omega_t];
-    const dual s = d_sin(psi), c = d_cos(psi), s2 = d_sin(scale(psi, 2.0));
-    const dual w_m2 = signed_square(w_m), w_t2 = signed_square(w_t);
 
     /* eq. (3) */
-    const dual u_m = drive_command(U[TRMS_U_u_m], p->u_max, p->u_dz_m, p->u_sat_m);
-    const dual u_t = drive_command(U[TRMS_U_u_t], p->u_max, p->u_dz_t, p->u_sat_t);
-    const dual i_m = scale(lin2(p->k_um, u_m, -p->k_vm, w_m), 1.0 / p->R_m);
-    const dual i_t = scale(lin2(p->k_ut, u_t, -p->k_vt, w_t), 1.0 / p->R_t);
-    const double i_psi = p->full_rotor_dynamics ? p->I_psi - p->I_t1 : p->I_psi;
-    const double i_c = p->full_rotor_dynamics ? p->I_c - p->I_m1 : p->I_c;
+    const dual u_max = PAR(u_max);
+    const dual u_m = drive_command(U[TRMS_U_u_m], u_max, PAR(u_dz_m), PAR(u_sat_m));
+    const dual u_t = drive_command(U[TRMS_U_u_t], u_max, PAR(u_dz_t), PAR(u_sat_t));
+    const dual i_m = quotient(sub(mul(PAR(k_um), u_m), mul(PAR(k_vm), w_m)), PAR(R_m));
+    const dual i_t = quotient(sub(mul(PAR(k_ut), u_t), mul(PAR(k_vt), w_t)), PAR(R_t));
+    /* the outputs of trms_outputs: the states, then the currents */
+    for (int k = 0; k < TRMS_NX; ++k) y[k] = X[k];
+    y[TRMS_Y_i_m] = i_m;
+    y[TRMS_Y_i_t] = i_t;
+    if (!dx) {
+        return TRMS_OK;
+    }
+
+    const dual s = d_sin(psi), c = d_cos(psi), s2 = d_sin(scale(psi, 2.0));
+    const dual w_m2 = signed_square(w_m), w_t2 = signed_square(w_t);
+    const dual I_m1 = PAR(I_m1), I_t1 = PAR(I_t1), I_c = PAR(I_c), v_c = PAR(v_c);
+    const dual i_psi = p->full_rotor_dynamics ? sub(PAR(I_psi), I_t1) : PAR(I_psi);
+    const dual i_c = p->full_rotor_dynamics ? sub(I_c, I_m1) : I_c;
 
     /* eqs. (30)-(31), (24)-(25) */
-    const dual Q_m = sub(sub(sub(scale(i_m, p->k_tm), scale(w_m, p->f_vm)),
-                             scale(w_m2, by_sign(w_m.v, p->C_Qm_pos, p->C_Qm_neg))), coulomb(p->f_cm, w_m, p->v_c));
-    const dual Q_t = sub(sub(sub(scale(i_t, p->k_tt), scale(w_t, p->f_vt)), scale(w_t2, p->C_Qt)),
-                         coulomb(p->f_ct, w_t, p->v_c));
+    const dual Q_m = sub(sub(sub(mul(PAR(k_tm), i_m), mul(PAR(f_vm), w_m)),
+                             mul(by_sign(w_m.v, PAR(C_Qm_pos), PAR(C_Qm_neg)), w_m2)), coulomb(PAR(f_cm), w_m, v_c));
+    const dual Q_t = sub(sub(sub(mul(PAR(k_tt), i_t), mul(PAR(f_vt), w_t)), mul(PAR(C_Qt), w_t2)),
+                         coulomb(PAR(f_ct), w_t, v_c));
     /* thrusts less the inflow loss */
-    const dual T_m = sub(scale(w_m2, by_sign(w_m.v, p->C_Tm_pos, p->C_Tm_neg)),
-                         scale(mul(d_abs(w_m), psi_dot), p->k_inm * p->l_m));
-    const dual T_t = sub(scale(w_t2, by_sign(w_t.v, p->C_Tt_pos, p->C_Tt_neg)),
-                         scale(mul(mul(d_abs(w_t), phi_dot), c), p->k_int * p->l_t));
+    const dual l_m = PAR(l_m), l_t = PAR(l_t);
+    const dual T_m = sub(mul(by_sign(w_m.v, PAR(C_Tm_pos), PAR(C_Tm_neg)), w_m2),
+                         mul(mul(PAR(k_inm), l_m), mul(d_abs(w_m), psi_dot)));
+    const dual T_t = sub(mul(by_sign(w_t.v, PAR(C_Tt_pos), PAR(C_Tt_neg)), w_t2),
+                         mul(mul(PAR(k_int), l_t), mul(mul(d_abs(w_t), phi_dot), c)));
 
-    const dual d_phi = add(phi, cst(-p->phi_0));
-    const dual d_psi = add(psi, cst(-atan2(-p->G_s, -p->G_c)));
-    dual F_psi = sub(scale(T_m, p->l_m), scale(w_t2, p->C_Rt));
-    F_psi = sub(F_psi, add(scale(psi_dot, p->f_vpsi), coulomb(p->f_cpsi, psi_dot, p->v_c)));
-    F_psi = sub(F_psi, scale(signed_square(psi_dot), p->c_dpsi));
-    F_psi = sub(F_psi, stribeck(p->f_spsi, p->f_cpsi, p->v_spsi, psi_dot, p->v_c));
-    F_psi = sub(F_psi, scale(cube(d_psi), p->C_psi3));
-    F_psi = add(F_psi, add(add(lin2(p->g_psi_psi, psi, p->g_psi_sinpsi, s), lin2(p->g_psi_cospsi, c, p->g_psi_psidot, psi_dot)),
-                           lin2(p->g_psi_psidot3, cube(psi_dot), p->g_psi_phi, phi)));
-    dual F_phi = sub(scale(mul(T_t, c), p->l_t), scale(mul(w_m2, c), by_sign(w_m.v, p->C_Rm_pos, p->C_Rm_neg)));
-    F_phi = sub(F_phi, add(scale(phi_dot, p->f_vphi), coulomb(p->f_cphi, phi_dot, p->v_c)));
-    F_phi = sub(F_phi, add(scale(d_phi, p->C_c), scale(signed_square(phi_dot), p->c_dphi)));
-    F_phi = sub(F_phi, stribeck(p->f_sphi, p->f_cphi, p->v_sphi, phi_dot, p->v_c));
-    F_phi = sub(F_phi, scale(cube(d_phi), p->C_c3));
-    F_phi = add(F_phi, add(add(lin2(p->g_phi_phi, phi, p->g_phi_sinphi, d_sin(phi)),
-                               lin2(p->g_phi_cosphi, d_cos(phi), p->g_phi_phidot, phi_dot)),
-                           lin2(p->g_phi_phidot3, cube(phi_dot), p->g_phi_psi, psi)));
+    const dual G_c = PAR(G_c), G_s = PAR(G_s), H_c = PAR(H_c), H_s = PAR(H_s);
+    const dual f_cpsi = PAR(f_cpsi), f_cphi = PAR(f_cphi);
+    const dual d_phi = sub(phi, PAR(phi_0));
+    const dual d_psi = sub(psi, d_atan2(neg(G_s), neg(G_c)));
+    dual F_psi = sub(mul(T_m, l_m), mul(PAR(C_Rt), w_t2));
+    F_psi = sub(F_psi, add(mul(PAR(f_vpsi), psi_dot), coulomb(f_cpsi, psi_dot, v_c)));
+    F_psi = sub(F_psi, mul(PAR(c_dpsi), signed_square(psi_dot)));
+    F_psi = sub(F_psi, stribeck(PAR(f_spsi), f_cpsi, PAR(v_spsi), psi_dot, v_c));
+    F_psi = sub(F_psi, mul(PAR(C_psi3), cube(d_psi)));
+    F_psi = add(F_psi, add(add(lin2(PAR(g_psi_psi), psi, PAR(g_psi_sinpsi), s), lin2(PAR(g_psi_cospsi), c, PAR(g_psi_psidot), psi_dot)),
+                           lin2(PAR(g_psi_psidot3), cube(psi_dot), PAR(g_psi_phi), phi)));
+    dual F_phi = sub(mul(mul(T_t, c), l_t), mul(mul(w_m2, c), by_sign(w_m.v, PAR(C_Rm_pos), PAR(C_Rm_neg))));
+    F_phi = sub(F_phi, add(mul(PAR(f_vphi), phi_dot), coulomb(f_cphi, phi_dot, v_c)));
+    F_phi = sub(F_phi, add(mul(PAR(C_c), d_phi), mul(PAR(c_dphi), signed_square(phi_dot))));
+    F_phi = sub(F_phi, stribeck(PAR(f_sphi), f_cphi, PAR(v_sphi), phi_dot, v_c));
+    F_phi = sub(F_phi, mul(PAR(C_c3), cube(d_phi)));
+    F_phi = add(F_phi, add(add(lin2(PAR(g_phi_phi), phi, PAR(g_phi_sinphi), d_sin(phi)),
+                               lin2(PAR(g_phi_cosphi), d_cos(phi), PAR(g_phi_phidot), phi_dot)),
+                           lin2(PAR(g_phi_phidot3), cube(phi_dot), PAR(g_phi_psi), psi)));
 
     /* eqs. (26)-(27) without the accelerations */
-    const dual g_psi = add(sub(sub(lin2(p->G_c, s, -p->G_s, c), scale(mul(mul(phi_dot, phi_dot), s2), 0.5 * p->I_c)),
-                               scale(mul(mul(phi_dot, w_m), s), p->I_m1)), F_psi);
+    const dual g_psi = add(sub(sub(lin2(G_c, s, neg(G_s), c), mul(scale(I_c, 0.5), mul(mul(phi_dot, phi_dot), s2))),
+                               mul(I_m1, mul(mul(phi_dot, w_m), s))), F_psi);
     const dual psi_dot2 = mul(psi_dot, psi_dot);
-    const dual g_phi = add(add(add(sub(scale(mul(psi_dot2, c), p->H_s), scale(mul(psi_dot2, s), p->H_c)),
-                                   scale(mul(mul(s2, phi_dot), psi_dot), p->I_c)),
-                               scale(mul(mul(w_m, psi_dot), s), p->I_m1)), F_phi);
-    const dual gyro_m = p->full_rotor_dynamics ? scale(mul(mul(phi_dot, psi_dot), s), p->I_m1) : cst(0.0);
+    const dual g_phi = add(add(add(sub(mul(H_s, mul(psi_dot2, c)), mul(H_c, mul(psi_dot2, s))),
+                                   mul(I_c, mul(mul(s2, phi_dot), psi_dot))),
+                               mul(I_m1, mul(mul(w_m, psi_dot), s))), F_phi);
+    const dual gyro_m = p->full_rotor_dynamics ? mul(I_m1, mul(mul(phi_dot, psi_dot), s)) : cst(0.0);
     const dual b_psi = sub(g_psi, Q_t);
     const dual b_phi = sub(g_phi, mul(c, add(Q_m, gyro_m)));
-    const dual h = lin2(p->H_c, c, p->H_s, s);
-    const dual a_phi = add(cst(p->I_phi), scale(mul(c, c), i_c));
-    const dual det = sub(scale(a_phi, i_psi), mul(h, h));
+    const dual h = lin2(H_c, c, H_s, s);
+    const dual a_phi = add(PAR(I_phi), mul(mul(c, c), i_c));
+    const dual det = sub(mul(a_phi, i_psi), mul(h, h));
     if (!(det.v > 0.0)) {
         return TRMS_ERR_SINGULAR;
     }
     dual psi_ddot, phi_ddot;
     if (p->lock_psi || p->lock_phi) {
-        psi_ddot = p->lock_psi ? cst(0.0) : scale(b_psi, 1.0 / i_psi);
+        psi_ddot = p->lock_psi ? cst(0.0) : quotient(b_psi, i_psi);
         phi_ddot = p->lock_phi ? cst(0.0) : quotient(b_phi, a_phi);
     } else {
         psi_ddot = quotient(add(mul(a_phi, b_psi), mul(h, b_phi)), det);
-        phi_ddot = quotient(add(mul(h, b_psi), scale(b_phi, i_psi)), det);
+        phi_ddot = quotient(add(mul(h, b_psi), mul(i_psi, b_phi)), det);
     }
-    dual dx[TRMS_NX];
     dx[TRMS_X_psi] = psi_dot;
     dx[TRMS_X_phi] = phi_dot;
     dx[TRMS_X_psi_dot] = psi_ddot;
     dx[TRMS_X_phi_dot] = phi_ddot;
     if (p->full_rotor_dynamics) {
-        dx[TRMS_X_omega_m] = sub(scale(add(Q_m, gyro_m), 1.0 / p->I_m1), mul(phi_ddot, c)); /* eq. (28) */
-        dx[TRMS_X_omega_t] = sub(scale(Q_t, 1.0 / p->I_t1), psi_ddot);                       /* eq. (29) */
+        dx[TRMS_X_omega_m] = sub(quotient(add(Q_m, gyro_m), I_m1), mul(phi_ddot, c)); /* eq. (28) */
+        dx[TRMS_X_omega_t] = sub(quotient(Q_t, I_t1), psi_ddot);                       /* eq. (29) */
     } else {
-        dx[TRMS_X_omega_m] = scale(Q_m, 1.0 / p->I_m1); /* eq. (30) */
-        dx[TRMS_X_omega_t] = scale(Q_t, 1.0 / p->I_t1); /* eq. (31) */
+        dx[TRMS_X_omega_m] = quotient(Q_m, I_m1); /* eq. (30) */
+        dx[TRMS_X_omega_t] = quotient(Q_t, I_t1); /* eq. (31) */
     }
-    /* the outputs of trms_outputs: the states, then the currents */
-    dual y[TRMS_NY];
-    for (int k = 0; k < TRMS_NX; ++k) y[k] = X[k];
-    y[TRMS_Y_i_m] = i_m;
-    y[TRMS_Y_i_t] = i_t;
-    for (int r = 0; r < TRMS_NX + TRMS_NY; ++r) {
-        const dual *row = r < TRMS_NX ? &dx[r] : &y[r - TRMS_NX];
-        for (int k = 0; k < K; ++k) {
-            if (!isfinite(row->d[k])) {
-                return TRMS_ERR_NONFINITE;
-            }
-            J[r][k] = row->d[k];
+    return TRMS_OK;
+}
+
+/* out[0..n-1] from a dual's gradient (zero beyond its n); fails on a non-finite entry. */
+static trms_status store(const dual *a, int n, double *out)
+{
+    for (int k = 0; k < n; ++k) {
+        out[k] = k < a->n ? a->d[k] : 0.0;
+        if (!isfinite(out[k])) {
+            return TRMS_ERR_NONFINITE;
         }
     }
     return TRMS_OK;
+}
+
+/* Gradient storage of one evaluation: about 210 intermediates carry a gradient (of at most n
+ * entries); 400 leave room for more terms. Running out fails the call (TRMS_ERR_ARGUMENT). */
+enum { ARENA_ENTRIES = 400 };
+
+trms_status trms_jacobian(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
+                          double J[TRMS_NX + TRMS_NY][TRMS_NX + TRMS_NU])
+{
+    double buf[ARENA_ENTRIES * (TRMS_NX + TRMS_NU)];
+    arena ar = {buf, 0, sizeof buf / sizeof *buf, 0, {0}};
+    const knowns kn = {p, NULL, &ar};
+    dual X[TRMS_NX], U[TRMS_NU], dx[TRMS_NX], y[TRMS_NY];
+    for (int k = 0; k < TRMS_NX; ++k) X[k] = known(&ar, x[k], k);
+    for (int k = 0; k < TRMS_NU; ++k) U[k] = known(&ar, u[k], TRMS_NX + k);
+    trms_status st = tangent(&kn, X, U, dx, y);
+    if (st == TRMS_OK && ar.overflow) {
+        st = TRMS_ERR_ARGUMENT;
+    }
+    for (int r = 0; r < TRMS_NX + TRMS_NY && st == TRMS_OK; ++r) {
+        st = store(r < TRMS_NX ? &dx[r] : &y[r - TRMS_NX], TRMS_NX + TRMS_NU, J[r]);
+    }
+    return st;
+}
+
+trms_status trms_rhs_tangent(const trms_params *p, const int slot[TRMS_N_VARS], int n, const double x[TRMS_NX],
+                             const double *S, const double u[TRMS_NU], double *dS, double *dY)
+{
+    if (n < 0 || n > TRMS_NSENS_MAX) {
+        return TRMS_ERR_ARGUMENT;
+    }
+    double buf[ARENA_ENTRIES * TRMS_NSENS_MAX];
+    arena ar = {buf, 0, (size_t)(ARENA_ENTRIES * (n > 0 ? n : 1)), 0, {0}};
+    const knowns kn = {p, slot, &ar};
+    dual X[TRMS_NX], U[TRMS_NU], dx[TRMS_NX], y[TRMS_NY];
+    for (int i = 0; i < TRMS_NX; ++i) {
+        X[i].v = x[i];
+        X[i].n = n;
+        X[i].d = take(&ar, n);
+        X[i].ar = &ar;
+        memcpy(X[i].d, S + i * n, sizeof(double) * (size_t)n);
+    }
+    for (int i = 0; i < TRMS_NU; ++i) U[i] = cst(u[i]);
+    trms_status st = tangent(&kn, X, U, dS ? dx : NULL, y);
+    if (st == TRMS_OK && ar.overflow) {
+        st = TRMS_ERR_ARGUMENT;
+    }
+    for (int r = 0; r < TRMS_NX && dS && st == TRMS_OK; ++r) {
+        st = store(&dx[r], n, dS + r * n);
+    }
+    for (int r = 0; r < TRMS_NY && dY && st == TRMS_OK; ++r) {
+        st = store(&y[r], n, dY + r * n);
+    }
+    return st;
 }

@@ -18,4 +18,22 @@
 trms_status trms_simulate(const trms_params *p, size_t n, const double *t, const double *u, int dense,
                           double *y, size_t *n_done, trms_solver *s, char *msg, size_t len);
 
+/* Whether the Real parameter of value reference vr has an analytic sensitivity in
+ * trms_simulate_sens: 1 for the *_start states, the sensor offsets and every parameter trms_rhs
+ * or trms_outputs reads; 0 for the input delay T_d (it shifts the input in time: no derivative
+ * of a held, sampled input exists), the solver settings, the Integer and Boolean parameters. */
+int trms_sens_supported(int vr);
+
+/* trms_simulate with forward sensitivities of the outputs with respect to the m <= TRMS_NSENS_MAX
+ * parameters vr[0..m-1] (value references, each trms_sens_supported): dy is n x TRMS_NY x m
+ * row-major, dy[k][r][j] = d y_r(t[k]) / d p_vr[j]. The state x and S = dx/dtheta (6 x m) are
+ * integrated together on the state's steps, dS/dt = df/dx S + df/dtheta (trms_rhs_tangent,
+ * trms_advance_companion), from S(t0) = dx0/dtheta (unit columns for the *_start parameters,
+ * zero for the rate of a locked axis); dy = dg/dx S + dg/dtheta, plus 1 on psi (phi) for
+ * psi_offset (phi_offset). y is exactly trms_simulate's for the same dense flag. Needs the
+ * adaptive solver (solver = 0) and no input delay (T_d = 0). */
+trms_status trms_simulate_sens(const trms_params *p, size_t n, const double *t, const double *u, int dense,
+                               int m, const int *vr, double *y, double *dy, size_t *n_done, trms_solver *s,
+                               char *msg, size_t len);
+
 #endif

@@ -107,10 +107,10 @@ static void stage(double out[TRMS_NX], const double x[TRMS_NX], double h, const 
 }
 
 /* One Dormand-Prince step from (x, k[0] = f(x)); writes the stages k[1..5], x5 and
- * k[6] = f(x5), and the error norm. */
+ * k[6] = f(x5), and the error norm; with xst, the states of stages 1..5 into xst[1..5]. */
 static trms_status dopri_step(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
                               double k[7][TRMS_NX], double h, double x5[TRMS_NX], double *err,
-                              trms_solver *s, int *worst)
+                              trms_solver *s, int *worst, double (*xst)[TRMS_NX])
 {
     double xs[TRMS_NX], e[TRMS_NX];
     const double *ks[6] = {k[0], k[1], k[2], k[3], k[4], k[5]};
@@ -121,6 +121,9 @@ static trms_status dopri_step(const trms_params *p, const double x[TRMS_NX], con
     trms_status st;
     for (int i = 0; i < 5; ++i) {
         stage(xs, x, h, ks, rows[i], i + 1);
+        if (xst) {
+            memcpy(xst[i + 1], xs, sizeof xs); /* where stage i + 1 is evaluated, for a companion */
+        }
         if ((st = eval(p, xs, u, k[i + 1], s)) != TRMS_OK) {
             *worst = largest_component(p, k[i + 1], x, xs);
             return st;
@@ -161,6 +164,56 @@ static void dense_point(const double x[TRMS_NX], const double x5[TRMS_NX], doubl
                                D7 * k[6][i]);
         out[i] = x[i] + theta * (diff + theta1 * (bspl + theta * (r4 + theta1 * r5)));
     }
+}
+
+/* ---- the companion (trms_solver.h): s' = g(x, s) on the state's accepted steps ----------- */
+
+/* The n-dimensional forms of stage and dense_point, for the companion's k[j] = work + j * n. */
+static void companion_stage(double *out, const double *s0, double h, const double *k, size_t n, const double a[], int m)
+{
+    for (size_t i = 0; i < n; ++i) {
+        double acc = 0.0;
+        for (int j = 0; j < m; ++j) {
+            acc += a[j] * k[(size_t)j * n + i];
+        }
+        out[i] = s0[i] + h * acc;
+    }
+}
+
+static void companion_dense_point(const double *s0, const double *s5, const double *k, size_t n, double h,
+                                  double theta, double *out)
+{
+    const double theta1 = 1.0 - theta;
+    for (size_t i = 0; i < n; ++i) {
+        const double kk[7] = {k[i], k[n + i], k[2 * n + i], k[3 * n + i], k[4 * n + i], k[5 * n + i], k[6 * n + i]};
+        const double diff = s5[i] - s0[i];
+        const double bspl = h * kk[0] - diff;
+        const double r4 = diff - h * kk[6] - bspl;
+        const double r5 = h * (D1 * kk[0] + D3 * kk[2] + D4 * kk[3] + D5 * kk[4] + D6 * kk[5] + D7 * kk[6]);
+        out[i] = s0[i] + theta * (diff + theta1 * (bspl + theta * (r4 + theta1 * r5)));
+    }
+}
+
+/* The companion's stages of an accepted step, with the state's stage states xst[0..6] (x, the
+ * five inner stages, x5): the same tableau applied to s' = g(x, s), so s5 is the companion at
+ * the step's end and k[6] = g(x5, s5) the first stage of the next step (FSAL). k[0] is given. */
+static trms_status companion_step(const trms_companion *c, double xst[7][TRMS_NX], double h)
+{
+    const size_t n = c->n;
+    double *k = c->work, *sc = k + 7 * n, *s5 = sc + n;
+    const double a2[] = {A21}, a3[] = {A31, A32}, a4[] = {A41, A42, A43};
+    const double a5[] = {A51, A52, A53, A54}, a6[] = {A61, A62, A63, A64, A65};
+    const double b[] = {B1, 0.0, B3, B4, B5, B6};
+    const double *rows[] = {a2, a3, a4, a5, a6};
+    trms_status st;
+    for (int i = 0; i < 5; ++i) {
+        companion_stage(sc, c->s, h, k, n, rows[i], i + 1);
+        if ((st = c->rhs(c->ctx, xst[i + 1], sc, k + (size_t)(i + 1) * n)) != TRMS_OK) {
+            return st;
+        }
+    }
+    companion_stage(s5, c->s, h, k, n, b, 6);
+    return c->rhs(c->ctx, xst[6], s5, k + 6 * n);
 }
 
 static trms_status failure(trms_status st, char *msg, size_t len, const char *what, double t, double h)
@@ -212,13 +265,17 @@ typedef struct dense_grid {
  * point passed comes from the continuous extension, at t1 from the step landing on it.
  * max_steps bounds the steps between two grid points (or in the whole call without a grid). */
 static trms_status dopri_run(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU], double t0,
-                             double t1, double h_max, const dense_grid *grid, trms_solver *s, char *msg,
-                             size_t len)
+                             double t1, double h_max, const dense_grid *grid, const trms_companion *c,
+                             trms_solver *s, char *msg, size_t len)
 {
     double k[7][TRMS_NX], x5[TRMS_NX], y[TRMS_NX], err = 0.0, h = s->h;
+    double xst[7][TRMS_NX]; /* the stage states of a step, for the companion */
     memcpy(y, x, sizeof y);
     s->t_reached = t0;
     trms_status st = eval(p, y, u, k[0], s);
+    if (st == TRMS_OK && c) {
+        st = c->rhs(c->ctx, y, c->s, c->work);
+    }
     if (st != TRMS_OK) {
         return failure(st, msg, len, rhs_failure(st), t0, 0.0);
     }
@@ -249,7 +306,7 @@ static trms_status dopri_run(const trms_params *p, double x[TRMS_NX], const doub
             snprintf(what, sizeof what, "more than max_steps = %d solver steps", p->max_steps);
             return stall(TRMS_ERR_MAX_STEPS, msg, len, what, p, t, h_try, y, k[0], worst);
         }
-        st = dopri_step(p, y, u, k, h_try, x5, &err, s, &worst);
+        st = dopri_step(p, y, u, k, h_try, x5, &err, s, &worst, c ? xst : NULL);
         if (st == TRMS_ERR_SINGULAR) {
             memcpy(x, y, sizeof y);
             s->t_reached = t;
@@ -260,6 +317,15 @@ static trms_status dopri_run(const trms_params *p, double x[TRMS_NX], const doub
             s->n_rejected++;
             h = h_try * ((st != TRMS_OK || !isfinite(err)) ? 0.1 : fmax(SHRINK_MIN, SAFETY * pow(err, -0.2)));
             continue;
+        }
+        if (c) { /* the companion on the accepted step only: step control sees the state alone */
+            memcpy(xst[0], y, sizeof y);
+            memcpy(xst[6], x5, sizeof x5);
+            if ((st = companion_step(c, xst, h_try)) != TRMS_OK) {
+                memcpy(x, y, sizeof y);
+                s->t_reached = t;
+                return failure(st, msg, len, "sensitivity derivative is not finite", t, h_try);
+            }
         }
         s->n_steps++;
         const double grow = err == 0.0 ? GROW_MAX : fmin(GROW_MAX, fmax(SHRINK_MIN, SAFETY * pow(err, -0.2)));
@@ -273,10 +339,23 @@ static trms_status dopri_run(const trms_params *p, double x[TRMS_NX], const doub
             } else {
                 dense_point(y, x5, k, h_try, (grid->t[next] - t) / h_try, out);
             }
+            if (c && c->out) {
+                const double *s5 = c->work + 8 * c->n;
+                double *c_out = c->out + next * c->stride;
+                if (next + 1 == grid->n) {
+                    memcpy(c_out, s5, sizeof(double) * c->n);
+                } else {
+                    companion_dense_point(c->s, s5, c->work, c->n, h_try, (grid->t[next] - t) / h_try, c_out);
+                }
+            }
         }
         t = t_new;
         memcpy(y, x5, sizeof y);
         memcpy(k[0], k[6], sizeof k[0]);
+        if (c) {
+            memcpy(c->s, c->work + 8 * c->n, sizeof(double) * c->n);
+            memcpy(c->work, c->work + 6 * c->n, sizeof(double) * c->n);
+        }
     }
     s->h = h;
     s->t_reached = t1;
@@ -288,7 +367,7 @@ static trms_status advance_dopri(const trms_params *p, double x[TRMS_NX], const 
                                  double t0, double t1, trms_solver *s, char *msg, size_t len)
 {
     const dense_grid none = {NULL, 0, NULL, 0};
-    return dopri_run(p, x, u, t0, t1, INFINITY, &none, s, msg, len);
+    return dopri_run(p, x, u, t0, t1, INFINITY, &none, NULL, s, msg, len);
 }
 
 /* Classical RK4 on an equidistant grid: the number of sub-steps is fixed by h_fixed and the
@@ -355,5 +434,32 @@ trms_status trms_advance_dense(const trms_params *p, double x[TRMS_NX], const do
         return failure(TRMS_ERR_ARGUMENT, msg, len, "grid must be finite and after the start time", t0, h_max);
     }
     const dense_grid grid = {t_out, n, out, stride};
-    return dopri_run(p, x, u, t0, t_out[n - 1], h_max, &grid, s, msg, len);
+    return dopri_run(p, x, u, t0, t_out[n - 1], h_max, &grid, NULL, s, msg, len);
+}
+
+trms_status trms_advance_companion(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU], double t0,
+                                   double t1, const trms_companion *c, trms_solver *s, char *msg, size_t len)
+{
+    s->t_reached = t0;
+    if (p->solver != 0 || !c || !(t1 > t0) || !isfinite(t0) || !isfinite(t1)) {
+        return failure(TRMS_ERR_ARGUMENT, msg, len,
+                       "a companion needs the adaptive solver (solver = 0) and an end time after the start", t0, t1 - t0);
+    }
+    const dense_grid none = {NULL, 0, NULL, 0};
+    return dopri_run(p, x, u, t0, t1, INFINITY, &none, c, s, msg, len);
+}
+
+trms_status trms_advance_dense_companion(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU], double t0,
+                                         const double *t_out, size_t n, double *out, size_t stride, double h_max,
+                                         const trms_companion *c, trms_solver *s, char *msg, size_t len)
+{
+    s->t_reached = t0;
+    if (p->solver != 0 || !c || !c->out) {
+        return failure(TRMS_ERR_ARGUMENT, msg, len, "a dense companion needs the adaptive solver and an output", t0, 0.0);
+    }
+    if (n == 0 || !(t_out[0] > t0) || !isfinite(t0) || !isfinite(t_out[n - 1]) || !(h_max > 0.0)) {
+        return failure(TRMS_ERR_ARGUMENT, msg, len, "grid must be finite and after the start time", t0, h_max);
+    }
+    const dense_grid grid = {t_out, n, out, stride};
+    return dopri_run(p, x, u, t0, t_out[n - 1], h_max, &grid, c, s, msg, len);
 }

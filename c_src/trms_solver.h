@@ -31,4 +31,28 @@ trms_status trms_advance_dense(const trms_params *p, double x[TRMS_NX], const do
                                const double *t_out, size_t n, double *out, size_t stride, double h_max,
                                trms_solver *s, char *msg, size_t len);
 
+/* A companion of the state, s' = g(x, s) (the variational equations of trms_sens.c), integrated
+ * with the state on the same accepted Dormand-Prince steps, by the same tableau and continuous
+ * extension; step control sees the state only, and a rejected step costs the companion nothing.
+ * The caller owns every buffer (no allocation in the step loop). */
+typedef struct trms_companion {
+    size_t n;      /* doubles in s */
+    double *s;     /* the companion at the start, advanced in place with x */
+    double *work;  /* 9 * n doubles: the seven stages, a stage state and the step's end */
+    trms_status (*rhs)(void *ctx, const double x[TRMS_NX], const double *s, double *ds);
+    void *ctx;
+    double *out;   /* dense: the companion at t_out[k] goes to out + k * stride */
+    size_t stride;
+} trms_companion;
+
+/* trms_advance (adaptive solver only) with the companion advanced alongside. A failure of g
+ * fails the call (TRMS_ERR_NONFINITE), x and c->s at s->t_reached. */
+trms_status trms_advance_companion(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU], double t0,
+                                   double t1, const trms_companion *c, trms_solver *s, char *msg, size_t len);
+
+/* trms_advance_dense with the companion advanced alongside, its dense values into c->out. */
+trms_status trms_advance_dense_companion(const trms_params *p, double x[TRMS_NX], const double u[TRMS_NU], double t0,
+                                         const double *t_out, size_t n, double *out, size_t stride, double h_max,
+                                         const trms_companion *c, trms_solver *s, char *msg, size_t len);
+
 #endif

@@ -33,7 +33,8 @@ def test_quick_run_prints_one_table(built: BuildResult, tmp_path: Path, capsys: 
     assert header == ["measurement", "value", "baseline", "ratio", "target", "met?"]
     for row in ("speed vs solve_ivp at pitch error 1e-06 (10 ms)", "C core, one process, sim s / wall s",
                 "2 threads vs 1", "FMU per step via fmpy vs trivial FMU (10 ms)", "diagnose, 2 s at 100 Hz",
-                "peak RSS increment, 10 instances", "augmented FMU written, resources vs gcc build (report stage)"):
+                "peak RSS increment, 10 instances", "augmented FMU written, resources vs gcc build (report stage)",
+                "fit Jacobian, 10 parameters, sensitivities vs differences (2 s at 100 Hz)"):
         assert row in out
     assert (tmp_path / "work_precision.png").stat().st_size > 10_000
 

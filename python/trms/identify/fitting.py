@@ -14,7 +14,9 @@ of the residual -- the same matrix the covariance ``s^2 (J^T J)^-1`` needs, so t
 errors come for free at the optimum -- and returns ``status``/``message`` saying why it
 stopped.  Levenberg-Marquardt (``method="lm"``) has no bounds; ``minimize`` would discard the
 least-squares structure and the Jacobian.  The Jacobian is supplied by forward differences
-with an absolute step (:func:`_forward_differences`), see below.
+with an absolute step (:func:`_forward_differences`), see below, or, for the parameters a
+caller's sensitivity model covers, by the forward sensitivities of the C core (``sensitivity``
+of :func:`fit`, docs/model.md).
 
 Parametrisation: a parameter with a lower bound >= 0 (a positive quantity) is fitted as
 ``z = ln(x / x0)``, every other one as ``z = (x - x0) / scale``, so that all ``z`` are of order
@@ -59,6 +61,7 @@ __all__ = [
     "REL_SE_LIMIT",
     "CalibrationError",
     "FitResult",
+    "SensitivityModel",
     "SimulationFailedError",
     "Simulator",
     "fit",
@@ -77,6 +80,10 @@ DEFAULT_DIFF_STEP = 1e-4
 _NULL_SPACE_RTOL = 1e-10
 
 Simulator = Callable[[Mapping[str, float]], np.ndarray]
+#: A simulation with forward sensitivities: ``{name: value}`` of the fitted parameters to the
+#: prediction (the shape of ``measured``) and its derivatives with respect to the parameters it
+#: covers (``analytic`` of :func:`fit`), shape ``(*measured.shape, len(analytic))``.
+SensitivityModel = Callable[[Mapping[str, float]], tuple[np.ndarray, np.ndarray]]
 
 
 class CalibrationError(TrmsError, RuntimeError):
@@ -310,17 +317,18 @@ def _identifiability(
 
 def _forward_differences(
     residual: Callable[[np.ndarray], np.ndarray], z: np.ndarray, r0: np.ndarray,
-    upper: np.ndarray, step: float,
+    upper: np.ndarray, step: float, columns: Sequence[int] | None = None, jac: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Jacobian by forward differences with the absolute step ``step`` in z.
+    """Jacobian by forward differences with the absolute step ``step`` in z (only the given
+    ``columns`` of ``jac``, when given: the others come from sensitivities).
 
     The coordinates are normalised, so one absolute step suits all of them.  (scipy's
     ``diff_step`` is relative to ``|z|`` and collapses to 1.5e-8 at ``z = 0``, the start of every
     fit here, where solver round-off would swamp the difference.)  The step goes backwards where
     a forward one would leave the upper bound.
     """
-    jac = np.empty((r0.size, z.size))
-    for k in range(z.size):
+    jac = np.empty((r0.size, z.size)) if jac is None else jac
+    for k in range(z.size) if columns is None else columns:
         h = step if z[k] + step <= upper[k] else -step
         zk = z.copy()
         zk[k] += h
@@ -360,6 +368,8 @@ def fit(
     max_nfev: int | None = None,
     rel_se_limit: float = REL_SE_LIMIT,
     correlation_limit: float = CORRELATION_LIMIT,
+    sensitivity: SensitivityModel | None = None,
+    analytic: Sequence[str] = (),
 ) -> FitResult:
     """Output-error least squares: find ``x`` minimising ``||w * (simulate(x) - measured)||^2``.
 
@@ -370,6 +380,13 @@ def fit(
     ``log_space`` overrides which parameters are fitted as ``ln x`` (default: those with a
     lower bound >= 0 and ``x0 > 0``).  ``weights`` (broadcast to ``measured``) weight the
     residuals, e.g. ``1/sigma`` per channel.
+
+    ``sensitivity`` (with the names ``analytic`` it differentiates) gives the Jacobian's columns
+    of those parameters from one simulation with forward sensitivities (:func:`trms.runtime.core.
+    simulate_sensitivities`) instead of one simulation each; the other columns stay on forward
+    differences. The chain rule takes them to the solver's coordinates: ``dr/dz = w * dy/dx *
+    dx/dz``, with ``dx/dz = x`` in log space and ``scale`` otherwise. The prediction of that run
+    serves as the residual the differences start from; it counts as one simulation.
     """
     names_t = tuple(names)
     if len(set(names_t)) != len(names_t) or not names_t:
@@ -413,9 +430,35 @@ def fit(
     zlo = np.where(np.isnan(zlo), -np.inf, zlo)
     zhi = np.where(np.isnan(zhi), np.inf, zhi)
 
+    covered = {n: j for j, n in enumerate(analytic)} if sensitivity is not None else {}
+    unknown = [n for n in covered if n not in names_t]
+    if unknown:
+        raise CalibrationError(f"sensitivities of {unknown}, which are not fitted")
+    by_differences = [k for k, n in enumerate(names_t) if n not in covered]
+
     def jacobian(z: np.ndarray) -> np.ndarray:
-        r0 = last["r"] if "z" in last and np.array_equal(last["z"], z) else residual(z)
-        return _forward_differences(residual, z, r0, zhi, diff_step)
+        if not covered:
+            r0 = last["r"] if "z" in last and np.array_equal(last["z"], z) else residual(z)
+            return _forward_differences(residual, z, r0, zhi, diff_step)
+        values = coords.values(z)
+        try:
+            pred, dpred = sensitivity(values)
+        except (core.CoreError, CalibrationError, ArithmeticError, ValueError) as exc:
+            raise SimulationFailedError(f"simulation failed at {values}: {exc}") from exc
+        pred, dpred = np.asarray(pred, dtype=np.float64), np.asarray(dpred, dtype=np.float64)
+        if pred.shape != y.shape or dpred.shape != (*y.shape, len(covered)):
+            raise CalibrationError(f"sensitivity returned shapes {pred.shape}, {dpred.shape} for measured {y.shape}")
+        if not (np.all(np.isfinite(pred)) and np.all(np.isfinite(dpred))):
+            raise SimulationFailedError(f"sensitivity run returned non-finite values at {values}")
+        calls[0] += 1
+        r0 = ((pred - y) * w).ravel()
+        last["z"], last["r"] = z.copy(), r0
+        dx_dz = coords.dx_dz(z)
+        jac = np.empty((r0.size, z.size))
+        for k, n in enumerate(names_t):
+            if n in covered:
+                jac[:, k] = (dpred[..., covered[n]] * w).ravel() * dx_dz[k]
+        return _forward_differences(residual, z, r0, zhi, diff_step, by_differences, jac)
 
     # The Jacobian is tall and thin (samples x parameters): its SVD gains nothing from BLAS
     # threads, which only contend for the cores, and oversubscribe them when fits run in
@@ -480,7 +523,8 @@ def fit(
         return fit(simulate, measured, names_t, dict(zip(names_t, map(float, np.clip(x, physical_lo, physical_hi)))),
                    {n: (float(a), float(b)) for n, a, b in zip(names_t, physical_lo, physical_hi)}, scale,
                    log_space=result.log_space, weights=weights, diff_step=diff_step, max_nfev=max_nfev,
-                   rel_se_limit=rel_se_limit, correlation_limit=correlation_limit)
+                   rel_se_limit=rel_se_limit, correlation_limit=correlation_limit, sensitivity=sensitivity,
+                   analytic=analytic)
     return result
 
 

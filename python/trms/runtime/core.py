@@ -151,3 +151,64 @@ def simulate(t: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bo
     if status != 0:
         raise CoreError(_message(ffi, msg), status, int(done[0]))
     return CoreResult(ts, y, SolverStats(solver.n_steps, solver.n_rejected, solver.n_rhs))
+
+
+#: Most parameters one sensitivity run carries (TRMS_NSENS_MAX of trms_core.h).
+MAX_SENSITIVITIES = 32
+
+
+@functools.cache
+def _value_references() -> dict[str, int]:
+    from trms.model.description import variables
+
+    return {v.name: v.value_reference for v in variables()}
+
+
+def has_sensitivity(name: str) -> bool:
+    """Whether ``simulate_sensitivities`` gives ``name`` an analytic sensitivity (the *_start
+    states, the sensor offsets and every parameter of the right-hand side and the outputs; not
+    the input delay T_d, the solver settings, Integer or Boolean parameters: difference those)."""
+    vr = _value_references().get(name)
+    if vr is None:
+        return False
+    _, lib = library()
+    return bool(lib.trms_sens_supported(vr))
+
+
+def simulate_sensitivities(t: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bool] | None,
+                           names: tuple[str, ...] | list[str], *, dense: bool = False
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """The outputs of :func:`simulate` (the same numbers) and their forward sensitivities.
+
+    Returns ``(y, jac)``: ``y`` (len(t), 8) as ``simulate(t, u, values, dense=dense).y`` and
+    ``jac`` (len(t), 8, len(names)), ``jac[k, r, j] = d y_r(t_k) / d names[j]``, from the
+    variational equations integrated with the state in the C core (``trms_simulate_sens``).
+    Needs ``solver = 0`` and ``T_d = 0``; every name must satisfy :func:`has_sensitivity`.
+    """
+    ffi, lib = library()
+    refs = _value_references()
+    unknown = [n for n in names if n not in refs]
+    if unknown:
+        raise KeyError(f"unknown parameters {unknown}; see modelDescription.xml")
+    if not 1 <= len(names) <= MAX_SENSITIVITIES:
+        raise ValueError(f"{len(names)} sensitivity parameters: between 1 and {MAX_SENSITIVITIES} are possible")
+    p = make_params(values)
+    ts = np.ascontiguousarray(t, dtype=np.float64)
+    us = np.ascontiguousarray(u, dtype=np.float64)
+    if us.shape != (ts.size, NU):
+        raise ValueError(f"u must have shape ({ts.size}, {NU}), got {us.shape}")
+    if ts.size > 1 and not np.all(np.diff(ts) > 0):
+        raise ValueError("t must be strictly increasing")
+    m = len(names)
+    vr = np.array([refs[n] for n in names], dtype=np.intc)
+    y = np.empty((ts.size, NY))
+    jac = np.empty((ts.size, NY, m))
+    solver = ffi.new("trms_solver *")
+    done = ffi.new("size_t *")
+    msg = ffi.new(f"char[{MESSAGE_SIZE}]")
+    status = lib.trms_simulate_sens(p, ts.size, ffi.from_buffer("double[]", ts), ffi.from_buffer("double[]", us),
+                                    int(dense), m, ffi.from_buffer("int[]", vr), ffi.from_buffer("double[]", y),
+                                    ffi.from_buffer("double[]", jac), done, solver, msg, MESSAGE_SIZE)
+    if status != 0:
+        raise CoreError(_message(ffi, msg), status, int(done[0]))
+    return y, jac

@@ -8,7 +8,7 @@ from __future__ import annotations
 import itertools
 import logging
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +42,11 @@ RESTART_GAIN = 0.01
 #: such a fit resolves nothing along its weakest direction).
 SHOOTING_CONDITION_LIMIT = 1e8
 SHOOTING_INTERVAL = 5.0  # s, length of a multiple-shooting interval
+#: Whether output_error takes the Jacobian columns of the parameters with an analytic
+#: sensitivity from one sensitivity run of the C core (core.simulate_sensitivities) instead of
+#: one simulation each. Off: with the explicit Dormand-Prince solver a sensitivity run costs
+#: about as much as the differences it replaces (docs/model.md, `python -m trms.tools.bench.sensitivities`).
+USE_SENSITIVITIES = False
 
 
 def with_starts(replay: Replay, values: Mapping[str, float | int | bool]) -> Values:
@@ -64,6 +69,31 @@ def core_run(replay: Replay, values: Mapping[str, float | int | bool], stop: int
 
 def simulate_log(replay: Replay, values: Mapping[str, float | int | bool], stop: int | None = None) -> np.ndarray:
     return outputs(replay, core_run(replay, values, stop))
+
+
+def sensitivity_model(replay: Replay, base: Mapping[str, float | int | bool], names: Sequence[str],
+                      stop: int | None = None) -> tuple[tuple[str, ...], Callable[[Mapping[str, float]], tuple[np.ndarray, np.ndarray]]] | None:
+    """The fitted ``names`` with an analytic sensitivity and the model run giving the log's
+    channels (as :func:`simulate_log`, the same numbers) with their derivatives, for
+    :func:`trms.identify.fitting.fit`; None when no sensitivity run is possible (an input delay
+    or the fixed-step solver: the delay T_d is differenced, and with T_d > 0 every parameter is)."""
+    full = with_starts(replay, base)
+    if "T_d" in names or float(full.get("T_d", 0.0)) > 0.0 or int(full.get("solver", 0)) != 0:
+        return None
+    analytic = tuple(n for n in names if core.has_sensitivity(n))
+    if not analytic:
+        return None
+    from trms.runtime.fmu import OUTPUT_NAMES
+
+    columns = [OUTPUT_NAMES.index(c) for c in replay.channels]
+    n = replay.split.n if stop is None else stop
+
+    def run(values: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
+        y, jac = core.simulate_sensitivities(replay.t[:n] - replay.t[0], replay.u[:n],
+                                             with_starts(replay, {**base, **values}), analytic)
+        return y[:, columns], jac[:, columns, :]
+
+    return analytic, run
 
 
 @dataclass(frozen=True)
@@ -117,13 +147,16 @@ def clip_start(p: Param, value: float) -> float:
 
 def output_error(replay: Replay, current: Values, params: Sequence[Param],
                  fixed: Mapping[str, float | int | bool], hint: Mapping[str, float],
-                 max_nfev: int, budget: float = FIT_BUDGET, essential: Sequence[str] = ()) -> Fitted:
+                 max_nfev: int, budget: float = FIT_BUDGET, essential: Sequence[str] = (),
+                 sensitivities: bool | None = None) -> Fitted:
     """Fit ``params`` (nominal and candidate) on the fit segment; predict the whole log.
 
     The number of solver iterations is limited so that the fit costs about ``budget``
     right-hand-side evaluations (at least MIN_NFEV iterations). When even that is out of reach (a
     stiff simulation), only the ``essential`` parameters (the candidate's own) are fitted, the
-    others stay as they are."""
+    others stay as they are. With ``sensitivities`` (default USE_SENSITIVITIES) the Jacobian
+    columns of the parameters with an analytic sensitivity come from one sensitivity run
+    (:func:`sensitivity_model`), the rest from forward differences."""
     fit_part = replay.split.fit
     starts = start_values(replay, current, params, fixed, hint)
     x0 = {p.name: clip_start(p, starts[p.name]) for p in params}
@@ -140,11 +173,14 @@ def output_error(replay: Replay, current: Values, params: Sequence[Param],
         params = [p for p in params if p.name in essential]
         x0 = {p.name: x0[p.name] for p in params}
     nfev = max(MIN_NFEV, min(max_nfev, int(budget / max(per_simulation * (len(params) + 1), 1e-9))))
+    use = USE_SENSITIVITIES if sensitivities is None else sensitivities
+    model = sensitivity_model(replay, base, [p.name for p in params], replay.split.boundary) if use else None
+    analytic, sensitivity = model if model is not None else ((), None)
     result = fit(simulate, replay.measured[fit_part], [p.name for p in params], x0,
                  {p.name: p.bounds for p in params},
                  {p.name: p.scale for p in params if p.scale is not None},
                  log_space=[p.name for p in params if p.scale is None],
-                 weights=1.0 / replay.sigma, max_nfev=nfev)
+                 weights=1.0 / replay.sigma, max_nfev=nfev, sensitivity=sensitivity, analytic=analytic)
     values = {**base, **result.values}
     return Fitted(values, tuple(p.name for p in params), result, simulate_log(replay, values))
 

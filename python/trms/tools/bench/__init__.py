@@ -56,6 +56,11 @@ How each figure is obtained:
   units): the total by the bench's own clock, the stages (load, replay, diagnostics,
   discovery, refit, report) as the result's ``times`` reports them. While ``trms.pipeline.diagnose``
   does not exist or does not import, the row says so; nothing is estimated.
+* **Fit Jacobians** (:mod:`trms.tools.bench.sensitivities`): the output Jacobian of 10 parameters
+  on a multisine log of ``duration`` seconds at ``log_rate`` by one forward-sensitivity run of the
+  C core against forward differences as the fits take them (one run per parameter), best of up
+  to 3; each one's column error against Richardson-extrapolated central differences at
+  rel_tol 1e-11.
 * **Augmented FMU.** The report stage's own work, ``trms.runtime.augment.write_augmented_fmu``
   (the base binaries with resources/start_values.txt), median of up to 5 writes, against the
   baseline measured in the same run: what it did before, the variable table generated from the

@@ -47,6 +47,7 @@ SPEEDUP = Target(">=", 300.0, ">= 300x")
 FMU_FLOOR = Target("<=", 1.5, "<= 1.5x")
 BATCH = Target(">=", 1.7, ">= 1.7x")
 DIAGNOSE = Target("<=", 30.0, "< 30 s")
+SENSITIVITY = Target(">=", 3.0, ">= 3x")
 
 
 def work_rows(points: Sequence[WorkPoint], config: BenchConfig) -> list[Row]:
@@ -128,6 +129,17 @@ def augment_rows(timing: AugmentTiming) -> list[Row]:
     if timing.compiled is None:
         return [Row(label, _fmt(timing.resources, "s"), "gcc not installed")]
     return [Row(label, _fmt(timing.resources, "s"), _fmt(timing.compiled, "s"), timing.compiled / timing.resources)]
+
+
+def sensitivity_rows(r: dict[str, float], duration: float, rate: float) -> list[Row]:
+    """Fit Jacobian of 10 parameters by sensitivities against forward differences
+    (:mod:`trms.tools.bench.sensitivities`): time ratio, and each one's column error."""
+    where = f"{duration:g} s at {rate:g} Hz"
+    return [Row(f"fit Jacobian, 10 parameters, sensitivities vs differences ({where})",
+                _fmt(r["sensitivities_s"] * 1e3, "ms"), _fmt(r["differences_s"] * 1e3, "ms"), r["ratio"], SENSITIVITY),
+            Row("  column error vs tight central differences, sensitivities vs differences",
+                f"{r['sensitivities_error']:.2e}", f"{r['differences_error']:.2e}",
+                r["differences_error"] / r["sensitivities_error"] if r["sensitivities_error"] > 0 else math.inf)]
 
 
 def memory_rows(mem: MemoryResult) -> list[Row]:
