@@ -199,3 +199,30 @@ def test_output_error_fit_with_sensitivities_agrees_with_differences() -> None:
     assert a.n_simulations < b.n_simulations
     for n in a.names:
         assert abs(a.values[n] - b.values[n]) <= 0.01 * b.stderr[n], (n, a.values[n], b.values[n], b.stderr[n])
+
+
+def test_fit_chain_rule_in_log_space_and_scaled_coordinates() -> None:
+    """fit() with an analytic model y = a exp(-b t) + c: a, b in log space, c linear with a scale;
+    the columns of a and c from the sensitivity model, b's by differences. The same optimum and
+    standard errors (from the Jacobian at the optimum, so the chain rule dr/dz = w dy/dx dx/dz
+    must hold) as all by differences."""
+    from trms.identify.fitting import fit
+
+    t = np.linspace(0.0, 5.0, 200)
+    rng = np.random.default_rng(1)
+    measured = 2.0 * np.exp(-0.7 * t) + 0.3 + 0.01 * rng.standard_normal(t.size)
+
+    def simulate(v: dict) -> np.ndarray:
+        return v["a"] * np.exp(-v["b"] * t) + v["c"]
+
+    def sensitivity(v: dict) -> tuple[np.ndarray, np.ndarray]:
+        return simulate(v), np.stack([np.exp(-v["b"] * t), np.ones_like(t)], axis=-1)
+
+    args = (measured, ("a", "b", "c"), {"a": 1.0, "b": 1.0, "c": 0.0}, {"a": (0.0, 10.0), "b": (0.0, 10.0)}, {"c": 0.5})
+    plain = fit(simulate, *args)
+    mixed = fit(simulate, *args, sensitivity=sensitivity, analytic=("a", "c"))
+    assert mixed.log_space == plain.log_space == ("a", "b")
+    for n in ("a", "b", "c"):
+        assert mixed.values[n] == pytest.approx(plain.values[n], abs=1e-3 * plain.stderr[n])
+        assert mixed.stderr[n] == pytest.approx(plain.stderr[n], rel=1e-3)
+    assert mixed.n_simulations < plain.n_simulations

@@ -15,7 +15,6 @@ import numpy as np
 
 from trms.outputs import atomic_folder, out_path
 from trms.runtime import core
-from trms.tools.bench import sensitivities
 from trms.tools.bench.augment import augment_timing
 from trms.tools.bench.batch import batch_sweep
 from trms.tools.bench.config import TRIVIAL_FMU, BenchConfig, log
@@ -65,6 +64,8 @@ def run(config: BenchConfig, build_first: bool = True) -> BenchResult:
     rows += fmu_rows(fmu_overhead(config, trivial))
     rows += closed_loop_rows(closed_loop(config), config)
     rows += augment_rows(augment_timing(config))
+    from trms.tools.bench import sensitivities  # also a script of its own (python -m)
+
     rows += sensitivity_rows(sensitivities.run(config.duration, config.log_rate, max(1, min(3, config.rounds))),
                              config.duration, config.log_rate)
     rows += memory_rows(memory(config, trivial))
