@@ -63,7 +63,7 @@ enum { TRMS_NSENS_MAX = 32 };
 /* Forward sensitivities of dx = f(x, u) and y = g(x, u) along n <= TRMS_NSENS_MAX directions,
  * exact (forward mode, trms_jacobian.c): S is NX x n row-major, S[i][j] = dx_i/dtheta_j;
  * slot[vr] is the direction of Real parameter vr (TRMS_VR_*), or -1 when it is held constant
- * (slot = NULL: all constant). Writes dS = df/dx S + df/dtheta (NX x n, the right-hand side of
+ * (slot = NULL: all constant; an entry >= n is refused, TRMS_ERR_ARGUMENT). Writes dS = df/dx S + df/dtheta (NX x n, the right-hand side of
  * the variational equations) and dY = dg/dx S + dg/dtheta (NY x n; the sensor offsets are added
  * by the caller); either may be NULL. u is held: it has no sensitivity. Piecewise parts take the
  * derivative of the piece the point lies in, as trms_jacobian. Integer and Boolean parameters

@@ -320,6 +320,11 @@ trms_status trms_rhs_tangent(const trms_params *p, const int slot[TRMS_N_VARS], 
     if (n < 0 || n > TRMS_NSENS_MAX) {
         return TRMS_ERR_ARGUMENT;
     }
+    for (int k = 0; slot && k < TRMS_N_VARS; ++k) {
+        if (slot[k] >= n) { /* a direction the tangents do not have */
+            return TRMS_ERR_ARGUMENT;
+        }
+    }
     double buf[ARENA_ENTRIES * TRMS_NSENS_MAX];
     arena ar = {buf, 0, (size_t)(ARENA_ENTRIES * (n > 0 ? n : 1)), 0, {0}};
     const knowns kn = {p, slot, &ar};

@@ -59,7 +59,8 @@ GROUPS = {"nominal_1": NOMINAL[:len(NOMINAL) // 2], "nominal_2": NOMINAL[len(NOM
 #: clip to u_max = 1.2 binds (a binding saturation after it would hide it).
 GROUP_VALUES = {g: {**EFFECTS, "u_max": 1.2, **({"u_sat_m": 0.0, "u_sat_t": 0.0} if g.startswith("nominal") else {})}
                 for g in GROUPS}
-RUNS = {"free": {}, "lock_phi": {"lock_phi": True}, "lock_psi": {"lock_psi": True}}
+RUNS = {"free": {}, "lock_phi": {"lock_phi": True}, "lock_psi": {"lock_psi": True},
+        "full_rotor_dynamics": {"full_rotor_dynamics": True}}
 
 
 def log(duration: float = 8.0, rate: float = 50.0) -> tuple[np.ndarray, np.ndarray]:
