@@ -35,6 +35,7 @@ from trms.tools.bench.table import (
     fmu_rows,
     format_table,
     memory_rows,
+    sensitivity_rows,
     work_rows,
     work_table,
 )
@@ -59,6 +60,7 @@ def run(config: BenchConfig, build_first: bool = True, progress: bool | None = N
         log.info("building build/trms.fmu and build/libtrms_core.so")
         build()
     core.simulate(np.array([0.0, config.comm_steps[0]]), np.zeros((2, 2)))  # load the library once
+<<<<<<< HEAD
     points: list[WorkPoint] = []
     trivial: list[Path] = []
 
@@ -99,6 +101,24 @@ def _cluster(logs: int) -> list[Row]:
     except SchedulerError as exc:
         return cluster_rows(None, str(exc))
     return cluster_rows(cluster_sweep(logs))
+=======
+    points = work_precision(config)
+    png = plot_work_precision(points, config.out / "work_precision.png", config.target_error, config.duration)
+    rows = work_rows(points, config)
+    log.info("batch sweep: %d runs", config.batch_runs)
+    rows += batch_rows(batch_sweep(config, config.comm_steps[0]), config.comm_steps[0])
+    log.info("building %s", TRIVIAL_FMU)
+    trivial = build_trivial_fmu()
+    rows += fmu_rows(fmu_overhead(config, trivial))
+    rows += closed_loop_rows(closed_loop(config), config)
+    rows += augment_rows(augment_timing(config))
+    from trms.tools.bench import sensitivities  # also a script of its own (python -m)
+
+    rows += sensitivity_rows(sensitivities.run(config.duration, config.log_rate, max(1, min(3, config.rounds))),
+                             config.duration, config.log_rate)
+    rows += memory_rows(memory(config, trivial))
+    return BenchResult(config, points, rows, png, time.perf_counter() - start)
+>>>>>>> sens
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
