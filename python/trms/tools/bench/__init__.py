@@ -56,19 +56,16 @@ How each figure is obtained:
   units): the total by the bench's own clock, the stages (load, replay, diagnostics,
   discovery, refit, report) as the result's ``times`` reports them. While ``trms.pipeline.diagnose``
   does not exist or does not import, the row says so; nothing is estimated.
-<<<<<<< HEAD
 * **Cluster sweep** (:mod:`~trms.tools.bench.cluster`, also alone: ``python -m trms bench --cluster``):
   the sweep of ``cluster_logs`` 10 s logs on a Dask LocalCluster of one worker, then of two, each
   started and warmed before its clock starts; the ratio is one worker's wall time over two
   workers', and the row beneath says whether the two tables (wall times left out) are equal.
   Not run with ``--quick``.
-=======
 * **Fit Jacobians** (:mod:`trms.tools.bench.sensitivities`): the output Jacobian of 10 parameters
   on a multisine log of ``duration`` seconds at ``log_rate`` by one forward-sensitivity run of the
   C core against forward differences as the fits take them (one run per parameter), best of up
   to 3; each one's column error against Richardson-extrapolated central differences at
   rel_tol 1e-11.
->>>>>>> sens
 * **Augmented FMU.** The report stage's own work, ``trms.runtime.augment.write_augmented_fmu``
   (the base binaries with resources/start_values.txt), median of up to 5 writes, against the
   baseline measured in the same run: what it did before, the variable table generated from the

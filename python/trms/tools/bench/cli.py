@@ -60,7 +60,6 @@ def run(config: BenchConfig, build_first: bool = True, progress: bool | None = N
         log.info("building build/trms.fmu and build/libtrms_core.so")
         build()
     core.simulate(np.array([0.0, config.comm_steps[0]]), np.zeros((2, 2)))  # load the library once
-<<<<<<< HEAD
     points: list[WorkPoint] = []
     trivial: list[Path] = []
 
@@ -80,6 +79,7 @@ def run(config: BenchConfig, build_first: bool = True, progress: bool | None = N
         ("FMU overhead", fmu),
         ("closed loop", lambda: closed_loop_rows(closed_loop(config), config)),
         ("augmented FMU", lambda: augment_rows(augment_timing(config))),
+        ("fit Jacobians", lambda: _sensitivities(config)),
         ("memory", lambda: memory_rows(memory(config, trivial[0]))),
         ("cluster sweep", lambda: _cluster(config.cluster_logs)),
     ]
@@ -93,6 +93,13 @@ def run(config: BenchConfig, build_first: bool = True, progress: bool | None = N
     return BenchResult(config, points, rows, config.out / "work_precision.png", time.perf_counter() - start)
 
 
+def _sensitivities(config: BenchConfig) -> list[Row]:
+    from trms.tools.bench import sensitivities  # also a script of its own (python -m)
+
+    return sensitivity_rows(sensitivities.run(config.duration, config.log_rate, max(1, min(3, config.rounds))),
+                            config.duration, config.log_rate)
+
+
 def _cluster(logs: int) -> list[Row]:
     if not logs:
         return cluster_rows(None)
@@ -101,24 +108,6 @@ def _cluster(logs: int) -> list[Row]:
     except SchedulerError as exc:
         return cluster_rows(None, str(exc))
     return cluster_rows(cluster_sweep(logs))
-=======
-    points = work_precision(config)
-    png = plot_work_precision(points, config.out / "work_precision.png", config.target_error, config.duration)
-    rows = work_rows(points, config)
-    log.info("batch sweep: %d runs", config.batch_runs)
-    rows += batch_rows(batch_sweep(config, config.comm_steps[0]), config.comm_steps[0])
-    log.info("building %s", TRIVIAL_FMU)
-    trivial = build_trivial_fmu()
-    rows += fmu_rows(fmu_overhead(config, trivial))
-    rows += closed_loop_rows(closed_loop(config), config)
-    rows += augment_rows(augment_timing(config))
-    from trms.tools.bench import sensitivities  # also a script of its own (python -m)
-
-    rows += sensitivity_rows(sensitivities.run(config.duration, config.log_rate, max(1, min(3, config.rounds))),
-                             config.duration, config.log_rate)
-    rows += memory_rows(memory(config, trivial))
-    return BenchResult(config, points, rows, png, time.perf_counter() - start)
->>>>>>> sens
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
