@@ -90,6 +90,9 @@
     <Unit name="s">
       <BaseUnit s="1"/>
     </Unit>
+    <Unit name="s/rad">
+      <BaseUnit s="1" rad="-1"/>
+    </Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Lifecycle and state-machine events"/>
@@ -661,22 +664,64 @@
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 96 -->
-    <ScalarVariable name="psi_ddot" valueReference="95" causality="local" variability="continuous"
+    <ScalarVariable name="psi_min" valueReference="95" causality="parameter" variability="fixed" initial="exact"
+      description="Lower pitch end stop (effect end_stop): contact below psi_min, active when k_stop_psi &gt; 0">
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="-1.0471975511965976"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 97 -->
+    <ScalarVariable name="psi_max" valueReference="96" causality="parameter" variability="fixed" initial="exact"
+      description="Upper pitch end stop (effect end_stop): contact above psi_max, active when k_stop_psi &gt; 0">
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="1.0471975511965976"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 98 -->
+    <ScalarVariable name="k_stop_psi" valueReference="97" causality="parameter" variability="fixed" initial="exact"
+      description="Pitch end-stop stiffness (effect end_stop): torque -k_stop_psi*d*max(0, 1 + c_stop*d_dot) at a penetration d past psi_min or psi_max; 0 = no pitch stops">
+      <Real unit="N.m/rad" min="0" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 99 -->
+    <ScalarVariable name="phi_min" valueReference="98" causality="parameter" variability="fixed" initial="exact"
+      description="Lower yaw end stop (effect end_stop): contact below phi_min, active when k_stop_phi &gt; 0">
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="-2.9670597283903604"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 100 -->
+    <ScalarVariable name="phi_max" valueReference="99" causality="parameter" variability="fixed" initial="exact"
+      description="Upper yaw end stop (effect end_stop): contact above phi_max, active when k_stop_phi &gt; 0">
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="2.9670597283903604"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 101 -->
+    <ScalarVariable name="k_stop_phi" valueReference="100" causality="parameter" variability="fixed" initial="exact"
+      description="Yaw end-stop stiffness (effect end_stop): torque -k_stop_phi*d*max(0, 1 + c_stop*d_dot) at a penetration d past phi_min or phi_max; 0 = no yaw stops (a multi-turn yaw)">
+      <Real unit="N.m/rad" min="0" start="0.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 102 -->
+    <ScalarVariable name="c_stop" valueReference="101" causality="parameter" variability="fixed" initial="exact"
+      description="End-stop damping (effect end_stop, Hunt-Crossley): the contact torque k*d scales by 1 + c_stop*d_dot while the stop is compressed at the rate d_dot, so it starts from zero and dissipates more at faster impacts">
+      <Real unit="s/rad" min="0" start="1.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 103 -->
+    <ScalarVariable name="psi_ddot" valueReference="102" causality="local" variability="continuous"
       description="Pitch acceleration d(psi_dot)/dt: eqs. (26)-(27) solved for psi''">
       <Real unit="rad/s2" displayUnit="deg/s2" derivative="5"/>
     </ScalarVariable>
-    <!-- index 97 -->
-    <ScalarVariable name="phi_ddot" valueReference="96" causality="local" variability="continuous"
+    <!-- index 104 -->
+    <ScalarVariable name="phi_ddot" valueReference="103" causality="local" variability="continuous"
       description="Yaw acceleration d(phi_dot)/dt: eqs. (26)-(27) solved for phi''">
       <Real unit="rad/s2" displayUnit="deg/s2" derivative="6"/>
     </ScalarVariable>
-    <!-- index 98 -->
-    <ScalarVariable name="omega_m_dot" valueReference="97" causality="local" variability="continuous"
+    <!-- index 105 -->
+    <ScalarVariable name="omega_m_dot" valueReference="104" causality="local" variability="continuous"
       description="Main rotor acceleration d(omega_m)/dt: eq. (30), or (28) with full_rotor_dynamics">
       <Real unit="rad/s2" displayUnit="deg/s2" derivative="7"/>
     </ScalarVariable>
-    <!-- index 99 -->
-    <ScalarVariable name="omega_t_dot" valueReference="98" causality="local" variability="continuous"
+    <!-- index 106 -->
+    <ScalarVariable name="omega_t_dot" valueReference="105" causality="local" variability="continuous"
       description="Tail rotor acceleration d(omega_t)/dt: eq. (31), or (29) with full_rotor_dynamics">
       <Real unit="rad/s2" displayUnit="deg/s2" derivative="8"/>
     </ScalarVariable>
@@ -695,10 +740,10 @@
     <Derivatives>
       <Unknown index="5" dependencies="5" dependenciesKind="constant"/>
       <Unknown index="6" dependencies="6" dependenciesKind="constant"/>
-      <Unknown index="96" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
-      <Unknown index="97" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
-      <Unknown index="98" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
-      <Unknown index="99" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="103" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="104" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="105" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="106" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
     </Derivatives>
     <InitialUnknowns>
       <Unknown index="3"/>
@@ -709,10 +754,10 @@
       <Unknown index="8"/>
       <Unknown index="9"/>
       <Unknown index="10"/>
-      <Unknown index="96"/>
-      <Unknown index="97"/>
-      <Unknown index="98"/>
-      <Unknown index="99"/>
+      <Unknown index="103"/>
+      <Unknown index="104"/>
+      <Unknown index="105"/>
+      <Unknown index="106"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

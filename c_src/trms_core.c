@@ -82,13 +82,45 @@ static double generic_yaw(const trms_params *p, double psi, double phi, double p
            + p->g_phi_phidot * phi_dot + p->g_phi_phidot3 * phi_dot * phi_dot * phi_dot + p->g_phi_psi * psi;
 }
 
+/* Width of the end stops' onset [rad]: the contact stiffens from 0 to k_stop over a few
+ * STOP_ONSET (docs/model.md, "End stops"). */
+#define STOP_ONSET 5e-4
+
+/* ln(1 + e^x), evaluated without overflow: a smooth max(x, 0) */
+static double softplus(double x)
+{
+    return fmax(x, 0.0) + log1p(exp(-fabs(x)));
+}
+
+/* Effect end_stop: a penalty torque of the Hunt-Crossley form, k*d*(1 + c*d_dot), at a
+ * penetration d past a stop compressed at the rate d_dot. The penetration is the smooth
+ * STOP_ONSET*softplus(overshoot/STOP_ONSET), so the torque and all its derivatives are
+ * continuous: an adaptive solver's error estimate stays valid through a contact (a kink at the
+ * onset would let it step across the contact with a wrong estimate), and the torque is below
+ * 1e-15 N m once the beam is 20 mrad inside the range. The damping dissipates more at faster
+ * impacts, as a rubber bumper does, and max(0, .) keeps it from pulling the beam back onto the
+ * stop while it leaves. */
+static double end_stop(double q, double q_dot, double q_min, double q_max, double k, double c)
+{
+    const double above = STOP_ONSET * softplus((q - q_max) / STOP_ONSET);
+    const double below = STOP_ONSET * softplus((q_min - q) / STOP_ONSET);
+    return -k * above * fmax(0.0, 1.0 + c * q_dot) + k * below * fmax(0.0, 1.0 - c * q_dot);
+}
+
+/* A generalised force with the end-stop torque of its axis when that axis has stops (k > 0);
+ * without, the force itself, unchanged to the bit. */
+static double with_end_stop(double force, double q, double q_dot, double q_min, double q_max, double k, double c)
+{
+    return k > 0.0 ? force + end_stop(q, q_dot, q_min, q_max, k, c) : force;
+}
+
 /* The parameters in each state's equation: (26) for pitch, (27) for yaw, (30)-(31) for the
  * rotors, with the torques of the effect catalog. A state's rate is its derivative's, so the
  * angles share the lists of their rates. */
 #define PITCH_PARAMETERS "I_psi, f_vpsi, f_cpsi, v_c, c_dpsi, f_spsi, v_spsi, C_psi3, C_Tm_pos, C_Tm_neg, " \
-                         "k_inm, l_m, C_Rt, G_c, G_s, H_c, H_s, g_psi_* (and those of yaw: eqs. (26)-(27) couple them)"
+                         "k_inm, l_m, C_Rt, G_c, G_s, H_c, H_s, psi_min, psi_max, k_stop_psi, c_stop, g_psi_* (and those of yaw: eqs. (26)-(27) couple them)"
 #define YAW_PARAMETERS "I_phi, I_c, f_vphi, f_cphi, v_c, c_dphi, f_sphi, v_sphi, C_c, C_c3, C_Tt_pos, " \
-                       "C_Tt_neg, k_int, l_t, C_Rm_pos, C_Rm_neg, g_phi_* (and those of pitch: eqs. (26)-(27) couple them)"
+                       "C_Tt_neg, k_int, l_t, C_Rm_pos, C_Rm_neg, phi_min, phi_max, k_stop_phi, c_stop, g_phi_* (and those of pitch: eqs. (26)-(27) couple them)"
 static const trms_state_info STATE_INFO[TRMS_NX] = {
     {"psi", "rad", PITCH_PARAMETERS},
     {"phi", "rad", YAW_PARAMETERS},
@@ -162,13 +194,13 @@ trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double
     const double d_phi = phi - p->phi_0;
     /* deflection from the gravity rest angle, where eq. (45) G_c sin - G_s cos = 0 is stable */
     const double d_psi = psi - atan2(-p->G_s, -p->G_c);
-    const double F_psi = T_m * p->l_m - p->C_Rt * w_t2
+    const double F_psi_free = T_m * p->l_m - p->C_Rt * w_t2
                          - p->f_vpsi * psi_dot - coulomb(p->f_cpsi, psi_dot, p->v_c)
                          - quadratic_drag(p->c_dpsi, psi_dot)
                          - stribeck(p->f_spsi, p->f_cpsi, p->v_spsi, psi_dot, p->v_c)
                          - p->C_psi3 * d_psi * d_psi * d_psi /* effect pitch_cubic_stiffness */
                          + generic_pitch(p, psi, s, c, phi, psi_dot);
-    const double F_phi = T_t * p->l_t * c
+    const double F_phi_free = T_t * p->l_t * c
                          - by_sign(w_m, p->C_Rm_pos, p->C_Rm_neg) * w_m2 * c
                          - p->f_vphi * phi_dot - coulomb(p->f_cphi, phi_dot, p->v_c)
                          - p->C_c * d_phi
@@ -176,6 +208,9 @@ trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double
                          - stribeck(p->f_sphi, p->f_cphi, p->v_sphi, phi_dot, p->v_c)
                          - p->C_c3 * d_phi * d_phi * d_phi /* effect cable_cubic_stiffness */
                          + generic_yaw(p, psi, phi, phi_dot);
+    /* the mechanical end stops of the rig (effect end_stop) */
+    const double F_psi = with_end_stop(F_psi_free, psi, psi_dot, p->psi_min, p->psi_max, p->k_stop_psi, p->c_stop);
+    const double F_phi = with_end_stop(F_phi_free, phi, phi_dot, p->phi_min, p->phi_max, p->k_stop_phi, p->c_stop);
 
     /* Terms of eqs. (26) and (27) that hold no acceleration. */
     const double g_psi = p->G_c * s - p->G_s * c - 0.5 * p->I_c * phi_dot * phi_dot * s2
@@ -340,6 +375,13 @@ trms_status trms_check_params(const trms_params *p, char *msg, size_t len)
     }
     if (p->f_sphi > 0.0 && p->f_sphi < p->f_cphi) {
         return fail(msg, len, "must be 0 (off) or at least the Coulomb level f_cphi", "f_sphi", p->f_sphi);
+    }
+    /* end stops: a range that holds the beam somewhere (an empty one would push from both sides) */
+    if (!(p->psi_min < p->psi_max)) {
+        return fail(msg, len, "must be below psi_max (end_stop)", "psi_min", p->psi_min);
+    }
+    if (!(p->phi_min < p->phi_max)) {
+        return fail(msg, len, "must be below phi_max (end_stop)", "phi_min", p->phi_min);
     }
     double i_psi, i_c;
     reduced_inertias(p, &i_psi, &i_c);

@@ -127,6 +127,37 @@ static dual stribeck(double f_s, double f_c, double v_s, dual q, double v_c)
     return apply(q, (f_s - f_c) * e * t, (f_s - f_c) * (e * (-2.0 * r / v_s) * t + e * (1.0 - t * t) / v_c));
 }
 
+/* end_stop of trms_core.c: the smooth penetration STOP_ONSET*softplus(x/STOP_ONSET) has the
+ * slope 1/(1 + e^-x), and the damping factor max(0, 1 + c*d_dot) the derivative of the piece
+ * the point lies in, as trms_rhs evaluates that piece */
+#define STOP_ONSET 5e-4
+
+static dual penetration(dual overshoot)
+{
+    const double x = overshoot.v / STOP_ONSET;
+    const double value = STOP_ONSET * (fmax(x, 0.0) + log1p(exp(-fabs(x))));
+    const double slope = x >= 0.0 ? 1.0 / (1.0 + exp(-x)) : exp(x) / (1.0 + exp(x));
+    return apply(overshoot, value, slope);
+}
+
+static dual damped(dual d, dual rate, double c)
+{
+    const dual f = add(cst(1.0), scale(rate, c));
+    return f.v > 0.0 ? mul(d, f) : cst(0.0);
+}
+
+static dual end_stop(dual q, dual q_dot, double q_min, double q_max, double k, double c)
+{
+    const dual above = damped(penetration(add(q, cst(-q_max))), q_dot, c);
+    const dual below = damped(penetration(sub(cst(q_min), q)), scale(q_dot, -1.0), c);
+    return scale(sub(below, above), k);
+}
+
+static dual with_end_stop(dual force, dual q, dual q_dot, double q_min, double q_max, double k, double c)
+{
+    return k > 0.0 ? add(force, end_stop(q, q_dot, q_min, q_max, k, c)) : force;
+}
+
 static dual lin2(double a, dual x, double b, dual y) { return add(scale(x, a), scale(y, b)); }
 
 trms_status trms_jacobian(const trms_params *p, const double x[TRMS_NX], const double u[TRMS_NU],
@@ -176,6 +207,8 @@ trms_status trms_jacobian(const trms_params *p, const double x[TRMS_NX], const d
     F_phi = add(F_phi, add(add(lin2(p->g_phi_phi, phi, p->g_phi_sinphi, d_sin(phi)),
                                lin2(p->g_phi_cosphi, d_cos(phi), p->g_phi_phidot, phi_dot)),
                            lin2(p->g_phi_phidot3, cube(phi_dot), p->g_phi_psi, psi)));
+    F_psi = with_end_stop(F_psi, psi, psi_dot, p->psi_min, p->psi_max, p->k_stop_psi, p->c_stop);
+    F_phi = with_end_stop(F_phi, phi, phi_dot, p->phi_min, p->phi_max, p->k_stop_phi, p->c_stop);
 
     /* eqs. (26)-(27) without the accelerations */
     const dual g_psi = add(sub(sub(lin2(p->G_c, s, -p->G_s, c), scale(mul(mul(phi_dot, phi_dot), s2), 0.5 * p->I_c)),

@@ -102,6 +102,13 @@ const trms_var_info trms_vars[TRMS_N_VARS] = {
     {"lock_psi", TRMS_BOOLEAN, TRMS_PARAMETER, offsetof(trms_params, lock_psi), -HUGE_VAL, HUGE_VAL},
     {"lock_phi", TRMS_BOOLEAN, TRMS_PARAMETER, offsetof(trms_params, lock_phi), -HUGE_VAL, HUGE_VAL},
     {"C_psi3", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, C_psi3), -HUGE_VAL, HUGE_VAL},
+    {"psi_min", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, psi_min), -6.283185307179586, 6.283185307179586},
+    {"psi_max", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, psi_max), -6.283185307179586, 6.283185307179586},
+    {"k_stop_psi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, k_stop_psi), 0.0, HUGE_VAL},
+    {"phi_min", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, phi_min), -6.283185307179586, 6.283185307179586},
+    {"phi_max", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, phi_max), -6.283185307179586, 6.283185307179586},
+    {"k_stop_phi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, k_stop_phi), 0.0, HUGE_VAL},
+    {"c_stop", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, c_stop), 0.0, HUGE_VAL},
     {"psi_ddot", TRMS_REAL, TRMS_LOCAL, 2, -HUGE_VAL, HUGE_VAL},
     {"phi_ddot", TRMS_REAL, TRMS_LOCAL, 3, -HUGE_VAL, HUGE_VAL},
     {"omega_m_dot", TRMS_REAL, TRMS_LOCAL, 4, -HUGE_VAL, HUGE_VAL},
@@ -195,4 +202,11 @@ void trms_default_params(trms_params *p)
     p->lock_psi = 0;
     p->lock_phi = 0;
     p->C_psi3 = 0.0;
+    p->psi_min = -1.0471975511965976;
+    p->psi_max = 1.0471975511965976;
+    p->k_stop_psi = 0.0;
+    p->phi_min = -2.9670597283903604;
+    p->phi_max = 2.9670597283903604;
+    p->k_stop_phi = 0.0;
+    p->c_stop = 1.0;
 }

@@ -5,7 +5,7 @@
 
 #include <stddef.h>
 
-enum { TRMS_N_VARS = 99, TRMS_NU = 2, TRMS_NY = 8 };
+enum { TRMS_N_VARS = 106, TRMS_NU = 2, TRMS_NY = 8 };
 
 /* Value references: the index of the variable in modelDescription.xml. */
 typedef enum trms_vr {
@@ -104,10 +104,17 @@ typedef enum trms_vr {
     TRMS_VR_lock_psi = 92,
     TRMS_VR_lock_phi = 93,
     TRMS_VR_C_psi3 = 94,
-    TRMS_VR_psi_ddot = 95,
-    TRMS_VR_phi_ddot = 96,
-    TRMS_VR_omega_m_dot = 97,
-    TRMS_VR_omega_t_dot = 98,
+    TRMS_VR_psi_min = 95,
+    TRMS_VR_psi_max = 96,
+    TRMS_VR_k_stop_psi = 97,
+    TRMS_VR_phi_min = 98,
+    TRMS_VR_phi_max = 99,
+    TRMS_VR_k_stop_phi = 100,
+    TRMS_VR_c_stop = 101,
+    TRMS_VR_psi_ddot = 102,
+    TRMS_VR_phi_ddot = 103,
+    TRMS_VR_omega_m_dot = 104,
+    TRMS_VR_omega_t_dot = 105,
 } trms_vr;
 
 /* Positions in the input vector u[] and the output vector y[]. */
@@ -212,6 +219,13 @@ typedef struct trms_params {
     int lock_psi;
     int lock_phi;
     double C_psi3; /* [N.m/rad3] */
+    double psi_min; /* [rad] */
+    double psi_max; /* [rad] */
+    double k_stop_psi; /* [N.m/rad] */
+    double phi_min; /* [rad] */
+    double phi_max; /* [rad] */
+    double k_stop_phi; /* [N.m/rad] */
+    double c_stop; /* [s/rad] */
 } trms_params;
 
 typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;

@@ -32,6 +32,10 @@ MODES = {
                 "f_cm": 1e-3, "f_ct": 1e-3, "g_psi_sinpsi": 0.01, "g_psi_cospsi": 0.01, "g_psi_psidot3": 0.01,
                 "g_phi_sinphi": 0.01, "g_phi_cosphi": 0.01, "g_phi_phidot3": 0.01, "g_psi_psi": 0.01,
                 "g_phi_phi": 0.01, "g_psi_psidot": 0.001, "g_phi_phidot": 0.001},
+    # the stops inside the sampled angles, so that about half the points are in contact; c_stop
+    # keeps 1 + c*d_dot > 0 at every sampled rate (the clip's kink is a piece boundary)
+    "end_stop": {"psi_min": -0.5, "psi_max": 0.5, "k_stop_psi": 500.0, "phi_min": -0.8, "phi_max": 0.8,
+                 "k_stop_phi": 500.0, "c_stop": 0.5},
 }
 POINTS = 50
 

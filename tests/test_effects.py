@@ -52,6 +52,10 @@ CASES = [
     ("rotor_coulomb_friction", "rotor_coulomb_friction", {"f_cm": 2e-3, "f_ct": 1e-3}),
     ("stribeck_friction", "stribeck_friction", {"f_spsi": 2e-3, "v_spsi": 0.05, "f_sphi": 1e-3, "v_sphi": 0.05}),
     ("generic_term", "generic_term", GENERIC),
+    # both pitch stops and the lower yaw stop are hit within the 3 s (pitch spans -0.79..0.27 rad
+    # and yaw falls to -1.06 rad without them)
+    ("end_stop", "end_stop", {"psi_min": -0.6, "psi_max": 0.0, "k_stop_psi": 500.0, "phi_min": -0.5,
+                              "phi_max": 0.5, "k_stop_phi": 500.0, "c_stop": 1.0}),
 ]
 CASE_IDS = [c[0] for c in CASES]
 
@@ -85,7 +89,7 @@ def test_catalog_names_and_parameters_match_the_xml() -> None:
         "input_delay", "input_deadzone", "input_saturation", "sensor_offset", "pitch_quadratic_drag",
         "yaw_quadratic_drag", "cable_cubic_stiffness", "pitch_cubic_stiffness", "rotor_inflow_thrust_loss",
         "rotor_gyroscopic_coupling",
-        "rotor_coulomb_friction", "stribeck_friction", "generic_term",
+        "rotor_coulomb_friction", "stribeck_friction", "end_stop", "generic_term",
     ]
     by_name = {v.name: v for v in variables()}
     for e in effects.EFFECTS:
@@ -140,6 +144,7 @@ def test_delay_on_an_irregular_grid_matches_reference(built) -> None:
 RHS_VALUES = {
     "u_dz_m": 0.3, "u_dz_t": 0.3, "u_sat_m": 1.3, "u_sat_t": 0.5, "c_dpsi": 2e-3, "c_dphi": 5e-3, "C_c3": 0.03, "C_psi3": -0.06,
     "k_inm": 1e-3, "k_int": 5e-4, "f_cm": 2e-3, "f_ct": 1e-3, "f_spsi": 2e-3, "f_sphi": 1e-3, **GENERIC,
+    "k_stop_psi": 500.0, "k_stop_phi": 500.0,
 }
 
 
@@ -326,7 +331,7 @@ def test_delay_buffer_overflow_is_reported(built) -> None:
 OUT_OF_BOUNDS = [
     *[(name, -1e-3, "is below its minimum 0") for name in (
         "T_d", "u_dz_m", "u_dz_t", "u_sat_m", "u_sat_t", "c_dpsi", "c_dphi", "C_c3", "k_inm", "k_int",
-        "f_cm", "f_ct", "f_spsi", "f_sphi", "v_sphi")],
+        "f_cm", "f_ct", "f_spsi", "f_sphi", "v_sphi", "k_stop_psi", "k_stop_phi", "c_stop")],
     ("n_delay_max", 0, "is below its minimum 1"),
     ("n_delay_max", 1_000_001, "is above its maximum 1000000"),
 ]
@@ -336,6 +341,8 @@ REJECTED = [
     ("v_sphi", 0.0, "must be positive"),
     ("f_spsi", 1e-4, "at least the Coulomb level f_cpsi"),
     ("f_sphi", 1e-4, "at least the Coulomb level f_cphi"),
+    ("psi_min", 1.5, "must be below psi_max"),
+    ("phi_min", 3.0, "must be below phi_max"),
 ]
 
 

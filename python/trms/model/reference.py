@@ -12,7 +12,8 @@ shared with the C core:
 * the effect catalog (:mod:`trms.model.effects`), every effect absent with its default parameters:
   after the clip, the dead zone and then the saturation of each command; the extra torques on
   pitch, yaw and the rotors in :func:`_derivatives`; the input delay T_d in :func:`simulate`;
-  the sensor offsets on the psi, phi outputs in :func:`outputs`.
+  the sensor offsets on the psi, phi outputs in :func:`outputs`; the mechanical end stops
+  (``end_stop``) on pitch and yaw where their stiffness is positive.
 
 The state is x = (psi, phi, psi_dot, phi_dot, omega_m, omega_t), the input u = (u_m, u_t).
 """
@@ -120,6 +121,13 @@ class _Params:
     g_phi_phidot: float
     g_phi_phidot3: float
     g_phi_psi: float
+    psi_min: float
+    psi_max: float
+    k_stop_psi: float
+    phi_min: float
+    phi_max: float
+    k_stop_phi: float
+    c_stop: float
     full_rotor_dynamics: bool
     lock_psi: bool
     lock_phi: bool
@@ -142,6 +150,9 @@ def _unpack(p: Parameters) -> _Params:
     for name in ("v_c", "v_spsi", "v_sphi"):
         if not getattr(params, name) > 0.0:
             raise ValueError(f"{name} = {getattr(params, name)} must be > 0: it is a velocity scale")
+    if not (params.psi_min < params.psi_max and params.phi_min < params.phi_max):
+        raise ValueError(f"end stops [{params.psi_min}, {params.psi_max}], [{params.phi_min}, {params.phi_max}]: "
+                         "each minimum must be below its maximum")
     if not params.T_d >= 0.0:
         raise ValueError(f"T_d = {params.T_d} must be >= 0: it is a delay")
     if not params.u_max >= 0.0:
@@ -165,10 +176,16 @@ class _Ops(NamedTuple):
     exp: Callable[[Any], Any]
     where: Callable[[Any, Any, Any], Any]
     any: Callable[[Any], bool]
+    softplus: Callable[[Any], Any]  #: ln(1 + e^x) without overflow, a smooth max(x, 0)
 
 
-_MATH = _Ops(math.sin, math.cos, math.tanh, math.exp, lambda c, a, b: a if c else b, bool)
-_NUMPY = _Ops(np.sin, np.cos, np.tanh, np.exp, np.where, lambda m: bool(np.any(m)))
+_MATH = _Ops(math.sin, math.cos, math.tanh, math.exp, lambda c, a, b: a if c else b, bool,
+             lambda x: max(x, 0.0) + math.log1p(math.exp(-abs(x))))
+_NUMPY = _Ops(np.sin, np.cos, np.tanh, np.exp, np.where, lambda m: bool(np.any(m)),
+              lambda x: np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))
+
+#: Width of the end stops' onset [rad] (STOP_ONSET of c_src/trms_core.c).
+STOP_ONSET = 5e-4
 
 #: Two times closer than this fraction of max(1, |t|) are one instant: a delayed input switch
 #: that close to a sample time happens at the sample (the same rule as the FMU).
@@ -197,6 +214,28 @@ def _stribeck(ops: _Ops, f_s: float, f_c: float, v_s: float, q_dot: Any, v_c: fl
     if f_s <= 0.0:
         return 0.0
     return (f_s - f_c) * ops.exp(-((q_dot / v_s) ** 2)) * ops.tanh(q_dot / v_c)
+
+
+def _end_stop(ops: _Ops, q: Any, q_dot: Any, q_min: float, q_max: float, k: float, c: float) -> Any:
+    """The end_stop torque k*d*max(0, 1 + c*d_dot) (Hunt-Crossley) pushing the beam back from a
+    penetration d past q_min or q_max, d = STOP_ONSET*softplus(overshoot/STOP_ONSET) so that the
+    torque is smooth (c_src/trms_core.c, end_stop)."""
+    above = STOP_ONSET * ops.softplus((q - q_max) / STOP_ONSET)
+    below = STOP_ONSET * ops.softplus((q_min - q) / STOP_ONSET)
+    push_above = ops.where(1.0 + c * q_dot > 0.0, 1.0 + c * q_dot, 0.0)
+    push_below = ops.where(1.0 - c * q_dot > 0.0, 1.0 - c * q_dot, 0.0)
+    return -k * above * push_above + k * below * push_below
+
+
+def _with_end_stops(P: _Params, ops: _Ops, f_psi: Any, f_phi: Any, x: tuple[Any, ...]) -> tuple[Any, Any]:
+    """The generalised forces with the end-stop torque of each axis that has stops (k > 0), and
+    unchanged without: the model without stops is the paper's to the bit."""
+    psi, phi, psi_dot, phi_dot = x[:4]
+    if P.k_stop_psi > 0.0:
+        f_psi = f_psi + _end_stop(ops, psi, psi_dot, P.psi_min, P.psi_max, P.k_stop_psi, P.c_stop)
+    if P.k_stop_phi > 0.0:
+        f_phi = f_phi + _end_stop(ops, phi, phi_dot, P.phi_min, P.phi_max, P.k_stop_phi, P.c_stop)
+    return f_psi, f_phi
 
 
 def _generic_torques(
@@ -285,6 +324,7 @@ def _derivatives(
         - P.C_c3 * (phi - P.phi_0) ** 3
         + generic_phi
     )
+    f_psi, f_phi = _with_end_stops(P, ops, f_psi, f_phi, x)
     # Everything of (26)-(27) except the psi_ddot, phi_ddot and rotor-acceleration terms.
     b_psi = P.G_c * s - P.G_s * c - P.I_c * phi_dot * phi_dot * s * c
     b_psi = b_psi - P.I_m1 * phi_dot * omega_m * s + f_psi

@@ -65,7 +65,35 @@ def log_setting(replay: Replay) -> LogSetting:
                       u_abs_quantiles=(tuple(map(float, fit_quantiles[:-1, 0])),
                                        tuple(map(float, fit_quantiles[:-1, 1]))),
                       u_fit_peak=(float(fit_quantiles[-1, 0]), float(fit_quantiles[-1, 1])),
-                      dt=replay.log.dt)
+                      dt=replay.log.dt,
+                      psi_contacts=_contacts(replay, "psi"), phi_contacts=_contacts(replay, "phi"))
+
+
+#: A limit may be touched when the angle comes back to within CONTACT_BAND of its extreme at
+#: least CONTACT_VISITS times: a free swing reaches each height about once as its amplitude
+#: changes, a beam driven against a stop comes back to the same angle on every hit. A periodic
+#: input that brings the beam to the same angle on every period does so too; only the fit can
+#: tell them apart, and the end_stop candidate starts with its stops clear of the extremes.
+CONTACT_BAND = 0.02  # rad, about the penetration of a stop hit at 1-2 rad/s (docs/model.md)
+CONTACT_VISITS = 3
+
+
+def stop_contacts(x: np.ndarray) -> tuple[float | None, float | None]:
+    """The lower and upper extremes of ``x`` that it comes back to again and again, else None."""
+    def upper(y: np.ndarray) -> float | None:
+        top = float(np.max(y))
+        inside = y >= top - CONTACT_BAND
+        visits = int(inside[0]) + int(np.count_nonzero(inside[1:] & ~inside[:-1]))
+        return top if visits >= CONTACT_VISITS else None
+
+    low = upper(-x)
+    return (None if low is None else -low), upper(x)
+
+
+def _contacts(replay: Replay, channel: str) -> tuple[float | None, float | None]:
+    if channel not in replay.channels:
+        return None, None
+    return stop_contacts(replay.log.channels[channel][replay.split.fit])
 
 
 def _fitted(q: effects.EffectParameter, s: LogSetting, base: Values) -> Param | None:
@@ -87,7 +115,7 @@ def build_candidate(name: str, s: LogSetting, base: Mapping[str, Value]) -> Cand
     if e is None or e.kind == effects.GENERIC:
         raise DiscoveryError(f"no discovery rule for effect {name!r}")
     params = tuple(p for p in (_fitted(q, s, base) for q in e.parameters) if p is not None)
-    held = {q.name: q.held_value(s) for q in e.parameters if q.held is not None}
+    held = {q.name: v for q in e.parameters if (v := q.held_value(s)) is not None}
     return Candidate(name, e.kind, params, held, e.broad_start)
 
 

@@ -76,6 +76,46 @@ def _stribeck_points(name: str, current: Values) -> tuple[float, float, float]:
     return 1.5 * f_c, 3.0 * f_c, f_c
 
 
+#: Stiffness at which discovery holds a stop it tests [N m/rad] (the rig profiles' value,
+#: trms.model.rigs): a log shows where a stop is far better than how stiff it is.
+STOP_STIFFNESS = 500.0
+#: How far discovery moves a stop from where the log touches it [rad]: back into the range by
+#: up to STOP_REACH (the beam penetrates a stop), out of it by half that (the stop not touched).
+STOP_REACH = 0.1
+#: Where a stop's fit starts, beyond the extreme the log reaches [rad]: twenty onset widths
+#: (trms.model.reference.STOP_ONSET), so that the start pushes nothing.
+STOP_CLEAR = 0.01
+
+
+def _contact(name: str, s: LogSetting) -> float | None:
+    """Where the log touches the stop of parameter ``name`` (psi_min: the lowest pitch), or None."""
+    contacts = s.psi_contacts if name.startswith("psi") else s.phi_contacts
+    return contacts[0] if name.endswith("_min") else contacts[1]
+
+
+def _stop_fit(name: str, fit: Fit, s: LogSetting, base: Values) -> Fit | None:
+    """A stop position near the angle at which the log may touch it, started STOP_CLEAR beyond
+    it: where the log only comes back to a steady angle, a stop there would push the beam away
+    (the contact's onset reaches a few STOP_ONSET into the range)."""
+    at = _contact(name, s)
+    if at is None:
+        return None
+    inward = 1.0 if name.endswith("_min") else -1.0
+    lo, hi = sorted((at + inward * STOP_REACH, at - inward * 0.5 * STOP_REACH))
+    lo, hi = max(lo, fit.bounds[0]), min(hi, fit.bounds[1])
+    if not lo < hi:
+        return None
+    return replace(fit, bounds=(lo, hi), starts=(min(max(at - inward * STOP_CLEAR, lo), hi),))
+
+
+def _stop_held(axis: str) -> Callable[[LogSetting], Value | None]:
+    """The stiffness of the axis's stops while discovery tests them: on where the log touches one."""
+    def held(s: LogSetting) -> Value | None:
+        contacts = s.psi_contacts if axis == "psi" else s.phi_contacts
+        return STOP_STIFFNESS if contacts != (None, None) else None
+    return held
+
+
 def _basis(name: str, low: float, high: float, label: str, needs: tuple[str, ...],
            omit_with: str | None = None) -> EffectParameter:
     """A generic library term: fitted linearly within ten times its plausible span, scale a tenth of it."""
@@ -91,6 +131,8 @@ _OFFSET = Fit((-1.0, 1.0), (-0.05, 0.0, 0.05), scale=0.05)
 _ROTOR_FRICTION_STARTS = (3e-4, 1e-3, 3e-3)
 _STRIBECK = Fit((0.0, 0.05), (), tailor=_stribeck_fit, weak_points=_stribeck_points)
 _SATURATION = Fit((0.05, 2.5), (), tailor=_saturation_fit)
+_STOP = Fit((-3.0, 3.0), (0.0,), scale=0.01, tailor=_stop_fit)
+_PSI_RANGE, _PHI_RANGE = (-math.pi / 3.0, math.pi / 3.0), (-17.0 * math.pi / 18.0, 17.0 * math.pi / 18.0)
 
 EFFECTS: tuple[Effect, ...] = (
     Effect("input_delay",
@@ -165,6 +207,20 @@ EFFECTS: tuple[Effect, ...] = (
            pitch_model=(PitchVariant("stribeck_friction", (
                PitchTerm("df_spsi", 1e-4, 1e-5, (0.0, math.inf), log_space=True, sign=1.0),
                PitchTerm("v_spsi", 0.05, 0.05, (1e-4, 10.0), log_space=True, shape=True))),)),
+    # Where the beam hits the rig's frame; structural, not a torque candidate: the contact torque
+    # is not linear in a stop position, which the weak form's regressor would need.
+    Effect("end_stop",
+           (EffectParameter("psi_min", _PSI_RANGE[0], -2.0, 1.0, switch=False, fit=replace(_STOP, needs=PITCH)),
+            EffectParameter("psi_max", _PSI_RANGE[1], -1.0, 2.0, switch=False, fit=replace(_STOP, needs=PITCH)),
+            _p("k_stop_psi", 50.0, 5000.0, sign=1.0, held=_stop_held("psi")),
+            EffectParameter("phi_min", _PHI_RANGE[0], -6.0, 3.0, switch=False, fit=replace(_STOP, needs=YAW)),
+            EffectParameter("phi_max", _PHI_RANGE[1], -3.0, 6.0, switch=False, fit=replace(_STOP, needs=YAW)),
+            _p("k_stop_phi", 50.0, 5000.0, sign=1.0, held=_stop_held("phi")),
+            _p("c_stop", 0.05, 5.0, off=1.0, switch=False, sign=1.0)),
+           "mechanical end stops of pitch and yaw: a stiff, damped contact (Hunt-Crossley) past a limit angle",
+           ("psi", "phi"),
+           STRUCTURAL, sweep=(SweepCase({"k_stop_psi": STOP_STIFFNESS, "psi_max": 0.1}, locked="yaw",
+                                        excitation="square_pitch", nominal=("f_vpsi",)),)),
     Effect("generic_term",
            (_basis("g_psi_psi", -0.05, 0.05, "psi", PITCH),
             _basis("g_psi_sinpsi", -0.05, 0.05, "sin(psi)", PITCH, omit_with="G_c"),

@@ -43,6 +43,11 @@ class LogSetting:
     #: Peak |u| per rotor over the fit segment.
     u_fit_peak: tuple[float, float]
     dt: float  #: the log's sample step [s]
+    #: Where the log's pitch and yaw come to rest against a limit again and again, (lower, upper),
+    #: None where they do not (``trms.identify.discovery.candidates.stop_contacts``): the angles at
+    #: which an end stop is observable.
+    psi_contacts: tuple[float | None, float | None] = (None, None)
+    phi_contacts: tuple[float | None, float | None] = (None, None)
 
     def excites(self, needs: Iterable[str]) -> bool:
         """True when the log excites every axis and rotor of ``needs`` (words of :data:`EXCITED`)."""
@@ -93,7 +98,7 @@ class EffectParameter:
     fit: Fit | None = None
     #: Value at which discovery holds an unfitted parameter while it tests the effect (a switch,
     #: or a capacity that depends on the log); None: left at its current value.
-    held: Value | Callable[[LogSetting], Value] | None = None
+    held: Value | Callable[[LogSetting], Value | None] | None = None
     #: Generic library: the basis as text (``sin(psi)``), for the identified torque's expression.
     label: str | None = None
 
