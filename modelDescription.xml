@@ -666,13 +666,13 @@
     <!-- index 96 -->
     <ScalarVariable name="psi_min" valueReference="95" causality="parameter" variability="fixed" initial="exact"
       description="Lower pitch end stop (effect end_stop): contact below psi_min, active when k_stop_psi &gt; 0">
-      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="-1.0471975511965976"/>
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="-1.2217304763960306"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 97 -->
     <ScalarVariable name="psi_max" valueReference="96" causality="parameter" variability="fixed" initial="exact"
       description="Upper pitch end stop (effect end_stop): contact above psi_max, active when k_stop_psi &gt; 0">
-      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="1.0471975511965976"/>
+      <Real unit="rad" displayUnit="deg" min="-6.283185307179586" max="6.283185307179586" start="1.2217304763960306"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 98 -->

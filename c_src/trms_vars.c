@@ -202,8 +202,8 @@ void trms_default_params(trms_params *p)
     p->lock_psi = 0;
     p->lock_phi = 0;
     p->C_psi3 = 0.0;
-    p->psi_min = -1.0471975511965976;
-    p->psi_max = 1.0471975511965976;
+    p->psi_min = -1.2217304763960306;
+    p->psi_max = 1.2217304763960306;
     p->k_stop_psi = 0.0;
     p->phi_min = -2.9670597283903604;
     p->phi_max = 2.9670597283903604;

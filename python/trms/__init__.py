@@ -99,7 +99,10 @@ def diagnose(log: str | Path | Log, out: str | Path | None = None, *, force: boo
         Replace an existing ``out`` that trms did not write (never an input; docs/safety.md).
     **options
         ``fit_fraction`` (default 0.6), ``max_effects`` (3), ``progress`` (a callable taking
-        :class:`trms.progress.ProgressEvent`); for a file, also ``config`` and ``sidecar``.
+        :class:`trms.progress.ProgressEvent`); the nominal model: ``rig`` (a profile of
+        :data:`trms.model.rigs.RIGS`, default ``"trms"``), ``params_file`` (a JSON parameter file)
+        and ``parameters`` (a mapping of modelDescription.xml parameters, over both; every value's
+        source goes into the report); for a file, also ``config`` and ``sidecar``.
 
     Returns
     -------

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from trms.cli import rig as rig_options
 from trms.data import TRAS_LOGS
 from trms.markup import display
 from trms.outputs import out_path
@@ -104,7 +105,8 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
 
     result = diagnose(Path(args.log), out_path(args.out), config=_experiment_config(args), force=args.force,
                       protect=[Path(args.config)] if args.config else [],
-                      fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=progress)
+                      fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=progress,
+                      rig=args.rig, params_file=rig_options.params_file(args))
     print(f"verdict: {result.verdict}")
     for effect in result.summary["effects"]:  # type: ignore[union-attr]
         params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
@@ -186,6 +188,7 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--sample-time", type=float, help="sample time in s for logs without a time vector")
     g.add_argument("--fit-fraction", type=float, default=0.6, help="fraction of the log fitted (rest held out)")
     g.add_argument("--max-effects", type=int, default=3, help="most effects accepted")
+    rig_options.add_arguments(g)
     g.set_defaults(func=_cmd_diagnose)
     ct = sub.add_parser("calibrate-tras", parents=[shared],
                         help="section 3.5 subsystem fits and static thrust on the Inteco TRAS logs")

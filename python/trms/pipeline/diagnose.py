@@ -37,6 +37,8 @@ from trms.identify.discovery.nominal import pool as nominal_candidates
 from trms.identify.replay import Replay, make_replay
 from trms.identify.tras.experiments import free_response_start, is_pwm
 from trms.markup import visible
+from trms.model.description import Values
+from trms.model.rigs import DEFAULT_RIG, ResolvedParameters, resolve_inputs
 from trms.outputs import atomic_folder, check_folder
 from trms.pipeline import html_report
 from trms.pipeline.document import content
@@ -215,10 +217,11 @@ def _fmu_note(disc: Discovery) -> str:
 
 def _summary(lg: Log, replay: Replay, disc: Discovery, nominal: tuple[str, ...],
              base_m: Mapping[str, object], aug_m: Mapping[str, object], diag: Mapping[str, object],
-             fmu_path: Path | None, times: StageTimes) -> dict[str, object]:
+             fmu_path: Path | None, times: StageTimes, resolved: ResolvedParameters) -> dict[str, object]:
     d = disc.to_dict()
     return {
         "log": visible(lg.source),  # undecodable bytes of a file name as escapes: JSON is Unicode
+        "rig": resolved.provenance(),
         "verdict": disc.verdict,
         "statement": d["statement"],
         "decision": d["decision"],
@@ -278,10 +281,12 @@ class Analysis:
     diagnostics: dict[str, object]
     baseline_metrics: dict[str, object]
     augmented_metrics: dict[str, object]
+    #: The nominal values the replay started from and the source of each (trms.model.rigs).
+    resolved: ResolvedParameters
 
     def summary(self, fmu_path: Path | None, times: StageTimes) -> dict[str, object]:
         return _summary(self.log, self.replay, self.discovery, self.nominal, self.baseline_metrics,
-                        self.augmented_metrics, self.diagnostics, fmu_path, times)
+                        self.augmented_metrics, self.diagnostics, fmu_path, times, self.resolved)
 
     def table(self) -> str:
         return table(self.baseline_metrics, self.augmented_metrics)  # type: ignore[arg-type]
@@ -289,24 +294,32 @@ class Analysis:
 
 def run(lg: Log, out: Path | None = None, *, fit_fraction: float = 0.6, max_effects: int = 3,
         progress: Reporter | None = None, times: StageTimes | None = None,
-        force: bool = False, inputs: Sequence[Path] = ()) -> DiagnoseResult:
+        force: bool = False, inputs: Sequence[Path] = (), rig: str = DEFAULT_RIG,
+        parameters: Values | None = None, params_file: Path | None = None) -> DiagnoseResult:
     """The whole loop on a loaded log. With ``out``, the report folder is written atomically
     (:func:`trms.outputs.atomic_folder`: an existing ``out`` is replaced only if trms wrote it,
-    or with ``force``; ``inputs`` are never replaced or contained); without, nothing is written."""
+    or with ``force``; ``inputs`` are never replaced or contained); without, nothing is written.
+    The nominal model is the ``rig`` profile's, with the parameter file ``params_file`` and then
+    ``parameters`` on top (:func:`trms.model.rigs.resolve_inputs`)."""
     times = times or StageTimes()
     emit = progress or silent
+    resolved = resolve_inputs(rig, params_file, parameters)
     if out is None:
-        analysis = analyse(lg, fit_fraction, max_effects, emit, times)
+        analysis = analyse(lg, fit_fraction, max_effects, emit, times, resolved)
         return DiagnoseResult(None, analysis.discovery.verdict, analysis.table(), analysis.summary(None, times), times)
-    with atomic_folder(out, inputs=[*inputs, lg.source], force=force) as tmp:
-        analysis = analyse(lg, fit_fraction, max_effects, emit, times)
+    protected = [*inputs, lg.source, *([params_file] if params_file else [])]
+    with atomic_folder(out, inputs=protected, force=force) as tmp:
+        analysis = analyse(lg, fit_fraction, max_effects, emit, times, resolved)
         return _write(analysis, out, tmp, emit, times)
 
 
-def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, times: StageTimes) -> Analysis:
+def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, times: StageTimes,
+            resolved: ResolvedParameters | None = None) -> Analysis:
+    """Everything but the files; the nominal model is ``resolved`` (default: the paper's rig)."""
+    resolved = resolved or resolve_inputs()
     clock = time.perf_counter()
     lg = _decimate(_trim_to_release(lg))
-    replay = make_replay(lg, fit_fraction=fit_fraction)
+    replay = make_replay(lg, parameters=resolved.overrides, fit_fraction=fit_fraction)
     pool = nominal_pool(replay)
     times.replay = time.perf_counter() - clock
 
@@ -326,7 +339,8 @@ def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, time
     base_m = metrics(replay.measured, before, replay.channels, replay.split.holdout)
     aug_m = metrics(replay.measured, after, replay.channels, replay.split.holdout)
     times.diagnostics = time.perf_counter() - clock
-    return Analysis(lg, replay, disc, nominal_names, before, after, diag, base_m, aug_m)  # type: ignore[arg-type]
+    return Analysis(lg, replay, disc, nominal_names, before, after, diag, base_m, aug_m,  # type: ignore[arg-type]
+                    resolved)
 
 
 def augmented_fmu(a: Analysis, tmp: Path) -> tuple[Path, float]:
@@ -370,12 +384,16 @@ def _write(a: Analysis, out: Path, tmp: Path, emit: Reporter, times: StageTimes)
 def diagnose(path: Path, out: Path | None = None, config: ExperimentConfig | Mapping[str, object] | None = None,
              sidecar: Path | None = None, force: bool = False, protect: Sequence[Path] = (),
              **kw: object) -> DiagnoseResult:
-    """Load ``path`` (CSV or .mat) and run :func:`run`; a bad log or a bad ``out`` raises (LogError,
-    OutputError) before any work is done or anything is written. ``out`` never replaces or contains
-    an input: the log, its sidecar (given, or found beside it) and the files in ``protect`` (e.g.
-    the sidecar a caller already read into ``config``)."""
+    """Load ``path`` (CSV or .mat) and run :func:`run`; a bad log, rig, parameter file or ``out``
+    raises (LogError, RigError, OutputError) before any work is done or anything is written.
+    ``out`` never replaces or contains an input: the log, its sidecar (given, or found beside it),
+    the parameter file and the files in ``protect`` (e.g. the sidecar a caller already read into
+    ``config``)."""
     found = find_sidecar(path) if sidecar is None and path.is_file() else None
-    inputs = [p for p in (path, sidecar, found, *protect) if p is not None]
+    params_file = kw.get("params_file")
+    # a bad rig or parameter file is refused before anything is loaded or written
+    resolve_inputs(kw.get("rig", DEFAULT_RIG), params_file, kw.get("parameters"))  # type: ignore[arg-type]
+    inputs = [p for p in (path, sidecar, found, params_file, *protect) if isinstance(p, Path)]
     if out is not None:
         check_folder(out, inputs=inputs, force=force)
     times = StageTimes()

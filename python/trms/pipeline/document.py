@@ -73,6 +73,15 @@ def _provenance(name: str) -> str:
     return f"default {number(v.start)}" + (f" ({v.provenance})" if v.provenance else "")
 
 
+def _nominal_provenance(summary: Mapping[str, object], name: str) -> str:
+    """Where the nominal value of ``name`` comes from: the rig profile or a parameter file that set
+    it, else modelDescription.xml's default."""
+    entry = ((summary.get("rig") or {}).get("values") or {}).get(name)  # type: ignore[union-attr]
+    if not entry:
+        return _provenance(name)
+    return f"{entry['source']} {number(entry['value'])}" + (f" ({entry['note']})" if entry.get("note") else "")
+
+
 @dataclass(frozen=True)
 class Content:
     """Everything a report shows, formatted."""
@@ -91,6 +100,9 @@ class Content:
     signature: str
     notes: list[str]
     figures: list[Row] = field(default_factory=list)
+    #: The rig profile the nominal model is, and the values set beyond the defaults with their sources.
+    rig: str = ""
+    nominal: list[Row] = field(default_factory=list)
 
 
 def _effect_names(summary: Mapping[str, object]) -> str:
@@ -204,12 +216,33 @@ def refit_rows(summary: Mapping[str, object]) -> list[Row]:
     rows: list[Row] = []
     for name in nominal.get("refitted") or []:  # type: ignore[union-attr]
         chosen = (why.get(name) or {}).get("refitted")  # type: ignore[union-attr]
-        provenance = _provenance(name) + ("; refitted: the log determines it" if chosen else "")
+        provenance = _nominal_provenance(summary, name) + ("; refitted: the log determines it" if chosen else "")
         rows.append({"name": name, "unit": unit(name),
                      "baseline": uncertain(float(nominal["baseline"][name]), base_ses.get(name)),  # type: ignore[index]
                      "augmented": uncertain(float(nominal["augmented"][name]), ses.get(name)),  # type: ignore[index]
                      "provenance": provenance})
     return rows
+
+
+def rig_line(summary: Mapping[str, object]) -> str:
+    """The rig profile and its structural facts, in one sentence."""
+    rig = summary.get("rig") or {}
+    if not rig:
+        return ""
+    facts = rig.get("facts") or {}  # type: ignore[union-attr]
+    yaw = "multi-turn yaw" if facts.get("multi_turn_yaw") else "yaw within one turn"
+    inputs = "PWM duty inputs" if facts.get("pwm_inputs") else "inputs in volts"
+    return (f"Rig profile {rig.get('rig')}: {rig.get('description')}; {yaw}, {inputs}, "  # type: ignore[union-attr]
+            f"logs at {number(facts.get('sample_rate'))} Hz.")
+
+
+def nominal_rows(summary: Mapping[str, object]) -> list[Row]:
+    """Each nominal value the rig profile or a parameter file set, and its source; every other
+    value is modelDescription.xml's default."""
+    values = (summary.get("rig") or {}).get("values") or {}  # type: ignore[union-attr]
+    return [{"name": name, "value": number(entry["value"]), "unit": unit(name),
+             "source": str(entry["source"]) + (f" ({entry['note']})" if entry.get("note") else "")}
+            for name, entry in values.items()]
 
 
 def candidate_rows(summary: Mapping[str, object]) -> list[Row]:
@@ -232,4 +265,5 @@ def content(summary: Mapping[str, object], figures: Sequence[Row] = ()) -> Conte
         refit=refit_rows(summary),
         refit_method=str(refit.get("method", "")).replace("_", " "),  # type: ignore[union-attr]
         candidates=candidate_rows(summary), signature=str(summary.get("signature") or ""),
-        notes=[str(n) for n in summary.get("notes") or []], figures=list(figures))  # type: ignore[union-attr]
+        notes=[str(n) for n in summary.get("notes") or []], figures=list(figures),  # type: ignore[union-attr]
+        rig=rig_line(summary), nominal=nominal_rows(summary))

@@ -102,15 +102,27 @@ def _md_alternatives(c: Content) -> list[str]:
                                 "best better by [SE]", "implausible"), rows), ""]
 
 
+def _md_nominal(c: Content) -> list[str]:
+    """The nominal model: the rig profile, and the values set beyond modelDescription.xml's defaults."""
+    lines = ["## Nominal model", ""]
+    if c.rig:
+        lines += [md_text(c.rig), ""]
+    if not c.nominal:
+        return [*lines, "Every parameter at its default (modelDescription.xml).", ""]
+    rows = [(r["name"], r["value"], r["unit"], r["source"]) for r in c.nominal]
+    return [*lines, "Set by the rig profile or a parameter file (every other parameter: default, modelDescription.xml):", "",
+            *_md_table(("parameter", "value", "unit", "source"), rows), ""]
+
+
 def _md_refit(c: Content) -> list[str]:
     lines = ["## Nominal parameters refitted", ""]
     if not c.refit:
         return [*lines, "No nominal parameter was refitted.", ""]
     method = f" ({md_text(c.refit_method)})" if c.refit_method else ""
     lines += [(f"Refitted by output error on the fit segment{method}: baseline without, augmented with the "
-               "accepted effects. Provenance: the default's source in modelDescription.xml."), ""]
+               "accepted effects. Provenance: the nominal value's source (the rig profile, a parameter file, or modelDescription.xml's default)."), ""]
     rows = [(r["name"], r["baseline"], r["augmented"], r["unit"], r["provenance"]) for r in c.refit]
-    return [*lines, *_md_table(("parameter", "baseline", "augmented", "unit", "provenance of the default"), rows), ""]
+    return [*lines, *_md_table(("parameter", "baseline", "augmented", "unit", "provenance of the nominal value"), rows), ""]
 
 
 def markdown(c: Content) -> str:
@@ -125,7 +137,7 @@ def markdown(c: Content) -> str:
                           "fit % after"),
                          [(r["channel"], r["segment"], r["rmse_before"], r["rmse_after"], r["unit"], r["change"],
                            r["fit_before"], r["fit_after"]) for r in c.metrics]), ""]
-    lines += _md_effects(c) + _md_alternatives(c) + _md_refit(c)
+    lines += _md_effects(c) + _md_alternatives(c) + _md_nominal(c) + _md_refit(c)
     lines += ["## Candidates tried", "", "One reason each; every rule and number is in report.json.", "",
               *_md_table(("round", "candidate", "kind", "held-out improvement", "accepted", "reason"),
                          [(r["round"], r["name"], r["kind"], r["improvement"], r["accepted"], r["reason"])

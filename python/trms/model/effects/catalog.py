@@ -26,6 +26,7 @@ from trms.model.effects.declaration import (
     PitchVariant,
     SweepCase,
 )
+from trms.model.rigs import ASSUMED_PITCH_RANGE, ASSUMED_YAW_RANGE, STOP_STIFFNESS
 
 #: Delay capacity of a fit of T_d [s] (the upper fit bound; the history holds this much).
 MAX_DELAY = 0.4
@@ -76,9 +77,6 @@ def _stribeck_points(name: str, current: Values) -> tuple[float, float, float]:
     return 1.5 * f_c, 3.0 * f_c, f_c
 
 
-#: Stiffness at which discovery holds a stop it tests [N m/rad] (the rig profiles' value,
-#: trms.model.rigs): a log shows where a stop is far better than how stiff it is.
-STOP_STIFFNESS = 500.0
 #: How far discovery moves a stop from where the log touches it [rad]: back into the range by
 #: up to STOP_REACH (the beam penetrates a stop), out of it by half that (the stop not touched).
 STOP_REACH = 0.1
@@ -109,7 +107,8 @@ def _stop_fit(name: str, fit: Fit, s: LogSetting, base: Values) -> Fit | None:
 
 
 def _stop_held(axis: str) -> Callable[[LogSetting], Value | None]:
-    """The stiffness of the axis's stops while discovery tests them: on where the log touches one."""
+    """The stiffness of the axis's stops while discovery tests them, where the log touches one:
+    the rig profiles' (a log shows where a stop is far better than how stiff it is)."""
     def held(s: LogSetting) -> Value | None:
         contacts = s.psi_contacts if axis == "psi" else s.phi_contacts
         return STOP_STIFFNESS if contacts != (None, None) else None
@@ -132,7 +131,7 @@ _ROTOR_FRICTION_STARTS = (3e-4, 1e-3, 3e-3)
 _STRIBECK = Fit((0.0, 0.05), (), tailor=_stribeck_fit, weak_points=_stribeck_points)
 _SATURATION = Fit((0.05, 2.5), (), tailor=_saturation_fit)
 _STOP = Fit((-3.0, 3.0), (0.0,), scale=0.01, tailor=_stop_fit)
-_PSI_RANGE, _PHI_RANGE = (-math.pi / 3.0, math.pi / 3.0), (-17.0 * math.pi / 18.0, 17.0 * math.pi / 18.0)
+_PSI_RANGE, _PHI_RANGE = ASSUMED_PITCH_RANGE, ASSUMED_YAW_RANGE
 
 EFFECTS: tuple[Effect, ...] = (
     Effect("input_delay",
