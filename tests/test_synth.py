@@ -97,8 +97,10 @@ def test_amplitude_drives_into_saturation_and_log_keeps_the_command() -> None:
     """u_m = 1.2 +- 1.6 exceeds u_max = 2.5: the log shows 2.8, the model acts on 2.5."""
     log = synth.synthesize(spec(excitation="square_pitch", duration=30.0, amplitude=4.0))
     assert log.u[:, 0].max() == pytest.approx(2.8) and log.u[:, 0].min() == pytest.approx(-0.4)
-    clipped = core.simulate(log.time, np.clip(log.u, -2.5, 2.5), {})
+    clipped = core.simulate(log.time, np.clip(log.u, -2.5, 2.5), log.model_values)
     np.testing.assert_array_equal(log.clean["psi"], clipped["psi"])
+    # driven this hard the beam would loop over the top (701 rad); the rig's pitch stops hold it
+    assert np.max(np.abs(log.clean["psi"])) < log.model_values["psi_max"] + 0.05
 
 
 # ----------------------------------------------------------------------------------------------
@@ -170,8 +172,9 @@ def test_effect_changes_the_log(extra: dict[str, dict[str, dict[str, float]]], s
 def test_pitch_spring_is_the_generic_term_at_zero_rest_angle() -> None:
     log = synth.synthesize(spec(structure={"pitch_spring": {"k": 0.02}},
                                 effects={"generic_term": {"g_psi_phi": 0.005}}))
-    assert log.model_values == {"g_psi_phi": 0.005, "g_psi_psi": -0.02}
-    direct = core.simulate(log.time, log.u, {"g_psi_psi": -0.02, "g_psi_phi": 0.005})
+    rig = {**log.spec.profile.values(), **log.spec.profile.stops()}  # the rig, its end stops on
+    assert log.model_values == {**rig, "g_psi_phi": 0.005, "g_psi_psi": -0.02}
+    direct = core.simulate(log.time, log.u, {**rig, "g_psi_psi": -0.02, "g_psi_phi": 0.005})
     np.testing.assert_array_equal(log.clean["psi"], direct["psi"])
 
 

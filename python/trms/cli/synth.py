@@ -9,6 +9,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from trms.cli import rig as rig_options
 from trms.data.synth import (
     DEMO_SPEC,
     EXCITATIONS,
@@ -24,6 +25,7 @@ from trms.data.synth import (
 )
 from trms.markup import visible
 from trms.model import effects
+from trms.model.rigs import DEFAULT_RIG, RigError, read_parameters
 from trms.outputs import OutputError
 
 
@@ -72,7 +74,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--list", action="store_true", help="list catalog effects, structure and excitations")
     ap.add_argument("--spec", help="JSON spec (SynthSpec fields, or a truth file); options override it")
     ap.add_argument("--duration", type=float, help="seconds (default 60)")
-    ap.add_argument("--rate", type=float, help="sample rate in Hz, 100..1000 (default 100)")
+    ap.add_argument("--rate", type=float, help="sample rate in Hz, 100..1000 (default: the rig's, 100 trms, 1000 tras)")
     ap.add_argument("--excitation", choices=EXCITATIONS, help="input signal (default multisine)")
     ap.add_argument("--seed", type=int, help="seed of excitation and noise (default 0)")
     ap.add_argument("--effect", action="append", default=[], metavar="NAME:PARAM=VALUE[,...]",
@@ -97,6 +99,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--units-in-sidecar", action="store_true", help="units in the sidecar, not the CSV header")
     ap.add_argument("--force", action="store_true",
                     help="replace existing files that an earlier synth run did not write")
+    rig_options.add_arguments(ap)
 
 
 def _load_spec_file(path: str) -> dict[str, Any]:
@@ -117,6 +120,10 @@ def spec_from_args(args: argparse.Namespace) -> SynthSpec:
     scalar = {"duration": args.duration, "sample_rate": args.rate, "excitation": args.excitation,
               "seed": args.seed, "amplitude": args.amplitude, "prbs_clock": args.prbs_clock, "locked": args.locked}
     data.update({k: v for k, v in scalar.items() if v is not None})
+    if args.rig != DEFAULT_RIG or "rig" not in data:
+        data["rig"] = args.rig
+    if args.params:
+        data["parameters"] = {**data.get("parameters", {}), **read_parameters(Path(args.params))}
     if args.prbs_levels_m:
         data["prbs_levels_m"] = _parse_levels(args.prbs_levels_m, "--prbs-levels-m")
     if args.prbs_levels_t:
@@ -177,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
     what = ", ".join([*spec.effects, *spec.structure]) or "no effects"
     sidecar = f", sidecar {written.sidecar.name}" if written.sidecar else ""
     print(f"wrote {written.log} ({log_len} samples, {spec.duration:g} s at {spec.sample_rate:g} Hz, "
-          f"{spec.excitation}, {what}; truth {written.truth.name}{sidecar})")
+          f"{spec.excitation}, {what}, rig {spec.rig}; truth {written.truth.name}{sidecar})")
     return 0
 
 
@@ -188,6 +195,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         return run(args)
-    except (SynthError, OutputError, OSError) as exc:
+    except (SynthError, RigError, OutputError, OSError) as exc:
         print(f"trms synth: error: {visible(str(exc))}", file=sys.stderr)
         return 2

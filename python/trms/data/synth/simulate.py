@@ -29,9 +29,12 @@ _REFERENCE_RTOL, _REFERENCE_ATOL = 1e-10, 1e-12
 
 
 def model_values(spec: SynthSpec) -> dict[str, float | int | bool]:
-    """Model parameters (beyond the defaults) the simulator runs: catalog effects, the structure
-    the generic term represents, locked axes and start values."""
-    values: dict[str, float | int | bool] = dict(_effect_values(spec.effects))
+    """Model parameters (beyond the defaults) the simulator runs: the rig profile's nominal values
+    with its end stops on (a log the rig could record), the spec's parameters, catalog effects,
+    the structure the generic term represents, locked axes and start values, each over the last."""
+    profile = spec.profile
+    values: dict[str, float | int | bool] = {**profile.values(), **profile.stops(), **spec.parameters,
+                                             **_effect_values(spec.effects)}
     spring = _structure(spec, "pitch_spring")
     if spring is not None and spring["psi_rest"] == 0.0:
         values["g_psi_psi"] = float(values.get("g_psi_psi", 0.0)) - spring["k"]

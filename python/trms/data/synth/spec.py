@@ -13,8 +13,9 @@ from typing import Any
 
 from trms.errors import TrmsError
 from trms.model import effects, scenarios
-from trms.model.description import STATE_NAMES
+from trms.model.description import STATE_NAMES, Value
 from trms.model.effects import EffectParameter
+from trms.model.rigs import DEFAULT_RIG, RigError, RigProfile, check_parameters, rig
 
 logger = logging.getLogger("trms.data.synth")  # the package's logger
 
@@ -125,10 +126,14 @@ class SynthSpec:
     ``effects`` maps catalog effect names to parameter values, ``structure`` names of
     :data:`STRUCTURES` to theirs; ``start`` overrides initial states (keys as ``STATE_NAMES``);
     ``locked`` clamps an axis as in :class:`trms.data.logs.ExperimentConfig` (``"yaw"``: pitch-only).
+    ``rig`` names the rig profile (:mod:`trms.model.rigs`): its nominal values and end stops are
+    simulated, and its log rate is the default ``sample_rate``; ``parameters`` are
+    modelDescription.xml parameters over the profile's values (a parameter file's content).
     """
 
     duration: float = 60.0
-    sample_rate: float = 100.0
+    #: None: the rig profile's log rate.
+    sample_rate: float | None = None
     excitation: str = "multisine"
     seed: int = 0
     effects: Mapping[str, Mapping[str, float | bool]] = field(default_factory=dict)
@@ -140,8 +145,13 @@ class SynthSpec:
     prbs_levels_t: tuple[float, float] = (-0.8, 0.8)
     locked: str | None = None
     start: Mapping[str, float] = field(default_factory=dict)
+    rig: str = DEFAULT_RIG
+    parameters: Mapping[str, Value] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "parameters", _checked_parameters(self.parameters))
+        if self.sample_rate is None:
+            object.__setattr__(self, "sample_rate", self.profile.sample_rate)
         for name in ("effects", "structure"):
             object.__setattr__(self, name, {k: dict(v) if isinstance(v, Mapping) else v
                                             for k, v in dict(getattr(self, name)).items()})
@@ -151,8 +161,15 @@ class SynthSpec:
         self.validate()
 
     @property
+    def profile(self) -> RigProfile:
+        try:
+            return rig(self.rig)
+        except RigError as exc:
+            raise SynthError(str(exc)) from None
+
+    @property
     def dt(self) -> float:
-        return 1.0 / self.sample_rate
+        return 1.0 / float(self.sample_rate or self.profile.sample_rate)
 
     @property
     def n_samples(self) -> int:
@@ -207,6 +224,13 @@ class SynthSpec:
             return cls(**values)
         except TypeError as exc:
             raise SynthError(f"bad spec: {exc}") from None
+
+
+def _checked_parameters(given: Any) -> dict[str, Value]:
+    try:
+        return check_parameters(given, "of the spec")
+    except RigError as exc:
+        raise SynthError(str(exc)) from None
 
 
 def _number(value: Any, what: str) -> float:

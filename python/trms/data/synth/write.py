@@ -85,9 +85,10 @@ def _columns(log: SynthLog, out: LogFormat) -> list[_Column]:
     """The written columns: unit conversion and the rig's signs applied."""
     sign = {ch: -1.0 if out.rig_sign_convention and ch in SIGN_FLIPPED_CHANNELS else 1.0
             for ch in ("u_m", "u_t", *log.measured)}
+    command = "pwm" if log.spec.profile.pwm_inputs else ""  # a PWM duty, not the paper's volts
     columns = [_Column("time", "", log.time, "%.12g"),
-               _Column("u_m", "", sign["u_m"] * log.u[:, 0] + 0.0, f"%.{U_DECIMALS}f"),
-               _Column("u_t", "", sign["u_t"] * log.u[:, 1] + 0.0, f"%.{U_DECIMALS}f")]
+               _Column("u_m", command, sign["u_m"] * log.u[:, 0] + 0.0, f"%.{U_DECIMALS}f"),
+               _Column("u_t", command, sign["u_t"] * log.u[:, 1] + 0.0, f"%.{U_DECIMALS}f")]
     for channel, values in log.measured.items():
         is_angle = channel in ("psi", "phi")
         unit = out.angle_unit if is_angle else out.speed_unit
@@ -146,6 +147,13 @@ def _json_bytes(data: Mapping[str, Any]) -> bytes:
     return (json.dumps(data, indent=2) + "\n").encode("utf-8")
 
 
+def _beyond_the_rig(log: SynthLog) -> dict[str, Any]:
+    """The model values less the rig's own end stops: the effects the spec hides in the log (its
+    stops are the rig, unless the spec's own values change them)."""
+    own = log.spec.profile.stops()
+    return {k: v for k, v in log.model_values.items() if not (k in own and own[k] == v)}
+
+
 def truth_record(log: SynthLog, out: LogFormat, log_name: str, sidecar_name: str | None,
                  log_bytes: bytes, sidecar_bytes: bytes | None = None) -> dict[str, Any]:
     """Ground truth of a written log: spec, true parameter values, simulator, measurement."""
@@ -167,7 +175,8 @@ def truth_record(log: SynthLog, out: LogFormat, log_name: str, sidecar_name: str
                              "representable": STRUCTURES[name].representable}
                       for name, values in spec.structure.items()},
         "model_values": dict(log.model_values),
-        "active_effects": list(effects.active(log.model_values)),
+        "rig": {"name": spec.rig, **spec.profile.facts()},
+        "active_effects": list(effects.active(_beyond_the_rig(log))),
         "implausible": effects.implausible(log.model_values),
         "seed": spec.seed,
         "noise": {ch: m.sigma(ch) for ch in logged},
