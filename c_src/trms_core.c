@@ -82,10 +82,6 @@ static double generic_yaw(const trms_params *p, double psi, double phi, double p
            + p->g_phi_phidot * phi_dot + p->g_phi_phidot3 * phi_dot * phi_dot * phi_dot + p->g_phi_psi * psi;
 }
 
-/* Width of the end stops' onset [rad]: the contact stiffens from 0 to k_stop over a few
- * STOP_ONSET (docs/model.md, "End stops"). */
-#define STOP_ONSET 5e-4
-
 /* ln(1 + e^x), evaluated without overflow: a smooth max(x, 0) */
 static double softplus(double x)
 {
@@ -94,7 +90,7 @@ static double softplus(double x)
 
 /* Effect end_stop: a penalty torque of the Hunt-Crossley form, k*d*(1 + c*d_dot), at a
  * penetration d past a stop compressed at the rate d_dot. The penetration is the smooth
- * STOP_ONSET*softplus(overshoot/STOP_ONSET), so the torque and all its derivatives are
+ * TRMS_STOP_ONSET*softplus(overshoot/TRMS_STOP_ONSET), so the torque and all its derivatives are
  * continuous: an adaptive solver's error estimate stays valid through a contact (a kink at the
  * onset would let it step across the contact with a wrong estimate), and the torque is below
  * 1e-15 N m once the beam is 20 mrad inside the range. The damping dissipates more at faster
@@ -102,8 +98,8 @@ static double softplus(double x)
  * stop while it leaves. */
 static double end_stop(double q, double q_dot, double q_min, double q_max, double k, double c)
 {
-    const double above = STOP_ONSET * softplus((q - q_max) / STOP_ONSET);
-    const double below = STOP_ONSET * softplus((q_min - q) / STOP_ONSET);
+    const double above = TRMS_STOP_ONSET * softplus((q - q_max) / TRMS_STOP_ONSET);
+    const double below = TRMS_STOP_ONSET * softplus((q_min - q) / TRMS_STOP_ONSET);
     return -k * above * fmax(0.0, 1.0 + c * q_dot) + k * below * fmax(0.0, 1.0 - c * q_dot);
 }
 

@@ -7,6 +7,10 @@
 
 enum { TRMS_NX = 6 };
 
+/* Width of the end stops' onset [rad] (effect end_stop): the contact stiffens from 0 to its
+ * stiffness over a few TRMS_STOP_ONSET (docs/model.md, "End stops"). */
+#define TRMS_STOP_ONSET 5e-4
+
 /* Positions in the state vector x[]. */
 enum {
     TRMS_X_psi = 0,

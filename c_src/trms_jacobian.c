@@ -127,15 +127,13 @@ static dual stribeck(double f_s, double f_c, double v_s, dual q, double v_c)
     return apply(q, (f_s - f_c) * e * t, (f_s - f_c) * (e * (-2.0 * r / v_s) * t + e * (1.0 - t * t) / v_c));
 }
 
-/* end_stop of trms_core.c: the smooth penetration STOP_ONSET*softplus(x/STOP_ONSET) has the
- * slope 1/(1 + e^-x), and the damping factor max(0, 1 + c*d_dot) the derivative of the piece
+/* end_stop of trms_core.c: the smooth penetration s*softplus(x/s), s = TRMS_STOP_ONSET, has the
+ * slope 1/(1 + e^-x/s), and the damping factor max(0, 1 + c*d_dot) the derivative of the piece
  * the point lies in, as trms_rhs evaluates that piece */
-#define STOP_ONSET 5e-4
-
 static dual penetration(dual overshoot)
 {
-    const double x = overshoot.v / STOP_ONSET;
-    const double value = STOP_ONSET * (fmax(x, 0.0) + log1p(exp(-fabs(x))));
+    const double x = overshoot.v / TRMS_STOP_ONSET;
+    const double value = TRMS_STOP_ONSET * (fmax(x, 0.0) + log1p(exp(-fabs(x))));
     const double slope = x >= 0.0 ? 1.0 / (1.0 + exp(-x)) : exp(x) / (1.0 + exp(x));
     return apply(overshoot, value, slope);
 }

@@ -184,7 +184,7 @@ _MATH = _Ops(math.sin, math.cos, math.tanh, math.exp, lambda c, a, b: a if c els
 _NUMPY = _Ops(np.sin, np.cos, np.tanh, np.exp, np.where, lambda m: bool(np.any(m)),
               lambda x: np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))
 
-#: Width of the end stops' onset [rad] (STOP_ONSET of c_src/trms_core.c).
+#: Width of the end stops' onset [rad] (TRMS_STOP_ONSET of c_src/trms_core.h).
 STOP_ONSET = 5e-4
 
 #: Two times closer than this fraction of max(1, |t|) are one instant: a delayed input switch
