@@ -128,7 +128,7 @@ static dual stribeck(double f_s, double f_c, double v_s, dual q, double v_c)
 }
 
 /* end_stop of trms_core.c: the smooth penetration s*softplus(x/s), s = TRMS_STOP_ONSET, has the
- * slope 1/(1 + e^-x/s), and the damping factor max(0, 1 + c*d_dot) the derivative of the piece
+ * slope 1/(1 + exp(-x/s)), and the damping factor max(0, 1 + c*d_dot) the derivative of the piece
  * the point lies in, as trms_rhs evaluates that piece */
 static dual penetration(dual overshoot)
 {

@@ -66,7 +66,8 @@ def test_precedence_defaults_then_rig_then_parameter_files() -> None:
     assert set(r.overrides) == {n for n, s in r.sources.items() if s != "default"}
     prov = r.provenance()
     assert prov["rig"] == "tras" and prov["facts"]["multi_turn_yaw"] is True  # type: ignore[index]
-    assert prov["values"]["k_ut"]["source"] == "rig:tras" and "results.md" in prov["values"]["k_ut"]["note"]  # type: ignore[index]
+    k_ut = prov["values"]["k_ut"]  # type: ignore[index]
+    assert k_ut["source"] == "rig:tras" and "results.md" in k_ut["note"]
     assert len(prov["sources"]) == len(DEFAULTS)  # type: ignore[arg-type]
 
 
@@ -132,6 +133,14 @@ def test_an_aggressive_prbs_stays_within_the_pitch_range(built) -> None:
     lo, hi = rigs.rig("trms").pitch_range
     assert lo - 0.03 < np.min(log.clean["psi"]) and np.max(log.clean["psi"]) < hi + 0.03
     assert np.max(log.clean["psi"]) > hi - 0.01 or np.min(log.clean["psi"]) < lo + 0.01  # it does hit a stop
+
+
+def test_synth_spec_refuses_an_unknown_rig_and_bad_parameters() -> None:
+    with pytest.raises(synth.SynthError, match="unknown rig 'trass' .*did you mean 'tras'"):
+        synth.SynthSpec(rig="trass")
+    with pytest.raises(synth.SynthError, match="params of the spec: unknown parameter 'k_stop'"):
+        synth.SynthSpec(parameters={"k_stop": 1.0})
+    assert synth.SynthSpec(rig="tras").sample_rate == 1000.0 and synth.SynthSpec().sample_rate == 100.0
 
 
 def test_synth_refuses_a_log_beyond_the_range(built) -> None:

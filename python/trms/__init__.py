@@ -144,7 +144,9 @@ def synth(spec: Mapping[str, Any] | None = None, out: str | Path | None = None, 
     ----------
     spec : mapping, optional
         :class:`trms.data.synth.SynthSpec` fields (duration, sample_rate, excitation, seed,
-        effects, structure, measurement, ...); defaults to 60 s of multisine at 100 Hz.
+        effects, structure, measurement, ``rig`` and ``parameters``: the rig profile and the
+        parameters over it, ...); defaults to 60 s of multisine at 100 Hz on the paper's rig,
+        within its end stops.
     out : str or Path, optional
         Write the log (.csv or .mat), its sidecar if needed and its truth file there.
     force : bool

@@ -170,7 +170,8 @@ def check_parameters(data: object, label: str) -> dict[str, Value]:
     an object of known parameter names, each a finite number within its declared range (an
     Integer a whole number, a Boolean true or false)."""
     if not isinstance(data, Mapping):
-        raise RigError(f"params {label}: must be a JSON object of parameter names and values, got {type(data).__name__}")
+        raise RigError(f"params {label}: must be a JSON object of parameter names and values, "
+                       f"got {type(data).__name__}")
     declared = {v.name: v for v in parameters()}
     bounds = physical_bounds()
     out: dict[str, Value] = {}

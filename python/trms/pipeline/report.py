@@ -110,7 +110,8 @@ def _md_nominal(c: Content) -> list[str]:
     if not c.nominal:
         return [*lines, "Every parameter at its default (modelDescription.xml).", ""]
     rows = [(r["name"], r["value"], r["unit"], r["source"]) for r in c.nominal]
-    return [*lines, "Set by the rig profile or a parameter file (every other parameter: default, modelDescription.xml):", "",
+    return [*lines, ("Set by the rig profile or a parameter file (every other parameter: default, "
+                     "modelDescription.xml):"), "",
             *_md_table(("parameter", "value", "unit", "source"), rows), ""]
 
 
@@ -120,9 +121,11 @@ def _md_refit(c: Content) -> list[str]:
         return [*lines, "No nominal parameter was refitted.", ""]
     method = f" ({md_text(c.refit_method)})" if c.refit_method else ""
     lines += [(f"Refitted by output error on the fit segment{method}: baseline without, augmented with the "
-               "accepted effects. Provenance: the nominal value's source (the rig profile, a parameter file, or modelDescription.xml's default)."), ""]
+               "accepted effects. Provenance: the nominal value's source (the rig profile, a parameter file, "
+               "or modelDescription.xml's default)."), ""]
     rows = [(r["name"], r["baseline"], r["augmented"], r["unit"], r["provenance"]) for r in c.refit]
-    return [*lines, *_md_table(("parameter", "baseline", "augmented", "unit", "provenance of the nominal value"), rows), ""]
+    header = ("parameter", "baseline", "augmented", "unit", "provenance of the nominal value")
+    return [*lines, *_md_table(header, rows), ""]
 
 
 def markdown(c: Content) -> str:

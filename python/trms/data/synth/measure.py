@@ -85,8 +85,8 @@ def check_reachable(spec: SynthSpec, clean: Mapping[str, np.ndarray], values: Ma
         lo, hi = float(values.get(lo_name, declared[0])), float(values.get(hi_name, declared[1]))
         x = clean[channel] - float(values.get(f"{channel}_offset", 0.0))
         if np.min(x) < lo - STOP_MARGIN or np.max(x) > hi + STOP_MARGIN:
-            raise SynthError(f"{channel} reaches [{np.min(x):.4g}, {np.max(x):.4g}] rad, beyond the {profile.name} rig's "
-                             f"range [{lo:.4g}, {hi:.4g}]: the rig cannot record this log; keep its end stops on "
+            raise SynthError(f"{channel} reaches [{np.min(x):.4g}, {np.max(x):.4g}] rad, beyond the {profile.name} "
+                             f"rig's range [{lo:.4g}, {hi:.4g}]: the rig cannot record this log; keep its end stops on "
                              "(k_stop_psi, k_stop_phi > 0)")
 
 

@@ -15,7 +15,7 @@ from trms.errors import TrmsError
 from trms.model import effects, scenarios
 from trms.model.description import STATE_NAMES, Value
 from trms.model.effects import EffectParameter
-from trms.model.rigs import DEFAULT_RIG, RigError, RigProfile, check_parameters, rig
+from trms.model.rigs import DEFAULT_RIG, RIGS, RigError, RigProfile, check_parameters, rig
 
 logger = logging.getLogger("trms.data.synth")  # the package's logger
 
@@ -150,7 +150,7 @@ class SynthSpec:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "parameters", _checked_parameters(self.parameters))
-        if self.sample_rate is None:
+        if self.sample_rate is None and self.rig in RIGS:  # else validate() names the rig
             object.__setattr__(self, "sample_rate", self.profile.sample_rate)
         for name in ("effects", "structure"):
             object.__setattr__(self, name, {k: dict(v) if isinstance(v, Mapping) else v
@@ -176,6 +176,9 @@ class SynthSpec:
         return scenarios.grid(self.duration, self.dt).size
 
     def validate(self) -> None:
+        if self.rig not in RIGS:
+            raise SynthError(f"unknown rig {self.rig!r}{_suggest(str(self.rig), list(RIGS))}; "
+                             f"choose one of {', '.join(RIGS)}")
         _check_grid(self)
         if self.excitation not in EXCITATIONS:
             raise SynthError(f"unknown excitation {self.excitation!r}{_suggest(self.excitation, EXCITATIONS)}; "
