@@ -131,7 +131,6 @@ _ROTOR_FRICTION_STARTS = (3e-4, 1e-3, 3e-3)
 _STRIBECK = Fit((0.0, 0.05), (), tailor=_stribeck_fit, weak_points=_stribeck_points)
 _SATURATION = Fit((0.05, 2.5), (), tailor=_saturation_fit)
 _STOP = Fit((-3.0, 3.0), (0.0,), scale=0.01, tailor=_stop_fit)
-_PSI_RANGE, _PHI_RANGE = ASSUMED_PITCH_RANGE, ASSUMED_YAW_RANGE
 
 EFFECTS: tuple[Effect, ...] = (
     Effect("input_delay",
@@ -209,11 +208,13 @@ EFFECTS: tuple[Effect, ...] = (
     # Where the beam hits the rig's frame; structural, not a torque candidate: the contact torque
     # is not linear in a stop position, which the weak form's regressor would need.
     Effect("end_stop",
-           (EffectParameter("psi_min", _PSI_RANGE[0], -2.0, 1.0, switch=False, fit=replace(_STOP, needs=PITCH)),
-            EffectParameter("psi_max", _PSI_RANGE[1], -1.0, 2.0, switch=False, fit=replace(_STOP, needs=PITCH)),
+           (EffectParameter("psi_min", ASSUMED_PITCH_RANGE[0], -2.0, 1.0, switch=False,
+                            fit=replace(_STOP, needs=PITCH)),
+            EffectParameter("psi_max", ASSUMED_PITCH_RANGE[1], -1.0, 2.0, switch=False,
+                            fit=replace(_STOP, needs=PITCH)),
             _p("k_stop_psi", 50.0, 5000.0, sign=1.0, held=_stop_held("psi")),
-            EffectParameter("phi_min", _PHI_RANGE[0], -6.0, 3.0, switch=False, fit=replace(_STOP, needs=YAW)),
-            EffectParameter("phi_max", _PHI_RANGE[1], -3.0, 6.0, switch=False, fit=replace(_STOP, needs=YAW)),
+            EffectParameter("phi_min", ASSUMED_YAW_RANGE[0], -6.0, 3.0, switch=False, fit=replace(_STOP, needs=YAW)),
+            EffectParameter("phi_max", ASSUMED_YAW_RANGE[1], -3.0, 6.0, switch=False, fit=replace(_STOP, needs=YAW)),
             _p("k_stop_phi", 50.0, 5000.0, sign=1.0, held=_stop_held("phi")),
             _p("c_stop", 0.05, 5.0, off=1.0, switch=False, sign=1.0)),
            "mechanical end stops of pitch and yaw: a stiff, damped contact (Hunt-Crossley) past a limit angle",
