@@ -98,3 +98,6 @@ def test_contacts_are_extremes_visited_again_and_again() -> None:
     clipped = np.minimum(0.5 * np.sin(2.0 * t), 0.3)  # a stop at 0.3 hit on every period
     # a periodic swing comes back to its lowest angle as well: only the fit tells a stop from it
     assert stop_contacts(clipped) == (pytest.approx(-0.5), pytest.approx(0.3))
+    # one swing that ends near the nominal stop touches it
+    assert stop_contacts(swing, (-1.0, 0.47)) == (None, pytest.approx(np.max(swing)))
+    assert stop_contacts(swing, (-1.0, 0.6)) == (None, None)

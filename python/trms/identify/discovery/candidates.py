@@ -70,30 +70,36 @@ def log_setting(replay: Replay) -> LogSetting:
 
 
 #: A limit may be touched when the angle comes back to within CONTACT_BAND of its extreme at
-#: least CONTACT_VISITS times: a free swing reaches each height about once as its amplitude
-#: changes, a beam driven against a stop comes back to the same angle on every hit. A periodic
-#: input that brings the beam to the same angle on every period does so too; only the fit can
-#: tell them apart, and the end_stop candidate starts with its stops clear of the extremes.
+#: least CONTACT_VISITS times (a free swing reaches each height about once as its amplitude
+#: changes, a beam driven against a stop comes back to the same angle on every hit), or when the
+#: extreme lies within CONTACT_BAND of the stop the nominal model has there (the rig profile's,
+#: or a parameter file's): one hit there is enough. A periodic input that brings the beam to the
+#: same angle on every period passes the first rule too; only the fit can tell them apart, and
+#: the end_stop candidate starts with its stops clear of the extremes.
 CONTACT_BAND = 0.02  # rad, about the penetration of a stop hit at 1-2 rad/s (docs/model.md)
 CONTACT_VISITS = 3
 
 
-def stop_contacts(x: np.ndarray) -> tuple[float | None, float | None]:
-    """The lower and upper extremes of ``x`` that it comes back to again and again, else None."""
-    def upper(y: np.ndarray) -> float | None:
+def stop_contacts(x: np.ndarray, stops: tuple[float, float] | None = None) -> tuple[float | None, float | None]:
+    """The lower and upper extremes of ``x`` that it comes back to again and again, or that lie
+    near the nominal ``stops`` (lower, upper), else None."""
+    def upper(y: np.ndarray, stop: float | None) -> float | None:
         top = float(np.max(y))
         inside = y >= top - CONTACT_BAND
         visits = int(inside[0]) + int(np.count_nonzero(inside[1:] & ~inside[:-1]))
-        return top if visits >= CONTACT_VISITS else None
+        near = stop is not None and abs(top - stop) <= CONTACT_BAND
+        return top if visits >= CONTACT_VISITS or near else None
 
-    low = upper(-x)
-    return (None if low is None else -low), upper(x)
+    low_stop, high_stop = stops if stops is not None else (None, None)
+    low = upper(-x, None if low_stop is None else -low_stop)
+    return (None if low is None else -low), upper(x, high_stop)
 
 
 def _contacts(replay: Replay, channel: str) -> tuple[float | None, float | None]:
     if channel not in replay.channels:
         return None, None
-    return stop_contacts(replay.log.channels[channel][replay.split.fit])
+    stops = (float(replay.base[f"{channel}_min"]), float(replay.base[f"{channel}_max"]))
+    return stop_contacts(replay.log.channels[channel][replay.split.fit], stops)
 
 
 def _fitted(q: effects.EffectParameter, s: LogSetting, base: Values) -> Param | None:
