@@ -180,6 +180,35 @@ static dual stribeck(dual f_s, dual f_c, dual v_s, dual q, dual v_c)
     return mul(mul(sub(f_s, f_c), d_exp(neg(mul(r, r)))), d_tanh(quotient(q, v_c)));
 }
 
+/* end_stop of trms_core.c: the smooth penetration s*softplus(x/s), s = TRMS_STOP_ONSET, has the
+ * slope 1/(1 + exp(-x/s)), and the damping factor max(0, 1 + c*d_dot) the derivative of the piece
+ * the point lies in, as trms_rhs evaluates that piece */
+static dual penetration(dual overshoot)
+{
+    const double x = overshoot.v / TRMS_STOP_ONSET;
+    const double value = TRMS_STOP_ONSET * (fmax(x, 0.0) + log1p(exp(-fabs(x))));
+    const double slope = x >= 0.0 ? 1.0 / (1.0 + exp(-x)) : exp(x) / (1.0 + exp(x));
+    return apply(overshoot, value, slope);
+}
+
+static dual damped(dual d, dual rate, dual c)
+{
+    const dual f = add(cst(1.0), mul(c, rate));
+    return f.v > 0.0 ? mul(d, f) : cst(0.0);
+}
+
+static dual end_stop(dual q, dual q_dot, dual q_min, dual q_max, dual k, dual c)
+{
+    const dual above = damped(penetration(sub(q, q_max)), q_dot, c);
+    const dual below = damped(penetration(sub(q_min, q)), neg(q_dot), c);
+    return mul(k, sub(below, above));
+}
+
+static dual with_end_stop(dual force, dual q, dual q_dot, dual q_min, dual q_max, dual k, dual c)
+{
+    return k.v > 0.0 ? add(force, end_stop(q, q_dot, q_min, q_max, k, c)) : force;
+}
+
 static dual lin2(dual a, dual x, dual b, dual y) { return add(mul(a, x), mul(b, y)); }
 
 /* The tangents of dx = f(x, u) (dx may be NULL: outputs only) and y = g(x, u) of trms_core.c. */
@@ -240,6 +269,9 @@ static trms_status tangent(const knowns *kn, const dual X[TRMS_NX], const dual U
     F_phi = add(F_phi, add(add(lin2(PAR(g_phi_phi), phi, PAR(g_phi_sinphi), d_sin(phi)),
                                lin2(PAR(g_phi_cosphi), d_cos(phi), PAR(g_phi_phidot), phi_dot)),
                            lin2(PAR(g_phi_phidot3), cube(phi_dot), PAR(g_phi_psi), psi)));
+    const dual c_stop = PAR(c_stop);
+    F_psi = with_end_stop(F_psi, psi, psi_dot, PAR(psi_min), PAR(psi_max), PAR(k_stop_psi), c_stop);
+    F_phi = with_end_stop(F_phi, phi, phi_dot, PAR(phi_min), PAR(phi_max), PAR(k_stop_phi), c_stop);
 
     /* eqs. (26)-(27) without the accelerations */
     const dual g_psi = add(sub(sub(lin2(G_c, s, neg(G_s), c), mul(scale(I_c, 0.5), mul(mul(phi_dot, phi_dot), s2))),

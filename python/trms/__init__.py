@@ -99,7 +99,10 @@ def diagnose(log: str | Path | Log, out: str | Path | None = None, *, force: boo
         Replace an existing ``out`` that trms did not write (never an input; docs/safety.md).
     **options
         ``fit_fraction`` (default 0.6), ``max_effects`` (3), ``progress`` (a callable taking
-        :class:`trms.progress.ProgressEvent`); for a file, also ``config`` and ``sidecar``.
+        :class:`trms.progress.ProgressEvent`); the nominal model: ``rig`` (a profile of
+        :data:`trms.model.rigs.RIGS`, default ``"trms"``), ``params_file`` (a JSON parameter file)
+        and ``parameters`` (a mapping of modelDescription.xml parameters, over both; every value's
+        source goes into the report); for a file, also ``config`` and ``sidecar``.
 
     Returns
     -------
@@ -141,7 +144,9 @@ def synth(spec: Mapping[str, Any] | None = None, out: str | Path | None = None, 
     ----------
     spec : mapping, optional
         :class:`trms.data.synth.SynthSpec` fields (duration, sample_rate, excitation, seed,
-        effects, structure, measurement, ...); defaults to 60 s of multisine at 100 Hz.
+        effects, structure, measurement, ``rig`` and ``parameters``: the rig profile and the
+        parameters over it, ...); defaults to 60 s of multisine at 100 Hz on the paper's rig,
+        within its end stops.
     out : str or Path, optional
         Write the log (.csv or .mat), its sidecar if needed and its truth file there.
     force : bool
