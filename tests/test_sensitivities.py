@@ -46,18 +46,25 @@ EFFECTS = {"u_dz_m": 0.05, "u_dz_t": 0.04, "u_sat_m": 1.0, "u_sat_t": 0.9, "psi_
            "g_psi_psidot3": -0.01, "g_psi_phi": 0.01, "g_phi_phi": 0.01, "g_phi_sinphi": 0.01, "g_phi_cosphi": 0.01,
            "g_phi_phidot": -0.001, "g_phi_phidot3": -0.01, "g_phi_psi": 0.01,
            "psi_dot_start": 0.05, "phi_dot_start": -0.05, "omega_m_start": 50.0, "omega_t_start": -30.0}
+#: The end stops, in their own group: inside the swing of log() (psi -0.87..0.16, phi -0.04..1.32)
+#: and soft, so that each contact lasts many solver steps (a stiff contact's onset time moves
+#: with every parameter, which the difference quotients resolve only to the solver tolerance).
+STOPS = {"psi_min": -0.8, "psi_max": 0.1, "phi_min": -0.02, "phi_max": 1.2, "k_stop_psi": 5.0,
+         "k_stop_phi": 5.0, "c_stop": 0.2}
 STARTS = tuple(f"{s}_start" for s in STATE_NAMES)
 OFFSETS = ("psi_offset", "phi_offset")
 EFFECT_PARAMETERS = tuple(n for n in EFFECTS if n not in STARTS and n not in OFFSETS)
+STOP_PARAMETERS = tuple(STOPS)
 NOT_DIFFERENTIABLE = ("T_d", "rel_tol", "abs_tol", "h_fixed")
 NOMINAL = tuple(v.name for v in parameters() if v.type == "Real" and v.name not in EFFECTS and v.name not in STARTS
-                and v.name not in OFFSETS and v.name not in NOT_DIFFERENTIABLE)
+                and v.name not in OFFSETS and v.name not in NOT_DIFFERENTIABLE and v.name not in STOPS)
 #: At most core.MAX_SENSITIVITIES per run: the nominal parameters in two halves.
 GROUPS = {"nominal_1": NOMINAL[:len(NOMINAL) // 2], "nominal_2": NOMINAL[len(NOMINAL) // 2:],
-          "effects": EFFECT_PARAMETERS, "starts": STARTS, "offsets": OFFSETS}
+          "effects": EFFECT_PARAMETERS, "stops": STOP_PARAMETERS, "starts": STARTS, "offsets": OFFSETS}
 #: The values of each group's runs: the nominal groups with the saturations off, so that the
 #: clip to u_max = 1.2 binds (a binding saturation after it would hide it).
-GROUP_VALUES = {g: {**EFFECTS, "u_max": 1.2, **({"u_sat_m": 0.0, "u_sat_t": 0.0} if g.startswith("nominal") else {})}
+GROUP_VALUES = {g: {**EFFECTS, "u_max": 1.2, **({"u_sat_m": 0.0, "u_sat_t": 0.0} if g.startswith("nominal") else {}),
+                    **(STOPS if g == "stops" else {})}
                 for g in GROUPS}
 RUNS = {"free": {}, "lock_phi": {"lock_phi": True}, "lock_psi": {"lock_psi": True},
         "full_rotor_dynamics": {"full_rotor_dynamics": True}}

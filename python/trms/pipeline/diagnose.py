@@ -411,13 +411,18 @@ def diagnose(path: Path, out: Path | None = None, config: ExperimentConfig | Map
     found = find_sidecar(path) if sidecar is None and path.is_file() else None
     params_file = kw.get("params_file")
     # a bad rig or parameter file is refused before anything is loaded or written
-    resolve_inputs(kw.get("rig", DEFAULT_RIG), params_file, kw.get("parameters"))  # type: ignore[arg-type]
-    merged = [Path(part.path) for part in resolve_config(path, sidecar, config).files]
+    profile = resolve_inputs(kw.get("rig", DEFAULT_RIG), params_file, kw.get("parameters")).rig  # type: ignore[arg-type]
+    notes: list[str] = []
+    # a rig whose yaw turns freely (no cable) admits yaw beyond one turn whatever the sidecar says
+    overlay = {"multi_turn_yaw": True} if profile.multi_turn_yaw else None
+    resolved_config = resolve_config(path, sidecar, config, overlay=overlay, notes=notes)
+    merged = [Path(part.path) for part in resolved_config.files]
     inputs = [p for p in (path, sidecar, found, params_file, *protect, *merged) if isinstance(p, Path)]
     if out is not None:
         check_folder(out, inputs=inputs, force=force)
     times = StageTimes()
     clock = time.perf_counter()
-    lg = load_log(path, config=config, sidecar=sidecar)
+    lg = load_log(path, config=resolved_config)
+    lg.notes[:0] = notes
     times.load = time.perf_counter() - clock
     return run(lg, out, times=times, force=force, inputs=inputs, **kw)  # type: ignore[arg-type]
