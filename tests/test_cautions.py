@@ -75,3 +75,17 @@ def test_fit_percent_of_a_flat_channel_is_replaced_by_the_noise_ratio() -> None:
     assert held["omega_t"]["noise_ratio"] == pytest.approx(math.sqrt(5.0), rel=0.1)  # sqrt(1 + 2^2)
     assert fit_cell(held["omega_t"]).startswith("flat, 2.2")
     assert FLAT_NOISE_RATIO * sigma > np.std(measured[1000:, 1])
+
+
+def test_estimation_covariance_leaves_out_undetermined_parameters() -> None:
+    """A fit whose covariance has an infinite row (a parameter in the null space of its
+    Jacobian) gives the verdict's allowance the other parameters' covariance, not an error
+    (it stopped a sweep with "Eigenvalues did not converge")."""
+    from trms.identify.discovery.verdict import estimation_covariance, estimation_quantile
+
+    cov = np.array([[4.0, np.inf], [np.inf, np.inf]])
+    result = SimpleNamespace(names=("a", "b"), covariance=cov, residual_variance=2.0)
+    c = estimation_covariance(result, ["a", "b"])  # type: ignore[arg-type]
+    assert c is not None and c[0, 0] == 2.0 and c[1, 1] == 0.0 and c[0, 1] == 0.0
+    s = np.ones((100, 2))
+    assert estimation_quantile(s, c, 0.01) == pytest.approx(2.0 * 6.634896601, rel=1e-6)  # chi2(1) at 99 %

@@ -368,3 +368,14 @@ def test_nuisance_directions_are_checked(t: np.ndarray) -> None:
         D.channel_report(t, y, y, {}, {}, nuisance=np.ones((t.size - 1, 2)))
     with pytest.raises(DiagnosticsError, match="non-finite"):
         D.channel_report(t, y, y, {}, {}, nuisance=np.full((t.size, 1), np.nan))
+
+
+def test_quantum_of_a_multi_turn_angle_written_with_nine_decimals() -> None:
+    """A yaw that turns once (4096 counts per turn) written to 9 decimals: the smallest step is
+    rounded, and at k = 4000 counts its error puts the samples 0.002 q off its lattice; the
+    refined quantum finds the lattice (and the noise floor q / sqrt(12) with it)."""
+    q = 2 * np.pi / 4096
+    counts = np.round(np.linspace(0.0, -4000.0, 12001) + 0.3 * np.sin(np.arange(12001)))
+    written = np.round(counts * q, 9)
+    found = D.detect_quantum(written)
+    assert found is not None and found == pytest.approx(q, rel=1e-8)

@@ -23,6 +23,7 @@ the noise floor, ``sqrt(max(r^2 - 1, 0))`` with ``r`` the pooled held-out RMSE i
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import statistics
 import time
@@ -42,6 +43,8 @@ from trms.model import effects, scenarios
 from trms.model.description import Value, default_parameters
 from trms.parallel import Engine, map_tasks
 from trms.runtime import core
+
+logger = logging.getLogger(__name__)
 
 DURATION = 40.0
 DT = 0.01
@@ -258,12 +261,22 @@ def _size(disc: Discovery) -> float:
 def run_free(name: str, seed: int) -> FreeOutcome:
     case = CASES[name]
     log, _ = free_log(case, seed)
-    replay = make_replay(log)
     clock = time.perf_counter()
-    disc = discover(replay, pool=nominal_pool(replay, log_setting(replay)))
+    try:
+        replay = make_replay(log)
+        disc = discover(replay, pool=nominal_pool(replay, log_setting(replay)))
+    except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted
+        return failed_outcome(name, seed, clock, exc)
     return FreeOutcome(name, seed, disc.verdict, tuple(e.name for e in disc.effects),
                        tuple(a.names for a in disc.alternatives), _size(disc), classify(case, disc),
                        time.perf_counter() - clock)
+
+
+def failed_outcome(name: str, seed: int, clock: float, exc: Exception) -> FreeOutcome:
+    """A log whose diagnosis raised, as an ``error`` outcome counted in the tables: one such
+    log (a non-converging eigendecomposition) once ended a sweep of 84."""
+    logger.warning("%s seed %d failed: %s", name, seed, exc, exc_info=exc)
+    return FreeOutcome(name, seed, "error", (), (), math.nan, "error", time.perf_counter() - clock)
 
 
 def family(name: str) -> str:
@@ -273,8 +286,8 @@ def family(name: str) -> str:
 def outcome_table(outcomes: Sequence[FreeOutcome]) -> str:
     """Per case family: logs, right (incl. inside an ambiguous pair), ambiguous, wrong single
     name, missed, and the median time."""
-    lines = ["| case | logs | right | of which ambiguous | wrong name | missed | median time [s] |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| case | logs | right | of which ambiguous | wrong name | missed | median time [s] | failed |",
+             "|---|---|---|---|---|---|---|---|"]
     for fam in dict.fromkeys(family(o.case) for o in outcomes):
         group = [o for o in outcomes if family(o.case) == fam]
         count = {k: sum(o.outcome == k for o in group) for k in
@@ -285,7 +298,7 @@ def outcome_table(outcomes: Sequence[FreeOutcome]) -> str:
         wrong = count["wrong"] + count["false_effect"] + count["catalog_name"]
         lines.append(f"| {fam} | {n} | {right} ({100 * right / n:.0f} %) | {count['ambiguous_right']} | "
                      f"{wrong} ({100 * wrong / n:.0f} %) | {count['missed'] + count['ambiguous_wrong']} | "
-                     f"{statistics.median(o.seconds for o in group):.0f} |")
+                     f"{statistics.median(o.seconds for o in group):.0f} | {sum(o.outcome == 'error' for o in group)} |")
     return "\n".join(lines)
 
 

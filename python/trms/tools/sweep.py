@@ -36,7 +36,7 @@ from trms.model import effects, scenarios
 from trms.parallel import Engine, engine_from, map_tasks
 from trms.parallel import add_arguments as engine_arguments
 from trms.runtime import core
-from trms.tools import free_sweep
+from trms.tools import free_sweep, tras_family
 
 log = logging.getLogger(__name__)
 
@@ -266,9 +266,10 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     help="instead: how often each residual test rejects clean logs against their true model")
     ap.add_argument("--quick", action="store_true",
                     help="tiny run: 2 seeds, clean and one 1-DOF effect, one noise level, 20 s logs")
-    ap.add_argument("--family", choices=("registry", "free"), default="registry",
+    ap.add_argument("--family", choices=("registry", "free", "tras"), default="registry",
                     help="registry: the effect registry's 1-DOF-style cases (default); free: free 2-DOF logs "
-                         "with every nominal parameter uncertain (trms.tools.free_sweep)")
+                         "with every nominal parameter uncertain (trms.tools.free_sweep); tras: short 1 kHz "
+                         "tail-step yaw logs of an Inteco TRAS, diagnosed with --rig tras (trms.tools.tras_family)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -279,14 +280,15 @@ def parser() -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sweep the options describe and print the table; 0 on success."""
-    if args.family == "free":
-        unknown = [n for n in args.effects or () if n not in free_sweep.CASES
-                   and n not in {free_sweep.family(c) for c in free_sweep.CASES}]
+    if args.family in ("free", "tras"):
+        module = free_sweep if args.family == "free" else tras_family
+        unknown = [n for n in args.effects or () if n not in module.CASES
+                   and n not in {free_sweep.family(c) for c in module.CASES}]
         if unknown:
-            raise SweepError(f"unknown free case {unknown[0]!r}; cases: {', '.join(free_sweep.CASES)}")
+            raise SweepError(f"unknown {args.family} case {unknown[0]!r}; cases: {', '.join(module.CASES)}")
         if args.seeds < 1:
             raise SweepError("--seeds must be >= 1")
-        return free_sweep.run(args.effects, args.seeds, engine_from(args))
+        return module.run(args.effects, args.seeds, engine_from(args))
     names = args.effects or list(CASES)
     seeds, noises, duration = args.seeds, args.noise, args.duration
     if args.quick:

@@ -59,6 +59,12 @@ def detect_quantum(y: np.ndarray, rtol: float = 1e-3) -> float | None:
     q = float(d.min())
     if q <= 1e-12 * max(1.0, float(np.max(np.abs(a)))):
         return None
+    # The smallest step is itself rounded where the log's values were (9 decimals of a yaw
+    # that turns several times put k = 4000 counts 0.002 q off the lattice of the smallest
+    # step): refine q by least squares on the counts, twice, before the lattice test.
+    for _ in range(2):
+        k = np.round((a - a[0]) / q)
+        q = float(np.dot(a - a[0], k) / np.dot(k, k)) if np.any(k) else q
     k = (a - a[0]) / q
     if np.max(np.abs(k - np.round(k))) > rtol:
         return None

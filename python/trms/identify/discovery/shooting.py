@@ -46,7 +46,7 @@ SHOOTING_INTERVAL = 5.0  # s, length of a multiple-shooting interval
 #: sensitivity from one sensitivity run of the C core (core.simulate_sensitivities) instead of
 #: one simulation each. Off: with the explicit Dormand-Prince solver a sensitivity run costs
 #: about as much as the differences it replaces (docs/model.md, `python -m trms.tools.bench.sensitivities`).
-USE_SENSITIVITIES = True
+USE_SENSITIVITIES = False
 
 
 def with_starts(replay: Replay, values: Mapping[str, float | int | bool]) -> Values:

@@ -70,7 +70,9 @@ def estimation_covariance(result: FitResult | None, names: Sequence[str]) -> np.
     covariance scaled back from its residual variance to the noise's (the fit is weighted by
     1/sigma, so noise alone gives a normalised variance of one). A residual that carries a
     missing effect would otherwise inflate the allowance it is tested against. Parameters the
-    fit did not estimate get zero rows."""
+    fit did not estimate get zero rows, and so do those it could not (an infinite variance: in
+    the null space of its Jacobian, so they do not move the prediction either); an infinite
+    entry would otherwise stop the eigendecomposition of :func:`estimation_quantile`."""
     if result is None or not result.residual_variance > 0:
         return None
     idx = {n: i for i, n in enumerate(result.names)}
@@ -79,6 +81,11 @@ def estimation_covariance(result: FitResult | None, names: Sequence[str]) -> np.
         for b, nb in enumerate(names):
             if na in idx and nb in idx:
                 c[a, b] = result.covariance[idx[na], idx[nb]]
+    undetermined = ~np.isfinite(np.diag(c))
+    c[undetermined, :] = 0.0
+    c[:, undetermined] = 0.0
+    if not np.all(np.isfinite(c)):
+        return None
     return c / result.residual_variance
 
 

@@ -1,0 +1,42 @@
+"""The TRAS yaw family (trms.tools.tras_family): short 1 kHz tail-step logs diagnosed with the
+TRAS profile, and sweeps that record a failed log instead of ending."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from trms.tools import free_sweep, tras_family
+from trms.tools.tras_family import CASES, TrasTask, run_task, tras_log
+
+
+def test_logs_are_what_a_tras_records() -> None:
+    """Pitch clamped, main rotor off, a PWM tail step, 1 kHz, the yaw beyond one turn."""
+    log, truth = tras_log(TrasTask("clean", 0, 12.0))
+    assert log.config.locked == "pitch" and log.config.multi_turn_yaw and log.config.is_pwm("u_t")
+    assert round(1.0 / log.dt) == 1000 and np.all(log.channels["u_m"] == 0.0)
+    assert np.ptp(log.channels["phi"]) > 2 * math.pi
+    assert truth["C_c"] == 0.0 and truth["lock_psi"]
+
+
+def test_clean_short_log_is_no_significant_effect() -> None:
+    outcome = run_task(TrasTask("clean", 1, 5.0))
+    assert outcome.verdict == "no_significant_effect" and outcome.outcome == "clean_ok"
+
+
+def test_a_failing_log_is_counted_not_fatal(monkeypatch) -> None:
+    def broken(*_args: object, **_kw: object) -> object:
+        raise np.linalg.LinAlgError("Eigenvalues did not converge")
+
+    monkeypatch.setattr("trms.pipeline.diagnose.analyse", broken)
+    outcome = run_task(TrasTask("per_turn", 0, 5.0))
+    assert (outcome.verdict, outcome.outcome) == ("error", "error")
+    table = free_sweep.outcome_table([outcome])
+    assert table.splitlines()[0].endswith("| failed |") and table.splitlines()[-1].endswith("| 1 |")
+
+
+def test_cases_expect_what_the_catalog_can_name() -> None:
+    assert CASES["per_turn"].expected is None  # the generic term's, outside the catalog
+    assert all(CASES[n].expected == (n,) for n in CASES if n not in ("clean", "per_turn"))
+    assert tras_family.summary_lines([]).count("-") >= 3
