@@ -37,7 +37,8 @@ REASONS = [
     ("grid prescreen: no start value on its grid lowers the fit cost (168.5 >= baseline 8.294)",
      "no start value on its grid fits better than the baseline"),
     ("weak-form prescreen: t = -3.21 (needs > -2, i.e. not the wrong sign)", "wrong sign"),
-    ("not observable in this log (its axis is locked or its input is zero)", "not observable in this log"),
+    ("not observable in this log (its axis is locked, its input is zero, or it needs a cable the multi-turn yaw lacks)",
+     "not observable in this log"),
     ("passes, but pitch_quadratic_drag improves the held-out RMSE more", "pitch_quadratic_drag improves"),
     ("explains no better than the catalog effect yaw_quadratic_drag (catalog preferred)", "yaw_quadratic_drag"),
     (("switching the effect off at the refitted nominal values changes the held-out RMSE by only 0.4 % "

@@ -40,3 +40,19 @@ def test_cases_expect_what_the_catalog_can_name() -> None:
     assert CASES["per_turn"].expected is None  # the generic term's, outside the catalog
     assert all(CASES[n].expected == (n,) for n in CASES if n not in ("clean", "per_turn"))
     assert tras_family.summary_lines([]).count("-") >= 3
+
+
+def test_a_free_turning_yaw_offers_only_periodic_yaw_torques() -> None:
+    """No cable on a multi-turn yaw: a torque of phi must repeat every turn, so the cable's
+    stiffening and the generic phi terms are not offered; sin(phi) and cos(phi) are."""
+    from trms.identify.discovery.candidates import build_candidate, generic_library, log_setting
+    from trms.identify.replay import make_replay
+
+    log, _ = tras_log(TrasTask("clean", 0, 5.0))
+    replay = make_replay(log, {"C_c": 0.0, "lock_psi": True})
+    setting = log_setting(replay)
+    assert not setting.cable
+    library = generic_library(setting, ())
+    assert "g_phi_sinphi" in library and "g_phi_cosphi" in library
+    assert "g_phi_phi" not in library and "g_psi_phi" not in library
+    assert not build_candidate("cable_cubic_stiffness", setting, replay.base).params

@@ -45,7 +45,7 @@ _PATTERNS: tuple[_Pattern, ...] = (
        lambda m: f"accepted: it cuts the held-out error by {_pct(m[1])} ({_sig(m[2])} standard errors)"),
     _p(r"^the baseline held-out residual is already consistent with noise",
        lambda m: "nothing left to explain: the residual was already consistent with noise"),
-    _p(r"^not observable in this log", lambda m: "not observable in this log: its axis is locked or its input is zero"),
+    _p(r"^not observable in this log", lambda m: "not observable in this log: its axis is locked, its input is zero, or it needs a cable"),
     _p(r"^output-error fit failed: .*outside its bounds",
        lambda m: "the fit could not start: a start value lies outside the fit's bounds"),
     _p(r"^output-error fit failed: (simulation failed|simulation returned non-finite)",

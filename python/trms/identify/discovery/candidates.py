@@ -66,7 +66,8 @@ def log_setting(replay: Replay) -> LogSetting:
                                        tuple(map(float, fit_quantiles[:-1, 1]))),
                       u_fit_peak=(float(fit_quantiles[-1, 0]), float(fit_quantiles[-1, 1])),
                       dt=replay.log.dt,
-                      psi_contacts=_contacts(replay, "psi"), phi_contacts=_contacts(replay, "phi"))
+                      psi_contacts=_contacts(replay, "psi"), phi_contacts=_contacts(replay, "phi"),
+                      cable=not replay.log.config.multi_turn_yaw)
 
 
 #: A limit may be touched when the angle comes back to within CONTACT_BAND of its extreme at

@@ -248,8 +248,8 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
         cand = build_candidate(name, setting, st.current)
         if not cand.params and not cand.fixed:
             st.scores.append(CandidateScore(name, cand.kind, {}, _unscored(round_no), False,
-                                            "not observable in this log (its axis is locked or its input is zero)",
-                                            "the log cannot show it (its axis is locked or its input is zero)"))
+                                            "not observable in this log (its axis is locked, its input is zero, or it needs a cable the multi-turn yaw lacks)",
+                                            "the log cannot show it (its axis is locked, its input is zero, or it needs a cable)"))
             continue
         if cand.kind == "torque":
             t, hint = torque_t(screen, st.current, cand)

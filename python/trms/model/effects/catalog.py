@@ -124,7 +124,7 @@ def _basis(name: str, low: float, high: float, label: str, needs: tuple[str, ...
                                    omit_with=omit_with))
 
 
-PITCH, YAW, MAIN, TAIL = ("pitch",), ("yaw",), ("main",), ("tail",)
+PITCH, YAW, MAIN, TAIL, CABLE = ("pitch",), ("yaw",), ("main",), ("tail",), ("cable",)
 _DEADZONE_STARTS = (0.02, 0.05, 0.1, 0.2, 0.35)
 _OFFSET = Fit((-1.0, 1.0), (-0.05, 0.0, 0.05), scale=0.05)
 _ROTOR_FRICTION_STARTS = (3e-4, 1e-3, 3e-3)
@@ -168,7 +168,7 @@ EFFECTS: tuple[Effect, ...] = (
            TORQUE, sweep=(SweepCase({"c_dphi": 8e-3}, locked="pitch", excitation="square_yaw",
                                     nominal=("f_vphi",)),)),
     Effect("cable_cubic_stiffness",
-           (_p("C_c3", 1e-4, 5e-2, sign=1.0, fit=Fit((0.0, 0.5), (5e-3,), needs=YAW)),),
+           (_p("C_c3", 1e-4, 5e-2, sign=1.0, fit=Fit((0.0, 0.5), (5e-3,), needs=YAW + CABLE)),),
            "hardening of the flat cable at large yaw deflection", ("phi",),
            TORQUE, sweep=(SweepCase({"C_c3": 5e-3}, locked="pitch", nominal=("f_vphi",)),)),
     Effect("pitch_cubic_stiffness",
@@ -227,8 +227,8 @@ EFFECTS: tuple[Effect, ...] = (
             _basis("g_psi_cospsi", -0.05, 0.05, "cos(psi)", PITCH, omit_with="G_s"),
             _basis("g_psi_psidot", -2e-3, 1e-2, "psi_dot", PITCH, omit_with="f_vpsi"),
             _basis("g_psi_psidot3", -1e-3, 1e-3, "psi_dot^3", PITCH),
-            _basis("g_psi_phi", -0.02, 0.02, "phi", PITCH + YAW),
-            _basis("g_phi_phi", -0.016, 0.016, "phi", YAW, omit_with="C_c"),
+            _basis("g_psi_phi", -0.02, 0.02, "phi", PITCH + YAW + CABLE),
+            _basis("g_phi_phi", -0.016, 0.016, "phi", YAW + CABLE, omit_with="C_c"),
             _basis("g_phi_sinphi", -0.01, 0.01, "sin(phi)", YAW),
             _basis("g_phi_cosphi", -0.01, 0.01, "cos(phi)", YAW),
             _basis("g_phi_phidot", -0.02, 0.05, "phi_dot", YAW, omit_with="f_vphi"),

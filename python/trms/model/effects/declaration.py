@@ -23,8 +23,11 @@ STRUCTURAL = "structural"
 GENERIC = "generic"
 KINDS = (TORQUE, STRUCTURAL, GENERIC)
 
-#: What a log can excite: the free axes and the driven rotors (the words of :attr:`Fit.needs`).
-EXCITED = ("pitch", "yaw", "main", "tail")
+#: What a log can excite: the free axes and the driven rotors (the words of :attr:`Fit.needs`),
+#: and ``cable``: a yaw held within one turn by its cable, where a yaw torque that is not
+#: 2 pi-periodic in phi (a spring, a cable's stiffening) is physical; on a yaw that turns freely
+#: (a rig profile's multi_turn_yaw) every torque of phi must repeat each turn.
+EXCITED = ("pitch", "yaw", "main", "tail", "cable")
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,8 @@ class LogSetting:
     #: which an end stop is observable.
     psi_contacts: tuple[float | None, float | None] = (None, None)
     phi_contacts: tuple[float | None, float | None] = (None, None)
+    #: The yaw is held within one turn by a cable (False for a multi-turn yaw).
+    cable: bool = True
 
     def excites(self, needs: Iterable[str]) -> bool:
         """True when the log excites every axis and rotor of ``needs`` (words of :data:`EXCITED`)."""
