@@ -376,3 +376,42 @@ def test_cli_errors_and_listing(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert synth_cli.main(["--list"]) == 0
     listing = capsys.readouterr().out
     assert "pitch_quadratic_drag: c_dpsi" in listing and "periodic_disturbance" in listing
+
+
+def _commands(path: Path, t: np.ndarray) -> np.ndarray:
+    u = np.column_stack([0.9 + 0.3 * np.sin(0.7 * t), np.where(np.sin(0.4 * t) >= 0, 0.5, -0.5)])
+    path.write_text("time,u_m,u_t\n" + "".join(f"{a:.3f},{b:.6f},{c:.6f}\n" for a, (b, c) in zip(t, u)))
+    return u
+
+
+def test_input_file_is_played_as_given(tmp_path: Path) -> None:
+    """``synth --input`` holds the file's commands on the file's grid: the log's commands are the
+    file's to its 6 decimals, its length and rate are the file's, and the truth names the file."""
+    t = np.arange(0.0, 12.0, 0.01)
+    u = _commands(tmp_path / "next_run.csv", t)
+    out = tmp_path / "log2.csv"
+    assert synth_cli.main([str(out), "--input", str(tmp_path / "next_run.csv"), "--seed", "3",
+                           "--effect", "pitch_quadratic_drag:c_dpsi=2e-3"]) == 0
+    lg = load_log(out)
+    assert len(lg) == t.size and lg.dt == pytest.approx(0.01)
+    np.testing.assert_array_equal(np.column_stack([lg.channels["u_m"], lg.channels["u_t"]]), np.round(u, 6))
+    truth = json.loads(synth.truth_path(out).read_text())
+    assert truth["spec"]["excitation"] == "input" and truth["spec"]["input"].endswith("next_run.csv")
+
+
+@pytest.mark.parametrize("extra, words", [(["--duration", "5"], "drop --duration"),
+                                          (["--excitation", "prbs"], "drop --excitation")])
+def test_input_file_refuses_a_grid_of_its_own(tmp_path: Path, capsys, extra: list[str], words: str) -> None:
+    _commands(tmp_path / "in.csv", np.arange(0.0, 5.0, 0.01))
+    assert synth_cli.main([str(tmp_path / "x.csv"), "--input", str(tmp_path / "in.csv"), *extra]) == 2
+    assert words in capsys.readouterr().err and not (tmp_path / "x.csv").exists()
+
+
+def test_uneven_input_file_and_a_lone_input_excitation_are_refused(tmp_path: Path) -> None:
+    t = np.concatenate([np.arange(0.0, 3.0, 0.01), np.arange(3.0, 6.0, 0.02)])
+    _commands(tmp_path / "uneven.csv", t)
+    with pytest.raises(SynthError, match="irregular sampling"):
+        synth.synthesize(SynthSpec(excitation="input", input=str(tmp_path / "uneven.csv"),
+                                   **synth.input_grid(tmp_path / "uneven.csv")))
+    with pytest.raises(SynthError, match="go together"):
+        SynthSpec(excitation="input")

@@ -19,6 +19,7 @@ from trms.data.synth import (
     SynthError,
     SynthSpec,
     check_targets,
+    input_grid,
     synthesize,
     write_demo_log,
     write_log,
@@ -75,7 +76,11 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--spec", help="JSON spec (SynthSpec fields, or a truth file); options override it")
     ap.add_argument("--duration", type=float, help="seconds (default 60)")
     ap.add_argument("--rate", type=float, help="sample rate in Hz, 100..1000 (default: the rig's, 100 trms, 1000 tras)")
-    ap.add_argument("--excitation", choices=EXCITATIONS, help="input signal (default multisine)")
+    ap.add_argument("--excitation", choices=[e for e in EXCITATIONS if e != "input"],
+                    help="input signal (default multisine)")
+    ap.add_argument("--input", metavar="FILE",
+                    help="play the commands of FILE (time,u_m,u_t as diagnose reads it, e.g. design's next_run.csv); "
+                         "its duration and rate are the log's")
     ap.add_argument("--seed", type=int, help="seed of excitation and noise (default 0)")
     ap.add_argument("--effect", action="append", default=[], metavar="NAME:PARAM=VALUE[,...]",
                     help="catalog effect, e.g. pitch_quadratic_drag:c_dpsi=1e-3 (repeatable)")
@@ -120,6 +125,12 @@ def spec_from_args(args: argparse.Namespace) -> SynthSpec:
     scalar = {"duration": args.duration, "sample_rate": args.rate, "excitation": args.excitation,
               "seed": args.seed, "amplitude": args.amplitude, "prbs_clock": args.prbs_clock, "locked": args.locked}
     data.update({k: v for k, v in scalar.items() if v is not None})
+    if args.input:
+        given = [flag for flag, value in (("--duration", args.duration), ("--rate", args.rate),
+                                          ("--excitation", args.excitation)) if value is not None]
+        if given:
+            raise SynthError(f"--input gives the commands, their duration and rate: drop {', '.join(given)}")
+        data.update(excitation="input", input=args.input, **input_grid(args.input))
     if args.rig != DEFAULT_RIG or "rig" not in data:
         data["rig"] = args.rig
     if args.params:

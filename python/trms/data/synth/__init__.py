@@ -63,7 +63,7 @@ catalog), :mod:`~trms.data.synth.excitation`, :mod:`~trms.data.synth.simulate`,
 
 from __future__ import annotations
 
-from trms.data.synth.excitation import PRBS_TAPS, excitation, play, prbs_bits
+from trms.data.synth.excitation import PRBS_TAPS, excitation, input_grid, play, prbs_bits, read_commands
 from trms.data.synth.measure import SynthLog, measure, synthesize
 from trms.data.synth.simulate import PitchTorque, model_values, simulate_reference
 from trms.data.synth.spec import (
@@ -129,10 +129,12 @@ __all__ = [
     "check_targets",
     "default_log_path",
     "excitation",
+    "input_grid",
     "measure",
     "model_values",
     "play",
     "prbs_bits",
+    "read_commands",
     "sidecar_path",
     "simulate_reference",
     "synthesize",

@@ -1,7 +1,9 @@
 """The commanded inputs on the log's grid (:func:`excitation`): the paper's tests, a multisine, a
-PRBS, a free decay; and the play (backlash) operator."""
+PRBS, a free decay, or the commands of a file (``synth --input``); and the play (backlash) operator."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 
@@ -72,6 +74,8 @@ def excitation(spec: SynthSpec) -> tuple[np.ndarray, np.ndarray]:
     """Sample times (n,) and commanded inputs (n, 2) of the spec, at the log's resolution."""
     rng = np.random.default_rng([spec.seed, _STREAMS["excitation"]])
     t = scenarios.grid(spec.duration, spec.dt)
+    if spec.excitation == "input":
+        return t, _to_resolution(_scaled(played_commands(spec, t), spec.amplitude))
     if spec.excitation == "prbs":
         u = _prbs(spec, t, rng)
     elif spec.excitation == "free_decay":
@@ -94,3 +98,33 @@ def play(x: np.ndarray, half_width: float) -> np.ndarray:
         y = min(max(y, value - half_width), value + half_width)
         out[k] = y
     return out
+
+
+def read_commands(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Times from 0 and the commands (n, 2) of a command file: a log (CSV or .mat) with u_m and
+    u_t, read by the log loader (so units, delimiters, sidecars and its safety apply), the beam
+    clamped (no angle needed)."""
+    from trms.data.logs import ExperimentConfig, LogError, load_log
+
+    try:
+        lg = load_log(path, config=ExperimentConfig(locked="both"))
+    except LogError as exc:
+        raise SynthError(f"--input: {exc}") from None
+    return lg.time - lg.time[0], np.column_stack([lg.channels["u_m"], lg.channels["u_t"]])
+
+
+def input_grid(path: str | Path) -> dict[str, float]:
+    """The ``duration`` and ``sample_rate`` of a spec that plays the commands of ``path``: the file's."""
+    t, _ = read_commands(path)
+    return {"duration": float(t[-1]), "sample_rate": round(1.0 / float(np.median(np.diff(t))), 6)}
+
+
+def played_commands(spec: SynthSpec, t: np.ndarray) -> np.ndarray:
+    """The commands of ``spec.input`` on the spec's grid ``t``; refused unless the file is
+    sampled evenly on that grid (the synthesized log must hold each command where the file does)."""
+    assert spec.input is not None
+    times, u = read_commands(spec.input)
+    if times.size != t.size or not np.allclose(times, t, rtol=0.0, atol=1e-6 * spec.dt):
+        raise SynthError(f"--input {spec.input}: its {times.size} samples are not evenly spaced at "
+                         f"{spec.dt:g} s from 0 to {spec.duration:g} s")
+    return u

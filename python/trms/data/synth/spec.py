@@ -30,7 +30,7 @@ MIN_CPR = 100
 #: Decimals of the commanded input in the log (1 uV), also applied before simulating.
 U_DECIMALS = 6
 EXCITATIONS: tuple[str, ...] = (
-    "square_pitch", "square_yaw", "sines", "squares", "multisine", "prbs", "free_decay",
+    "square_pitch", "square_yaw", "sines", "squares", "multisine", "prbs", "free_decay", "input",
 )
 LOCKED = {None: (), "yaw": ("lock_phi",), "pitch": ("lock_psi",), "both": ("lock_psi", "lock_phi")}
 #: Seed streams: each noise channel draws from its own stream, so one sigma never shifts another.
@@ -147,6 +147,10 @@ class SynthSpec:
     start: Mapping[str, float] = field(default_factory=dict)
     rig: str = DEFAULT_RIG
     parameters: Mapping[str, Value] = field(default_factory=dict)
+    #: With ``excitation="input"``: the file (CSV or .mat, columns time, u_m, u_t in the log
+    #: format ``diagnose`` reads, e.g. ``trms design``'s next_run.csv) whose commands are played;
+    #: ``duration`` and ``sample_rate`` must be its own (:func:`trms.data.synth.excitation.input_grid`).
+    input: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "parameters", _checked_parameters(self.parameters))
@@ -183,6 +187,9 @@ class SynthSpec:
         if self.excitation not in EXCITATIONS:
             raise SynthError(f"unknown excitation {self.excitation!r}{_suggest(self.excitation, EXCITATIONS)}; "
                              f"choose one of {', '.join(EXCITATIONS)}")
+        if (self.excitation == "input") != (self.input is not None):
+            raise SynthError("excitation 'input' and an input file go together: give the file of commands "
+                             "(--input FILE) and no other excitation")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise SynthError(f"seed must be a non-negative integer, got {self.seed!r}")
         amplitude = _number(self.amplitude, "amplitude")
