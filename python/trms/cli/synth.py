@@ -79,7 +79,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--excitation", choices=[e for e in EXCITATIONS if e != "input"],
                     help="input signal (default multisine)")
     ap.add_argument("--input", metavar="FILE",
-                    help="play the commands of FILE (time,u_m,u_t as diagnose reads it, e.g. design's next_run.csv); "
+                    help="play the commands of FILE (time,u_m,u_t as diagnose reads it, e.g. a planned next run); "
                          "its duration and rate are the log's")
     ap.add_argument("--seed", type=int, help="seed of excitation and noise (default 0)")
     ap.add_argument("--effect", action="append", default=[], metavar="NAME:PARAM=VALUE[,...]",

@@ -148,7 +148,7 @@ class SynthSpec:
     rig: str = DEFAULT_RIG
     parameters: Mapping[str, Value] = field(default_factory=dict)
     #: With ``excitation="input"``: the file (CSV or .mat, columns time, u_m, u_t in the log
-    #: format ``diagnose`` reads, e.g. ``trms design``'s next_run.csv) whose commands are played;
+    #: format ``diagnose`` reads, e.g. a planned next rig run) whose commands are played;
     #: ``duration`` and ``sample_rate`` must be its own (:func:`trms.data.synth.excitation.input_grid`).
     input: str | None = None
 
