@@ -124,6 +124,17 @@ class CoreResult:
         return self.y[:, OUTPUT_NAMES.index(name)]
 
 
+def _grid(t: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The sample times and held inputs as C arrays, checked: u is (len(t), NU), t increases."""
+    ts = np.ascontiguousarray(t, dtype=np.float64)
+    us = np.ascontiguousarray(u, dtype=np.float64)
+    if us.shape != (ts.size, NU):
+        raise ValueError(f"u must have shape ({ts.size}, {NU}), got {us.shape}")
+    if ts.size > 1 and not np.all(np.diff(ts) > 0):
+        raise ValueError("t must be strictly increasing")
+    return ts, us
+
+
 def simulate(t: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bool] | None = None, *,
              dense: bool = False) -> CoreResult:
     """Simulate on the grid t with u[k] held on [t_k, t_k+1), as the FMU under an FMI master.
@@ -136,12 +147,7 @@ def simulate(t: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bo
     """
     ffi, lib = library()
     p = make_params(values)
-    ts = np.ascontiguousarray(t, dtype=np.float64)
-    us = np.ascontiguousarray(u, dtype=np.float64)
-    if us.shape != (ts.size, NU):
-        raise ValueError(f"u must have shape ({ts.size}, {NU}), got {us.shape}")
-    if ts.size > 1 and not np.all(np.diff(ts) > 0):
-        raise ValueError("t must be strictly increasing")
+    ts, us = _grid(t, u)
     y = np.empty((ts.size, NY))
     solver = ffi.new("trms_solver *")
     done = ffi.new("size_t *")
@@ -193,12 +199,7 @@ def simulate_sensitivities(t: np.ndarray, u: np.ndarray, values: Mapping[str, fl
     if not 1 <= len(names) <= MAX_SENSITIVITIES:
         raise ValueError(f"{len(names)} sensitivity parameters: between 1 and {MAX_SENSITIVITIES} are possible")
     p = make_params(values)
-    ts = np.ascontiguousarray(t, dtype=np.float64)
-    us = np.ascontiguousarray(u, dtype=np.float64)
-    if us.shape != (ts.size, NU):
-        raise ValueError(f"u must have shape ({ts.size}, {NU}), got {us.shape}")
-    if ts.size > 1 and not np.all(np.diff(ts) > 0):
-        raise ValueError("t must be strictly increasing")
+    ts, us = _grid(t, u)
     m = len(names)
     vr = np.array([refs[n] for n in names], dtype=np.intc)
     y = np.empty((ts.size, NY))
