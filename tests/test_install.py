@@ -52,7 +52,11 @@ def test_wheel_carries_the_model_sources_and_bundled_data(wheel: Path) -> None:
         "trms/_resources/modelDescription.xml")
 
 
-def test_installed_wheel_diagnoses_the_demo_log_from_elsewhere(wheel: Path, tmp_path: Path) -> None:
+def test_installed_wheel_diagnoses_a_bundled_log_from_elsewhere(wheel: Path, tmp_path: Path) -> None:
+    """The wheel in a fresh venv, run from another folder: its bundled data, the FMU built into
+    the user cache on first use, the whole diagnose loop, nothing written into the package. The
+    bundled TRAS tail-rotor step (a few seconds of discovery) stands for any log: which effect a
+    log holds is the discovery tests' matter (the demo log's takes a minute there)."""
     venv = tmp_path / "venv"
     _run([sys.executable, "-m", "venv", str(venv)])
     python = venv / "bin" / "python"
@@ -61,14 +65,14 @@ def test_installed_wheel_diagnoses_the_demo_log_from_elsewhere(wheel: Path, tmp_
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "TRMS_BUILD_DIR", "VIRTUAL_ENV")}
     env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
-    where = _run([str(python), "-c", "import trms, trms.data.synth as s; print(trms.__file__); "
-                  "print(s.default_log_path())"], cwd=work, env=env).stdout.split()
+    where = _run([str(python), "-c", "import trms, trms.data as d; print(trms.__file__); "
+                  "print(d.TRAS_LOGS / 'tail_rotor_step.mat')"], cwd=work, env=env).stdout.split()
     package = Path(where[0]).parent
     assert venv in package.parents, "the installed copy must be imported, not the checkout"
     before = _tree_hash(package)
     out = work / "report"
     proc = _run([str(venv / "bin" / "trms"), "diagnose", where[1], "--out", str(out)], cwd=work, env=env)
-    assert "verdict: effect_found" in proc.stdout
+    assert "verdict: unexplained_residual" in proc.stdout  # the tacho ripple (docs/results.md)
     assert (out / "report.json").is_file() and (out / "trms_augmented.fmu").is_file()
     assert list((tmp_path / "cache" / "trms").glob("*/build/trms.fmu")), "the FMU is built into the user cache"
     assert _tree_hash(package) == before, "nothing is written into the installed package"
