@@ -84,7 +84,8 @@ def _effect_cases() -> list[FreeCase]:
             continue
         sweep = e.sweep[0].values if e.sweep else {}
         fitted = [q for q in e.parameters if q.fit is not None]
-        if not fitted:  # a switch: one case
+        if not fitted or not any(q.switch for q in fitted):
+            # a switch, or positions (end stops: where the rig has them, not a magnitude): one case
             out.append(FreeCase(e.name, dict(sweep), (e.name,)))
             continue
         for k, level in enumerate(LEVELS):
@@ -260,9 +261,9 @@ def _size(disc: Discovery) -> float:
 
 def run_free(name: str, seed: int) -> FreeOutcome:
     case = CASES[name]
-    log, _ = free_log(case, seed)
     clock = time.perf_counter()
     try:
+        log, _ = free_log(case, seed)
         replay = make_replay(log)
         disc = discover(replay, pool=nominal_pool(replay, log_setting(replay)))
     except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted

@@ -104,10 +104,10 @@ def _size(disc: Discovery) -> float:
 def run_task(task: TrasTask) -> FreeOutcome:
     from trms.pipeline.diagnose import StageTimes, analyse
 
-    log, _ = tras_log(task)
     clock = time.perf_counter()
     name = f"{task.case}:{task.duration:g}s"
     try:
+        log, _ = tras_log(task)
         disc = analyse(log, DEFAULT_FIT_FRACTION, 3, silent, StageTimes(), resolve_inputs("tras")).discovery
     except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted
         return failed_outcome(name, task.seed, clock, exc)
