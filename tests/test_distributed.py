@@ -241,3 +241,17 @@ def test_expand_patterns(tmp_path: Path) -> None:
     for bad in (tmp_path / "sub", tmp_path / "*.mat", tmp_path / "missing.csv"):
         with pytest.raises(many.ManyError):
             many.expand([str(bad)])
+
+
+def test_errors_cross_process_boundaries() -> None:
+    """A worker's error reaches the parent whole: CoreError with its status (unpicklable, it
+    once broke a process pool and ended a sweep with "terminated abruptly"), LogError with its message."""
+    import pickle
+
+    from trms.data.logs import LogDataError
+    from trms.runtime.core import CoreError
+
+    core_error = pickle.loads(pickle.dumps(CoreError("psi_min must be below psi_max", 1, 7)))
+    assert (str(core_error), core_error.status, core_error.rows_done) == ("psi_min must be below psi_max", 1, 7)
+    log_error = pickle.loads(pickle.dumps(LogDataError("NaN in psi", path="run.csv", row=3)))
+    assert str(log_error) == str(LogDataError("NaN in psi", path="run.csv", row=3))

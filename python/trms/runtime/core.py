@@ -35,6 +35,11 @@ class CoreError(TrmsError, RuntimeError):
         self.status = status
         self.rows_done = rows_done
 
+    def __reduce__(self) -> tuple[type, tuple[str, int, int]]:
+        """Picklable with its fields: a worker process's error must reach the parent (an
+        unpicklable one breaks a process pool for every task still queued)."""
+        return (type(self), (str(self), self.status, self.rows_done))
+
 
 class CoreNotBuiltError(TrmsError, FileNotFoundError):
     """build/libtrms_core.so is missing."""
