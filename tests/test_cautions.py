@@ -89,3 +89,15 @@ def test_estimation_covariance_leaves_out_undetermined_parameters() -> None:
     assert c is not None and c[0, 0] == 2.0 and c[1, 1] == 0.0 and c[0, 1] == 0.0
     s = np.ones((100, 2))
     assert estimation_quantile(s, c, 0.01) == pytest.approx(2.0 * 6.634896601, rel=1e-6)  # chi2(1) at 99 %
+
+
+def test_no_effect_sentence_says_when_the_estimation_allowance_carried_it() -> None:
+    """Within the plain RMSE bound (1.5 x noise) the residual is the noise; beyond it only the
+    refitted parameters' estimation error makes it consistent, and the sentence must say so
+    rather than call 3.6 x noise "the measurement noise"."""
+    from trms.identify.discovery.conclusion import statement
+
+    plain = statement("no_significant_effect", (), (), 0.0, {"psi": 1.2, "phi": 1.0}, None, (), None)
+    carried = statement("no_significant_effect", (), (), 0.0, {"psi": 1.3, "phi": 3.6}, None, (), None)
+    assert "estimation error" not in plain and "consistent with the measurement noise (" in plain
+    assert "estimation error" in carried and "phi 3.6 x noise" in carried

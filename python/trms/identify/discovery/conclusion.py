@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from trms.identify.diagnostics import DEFAULT_RMSE_RATIO
 from trms.identify.discovery.results import AcceptedEffect, Alternative
 from trms.identify.discovery.scoring import Scored, gap_z, implausible
 from trms.identify.discovery.shooting import core_run, outputs, simulate_log
@@ -130,7 +131,13 @@ def statement(verdict_name: str, effects: Sequence[AcceptedEffect], alternatives
     ratio = ", ".join(f"{c} {r:.1f} x noise" for c, r in noise_ratio.items())
     if not effects:
         if verdict_name == "no_significant_effect":
-            return f"The residual is consistent with the measurement noise (held-out RMSE {ratio}): no effect is needed."
+            if max(noise_ratio.values(), default=0.0) <= DEFAULT_RMSE_RATIO:
+                return (f"The residual is consistent with the measurement noise (held-out RMSE {ratio}): "
+                        "no effect is needed.")
+            # above the plain bound only the estimation allowance makes it consistent: say so
+            return (f"The residual is consistent with the measurement noise and the refitted parameters' "
+                    f"estimation error (held-out RMSE {ratio}): the log cannot show an effect beyond what "
+                    "refitting the nominal parameters already explains.")
         return f"No candidate explains the residual (held-out RMSE {ratio}): {signature}."
     named = "; ".join(f"{e.name} ({_fmt(e.parameters, e.evidence.get('standard_errors', {}))})"  # type: ignore[arg-type]
                       for e in effects)
