@@ -8,15 +8,14 @@
 /* Dormand & Prince (1980) RK5(4)7FM tableau; the 5th-order solution propagates (local
  * extrapolation) and its last stage is the first of the next step (FSAL). The model is
  * autonomous over a step (inputs held), so the nodes c_i are not needed. */
-static const double A21 = 1.0 / 5;
-static const double A31 = 3.0 / 40, A32 = 9.0 / 40;
-static const double A41 = 44.0 / 45, A42 = -56.0 / 15, A43 = 32.0 / 9;
-static const double A51 = 19372.0 / 6561, A52 = -25360.0 / 2187, A53 = 64448.0 / 6561,
-                    A54 = -212.0 / 729;
-static const double A61 = 9017.0 / 3168, A62 = -355.0 / 33, A63 = 46732.0 / 5247,
-                    A64 = 49.0 / 176, A65 = -5103.0 / 18656;
-static const double B1 = 35.0 / 384, B3 = 500.0 / 1113, B4 = 125.0 / 192, B5 = -2187.0 / 6784,
-                    B6 = 11.0 / 84;
+static const double A2[] = {1.0 / 5};
+static const double A3[] = {3.0 / 40, 9.0 / 40};
+static const double A4[] = {44.0 / 45, -56.0 / 15, 32.0 / 9};
+static const double A5[] = {19372.0 / 6561, -25360.0 / 2187, 64448.0 / 6561, -212.0 / 729};
+static const double A6[] = {9017.0 / 3168, -355.0 / 33, 46732.0 / 5247, 49.0 / 176, -5103.0 / 18656};
+/* the rows of the five inner stages, and the 5th-order weights (b2 = 0) */
+static const double *const A_ROWS[5] = {A2, A3, A4, A5, A6};
+static const double B[6] = {35.0 / 384, 0.0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84};
 static const double E1 = 71.0 / 57600, E3 = -71.0 / 16695, E4 = 71.0 / 1920,
                     E5 = -17253.0 / 339200, E6 = 22.0 / 525, E7 = -1.0 / 40;
 
@@ -114,13 +113,9 @@ static trms_status dopri_step(const trms_params *p, const double x[TRMS_NX], con
 {
     double xs[TRMS_NX], e[TRMS_NX];
     const double *ks[6] = {k[0], k[1], k[2], k[3], k[4], k[5]};
-    const double a2[] = {A21}, a3[] = {A31, A32}, a4[] = {A41, A42, A43};
-    const double a5[] = {A51, A52, A53, A54}, a6[] = {A61, A62, A63, A64, A65};
-    const double b[] = {B1, 0.0, B3, B4, B5, B6};
-    const double *rows[] = {a2, a3, a4, a5, a6};
     trms_status st;
     for (int i = 0; i < 5; ++i) {
-        stage(xs, x, h, ks, rows[i], i + 1);
+        stage(xs, x, h, ks, A_ROWS[i], i + 1);
         if (xst) {
             memcpy(xst[i + 1], xs, sizeof xs); /* where stage i + 1 is evaluated, for a companion */
         }
@@ -129,7 +124,7 @@ static trms_status dopri_step(const trms_params *p, const double x[TRMS_NX], con
             return st;
         }
     }
-    stage(x5, x, h, ks, b, 6);
+    stage(x5, x, h, ks, B, 6);
     if ((st = eval(p, x5, u, k[6], s)) != TRMS_OK) {
         *worst = largest_component(p, k[6], x, x5);
         return st;
@@ -201,18 +196,14 @@ static trms_status companion_step(const trms_companion *c, double xst[7][TRMS_NX
 {
     const size_t n = c->n;
     double *k = c->work, *sc = k + 7 * n, *s5 = sc + n;
-    const double a2[] = {A21}, a3[] = {A31, A32}, a4[] = {A41, A42, A43};
-    const double a5[] = {A51, A52, A53, A54}, a6[] = {A61, A62, A63, A64, A65};
-    const double b[] = {B1, 0.0, B3, B4, B5, B6};
-    const double *rows[] = {a2, a3, a4, a5, a6};
     trms_status st;
     for (int i = 0; i < 5; ++i) {
-        companion_stage(sc, c->s, h, k, n, rows[i], i + 1);
+        companion_stage(sc, c->s, h, k, n, A_ROWS[i], i + 1);
         if ((st = c->rhs(c->ctx, xst[i + 1], sc, k + (size_t)(i + 1) * n)) != TRMS_OK) {
             return st;
         }
     }
-    companion_stage(s5, c->s, h, k, n, b, 6);
+    companion_stage(s5, c->s, h, k, n, B, 6);
     return c->rhs(c->ctx, xst[6], s5, k + 6 * n);
 }
 
