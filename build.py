@@ -3,7 +3,8 @@
 
     python3 build.py            build build/trms.fmu (CMake + gcc) and validate it with fmpy
     python3 build.py demo       build, then run the paper's four open-loop tests through fmpy
-    python3 build.py test [ARGS] build, then run the test suite (pytest ARGS)
+    python3 build.py test [ARGS] build, then run the test suite (pytest ARGS), on one
+                                pytest-xdist worker per core unless ARGS choose (-n, -p no:xdist)
 
 The first run creates .venv/ beside this file and installs the project with its test
 dependencies into it, at the versions pinned in .ci/constraints.txt; later runs reuse it
@@ -50,6 +51,14 @@ def bootstrap() -> None:
     os.execv(str(VENV_PYTHON), [str(VENV_PYTHON), str(Path(__file__).resolve()), *sys.argv[1:]])
 
 
+def _workers(args: list[str]) -> list[str]:
+    """One xdist worker per core, a test file per worker at a time (its module fixtures built
+    once), unless the arguments choose the workers themselves."""
+    if any(a == "-n" or a.startswith(("-n", "--numprocesses")) or "xdist" in a for a in args):
+        return []
+    return ["-n", "auto", "--dist", "loadfile"]
+
+
 def main(argv: list[str]) -> int:
     bootstrap()
     from trms.cli import main as cli_main
@@ -64,7 +73,7 @@ def main(argv: list[str]) -> int:
         code = cli_main(["build"])
         if code != 0:
             return code
-        return subprocess.call([sys.executable, "-m", "pytest", *rest], cwd=ROOT)
+        return subprocess.call([sys.executable, "-m", "pytest", *_workers(rest), *rest], cwd=ROOT)
     print(__doc__, file=sys.stderr)
     return 2
 

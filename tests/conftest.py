@@ -8,6 +8,7 @@ import shutil
 import subprocess
 import sys
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -18,19 +19,61 @@ from trms.runtime.binding import FMU_ENV, Binding
 from trms.runtime.builder import BuildResult, build
 
 
+@contextmanager
+def _exclusive(lock: Path) -> Iterator[None]:
+    """Held by one process at a time: the suite runs on several pytest-xdist workers
+    (``python3 build.py test``), whose session fixtures would otherwise build into one folder at once."""
+    import fcntl
+
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _run_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The temporary folder the whole run shares: the workers' common parent under xdist."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def _run_id() -> str:
+    return os.environ.get("PYTEST_XDIST_TESTRUNUID") or f"pid{os.getpid()}"
+
+
 @pytest.fixture(scope="session")
 def built() -> BuildResult:
-    return build()
+    """The default build, made by the first worker of the run; the others wait for it and reuse it
+    (a second build would repack build/trms.fmu while the first worker's tests read it)."""
+    from trms.runtime.builder import BUILD_DIR
+
+    marker = BUILD_DIR / ".tests-built"
+    with _exclusive(BUILD_DIR / ".tests-build.lock"):
+        if marker.is_file() and marker.read_text() == _run_id():
+            return BuildResult(fmu=BUILD_DIR / "trms.fmu", core_library=BUILD_DIR / "libtrms_core.so",
+                               build_dir=BUILD_DIR)
+        result = build()
+        marker.write_text(_run_id())
+        return result
 
 
 @pytest.fixture(scope="session")
 def demo_report(built: BuildResult, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
-    """``trms diagnose`` on the bundled demo log, once per session: the report folder and report.json."""
-    out = tmp_path_factory.mktemp("diagnose") / "out"
-    proc = subprocess.run([sys.executable, "-m", "trms", "diagnose", str(synth.default_log_path()), "--out", str(out)],
-                          check=False, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    assert "RMSE before" in proc.stdout and "verdict: effect_found" in proc.stdout
+    """``trms diagnose`` on the bundled demo log, once per run (shared by the xdist workers): the
+    report folder and report.json."""
+    folder = _run_root(tmp_path_factory) / "demo-diagnose"
+    out = folder / "out"
+    with _exclusive(folder.parent / "demo-diagnose.lock"):
+        if not (folder / "done").is_file():
+            folder.mkdir(exist_ok=True)
+            proc = subprocess.run([sys.executable, "-m", "trms", "diagnose", str(synth.default_log_path()),
+                                   "--out", str(out)], check=False, capture_output=True, text=True)
+            assert proc.returncode == 0, proc.stderr
+            assert "RMSE before" in proc.stdout and "verdict: effect_found" in proc.stdout
+            (folder / "done").write_text("")
     return out, json.loads((out / "report.json").read_text())
 
 

@@ -93,6 +93,13 @@ class Engine:
         return self.scheduler not in (SERIAL, PROCESSES)
 
 
+def job_count(n: int) -> int:
+    """``--jobs`` checked: a whole number of processes, at least 1."""
+    if n < 1:
+        raise SchedulerError(f"--jobs {n}: expected a whole number of processes, at least 1")
+    return n
+
+
 def add_arguments(ap: Any, jobs_help: str = "workers (default: one per core)") -> None:
     """``--scheduler``, ``--jobs`` and ``--no-progress``, shared by the commands that map tasks."""
     ap.add_argument("--scheduler", type=scheduler_name, default=PROCESSES, metavar="SCHEDULER",
@@ -104,7 +111,7 @@ def add_arguments(ap: Any, jobs_help: str = "workers (default: one per core)") -
 
 def engine_from(args: Any) -> Engine:
     """The :class:`Engine` of parsed ``--scheduler``, ``--jobs`` and ``--no-progress``."""
-    return Engine(args.scheduler, args.jobs, progress=False if args.no_progress else None)
+    return Engine(args.scheduler, job_count(args.jobs), progress=False if args.no_progress else None)
 
 
 def map_tasks(fn: Callable[[T], R], tasks: Sequence[T], engine: Engine, *, label: str = "tasks",

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -139,6 +140,7 @@ def _overlay(args: argparse.Namespace) -> dict[str, object]:
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
+    from trms.parallel import job_count
     from trms.pipeline.diagnose import diagnose
 
     def progress(event: ProgressEvent) -> None:
@@ -147,7 +149,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     result = diagnose(Path(args.log), out_path(args.out), config=_experiment_config(args), force=args.force,
                       protect=[Path(args.config)] if args.config else [],
                       fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=progress,
-                      rig=args.rig, params_file=rig_options.params_file(args))
+                      rig=args.rig, params_file=rig_options.params_file(args), jobs=job_count(args.jobs))
     print(f"verdict: {result.verdict}")
     for effect in result.summary["effects"]:  # type: ignore[union-attr]
         params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
@@ -251,9 +253,11 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--sample-time", type=float, help="sample time in s for logs without a time vector")
     g.add_argument("--fit-fraction", type=float, default=0.6, help="fraction of the log fitted (rest held out)")
     g.add_argument("--max-effects", type=int, default=3, help="most effects accepted")
+    from trms.parallel import add_arguments as engine_arguments
+    g.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="processes fitting a round's candidates (default: one per core; the result does not depend on it)")
     rig_options.add_arguments(g)
     g.set_defaults(func=_cmd_diagnose)
-    from trms.parallel import add_arguments as engine_arguments
 
     m = sub.add_parser("diagnose-many", parents=[shared],
                        help="diagnose many logs: one report folder each under --out, summary.csv and summary.md")

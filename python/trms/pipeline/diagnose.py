@@ -315,29 +315,32 @@ class Analysis:
 def run(lg: Log, out: Path | None = None, *, fit_fraction: float = 0.6, max_effects: int = 3,
         progress: Reporter | None = None, times: StageTimes | None = None,
         force: bool = False, inputs: Sequence[Path] = (), published_as: Path | None = None,
-        rig: str = DEFAULT_RIG, parameters: Values | None = None, params_file: Path | None = None) -> DiagnoseResult:
+        rig: str = DEFAULT_RIG, parameters: Values | None = None, params_file: Path | None = None,
+        jobs: int = 1) -> DiagnoseResult:
     """The whole loop on a loaded log. With ``out``, the report folder is written atomically
     (:func:`trms.outputs.atomic_folder`: an existing ``out`` is replaced only if trms wrote it,
     or with ``force``; ``inputs`` are never replaced or contained); without, nothing is written.
     ``published_as`` is where the folder will end up when the caller moves it (``diagnose-many``):
     report.json names the FMU there (default: ``out``). The nominal model is the ``rig``
     profile's, with the parameter file ``params_file`` and then ``parameters`` on top
-    (:func:`trms.model.rigs.resolve_inputs`)."""
+    (:func:`trms.model.rigs.resolve_inputs`). Discovery fits a round's candidates on ``jobs``
+    processes (the same result for every ``jobs``)."""
     times = times or StageTimes()
     emit = progress or silent
     resolved = resolve_inputs(rig, params_file, parameters)
     if out is None:
-        analysis = analyse(lg, fit_fraction, max_effects, emit, times, resolved)
+        analysis = analyse(lg, fit_fraction, max_effects, emit, times, resolved, jobs)
         return DiagnoseResult(None, analysis.discovery.verdict, analysis.table(), analysis.summary(None, times), times)
     protected = [*inputs, lg.source, *([params_file] if params_file else [])]
     with atomic_folder(out, inputs=protected, force=force) as tmp:
-        analysis = analyse(lg, fit_fraction, max_effects, emit, times, resolved)
+        analysis = analyse(lg, fit_fraction, max_effects, emit, times, resolved, jobs)
         return _write(analysis, published_as or out, tmp, emit, times)
 
 
 def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, times: StageTimes,
-            resolved: ResolvedParameters | None = None) -> Analysis:
-    """Everything but the files; the nominal model is ``resolved`` (default: the paper's rig)."""
+            resolved: ResolvedParameters | None = None, jobs: int = 1) -> Analysis:
+    """Everything but the files; the nominal model is ``resolved`` (default: the paper's rig);
+    discovery on ``jobs`` processes."""
     resolved = resolved or resolve_inputs()
     clock = time.perf_counter()
     lg = decimate(_trim_to_release(lg))
@@ -346,7 +349,7 @@ def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, time
     times.replay = time.perf_counter() - clock
 
     clock_stages = _StageClock(emit)
-    disc = discover(replay, pool=pool, max_effects=max_effects, progress=clock_stages)
+    disc = discover(replay, pool=pool, max_effects=max_effects, progress=clock_stages, jobs=jobs)
     clock_stages.split(times)
     nominal_names = tuple(disc.nominal_choice.get("chosen", ()))  # type: ignore[arg-type]
 

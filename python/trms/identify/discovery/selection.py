@@ -6,10 +6,13 @@ conclusion is :mod:`~trms.identify.discovery.conclusion`'s."""
 
 from __future__ import annotations
 
+import concurrent.futures
 import logging
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -83,6 +86,8 @@ logger = logging.getLogger(__name__)
 PRESCREEN_T = 2.0
 
 Progress = Callable[[str], None]
+#: Maps a function over a round's tasks (candidate fits, polishing), in order (:func:`_mapper`).
+Mapper = Callable[[Callable[[Any], Any], list[Any]], Iterable[Any]]
 
 
 @dataclass(frozen=True)
@@ -178,6 +183,12 @@ def _evaluate(replay: Replay, st: _State, cand: Candidate, nominal_params: Seque
     return score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params], weak_t, round_no)
 
 
+def _evaluate_task(task: tuple) -> Scored | CandidateScore:
+    """:func:`_evaluate` of one ``(replay, state, candidate, nominal_params, hint, weak_t,
+    round_no)``, a top-level function so that a process pool can run it."""
+    return _evaluate(*task)
+
+
 #: The POLISH_COUNT candidates of a round with the lowest fit cost, if they lowered it by at
 #: least POLISH_GAIN, are refitted to convergence with the nominal parameters
 #: (:func:`converged_fit`) and scored again, so that the comparison sees the contenders at their
@@ -193,19 +204,27 @@ POLISH_COUNT = 2
 POLISH_RESTARTS = 1
 
 
+def _polish_task(task: tuple[Replay, Scored, list[Param]]) -> Fitted | str:
+    """The converged refit of one contender, or why it failed (a top-level function for the pool)."""
+    replay, s, params = task
+    try:
+        return converged_fit(replay, s.fitted.values, params, FIT_BUDGET, POLISH_RESTARTS)
+    except (CalibrationError, core.CoreError) as exc:
+        return str(exc)
+
+
 def _polish_contenders(replay: Replay, st: _State, scored: list[Scored], nominal_params: Sequence[Param],
-                       round_no: int) -> list[Scored]:
+                       round_no: int, evaluate_all: Mapper) -> list[Scored]:
     before = prediction_cost(replay, st.baseline.prediction)
     costs = {id(s): prediction_cost(replay, s.fitted.prediction) for s in scored}
     contenders = sorted((s for s in scored if costs[id(s)] < (1.0 - POLISH_GAIN) * before),
                         key=lambda s: costs[id(s)])[:POLISH_COUNT]
+    tasks = [(replay, s, [replace(p, grid=(float(s.fitted.values[p.name]),))
+                          for p in [*nominal_params, *s.candidate.params]]) for s in contenders]
     out = list(scored)
-    for s in contenders:
-        params = [replace(p, grid=(float(s.fitted.values[p.name]),)) for p in [*nominal_params, *s.candidate.params]]
-        try:
-            polished = converged_fit(replay, s.fitted.values, params, FIT_BUDGET, POLISH_RESTARTS)
-        except (CalibrationError, core.CoreError) as exc:
-            logger.info("polishing %s failed (%s); keeping its first fit", s.candidate.name, exc)
+    for s, polished in zip(contenders, evaluate_all(_polish_task, tasks)):  # type: ignore[arg-type]
+        if isinstance(polished, str):
+            logger.info("polishing %s failed (%s); keeping its first fit", s.candidate.name, polished)
             continue
         if not prediction_cost(replay, polished.prediction) < costs[id(s)]:
             continue
@@ -235,7 +254,7 @@ def _record_rejected(st: _State, s: Scored, extra: Sequence[Finding] = ()) -> No
 
 
 def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting, nominal: Sequence[str],
-           round_no: int, say: Progress) -> Pick | None:
+           round_no: int, say: Progress, evaluate_all: Mapper) -> Pick | None:
     nominal_params = _joint_params(st, [nominal_param(n, float(st.current[n])) for n in nominal])
     done = {e.name for e in st.accepted} | set(effects.active(st.current))
     screen = weak_screen(replay, st.current, setting, nominal,
@@ -258,6 +277,7 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
             structural.append(cand)
     torque.sort(key=lambda item: -item[0] if math.isfinite(item[0]) else math.inf)
     scored: list[Scored] = []
+    tasks: list[tuple[Candidate, Mapping[str, float], float]] = []
     for t, cand, hint in torque:
         if not math.isfinite(t) and screen.undetermined:
             st.note(f"the weak form is undetermined on this fit segment ({screen.wf.phi.shape[0]} test functions "
@@ -270,15 +290,19 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
                                             "the residual torque has the opposite sign"))
             continue
         say(f"round {round_no}: {cand.name} (weak-form t = {t:.1f})")
-        _collect(st, scored, _evaluate(replay, st, cand, nominal_params, hint, t, round_no))
+        tasks.append((cand, hint, t))
     for cand in structural:
         say(f"round {round_no}: {cand.name}")
-        _collect(st, scored, _evaluate(replay, st, cand, nominal_params, {}, math.nan, round_no))
-    scored = _polish_contenders(replay, st, scored, nominal_params, round_no)
+        tasks.append((cand, {}, math.nan))
+    given = _State(st.current, st.baseline, accepted_params=list(st.accepted_params))
+    for result in evaluate_all(_evaluate_task, [(replay, given, cand, nominal_params, hint, t, round_no)
+                                                for cand, hint, t in tasks]):
+        _collect(st, scored, result)
+    scored = _polish_contenders(replay, st, scored, nominal_params, round_no, evaluate_all)
     generic = None
     if GENERIC in names and not st.generic_done:
         generic = _generic(replay, st, screen, setting, nominal, nominal_params, round_no, say)
-    noise_only = noise_consistent(replay, st.baseline.prediction)[0]
+    noise_only = _consistent(replay, st.baseline, [p.name for p in nominal_params])[0]
     return _choose(replay, st, scored, generic, noise_only)
 
 
@@ -388,14 +412,36 @@ def _evidence(replay: Replay, st: _State, s: Scored) -> dict[str, object]:
     return ev
 
 
+@contextmanager
+def _mapper(jobs: int) -> Iterator[Mapper]:
+    """How a round's candidates are fitted: in this process (``jobs`` 1), or on a pool of
+    ``jobs`` processes for the whole discovery. Each candidate's fit is a function of the
+    round's baseline and the candidate alone, and the results are taken in the order of the
+    tasks, so the outcome is the same, bit for bit, for every ``jobs``."""
+    if jobs < 1:
+        raise DiscoveryError(f"jobs = {jobs}: expected a whole number of processes, at least 1")
+    if jobs == 1:
+        yield lambda fn, tasks: map(fn, tasks)
+        return
+    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
+        yield lambda fn, tasks: pool.map(fn, tasks)
+
+
 def discover(replay: Replay, *, nominal: Sequence[str] = (), pool: Sequence[str] = (),
              candidates: Sequence[str] | None = None, max_effects: int = 3,
-             progress: Reporter | None = None) -> Discovery:
+             progress: Reporter | None = None, jobs: int = 1) -> Discovery:
     """Find the effects that explain the replay's residual (see :mod:`trms.identify.discovery`); each
     step is reported to ``progress`` (stages BASELINE, DISCOVERY, REFIT).
 
     ``nominal`` parameters are always refitted; of the ``pool``, those the log determines
-    (:func:`trms.identify.discovery.nominal.select_nominal`)."""
+    (:func:`trms.identify.discovery.nominal.select_nominal`). A round's candidates are fitted
+    on ``jobs`` processes (:func:`_mapper`; the same result for every ``jobs``)."""
+    with _mapper(jobs) as evaluate_all:
+        return _discover(replay, nominal, pool, candidates, max_effects, progress, evaluate_all)
+
+
+def _discover(replay: Replay, nominal: Sequence[str], pool: Sequence[str], candidates: Sequence[str] | None,
+              max_effects: int, progress: Reporter | None, evaluate_all: Mapper) -> Discovery:
     emit = progress or silent
 
     def say(message: str, stage: Stage = Stage.DISCOVERY) -> None:
@@ -420,7 +466,7 @@ def discover(replay: Replay, *, nominal: Sequence[str] = (), pool: Sequence[str]
                              "and the nominal parameter names") from exc
     st = _State(dict(baseline.values), baseline)
     for round_no in range(1, max_effects + 1):
-        pick = _round(replay, st, names, setting, nominal, round_no, say)
+        pick = _round(replay, st, names, setting, nominal, round_no, say, evaluate_all)
         if pick is None:
             break
         chosen = pick.chosen
@@ -489,9 +535,7 @@ def _converge(replay: Replay, st: _State, nominal_params: Sequence[Param]) -> No
 def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], baseline: Fitted,
               choice: NominalChoice, say: Progress) -> Discovery:
     baseline_names = [p.name for p in nominal_params]
-    base_cov = estimation_covariance(baseline.result, baseline_names)
-    base_consistent, base_reports = noise_consistent(
-        replay, baseline.prediction, prediction_sensitivities(replay, baseline.values, baseline_names), base_cov)
+    base_consistent, base_reports = _consistent(replay, baseline, baseline_names)
     decision: dict[str, object] = {
         "baseline_consistent_with_noise": base_consistent,
         "baseline_holdout_noise_ratio": _noise_ratios(replay, base_reports),
@@ -517,10 +561,7 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
     info["holdout_rmse_baseline"] = channel_rmse(replay, baseline.prediction, hp)
     info["baseline_parameters"] = baseline_names
     info["standard_errors"] = _nominal_se(final, [p.name for p in joint])
-    joint_names = [p.name for p in joint]
-    final_cov = estimation_covariance(final.result, joint_names)
-    consistent, reports = noise_consistent(replay, final.prediction,
-                                           prediction_sensitivities(replay, final.values, joint_names), final_cov)
+    consistent, reports = _consistent(replay, final, [p.name for p in joint])
     info["residual_consistent_with_noise"] = consistent
     signature = None if consistent else residual_signature(replay, reports)
     effects_out = tuple(AcceptedEffect(e.name, {n: float(final.values[n]) for n in e.parameters}, e.evidence)
@@ -539,6 +580,17 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
                      dict(baseline.values), text, decision, alternatives, note, nominal_info,
                      {"baseline": tuple(base_reports), "augmented": tuple(reports)}, tuple(st.notes),
                      cautions(replay, final, joint))
+
+
+def _consistent(replay: Replay, fitted: Fitted, names: Sequence[str]) -> tuple[bool, list]:
+    """Whether ``fitted``'s held-out residual is consistent with the noise and the estimation
+    error of its fitted ``names`` (:func:`~trms.identify.discovery.verdict.noise_consistent`),
+    with the per-channel reports. The one test of both a round's gate and the verdict: a round
+    accepts nothing where the verdict would call its baseline consistent (a tail-step log whose
+    baseline was, had a Stribeck yaw friction named ``input_saturation`` at an implausible
+    magnitude, and the report said the baseline needed no effect)."""
+    return noise_consistent(replay, fitted.prediction, prediction_sensitivities(replay, fitted.values, names),
+                            estimation_covariance(fitted.result, names))
 
 
 def _noise_ratios(replay: Replay, reports: Sequence) -> dict[str, float]:
