@@ -23,13 +23,15 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 
 
 class Stage(str, Enum):
-    """The stages a diagnosis reports, in order."""
+    """The stages a diagnosis reports, in order, and the design of a next run."""
 
     BASELINE = "baseline"
     DISCOVERY = "discovery"
     REFIT = "refit"
     DIAGNOSTICS = "diagnostics"
     REPORT = "report"
+    #: The design of a next run (``trms design``), after the stages of a diagnosis.
+    DESIGN = "design"
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@
     python -m trms params --from-geometry  parameters derived from Table 1, eqs. (33)-(44)
     python -m trms diagnose LOG --out DIR  replay a rig log, find the missing effect, augmented FMU
     python -m trms diagnose-many 'GLOB' --out DIR  many logs: a report folder each and a summary table
+    python -m trms design REPORT_DIR --out next_run.csv  the next run that separates a report's alternatives
     python -m trms synth OUT.csv [...]   synthetic rig log with ground truth
     python -m trms bench [--quick]       benchmark table, every figure against a baseline run
     python -m trms fuzz [--examples N]   random FMI call sequences against the FMU
@@ -192,6 +193,12 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     return run(args)
 
 
+def _cmd_design(args: argparse.Namespace) -> int:
+    from trms.cli.design import run
+
+    return run(args)
+
+
 def _cmd_codegen(args: argparse.Namespace) -> int:
     from trms.model.codegen import write
 
@@ -277,6 +284,12 @@ def parser() -> argparse.ArgumentParser:
     sy = sub.add_parser("synth", parents=[shared], help="write a synthetic rig log from the model (effects, encoders, noise)")
     synth_arguments(sy)
     sy.set_defaults(func=_cmd_synth)
+    from trms.cli.design import add_arguments as design_arguments
+
+    de = sub.add_parser("design", parents=[shared],
+                        help="the input of the next rig run that best separates two explanations of a log")
+    design_arguments(de)
+    de.set_defaults(func=_cmd_design)
     c = sub.add_parser("codegen", parents=[shared], help="regenerate the C variable table and docs/parameters.md from modelDescription.xml")
     c.set_defaults(func=_cmd_codegen)
     return ap

@@ -1,0 +1,156 @@
+"""The T-optimal criterion (Atkinson and Fedorov, 1975) of a designed input, and its limits.
+
+For an input ``u`` and two rival explanations A and B, each at its fitted values: simulate A;
+refit B's parameters (its effect's and the nominal ones discovery refitted) to A's prediction by
+output error; what B cannot reproduce, the RMS over time and channels of the remaining difference
+in noise sigmas of each channel, is the separation ``D(A -> B)``. Refitting the rival keeps the
+separation from being an artefact of the current estimates: a difference that B's parameters can
+absorb is no evidence. The criterion is ``min(D(A -> B), D(B -> A))``, so whichever is true, the
+run shows the difference.
+
+Both runs start from the same state, the true model's: at rest (the beam hanging still, the rotors
+stopped) for a designed run, the log's fitted start for the log's own input.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from trms.identify.discovery.candidates import Param
+from trms.identify.discovery.shooting import clip_start
+from trms.identify.fitting import CalibrationError, fit
+from trms.model.description import Value
+from trms.runtime import core
+
+logger = logging.getLogger(__name__)
+
+#: Least-squares iterations of one refit of the rival (each costs one simulation, its Jacobian
+#: one per refitted parameter): from the rival's fitted values the refit is a local correction.
+REFIT_NFEV = 20
+#: The states a run starts from, as the core's ``*_start`` parameters.
+STARTS = ("psi_start", "phi_start", "psi_dot_start", "phi_dot_start", "omega_m_start", "omega_t_start")
+
+
+@dataclass(frozen=True)
+class Rival:
+    """One explanation: its effects, its full parameter set at the fitted values, and the
+    parameters refitted when it has to reproduce the other's prediction: its effect's, and the
+    nominal ones discovery refitted on the log."""
+
+    names: tuple[str, ...]
+    values: dict[str, Value]
+    effect: tuple[Param, ...]
+    nominal: tuple[Param, ...]
+
+    def refitted(self, nominal: bool) -> tuple[Param, ...]:
+        """The parameters a refit frees: the effect's, with ``nominal`` also the nominal ones."""
+        chosen = (*self.effect, *(self.nominal if nominal else ()))
+        return tuple(p for p in chosen if not isinstance(self.values[p.name], bool))
+
+    @property
+    def label(self) -> str:
+        return " + ".join(self.names)
+
+
+@dataclass(frozen=True)
+class Refit:
+    """``D(true -> rival)``: the RMS difference left after the refit, in noise sigmas, and the fit."""
+
+    true: str
+    rival: str
+    rms: float
+    rms_before: float
+    values: dict[str, float]
+    nfev: int
+    message: str
+
+    def to_dict(self) -> dict[str, object]:
+        return {"true": self.true, "refitted": self.rival, "separation_sigma": self.rms,
+                "separation_before_refit_sigma": self.rms_before, "refitted_values": self.values,
+                "evaluations": self.nfev, "stopped": self.message}
+
+
+def run(values: Mapping[str, Value], start: Mapping[str, float], t: np.ndarray, u: np.ndarray) -> core.CoreResult:
+    """The model from ``start`` on the grid ``t`` with ``u`` held over each interval."""
+    return core.simulate(t - t[0], u, {**values, **start})
+
+
+def outputs(result: core.CoreResult, channels: Sequence[str]) -> np.ndarray:
+    return np.column_stack([result[c] for c in channels])
+
+
+def rms_sigma(difference: np.ndarray, sigma: np.ndarray) -> float:
+    """RMS over samples and channels of a difference in each channel's noise sigma."""
+    value = math.sqrt(float(np.mean(np.square(difference / sigma))))
+    return value if math.isfinite(value) else math.inf
+
+
+def refit(true: Rival, rival: Rival, target: np.ndarray, start: Mapping[str, float], t: np.ndarray,
+          u: np.ndarray, channels: Sequence[str], sigma: np.ndarray, *, nominal: bool = True,
+          max_nfev: int = REFIT_NFEV) -> Refit:
+    """Refit ``rival`` (its effect's parameters, with ``nominal`` also its nominal ones) to
+    ``target``, ``true``'s prediction from ``start``: ``D(true -> rival)``."""
+    params = rival.refitted(nominal)
+    x0 = {p.name: clip_start(p, float(rival.values[p.name])) for p in params}
+
+    def simulate(x: Mapping[str, float]) -> np.ndarray:
+        return outputs(run({**rival.values, **x}, start, t, u), channels)
+
+    before = rms_sigma(target - simulate({}), sigma)
+    if not params or before == 0.0:
+        return Refit(true.label, rival.label, before, before, {}, 0, "nothing to refit")
+    try:
+        result = fit(simulate, target, [p.name for p in params], x0, {p.name: p.bounds for p in params},
+                     {p.name: p.scale for p in params if p.scale is not None},
+                     log_space=[p.name for p in params if p.scale is None], weights=1.0 / sigma, max_nfev=max_nfev)
+    except (CalibrationError, core.CoreError) as exc:
+        logger.info("refit of %s to %s failed (%s): the difference before the refit stands", rival.label,
+                    true.label, exc)
+        return Refit(true.label, rival.label, before, before, {}, 0, f"refit failed: {exc}")
+    after = rms_sigma(target - result.prediction, sigma)
+    return Refit(true.label, rival.label, min(after, before), before, dict(result.values), result.nfev,
+                 result.message)
+
+
+def separation(a: Rival, b: Rival, starts: tuple[Mapping[str, float], Mapping[str, float]],
+               predictions: tuple[np.ndarray, np.ndarray], t: np.ndarray, u: np.ndarray,
+               channels: Sequence[str], sigma: np.ndarray, *, nominal: bool = True,
+               max_nfev: int = REFIT_NFEV) -> tuple[Refit, Refit]:
+    """``D(A -> B)`` and ``D(B -> A)``; ``predictions`` are A's and B's outputs from ``starts``
+    (the criterion is their minimum)."""
+    return (refit(a, b, predictions[0], starts[0], t, u, channels, sigma, nominal=nominal, max_nfev=max_nfev),
+            refit(b, a, predictions[1], starts[1], t, u, channels, sigma, nominal=nominal, max_nfev=max_nfev))
+
+
+def rest_state(values: Mapping[str, Value]) -> dict[str, float]:
+    """The state of a rig at rest under ``values``: rotors stopped, rates zero, the beam where the
+    pitch (and the cable's yaw) torque vanishes at zero command. Bisection on the core's
+    right-hand side: the gravity and cable torques restore the beam about its rest. An axis
+    without a restoring torque (clamped, or a yaw without a cable) stays at its ``values`` start."""
+    x = np.zeros(6)
+    zero = np.zeros(2)
+    rest = {"psi_start": float(values.get("psi_start", 0.0)), "phi_start": float(values.get("phi_start", 0.0))}
+    for index, name, span in ((0, "psi_start", math.pi / 2), (1, "phi_start", math.pi)):
+        lo, hi = -span, span
+        x[index] = lo
+        a_lo = core.rhs(x, zero, values)[index + 2]
+        x[index] = hi
+        a_hi = core.rhs(x, zero, values)[index + 2]
+        if not (a_lo > 0.0 > a_hi):
+            x[index] = rest[name]
+            continue
+        for _ in range(60):
+            x[index] = 0.5 * (lo + hi)
+            lo, hi = (x[index], hi) if core.rhs(x, zero, values)[index + 2] > 0.0 else (lo, x[index])
+        x[index] = rest[name] = float(0.5 * (lo + hi))
+    return {**dict.fromkeys(STARTS, 0.0), **rest}
+
+
+def log_start(values: Mapping[str, Value]) -> dict[str, float]:
+    """The fitted start state of the log that ``values`` were fitted on."""
+    return {n: float(values[n]) for n in STARTS if n in values}

@@ -1,0 +1,182 @@
+"""``trms design``: the next rig run that best tells two explanations apart.
+
+1. the rivals (:mod:`~trms.pipeline.design.rivals`): from a report's alternatives, or two effects fitted to a log;
+2. their separation on the log's own input, the reference;
+3. the search (:mod:`~trms.pipeline.design.search`) over the held levels
+   (:mod:`~trms.pipeline.design.signal`) within the limits (:mod:`~trms.pipeline.design.limits`),
+   screening each candidate with the criterion whose refit frees the effects' parameters only;
+4. the full criterion (effects' and nominal parameters refitted, :mod:`~trms.pipeline.design.criterion`)
+   on the FINALISTS best candidates, the best of which is the design;
+5. the files (:mod:`~trms.pipeline.design.files`): the CSV only when the design separates the
+   rivals by at least THRESHOLD noise sigmas.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+import numpy as np
+
+from trms.pipeline.design import files
+from trms.pipeline.design.criterion import REFIT_NFEV, Refit, log_start, outputs, rest_state, run, separation
+from trms.pipeline.design.limits import Limits
+from trms.pipeline.design.rivals import Context
+from trms.pipeline.design.search import Score, Search, optimise
+from trms.pipeline.design.signal import HeldLevels
+from trms.progress import ProgressEvent, Reporter, Stage, silent
+from trms.runtime import core
+
+logger = logging.getLogger(__name__)
+
+#: A design is worth running when the rivals' refitted difference is at least this many noise
+#: sigmas (RMS over the run): three sigmas of a systematic difference on every sample.
+THRESHOLD = 3.0
+#: Least-squares iterations of the screening refit (effect parameters only).
+SCREEN_NFEV = 10
+#: Candidates of the search given the full criterion.
+FINALISTS = 3
+
+
+@dataclass(frozen=True)
+class Options:
+    segments: int = 4
+    starts: int = 8
+    evaluations: int = 40
+    seed: int = 0
+
+
+@dataclass
+class Evaluated:
+    """A candidate input under both rivals: the commands, their predictions, the criterion's refits."""
+
+    z: np.ndarray
+    u: np.ndarray
+    predictions: tuple[np.ndarray, np.ndarray]
+    score: Score
+    refits: tuple[Refit, Refit] | None = None
+
+
+@dataclass
+class Design:
+    """What :func:`design` found; ``useful`` when the best separation reaches THRESHOLD."""
+
+    context: Context
+    family: HeldLevels
+    limits: Limits
+    options: Options
+    on_log: tuple[Refit, Refit]
+    best: Evaluated
+    search: Search
+    seconds: float = 0.0
+    finalists: list[float] = field(default_factory=list)
+
+    @property
+    def separation(self) -> float:
+        return self.best.score.separation
+
+    @property
+    def useful(self) -> bool:
+        return self.best.score.feasible and self.separation >= THRESHOLD
+
+    @property
+    def log_separation(self) -> float:
+        return min(r.rms for r in self.on_log)
+
+
+def evaluate(ctx: Context, family: HeldLevels, limits: Limits, z: np.ndarray, *, nominal: bool,
+             max_nfev: int, refit: bool = True) -> Evaluated:
+    """Both rivals from rest on the candidate ``z``; the criterion when both stay within the
+    limits and ``refit`` is asked for (without it, the score's separation is 0)."""
+    a, b = ctx.rivals
+    t, u = family.t, family.commands(z)
+    starts = (rest_state(a.values), rest_state(b.values))
+    try:
+        runs = (run(a.values, starts[0], t, u), run(b.values, starts[1], t, u))
+    except core.CoreError as exc:
+        logger.info("a candidate failed to simulate (%s): infeasible", exc)
+        return Evaluated(z, u, (np.empty(0), np.empty(0)), Score(0.0, np.inf))
+    violation = max(limits.violation(r["psi"], r["phi"]) for r in runs)
+    predictions = (outputs(runs[0], ctx.channels), outputs(runs[1], ctx.channels))
+    if violation > 0.0 or not refit:
+        return Evaluated(z, u, predictions, Score(0.0, violation))
+    refits = separation(a, b, starts, predictions, t, u, ctx.channels, ctx.sigma, nominal=nominal, max_nfev=max_nfev)
+    return Evaluated(z, u, predictions, Score(min(r.rms for r in refits), 0.0), refits)
+
+
+def on_log_input(ctx: Context) -> tuple[Refit, Refit]:
+    """The criterion on the log's own input, each direction from the true rival's fitted start."""
+    a, b = ctx.rivals
+    t, u = ctx.log.time, ctx.u
+    starts = (log_start(a.values), log_start(b.values))
+    predictions = (outputs(run(a.values, starts[0], t, u), ctx.channels),
+                   outputs(run(b.values, starts[1], t, u), ctx.channels))
+    return separation(a, b, starts, predictions, t, u, ctx.channels, ctx.sigma)
+
+
+def design(ctx: Context, limits: Limits, options: Options, progress: Reporter | None = None) -> Design:
+    """The held-level input within ``limits`` that maximises the criterion (see the module)."""
+    emit = progress or silent
+    clock = time.perf_counter()
+    family = HeldLevels(options.segments, limits.duration, ctx.log.dt, limits.u_max)
+    on_log = on_log_input(ctx)
+    emit(ProgressEvent(Stage.DESIGN, f"on the log's own input the rivals are {min(r.rms for r in on_log):.3g} "
+                                     "noise sigmas apart after the refit"))
+
+    def screen(z: np.ndarray) -> Score:
+        return evaluate(ctx, family, limits, z, nominal=False, max_nfev=SCREEN_NFEV).score
+
+    def violation(z: np.ndarray) -> float:
+        return evaluate(ctx, family, limits, z, nominal=False, max_nfev=0, refit=False).score.violation
+
+    search = optimise(screen, violation, family.dimension, family.levels_dimension, starts=options.starts,
+                      evaluations=options.evaluations, seed=options.seed, progress=emit)
+    leaders = search.leaders(FINALISTS) or [search.best_z]
+    emit(ProgressEvent(Stage.DESIGN, f"the full criterion (nominal parameters refitted too) on the best "
+                                     f"{len(leaders)} candidates"))
+    finals = [evaluate(ctx, family, limits, z, nominal=True, max_nfev=REFIT_NFEV) for z in leaders]  # type: ignore[arg-type]
+    best = max(finals, key=lambda e: e.score.value)
+    return Design(ctx, family, limits, options, on_log, best, search, time.perf_counter() - clock,
+                  [e.score.value for e in finals])
+
+
+def record(d: Design) -> dict[str, object]:
+    """design.json's content (the file hashes are added by :func:`trms.pipeline.design.files.write`)."""
+    a, b = d.context.rivals
+    best = d.best
+    return {
+        "source": d.context.source,
+        "log": d.context.log.source,
+        "useful": d.useful,
+        "threshold_sigma": THRESHOLD,
+        "separation_sigma": best.score.separation if best.score.feasible else None,
+        "log_input_separation_sigma": d.log_separation,
+        "criterion": "T-optimal: min over A and B true of the RMS difference, in noise sigmas, left after "
+                     "refitting the other's effect and nominal parameters to the true one's prediction",
+        "alternatives": [{"names": list(r.names), "parameters": {p.name: float(r.values[p.name]) for p in r.effect},
+                          "nominal": {p.name: float(r.values[p.name]) for p in r.nominal}} for r in (a, b)],
+        "channels": list(d.context.channels),
+        "noise_sigma": dict(zip(d.context.channels, map(float, d.context.sigma))),
+        "refits": [r.to_dict() for r in best.refits] if best.refits else [],
+        "log_input_refits": [r.to_dict() for r in d.on_log],
+        "limits": d.limits.to_dict(),
+        "signal": {"family": "held levels", "segments": d.family.segments, "dt": d.family.dt,
+                   "levels": d.family.describe(best.z)},
+        "optimiser": {"method": "seeded random starts, then bounded Nelder-Mead, screened with the effects' "
+                                "parameters refitted; the full criterion on the finalists",
+                      "seed": d.options.seed, "starts": d.options.starts, "budget": d.options.evaluations,
+                      "evaluations": d.search.evaluations, "stopped": d.search.stopped,
+                      "screen_best_sigma": d.search.best.value if d.search.best else None,
+                      "finalists_sigma": d.finalists, "seconds": d.seconds},
+    }
+
+
+def write(d: Design, targets: files.Targets) -> None:
+    """The files of the design; without a useful one, design.json alone."""
+    from trms.pipeline.design.figure import plot
+
+    if not d.useful:
+        files.write(targets, record(d), None, None)
+        return
+    png = plot(d)
+    files.write(targets, record(d), files.csv_bytes(d.family.t, d.best.u), png)

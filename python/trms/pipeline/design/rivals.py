@@ -1,0 +1,203 @@
+"""The two explanations a design separates, and the log they were fitted on.
+
+From a ``trms diagnose`` report folder (:func:`from_report`): its report.json names the log, the
+rig, the channels and their noise sigmas, the augmented model's parameters (the first
+alternative, refitted with the nominal parameters) and each alternative's effect parameters. The
+report keeps only the first alternative's refitted nominal values, so another alternative takes
+the first one's model with its own effect in place, refitted (effect and nominal parameters) to
+the first one's prediction on the log's input: a model that reproduces the log as the first does.
+
+From a log and two catalog effects (:func:`from_log`): the baseline is refitted as discovery does
+(the nominal parameters the log determines, :func:`trms.identify.discovery.select_nominal`), then
+each effect is fitted with them by output error (:func:`trms.identify.discovery.shooting.output_error`,
+polished by :func:`~trms.identify.discovery.shooting.converged_fit`).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from trms.data.logs import Log, LogError, load_log
+from trms.errors import TrmsError
+from trms.identify.discovery import select_nominal
+from trms.identify.discovery.candidates import Param, build_candidate, log_setting, nominal_param, nuisance_names
+from trms.identify.discovery.shooting import CANDIDATE_NFEV, FIT_BUDGET, converged_fit, output_error
+from trms.identify.fitting import CalibrationError
+from trms.identify.replay import ReplayError, lock_parameters, make_replay
+from trms.model import effects
+from trms.model.description import Value, default_parameters
+from trms.model.rigs import ResolvedParameters, rig
+from trms.pipeline.design.criterion import Rival, log_start, outputs, refit, run
+from trms.pipeline.diagnose import decimate, nominal_pool
+from trms.runtime import core
+
+logger = logging.getLogger(__name__)
+
+
+class DesignError(TrmsError, ValueError):
+    """A design cannot be made from this input; the message is one line for the user."""
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a design starts from: the log (as the fits saw it, thinned), the rivals, the compared
+    channels with their noise sigmas, and whether the yaw turns freely (no cable range)."""
+
+    log: Log
+    rivals: tuple[Rival, Rival]
+    channels: tuple[str, ...]
+    sigma: np.ndarray
+    multi_turn_yaw: bool
+    source: str
+
+    @property
+    def u(self) -> np.ndarray:
+        n = len(self.log)
+        return np.column_stack([self.log.channels.get(c, np.zeros(n)) for c in ("u_m", "u_t")])
+
+
+def _read_report(folder: Path) -> dict[str, object]:
+    path = folder / "report.json"
+    if not folder.is_dir():
+        raise DesignError(f"{folder} is not a report folder (trms diagnose --out) nor a log")
+    try:
+        report = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DesignError(f"{folder} holds no report.json: give a trms diagnose output folder") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DesignError(f"{path}: cannot read the report: {exc}") from None
+    missing = [k for k in ("log", "parameters", "channels", "noise_sigma", "nominal", "rig") if k not in report]
+    if not isinstance(report, dict) or missing:
+        raise DesignError(f"{path}: not a trms diagnose report (no {', '.join(missing) or 'object'})")
+    return report
+
+
+def _effect_params(names: Sequence[str], values: Mapping[str, Value]) -> tuple[Param, ...]:
+    """The fitted parameters of the effects ``names`` (the catalog's bounds and scales, not a log's)."""
+    out = []
+    for name in names:
+        for q in effects.CATALOG[name].parameters:
+            if q.fit is not None and not isinstance(values.get(q.name), bool):
+                out.append(Param(q.name, q.fit.bounds, (float(values[q.name]),), q.fit.scale, q.sign))
+    return tuple(out)
+
+
+def _nominal_params(names: Sequence[str], values: Mapping[str, Value]) -> tuple[Param, ...]:
+    return tuple(nominal_param(n, float(values[n])) for n in names if not isinstance(values.get(n), bool))
+
+
+def check_effects(names: Sequence[str]) -> None:
+    for name in names:
+        if name not in effects.CATALOG or effects.CATALOG[name].kind == effects.GENERIC:
+            known = ", ".join(n for n, e in effects.CATALOG.items() if e.kind != effects.GENERIC)
+            raise DesignError(f"unknown effect {name!r}: the catalog has {known}")
+    if len(set(names)) != len(names):
+        raise DesignError(f"--between names {names[0]!r} twice: name two different effects")
+
+
+def _load(path: Path, rig_name: str) -> Log:
+    try:
+        lg = load_log(path, config={"multi_turn_yaw": True} if rig(rig_name).multi_turn_yaw else None)
+    except LogError as exc:
+        raise DesignError(f"the log: {exc}") from None
+    return decimate(lg)
+
+
+def _swapped(first: Rival, names: tuple[str, ...], effect_values: Mapping[str, Value]) -> dict[str, Value]:
+    """The first alternative's model with its effects not in ``names`` off and ``effect_values`` set."""
+    values = dict(first.values)
+    for name in first.names:
+        if name not in names:
+            values.update({q.name: q.off for q in effects.CATALOG[name].parameters})
+    values.update(effect_values)
+    return values
+
+
+def from_report(folder: Path, between: Sequence[str] | None = None) -> Context:
+    """The rivals of a diagnosis: its first two alternatives, or the two that hold the effects ``between``."""
+    report = _read_report(folder)
+    alternatives = [a for a in report.get("alternatives") or [] if isinstance(a, dict)]
+    if len(alternatives) < 2:
+        raise DesignError(f"{folder / 'report.json'}: the report has no alternatives (verdict "
+                          f"{report.get('verdict')}): give the log with --between A B")
+    chosen = alternatives[:2]
+    if between is not None:
+        check_effects(between)
+        picked = [next((a for a in alternatives if n in a["names"]), None) for n in between]
+        if any(a is None for a in picked) or picked[0] is picked[1]:
+            raise DesignError(f"--between {' '.join(between)}: the report's alternatives are "
+                              + "; ".join(" + ".join(a["names"]) for a in alternatives))
+        chosen = [a for a in picked if a is not None]
+    log_path = Path(str(report["log"]))
+    if not log_path.is_file():
+        raise DesignError(f"the log {log_path} that {folder / 'report.json'} names is not found "
+                          "(run trms design where trms diagnose ran)")
+    rig_name = str(report["rig"].get("rig", "trms")) if isinstance(report["rig"], dict) else "trms"
+    lg = _load(log_path, rig_name)
+    channels = tuple(str(c) for c in report["channels"])
+    sigma = np.array([float(report["noise_sigma"][c]) for c in channels])
+    values = {**default_parameters(), **lock_parameters(lg.config.locked), **report["parameters"]}
+    names = tuple(alternatives[0]["names"])
+    nominal = _nominal_params([str(n) for n in report["nominal"].get("refitted", [])], values)
+    augmented = Rival(names, values, _effect_params(names, values), nominal)
+    rivals = tuple(augmented if a is alternatives[0] else _matched(augmented, a, lg, channels, sigma) for a in chosen)
+    return Context(lg, rivals, channels, sigma, lg.config.multi_turn_yaw, str(folder / "report.json"))  # type: ignore[arg-type]
+
+
+def _matched(augmented: Rival, alternative: Mapping[str, object], lg: Log, channels: tuple[str, ...],
+             sigma: np.ndarray) -> Rival:
+    """An alternative of the report as a full model: the augmented one with the alternative's
+    effects in place (:func:`_swapped`), refitted to the augmented model's prediction on the log's input."""
+    names = tuple(alternative["names"])  # type: ignore[call-overload]
+    values = _swapped(augmented, names, alternative["parameters"])  # type: ignore[arg-type]
+    rival = Rival(names, values, _effect_params(names, values), augmented.nominal)
+    t = lg.time
+    u = np.column_stack([lg.channels.get(c, np.zeros(len(lg))) for c in ("u_m", "u_t")])
+    start = log_start(augmented.values)
+    target = outputs(run(augmented.values, start, t, u), channels)
+    fitted = refit(augmented, rival, target, start, t, u, channels, sigma)
+    logger.info("%s refitted to %s on the log's input: %.3g -> %.3g sigma", rival.label, augmented.label,
+                fitted.rms_before, fitted.rms)
+    return replace(rival, values={**values, **fitted.values})
+
+
+def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -> Context:
+    """Fit the effects ``between`` to the log ``path``, each with the nominal parameters it determines."""
+    check_effects(between)
+    lg = _load(path, resolved.rig.name)
+    try:
+        replay = make_replay(lg, parameters=resolved.overrides)
+    except ReplayError as exc:
+        raise DesignError(f"the log: {exc}") from None
+    setting = log_setting(replay)
+    nuisance = nuisance_names(setting)
+    chosen = select_nominal(replay, replay.base, nominal_pool(replay), nuisance).chosen
+    nominal = [nominal_param(n, float(replay.base[n])) for n in (*chosen, *nuisance)]
+    try:
+        baseline = converged_fit(replay, dict(replay.base), nominal)
+        rivals = tuple(_fit_effect(replay, baseline.values, name, nominal, chosen) for name in between)
+    except (CalibrationError, core.CoreError) as exc:
+        raise DesignError(f"the fit of {' and '.join(between)} to the log failed: {exc}") from None
+    return Context(replay.log, rivals, replay.channels, replay.sigma, lg.config.multi_turn_yaw, str(path))  # type: ignore[arg-type]
+
+
+def _fit_effect(replay, current: Mapping[str, Value], name: str, nominal: Sequence[Param],
+                chosen: Sequence[str]) -> Rival:
+    """One effect fitted with the nominal parameters and the start states, as a discovery round does."""
+    cand = build_candidate(name, log_setting(replay), current)
+    hint = {p.name: float(current[p.name]) for p in nominal}
+    first = output_error(replay, dict(current), [*nominal, *cand.params], cand.fixed, hint, CANDIDATE_NFEV,
+                         essential=[p.name for p in cand.params])
+    params = [replace(p, grid=(float(first.values[p.name]),)) for p in [*nominal, *cand.params]]
+    polished = converged_fit(replay, dict(first.values), params, FIT_BUDGET, 1)
+    values = dict(polished.values)
+    cost = float(np.mean(((replay.measured - polished.prediction) / replay.sigma) ** 2))
+    logger.info("%s fitted to the log: RMS %.3g sigma", name, math.sqrt(cost))
+    return Rival((name,), values, _effect_params((name,), values), _nominal_params(chosen, values))

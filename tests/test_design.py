@@ -1,0 +1,216 @@
+"""``trms design`` (docs/design.md): the T-optimal criterion, the key case of a dead zone against a
+rotor Coulomb friction on a log whose main command never goes below the dead zone, the limits, the
+no-useful-design path and bad input.
+
+A 10 s synthetic log (100 Hz, multisine: u_m in [0.7, 1.7], dead zone 0.12 on the main motor)
+and a report.json written here with the fields trms design reads, so no diagnosis has to run:
+its alternatives are the true dead zone and a rotor Coulomb friction that trms design refits to
+it on the log's input (the nominal parameters are not refitted: ``"refitted": []``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trms.cli.main import main
+from trms.data import synth
+from trms.data.logs import ExperimentConfig, load_log
+from trms.data.synth import SynthSpec
+from trms.model.description import default_parameters
+from trms.pipeline.design.criterion import Rival, outputs, refit, rest_state, rms_sigma, run
+from trms.pipeline.design.files import JSON_NAME, PNG_NAME
+from trms.pipeline.design.limits import SAFE_MARGIN
+from trms.pipeline.design.plan import THRESHOLD
+from trms.pipeline.design.rivals import _effect_params, from_report
+
+DEAD_ZONE = 0.12
+SIGMA = 2e-4  # rad, the log's angle noise
+#: A small search: 4 starts and 12 evaluations of 10 s runs, a few seconds.
+SMALL = ["--starts", "4", "--evaluations", "12", "--seed", "0"]
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _core_built(built: object) -> None:
+    """The C core library must be current."""
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("log") / "dz.csv"
+    spec = SynthSpec(duration=10.0, sample_rate=100.0, excitation="multisine", seed=0,
+                     effects={"input_deadzone": {"u_dz_m": DEAD_ZONE}})
+    synth.write_log(synth.synthesize(spec), path)
+    return path
+
+
+def _report(folder: Path, log: Path, alternatives: list[dict[str, object]]) -> Path:
+    """A report.json with what trms design reads of a diagnosis."""
+    folder.mkdir()
+    values = {k: v for k, v in {**default_parameters(), "u_dz_m": DEAD_ZONE}.items() if not isinstance(v, bool)}
+    report = {"log": str(log), "rig": {"rig": "trms"}, "verdict": "ambiguous" if alternatives else "effect_found",
+              "channels": ["psi", "phi"], "noise_sigma": {"psi": SIGMA, "phi": SIGMA}, "parameters": values,
+              "nominal": {"refitted": []}, "alternatives": alternatives}
+    (folder / "report.json").write_text(json.dumps(report), encoding="utf-8")
+    return folder
+
+
+RIVALS = [{"names": ["input_deadzone"], "parameters": {"u_dz_m": DEAD_ZONE, "u_dz_t": 0.0}},
+          {"names": ["rotor_coulomb_friction"], "parameters": {"f_cm": 2e-3, "f_ct": 0.0}}]
+
+
+@pytest.fixture(scope="module")
+def ambiguous(log: Path) -> Path:
+    return _report(log.parent / "ambiguous", log, RIVALS)
+
+
+def _state(folder: Path) -> dict[str, str]:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir"
+            for p in sorted(folder.rglob("*"))}
+
+
+def _dead_zone(u_dz_m: float) -> Rival:
+    values = {**default_parameters(), "u_dz_m": u_dz_m}
+    return Rival(("input_deadzone",), values, _effect_params(("input_deadzone",), values), ())
+
+
+# ---- the criterion ------------------------------------------------------------------------------
+
+def test_criterion_is_zero_when_the_rivals_are_one_model(log: Path) -> None:
+    """The same model is 0 apart exactly; started 20 % off, the refit recovers it: on a residual
+    that vanishes at the optimum Gauss-Newton converges to it (the finite-difference Jacobian only
+    slows it), so the refit ends at least three decades below the start, and below 1e-3 sigma."""
+    lg = load_log(log)
+    t, u = lg.time, np.column_stack([lg.channels["u_m"], lg.channels["u_t"]])
+    a = _dead_zone(DEAD_ZONE)
+    start = rest_state(a.values)
+    target = outputs(run(a.values, start, t, u), ("psi", "phi"))
+    sigma = np.full(2, SIGMA)
+    same = refit(a, a, target, start, t, u, ("psi", "phi"), sigma)
+    assert same.rms == 0.0
+    off = refit(a, _dead_zone(0.8 * DEAD_ZONE), target, start, t, u, ("psi", "phi"), sigma)
+    assert off.rms_before > 1.0, off
+    assert off.rms <= min(1e-3 * off.rms_before, 1e-3), off
+
+
+def test_criterion_is_positive_for_a_separable_pair(log: Path, ambiguous: Path) -> None:
+    """A main command stepped through zero reverses the rotor: the dead zone's rotor coasts, the
+    Coulomb friction's stops; no friction level makes one the other. The refit never ends above
+    where it starts."""
+    ctx = from_report(ambiguous)
+    a, b = ctx.rivals
+    t = np.arange(1001) * 0.01
+    u = np.column_stack([np.where(t < 5.0, 1.2, -0.6), np.zeros_like(t)])
+    start = rest_state(a.values)
+    target = outputs(run(a.values, start, t, u), ctx.channels)
+    d = refit(a, b, target, start, t, u, ctx.channels, ctx.sigma)
+    assert THRESHOLD < d.rms <= d.rms_before, d
+
+
+# ---- the key case -------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def designed(ambiguous: Path) -> tuple[Path, dict]:
+    out = ambiguous.parent / "next" / "next_run.csv"
+    out.parent.mkdir()
+    assert main(["design", str(ambiguous), "--out", str(out), "--u-max-t", "1.0", *SMALL]) == 0
+    return out, json.loads((out.parent / JSON_NAME).read_text())
+
+
+def _simulated(ambiguous: Path, out: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Both rivals on the written commands, from the rest of the first (the criterion's start)."""
+    ctx = from_report(ambiguous)
+    a, b = ctx.rivals
+    commands = load_log(out, config=ExperimentConfig(locked="both"))
+    t, u = commands.time, np.column_stack([commands.channels["u_m"], commands.channels["u_t"]])
+    start = rest_state(a.values)
+    ra, rb = run(a.values, start, t, u), run(b.values, start, t, u)
+    return u, np.column_stack([ra["psi"], rb["psi"]]), np.column_stack([ra["phi"], rb["phi"]]), \
+        outputs(ra, ctx.channels) - outputs(rb, ctx.channels)
+
+
+def test_the_design_separates_what_the_log_cannot(log: Path, ambiguous: Path, designed: tuple[Path, dict]) -> None:
+    """On the log (u_m >= 0.7 > the dead zone) the refitted friction reproduces the dead zone to a
+    fraction of a sigma; the designed run separates them by at least THRESHOLD and by more than
+    the log does. Independently, the rivals simulated on next_run.csv differ by at least the
+    criterion: the refit that the criterion adds starts there and never ends above it."""
+    lg = load_log(log)
+    assert float(np.min(lg.channels["u_m"])) > 0.5
+    out, record = designed
+    assert record["useful"] and record["separation_sigma"] >= THRESHOLD
+    assert record["log_input_separation_sigma"] < 1.0
+    assert record["separation_sigma"] > record["log_input_separation_sigma"]
+    assert (out.parent / PNG_NAME).stat().st_size > 0
+    _, _, _, difference = _simulated(ambiguous, out)
+    raw = rms_sigma(difference, np.full(2, SIGMA))
+    a_true = record["refits"][0]
+    assert raw == pytest.approx(a_true["separation_before_refit_sigma"], rel=1e-9)
+    assert raw >= record["separation_sigma"]
+
+
+def test_the_design_keeps_both_predictions_within_the_limits(ambiguous: Path, designed: tuple[Path, dict]) -> None:
+    out, record = designed
+    u, psi, phi, _ = _simulated(ambiguous, out)
+    limits = record["limits"]
+    assert limits["u_max_t"] == 1.0 and np.max(np.abs(u[:, 1])) <= 1.0
+    assert np.max(np.abs(u[:, 0])) <= limits["u_max_m"] == default_parameters()["u_max"]
+    values = default_parameters()
+    assert limits["pitch_range"] == pytest.approx([values["psi_min"] + SAFE_MARGIN, values["psi_max"] - SAFE_MARGIN])
+    low, high = limits["pitch_range"]
+    assert low <= psi.min() and psi.max() <= high
+    low, high = limits["yaw_range"]
+    assert low <= phi.min() and phi.max() <= high
+
+
+def test_the_same_seed_gives_the_same_design(ambiguous: Path, designed: tuple[Path, dict], tmp_path: Path) -> None:
+    out, record = designed
+    again = tmp_path / "again.csv"
+    assert main(["design", str(ambiguous), "--out", str(again), "--u-max-t", "1.0", *SMALL]) == 0
+    assert again.read_bytes() == out.read_bytes()
+
+
+# ---- no useful design, bad input ----------------------------------------------------------------
+
+def test_no_useful_design_writes_the_record_only(log: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Two dead zones: the refit of one recovers the other on any input, so nothing separates them."""
+    same = _report(tmp_path / "same", log, [RIVALS[0], {"names": ["input_deadzone"],
+                                                       "parameters": {"u_dz_m": 0.1, "u_dz_t": 0.0}}])
+    out = tmp_path / "plan" / "next_run.csv"
+    out.parent.mkdir()
+    assert main(["design", str(same), "--out", str(out), "--starts", "2", "--evaluations", "3"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert sum(line.startswith("no useful design") for line in lines) == 1
+    assert sorted(p.name for p in out.parent.iterdir()) == [JSON_NAME]
+    record = json.loads((out.parent / JSON_NAME).read_text())
+    assert not record["useful"] and record["separation_sigma"] < THRESHOLD and record["files"] == {}
+
+
+def _refused(argv: list[str], folder: Path, capsys: pytest.CaptureFixture, phrase: str) -> None:
+    before = _state(folder)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("trms design: error:") and phrase in err[0], err
+    assert _state(folder) == before
+
+
+def test_bad_input_is_one_line_and_writes_nothing(log: Path, ambiguous: Path, tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture) -> None:
+    out = str(tmp_path / "next_run.csv")
+    _refused(["design", str(tmp_path / "missing"), "--out", out], tmp_path, capsys, "neither a report folder")
+    plain = _report(tmp_path / "plain", log, [])
+    _refused(["design", str(plain), "--out", out], tmp_path, capsys, "no alternatives")
+    _refused(["design", str(log), "--out", out], tmp_path, capsys, "--between")
+    _refused(["design", str(log), "--between", "input_deadzone", "no_such_effect", "--out", out], tmp_path, capsys,
+             "unknown effect 'no_such_effect'")
+    _refused(["design", str(ambiguous), "--out", out, "--u-max-m", "9"], tmp_path, capsys, "above the model's u_max")
+    (tmp_path / "next_run.csv").write_text("mine\n")
+    _refused(["design", str(ambiguous), "--out", out], tmp_path, capsys, "trms did not write it")
+    (tmp_path / "design.json").write_text("{}\n")
+    _refused(["design", str(ambiguous), "--out", str(tmp_path / "other.csv")], tmp_path, capsys,
+             "trms did not write it")
+    _refused(["design", str(ambiguous), "--out", str(tmp_path / "design.csv")], tmp_path, capsys, "sidecar")
