@@ -15,7 +15,7 @@ from trms.tools import __main__ as tools_cli
 def test_product_help_lists_the_user_commands_and_points_to_the_tools() -> None:
     proc = subprocess.run([sys.executable, "-m", "trms", "--help"], capture_output=True, text=True)
     assert proc.returncode == 0
-    for command in ("build", "demo", "params", "diagnose", "calibrate-tras", "synth", "codegen"):
+    for command in ("build", "demo", "params", "diagnose", "calibrate-tras", "design", "synth", "codegen"):
         assert command in proc.stdout
     assert "development tools" in proc.stdout
 

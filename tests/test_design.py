@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -214,3 +213,20 @@ def test_bad_input_is_one_line_and_writes_nothing(log: Path, ambiguous: Path, tm
     _refused(["design", str(ambiguous), "--out", str(tmp_path / "other.csv")], tmp_path, capsys,
              "trms did not write it")
     _refused(["design", str(ambiguous), "--out", str(tmp_path / "design.csv")], tmp_path, capsys, "sidecar")
+
+
+def test_between_fits_both_effects_to_the_log_first(log: Path, tmp_path: Path) -> None:
+    """``--between`` on the log itself: each effect fitted with the nominal parameters the log
+    determines. Both explain the log, so on its input they are within a fraction of a sigma;
+    the designed run, if useful, separates them by more than that."""
+    out = tmp_path / "next_run.csv"
+    assert main(["design", str(log), "--between", "input_deadzone", "rotor_coulomb_friction", "--out", str(out),
+                 "--u-max-t", "1.0", "--starts", "3", "--evaluations", "6"]) == 0
+    record = json.loads((tmp_path / JSON_NAME).read_text())
+    assert [a["names"] for a in record["alternatives"]] == [["input_deadzone"], ["rotor_coulomb_friction"]]
+    assert record["alternatives"][0]["parameters"]["u_dz_m"] > 0.0  # not its truth: the log cannot pin it
+    assert record["alternatives"][0]["nominal"], "the nominal parameters the log determines are refitted"
+    assert record["log_input_separation_sigma"] < 1.0
+    assert out.exists() == record["useful"]
+    if record["useful"]:
+        assert record["separation_sigma"] > record["log_input_separation_sigma"]

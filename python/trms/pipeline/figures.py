@@ -78,7 +78,7 @@ def _pyplot():
 MARGIN = {"left": 0.9, "right": 0.15, "bottom": 0.5, "top": 0.3, "between_x": 1.1, "between_y": 0.75}
 
 
-def _grid(rows: int, cols: int, width: float, height: float):
+def panel_grid(rows: int, cols: int, width: float, height: float):
     """A figure of rows x cols panels, each ``width`` x ``height`` inches with its margins."""
     plt = _pyplot()
     w, h = width * cols, height * rows
@@ -117,7 +117,7 @@ def zoom_window(view: LogView, k: int) -> slice:
 def plot_traces(path: Path, views: Sequence[LogView]) -> None:
     """Per channel: the whole log (held-out segment shaded) and a zoom on where the two models differ most."""
     rows = max(len(v.channels) for v in views)
-    plt, fig, axes = _grid(rows, 2 * len(views), 4.6, 2.6)
+    plt, fig, axes = panel_grid(rows, 2 * len(views), 4.6, 2.6)
     for col, view in enumerate(views):
         for k, name in enumerate(view.channels):
             whole, zoom = axes[k, 2 * col], axes[k, 2 * col + 1]
@@ -144,7 +144,7 @@ def plot_traces(path: Path, views: Sequence[LogView]) -> None:
 def plot_residuals(path: Path, views: Sequence[LogView]) -> None:
     """Residual (measured - model) of the baseline and the augmented model against time."""
     rows = max(len(v.channels) for v in views)
-    plt, fig, axes = _grid(rows, len(views), 9.0, 2.4)
+    plt, fig, axes = panel_grid(rows, len(views), 9.0, 2.4)
     for col, view in enumerate(views):
         for k, name in enumerate(view.channels):
             ax = axes[k, col]
@@ -171,7 +171,7 @@ def _lag_band(ax, band: float) -> None:
 def plot_autocorrelation(path: Path, views: Sequence[LogView], max_lag: int) -> None:
     """Normalised autocorrelation of the held-out residual, before and after, with the 95 % band of white noise."""
     rows = max(len(v.channels) for v in views)
-    plt, fig, axes = _grid(rows, len(views), 9.0, 2.4)
+    plt, fig, axes = panel_grid(rows, len(views), 9.0, 2.4)
     for col, view in enumerate(views):
         hold = view.holdout
         lags = min(max_lag, view.t[hold].size - 2)
@@ -192,7 +192,7 @@ def plot_crosscorrelation(path: Path, views: Sequence[LogView], max_lag: int) ->
     """Cross-correlation of each channel's held-out residual with each input, before and after,
     with the 95 % band of the augmented residual (Bartlett's, valid for coloured residuals)."""
     rows = max(len(v.channels) for v in views)
-    plt, fig, axes = _grid(rows, len(INPUT_NAMES) * len(views), 4.6, 2.4)
+    plt, fig, axes = panel_grid(rows, len(INPUT_NAMES) * len(views), 4.6, 2.4)
     for col, view in enumerate(views):
         hold = view.holdout
         lags = min(max_lag, view.t[hold].size // 4)
@@ -220,7 +220,7 @@ def plot_effect_curves(path: Path, curves: Sequence[EffectCurve]) -> None:
     """One panel per (effect, log) with a curve: binned residual torque (mean +- standard error)
     against the state, and the fitted effect's torque."""
     drawn = [c for c in curves if not c.skipped]
-    plt, fig, axes = _grid(1, len(drawn), 5.5, 3.4)
+    plt, fig, axes = panel_grid(1, len(drawn), 5.5, 3.4)
     for ax, c in zip(axes[0], drawn):
         ax.errorbar(c.centres, c.residual, yerr=c.stderr, fmt="o", ms=4, color=COLOURS["baseline"], capsize=2,
                     label="residual torque, binned (mean ± SE)")

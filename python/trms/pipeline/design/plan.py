@@ -20,6 +20,7 @@ import numpy as np
 
 from trms.pipeline.design import files
 from trms.pipeline.design.criterion import REFIT_NFEV, Refit, log_start, outputs, rest_state, run, separation
+from trms.pipeline.design.figure import Picture, plot
 from trms.pipeline.design.limits import Limits
 from trms.pipeline.design.rivals import Context
 from trms.pipeline.design.search import Score, Search, optimise
@@ -171,12 +172,21 @@ def record(d: Design) -> dict[str, object]:
     }
 
 
+def picture(d: Design) -> Picture:
+    """design.png's content; B refitted to A is the criterion's first direction, from A's rest."""
+    a, b = d.context.rivals
+    t, u = d.family.t, d.best.u
+    refitted = None
+    if d.best.refits is not None:
+        values = {**b.values, **d.best.refits[0].values}
+        refitted = outputs(run(values, rest_state(a.values), t, u), d.context.channels)
+    return Picture(t, u, d.context.channels, d.context.sigma, (a.label, b.label), d.best.predictions, refitted,
+                   {"psi": d.limits.pitch, "phi": d.limits.yaw}, d.separation, d.log_separation)
+
+
 def write(d: Design, targets: files.Targets) -> None:
     """The files of the design; without a useful one, design.json alone."""
-    from trms.pipeline.design.figure import plot
-
     if not d.useful:
         files.write(targets, record(d), None, None)
         return
-    png = plot(d)
-    files.write(targets, record(d), files.csv_bytes(d.family.t, d.best.u), png)
+    files.write(targets, record(d), files.csv_bytes(d.family.t, d.best.u), plot(picture(d)))

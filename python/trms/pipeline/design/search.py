@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
+from trms.errors import TrmsError
 from trms.progress import ProgressEvent, Reporter, Stage
 
 logger = logging.getLogger(__name__)
@@ -77,8 +78,8 @@ class Search:
         return out
 
 
-class _Budget(Exception):
-    """The evaluation budget is spent."""
+class BudgetSpent(TrmsError, RuntimeError):
+    """The evaluation budget is spent: the search stops (caught in :func:`optimise`)."""
 
 
 def feasible_start(z: np.ndarray, levels: int, violation: Callable[[np.ndarray], float]) -> np.ndarray:
@@ -101,7 +102,7 @@ def optimise(objective: Callable[[np.ndarray], Score], violation: Callable[[np.n
 
     def evaluate(z: np.ndarray) -> Score:
         if search.evaluations >= evaluations:
-            raise _Budget()
+            raise BudgetSpent()
         z = np.clip(z, 0.0, 1.0)
         score = objective(z)
         search.record(z, score)
@@ -121,7 +122,7 @@ def optimise(objective: Callable[[np.ndarray], Score], violation: Callable[[np.n
                           options={"initial_simplex": simplex, "maxfev": max(evaluations - search.evaluations, 1),
                                    "xatol": 1e-3, "fatol": 1e-2})
         search.stopped = f"local search: {result.message}"
-    except _Budget:
+    except BudgetSpent:
         search.stopped = f"evaluation budget of {evaluations} spent"
     logger.info("design search: %d evaluations, %s", search.evaluations, search.stopped)
     return search
