@@ -166,11 +166,17 @@ def test_the_design_keeps_both_predictions_within_the_limits(ambiguous: Path, de
     assert low <= phi.min() and phi.max() <= high
 
 
-def test_the_same_seed_gives_the_same_design(ambiguous: Path, designed: tuple[Path, dict], tmp_path: Path) -> None:
-    out, record = designed
-    again = tmp_path / "again.csv"
-    assert main(["design", str(ambiguous), "--out", str(again), "--u-max-t", "1.0", *SMALL]) == 0
-    assert again.read_bytes() == out.read_bytes()
+def test_the_same_seed_gives_the_same_design(ambiguous: Path, tmp_path: Path) -> None:
+    """Two small searches with one seed: the same evaluations, the same levels, the same files."""
+    records = []
+    for name in ("first", "second"):
+        (tmp_path / name).mkdir()
+        out = tmp_path / name / "next_run.csv"
+        assert main(["design", str(ambiguous), "--out", str(out), "--starts", "2", "--evaluations", "3"]) == 0
+        record = json.loads((out.parent / JSON_NAME).read_text())
+        del record["optimiser"]["seconds"]
+        records.append(record)
+    assert records[0] == records[1]
 
 
 # ---- no useful design, bad input ----------------------------------------------------------------
@@ -204,6 +210,7 @@ def test_bad_input_is_one_line_and_writes_nothing(log: Path, ambiguous: Path, tm
     plain = _report(tmp_path / "plain", log, [])
     _refused(["design", str(plain), "--out", out], tmp_path, capsys, "no alternatives")
     _refused(["design", str(log), "--out", out], tmp_path, capsys, "--between")
+    _refused(["design", str(ambiguous), "--out", out, "--rig", "tras"], tmp_path, capsys, "the report's")
     _refused(["design", str(log), "--between", "input_deadzone", "no_such_effect", "--out", out], tmp_path, capsys,
              "unknown effect 'no_such_effect'")
     _refused(["design", str(ambiguous), "--out", out, "--u-max-m", "9"], tmp_path, capsys, "above the model's u_max")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from trms.cli import rig as rig_options
 from trms.markup import display
-from trms.model.rigs import resolve_inputs
+from trms.model.rigs import DEFAULT_RIG, resolve_inputs
 from trms.pipeline.design import files
 from trms.pipeline.design.limits import Limits, default_ranges
 from trms.pipeline.design.plan import THRESHOLD, Options, design, write
@@ -38,7 +38,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--evaluations", type=int, default=Options.evaluations,
                     help="criterion evaluations of the search, starts included (default 40)")
     ap.add_argument("--seed", type=int, default=Options.seed, help="seed of the random starts (default 0)")
-    rig_options.add_arguments(ap)
+    rig_options.add_arguments(ap)  # for a log; a report carries its own rig and parameters
 
 
 def _options(args: argparse.Namespace) -> Options:
@@ -79,6 +79,9 @@ def _limits(args: argparse.Namespace, ctx: Context) -> Limits:
 
 def _context(args: argparse.Namespace, source: Path) -> Context:
     if source.is_dir():
+        if args.params or args.rig != DEFAULT_RIG:
+            raise DesignError(f"{source} is a report folder: its rig and parameters are the report's "
+                              "(--rig and --params are for a log)")
         return from_report(source, args.between)
     if not source.exists():
         raise DesignError(f"{source} is neither a report folder nor a log")
