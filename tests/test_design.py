@@ -237,3 +237,15 @@ def test_between_fits_both_effects_to_the_log_first(log: Path, tmp_path: Path) -
     assert out.exists() == record["useful"]
     if record["useful"]:
         assert record["separation_sigma"] > record["log_input_separation_sigma"]
+
+
+def test_no_input_within_the_limits_is_no_design(ambiguous: Path, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture) -> None:
+    """A pitch range that excludes the beam's rest (-0.51 rad): every candidate is infeasible,
+    none is clipped into the range, and nothing but the record is written."""
+    out = tmp_path / "next_run.csv"
+    assert main(["design", str(ambiguous), "--out", str(out), "--pitch-range", "0.5", "0.6",
+                 "--starts", "2", "--evaluations", "3"]) == 0
+    assert "no input within the limits" in capsys.readouterr().out
+    record = json.loads((tmp_path / JSON_NAME).read_text())
+    assert not record["useful"] and record["separation_sigma"] is None and not out.exists()

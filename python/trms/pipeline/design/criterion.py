@@ -70,8 +70,11 @@ class Refit:
     message: str
 
     def to_dict(self) -> dict[str, object]:
-        return {"true": self.true, "refitted": self.rival, "separation_sigma": self.rms,
-                "separation_before_refit_sigma": self.rms_before, "refitted_values": self.values,
+        def number(x: float) -> float | None:
+            return x if math.isfinite(x) else None
+
+        return {"true": self.true, "refitted": self.rival, "separation_sigma": number(self.rms),
+                "separation_before_refit_sigma": number(self.rms_before), "refitted_values": self.values,
                 "evaluations": self.nfev, "stopped": self.message}
 
 
@@ -101,17 +104,16 @@ def refit(true: Rival, rival: Rival, target: np.ndarray, start: Mapping[str, flo
     def simulate(x: Mapping[str, float]) -> np.ndarray:
         return outputs(run({**rival.values, **x}, start, t, u), channels)
 
-    before = rms_sigma(target - simulate({}), sigma)
-    if not params or before == 0.0:
-        return Refit(true.label, rival.label, before, before, {}, 0, "nothing to refit")
     try:
+        before = rms_sigma(target - simulate({}), sigma)
+        if not params or before == 0.0:
+            return Refit(true.label, rival.label, before, before, {}, 0, "nothing to refit")
         result = fit(simulate, target, [p.name for p in params], x0, {p.name: p.bounds for p in params},
                      {p.name: p.scale for p in params if p.scale is not None},
                      log_space=[p.name for p in params if p.scale is None], weights=1.0 / sigma, max_nfev=max_nfev)
     except (CalibrationError, core.CoreError) as exc:
-        logger.info("refit of %s to %s failed (%s): the difference before the refit stands", rival.label,
-                    true.label, exc)
-        return Refit(true.label, rival.label, before, before, {}, 0, f"refit failed: {exc}")
+        logger.info("refit of %s to %s failed (%s): no separation credited", rival.label, true.label, exc)
+        return Refit(true.label, rival.label, 0.0, math.nan, {}, 0, f"refit failed, no separation credited: {exc}")
     after = rms_sigma(target - result.prediction, sigma)
     return Refit(true.label, rival.label, min(after, before), before, dict(result.values), result.nfev,
                  result.message)

@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 import numpy as np
@@ -141,6 +142,11 @@ def design(ctx: Context, limits: Limits, options: Options, progress: Reporter | 
                   [e.score.value for e in finals])
 
 
+def _finite(value: float | None) -> float | None:
+    """A number for JSON: None for a missing or non-finite one (a candidate that failed to simulate)."""
+    return value if value is not None and math.isfinite(value) else None
+
+
 def record(d: Design) -> dict[str, object]:
     """design.json's content (the file hashes are added by :func:`trms.pipeline.design.files.write`)."""
     a, b = d.context.rivals
@@ -151,7 +157,7 @@ def record(d: Design) -> dict[str, object]:
         "useful": d.useful,
         "threshold_sigma": THRESHOLD,
         "separation_sigma": best.score.separation if best.score.feasible else None,
-        "log_input_separation_sigma": d.log_separation,
+        "log_input_separation_sigma": _finite(d.log_separation),
         "criterion": "T-optimal: min over A and B true of the RMS difference, in noise sigmas, left after "
                      "refitting the other's effect and nominal parameters to the true one's prediction",
         "alternatives": [{"names": list(r.names), "parameters": {p.name: float(r.values[p.name]) for p in r.effect},
@@ -167,8 +173,8 @@ def record(d: Design) -> dict[str, object]:
                                 "parameters refitted; the full criterion on the finalists",
                       "seed": d.options.seed, "starts": d.options.starts, "budget": d.options.evaluations,
                       "evaluations": d.search.evaluations, "stopped": d.search.stopped,
-                      "screen_best_sigma": d.search.best.value if d.search.best else None,
-                      "finalists_sigma": d.finalists, "seconds": d.seconds},
+                      "screen_best_sigma": _finite(d.search.best.value if d.search.best else None),
+                      "finalists_sigma": [_finite(v) for v in d.finalists], "seconds": d.seconds},
     }
 
 

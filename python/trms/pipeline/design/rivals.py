@@ -30,7 +30,7 @@ from trms.identify.discovery import select_nominal
 from trms.identify.discovery.candidates import Param, build_candidate, log_setting, nominal_param, nuisance_names
 from trms.identify.discovery.shooting import CANDIDATE_NFEV, FIT_BUDGET, converged_fit, output_error
 from trms.identify.fitting import CalibrationError
-from trms.identify.replay import ReplayError, lock_parameters, make_replay
+from trms.identify.replay import Replay, ReplayError, lock_parameters, make_replay
 from trms.model import effects
 from trms.model.description import Value, default_parameters
 from trms.model.rigs import ResolvedParameters, rig
@@ -59,8 +59,12 @@ class Context:
 
     @property
     def u(self) -> np.ndarray:
-        n = len(self.log)
-        return np.column_stack([self.log.channels.get(c, np.zeros(n)) for c in ("u_m", "u_t")])
+        return commands(self.log)
+
+
+def commands(lg: Log) -> np.ndarray:
+    """(n, 2): the log's u_m and u_t (zero where not logged)."""
+    return np.column_stack([lg.channels.get(c, np.zeros(len(lg))) for c in ("u_m", "u_t")])
 
 
 def _read_report(folder: Path) -> dict[str, object]:
@@ -158,8 +162,7 @@ def _matched(augmented: Rival, alternative: Mapping[str, object], lg: Log, chann
     names = tuple(alternative["names"])  # type: ignore[call-overload]
     values = _swapped(augmented, names, alternative["parameters"])  # type: ignore[arg-type]
     rival = Rival(names, values, _effect_params(names, values), augmented.nominal)
-    t = lg.time
-    u = np.column_stack([lg.channels.get(c, np.zeros(len(lg))) for c in ("u_m", "u_t")])
+    t, u = lg.time, commands(lg)
     start = log_start(augmented.values)
     target = outputs(run(augmented.values, start, t, u), channels)
     fitted = refit(augmented, rival, target, start, t, u, channels, sigma)
@@ -188,7 +191,7 @@ def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -
     return Context(replay.log, rivals, replay.channels, replay.sigma, lg.config.multi_turn_yaw, str(path))  # type: ignore[arg-type]
 
 
-def _fit_effect(replay, current: Mapping[str, Value], name: str, nominal: Sequence[Param],
+def _fit_effect(replay: Replay, current: Mapping[str, Value], name: str, nominal: Sequence[Param],
                 chosen: Sequence[str]) -> Rival:
     """One effect fitted with the nominal parameters and the start states, as a discovery round does."""
     cand = build_candidate(name, log_setting(replay), current)
