@@ -22,8 +22,8 @@ import numpy as np
 from trms.data.synth.spec import U_DECIMALS
 from trms.model import scenarios
 
-#: The shortest segment's weight against the longest's (1 + MIN_WEIGHT): a quarter of the mean
-#: segment at K = 6 still holds 2.5 s of a 60 s run, several rotor time constants (3.4 s nominal).
+#: The shortest segment's weight against the longest's (1 + MIN_WEIGHT): at K = 4 the shortest
+#: still holds 5 % of the run, 3 s of a 60 s run, about a rotor time constant (3.4 s nominal).
 MIN_WEIGHT = 0.25
 
 
