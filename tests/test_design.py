@@ -209,6 +209,11 @@ def test_bad_input_is_one_line_and_writes_nothing(log: Path, ambiguous: Path, tm
     _refused(["design", str(tmp_path / "missing"), "--out", out], tmp_path, capsys, "neither a report folder")
     plain = _report(tmp_path / "plain", log, [])
     _refused(["design", str(plain), "--out", out], tmp_path, capsys, "no alternatives")
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "report.json").write_text('{"log": 1}\n')
+    _refused(["design", str(tmp_path / "junk"), "--out", out], tmp_path, capsys, "not a trms diagnose report")
+    odd = _report(tmp_path / "odd", log, [RIVALS[0], {"names": ["no_such_effect"], "parameters": {}}])
+    _refused(["design", str(odd), "--out", out], tmp_path, capsys, "unknown effect 'no_such_effect'")
     _refused(["design", str(log), "--out", out], tmp_path, capsys, "--between")
     _refused(["design", str(ambiguous), "--out", out, "--rig", "tras"], tmp_path, capsys, "the report's")
     _refused(["design", str(log), "--between", "input_deadzone", "no_such_effect", "--out", out], tmp_path, capsys,

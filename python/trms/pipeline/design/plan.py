@@ -16,7 +16,9 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+
 import numpy as np
 
 from trms.pipeline.design import files
@@ -86,13 +88,20 @@ class Design:
         return min(r.rms for r in self.on_log)
 
 
-def evaluate(ctx: Context, family: HeldLevels, limits: Limits, z: np.ndarray, *, nominal: bool,
+Rests = tuple[Mapping[str, float], Mapping[str, float]]
+
+
+def rests(ctx: Context) -> Rests:
+    """Each rival's state at rest, where a designed run starts when it is the true one."""
+    return rest_state(ctx.rivals[0].values), rest_state(ctx.rivals[1].values)
+
+
+def evaluate(ctx: Context, family: HeldLevels, limits: Limits, starts: Rests, z: np.ndarray, *, nominal: bool,
              max_nfev: int, refit: bool = True) -> Evaluated:
-    """Both rivals from rest on the candidate ``z``; the criterion when both stay within the
-    limits and ``refit`` is asked for (without it, the score's separation is 0)."""
+    """Both rivals from their ``starts`` (at rest) on the candidate ``z``; the criterion when
+    both stay within the limits and ``refit`` is asked for (without it, the score's separation is 0)."""
     a, b = ctx.rivals
     t, u = family.t, family.commands(z)
-    starts = (rest_state(a.values), rest_state(b.values))
     try:
         runs = (run(a.values, starts[0], t, u), run(b.values, starts[1], t, u))
     except core.CoreError as exc:
@@ -125,18 +134,21 @@ def design(ctx: Context, limits: Limits, options: Options, progress: Reporter | 
     emit(ProgressEvent(Stage.DESIGN, f"on the log's own input the rivals are {min(r.rms for r in on_log):.3g} "
                                      "noise sigmas apart after the refit"))
 
+    starts = rests(ctx)
+
     def screen(z: np.ndarray) -> Score:
-        return evaluate(ctx, family, limits, z, nominal=False, max_nfev=SCREEN_NFEV).score
+        return evaluate(ctx, family, limits, starts, z, nominal=False, max_nfev=SCREEN_NFEV).score
 
     def violation(z: np.ndarray) -> float:
-        return evaluate(ctx, family, limits, z, nominal=False, max_nfev=0, refit=False).score.violation
+        return evaluate(ctx, family, limits, starts, z, nominal=False, max_nfev=0, refit=False).score.violation
 
     search = optimise(screen, violation, family.dimension, family.levels_dimension, starts=options.starts,
                       evaluations=options.evaluations, seed=options.seed, progress=emit)
     leaders = search.leaders(FINALISTS) or [search.best_z]
     emit(ProgressEvent(Stage.DESIGN, f"the full criterion (nominal parameters refitted too) on the best "
                                      f"{len(leaders)} candidates"))
-    finals = [evaluate(ctx, family, limits, z, nominal=True, max_nfev=REFIT_NFEV) for z in leaders]  # type: ignore[arg-type]
+    finals = [evaluate(ctx, family, limits, starts, z, nominal=True, max_nfev=REFIT_NFEV)  # type: ignore[arg-type]
+              for z in leaders]
     best = max(finals, key=lambda e: e.score.value)
     return Design(ctx, family, limits, options, on_log, best, search, time.perf_counter() - clock,
                   [e.score.value for e in finals])

@@ -18,13 +18,14 @@ from __future__ import annotations
 import json
 import logging
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 
-from trms.data.logs import Log, LogError, load_log
+from trms.data.logs import Log, LogError, load_log, resolve_config
 from trms.errors import TrmsError
 from trms.identify.discovery import select_nominal
 from trms.identify.discovery.candidates import Param, build_candidate, log_setting, nominal_param, nuisance_names
@@ -39,6 +40,7 @@ from trms.pipeline.diagnose import decimate, nominal_pool
 from trms.runtime import core
 
 logger = logging.getLogger(__name__)
+T = TypeVar("T")
 
 
 class DesignError(TrmsError, ValueError):
@@ -77,10 +79,20 @@ def _read_report(folder: Path) -> dict[str, object]:
         raise DesignError(f"{folder} holds no report.json: give a trms diagnose output folder") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise DesignError(f"{path}: cannot read the report: {exc}") from None
+    if not isinstance(report, dict):
+        raise DesignError(f"{path}: not a trms diagnose report (not a JSON object)")
     missing = [k for k in ("log", "parameters", "channels", "noise_sigma", "nominal", "rig") if k not in report]
-    if not isinstance(report, dict) or missing:
-        raise DesignError(f"{path}: not a trms diagnose report (no {', '.join(missing) or 'object'})")
+    if missing:
+        raise DesignError(f"{path}: not a trms diagnose report (no {', '.join(missing)})")
     return report
+
+
+def _field(report: Mapping[str, object], folder: Path, read: Callable[[Any], T]) -> T:
+    """A field of report.json, or one line saying that the report is not what diagnose writes."""
+    try:
+        return read(report)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise DesignError(f"{folder / 'report.json'}: not a trms diagnose report ({type(exc).__name__}: {exc})") from None
 
 
 def _effect_params(names: Sequence[str], values: Mapping[str, Value]) -> tuple[Param, ...]:
@@ -107,8 +119,10 @@ def check_effects(names: Sequence[str]) -> None:
 
 
 def _load(path: Path, rig_name: str) -> Log:
+    """The log as diagnose reads it: its sidecar, a free yaw on a rig without a cable, thinned."""
+    overlay = {"multi_turn_yaw": True} if rig(rig_name).multi_turn_yaw else None
     try:
-        lg = load_log(path, config={"multi_turn_yaw": True} if rig(rig_name).multi_turn_yaw else None)
+        lg = load_log(path, config=resolve_config(path, None, None, overlay=overlay))
     except LogError as exc:
         raise DesignError(f"the log: {exc}") from None
     return decimate(lg)
@@ -131,6 +145,8 @@ def from_report(folder: Path, between: Sequence[str] | None = None) -> Context:
     if len(alternatives) < 2:
         raise DesignError(f"{folder / 'report.json'}: the report has no alternatives (verdict "
                           f"{report.get('verdict')}): give the log with --between A B")
+    for a in alternatives:
+        check_effects(list(a.get("names", [])))
     chosen = alternatives[:2]
     if between is not None:
         check_effects(between)
@@ -143,13 +159,13 @@ def from_report(folder: Path, between: Sequence[str] | None = None) -> Context:
     if not log_path.is_file():
         raise DesignError(f"the log {log_path} that {folder / 'report.json'} names is not found "
                           "(run trms design where trms diagnose ran)")
-    rig_name = str(report["rig"].get("rig", "trms")) if isinstance(report["rig"], dict) else "trms"
-    lg = _load(log_path, rig_name)
-    channels = tuple(str(c) for c in report["channels"])
-    sigma = np.array([float(report["noise_sigma"][c]) for c in channels])
-    values = {**default_parameters(), **lock_parameters(lg.config.locked), **report["parameters"]}
+    lg = _load(log_path, _field(report, folder, lambda r: str(r["rig"]["rig"])))
+    channels, sigma, parameters, refitted = _field(report, folder, lambda r: (
+        tuple(str(c) for c in r["channels"]), np.array([float(r["noise_sigma"][c]) for c in r["channels"]]),
+        dict(r["parameters"]), [str(n) for n in r["nominal"]["refitted"]]))
+    values = {**default_parameters(), **lock_parameters(lg.config.locked), **parameters}
     names = tuple(alternatives[0]["names"])
-    nominal = _nominal_params([str(n) for n in report["nominal"].get("refitted", [])], values)
+    nominal = _nominal_params(refitted, values)
     augmented = Rival(names, values, _effect_params(names, values), nominal)
     rivals = tuple(augmented if a is alternatives[0] else _matched(augmented, a, lg, channels, sigma) for a in chosen)
     return Context(lg, rivals, channels, sigma, lg.config.multi_turn_yaw, str(folder / "report.json"))  # type: ignore[arg-type]
