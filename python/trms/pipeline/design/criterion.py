@@ -31,8 +31,8 @@ logger = logging.getLogger(__name__)
 
 #: Least-squares iterations of one full refit of the rival (each costs one simulation, its
 #: Jacobian one per refitted parameter): enough to stop on the solver's own tolerance from the
-#: rival's fitted values. On the example of docs/design.md the refits stopped there after 29 and
-#: 45 iterations, and at 20 they were within 0.1 % of that (12.914 against 12.907 sigmas).
+#: rival's fitted values. On the example of docs/design.md the refits stopped there after 26 and
+#: 54 iterations, and at 20 they were within 0.1 % of that (12.914 against 12.907 sigmas).
 REFIT_NFEV = 60
 #: The states a run starts from, as the core's ``*_start`` parameters.
 STARTS = ("psi_start", "phi_start", "psi_dot_start", "phi_dot_start", "omega_m_start", "omega_t_start")
