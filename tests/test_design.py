@@ -27,6 +27,7 @@ from trms.pipeline.design.files import JSON_NAME, PNG_NAME
 from trms.pipeline.design.limits import SAFE_MARGIN
 from trms.pipeline.design.plan import THRESHOLD
 from trms.pipeline.design.rivals import _effect_params, from_report
+from trms.pipeline.design.signal import HeldLevels
 
 DEAD_ZONE = 0.12
 SIGMA = 2e-4  # rad, the log's angle noise
@@ -109,6 +110,17 @@ def test_criterion_is_positive_for_a_separable_pair(log: Path, ambiguous: Path) 
     target = outputs(run(a.values, start, t, u), ctx.channels)
     d = refit(a, b, target, start, t, u, ctx.channels, ctx.sigma)
     assert THRESHOLD < d.rms <= d.rms_before, d
+
+
+def test_the_commands_file_holds_the_optimised_switches_at_the_logs_own_rate() -> None:
+    """A 1 kHz log is fitted at 200 Hz: the file at 1 kHz holds the same levels and switches, so
+    every fifth sample is the optimised command."""
+    family = HeldLevels(4, 8.0, 0.005, (1.0, 1.0))
+    z = np.random.default_rng(3).random(family.dimension)
+    fine = family.sampled(z, 0.001)
+    assert fine.shape == (8001, 2)
+    np.testing.assert_array_equal(fine[::5], family.commands(z))
+    assert set(map(tuple, fine)) == set(map(tuple, family.levels(z)))
 
 
 # ---- the key case -------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from trms.model import scenarios
 from trms.pipeline.design import files
 from trms.pipeline.design.criterion import REFIT_NFEV, Refit, log_start, outputs, rest_state, run, separation
 from trms.pipeline.design.figure import Picture, plot
@@ -180,6 +181,7 @@ def record(d: Design) -> dict[str, object]:
         "log_input_refits": [r.to_dict() for r in d.on_log],
         "limits": d.limits.to_dict(),
         "signal": {"family": "held levels", "segments": d.family.segments, "dt": d.family.dt,
+                   "file_dt": d.context.log_dt,
                    "levels": d.family.describe(best.z)},
         "optimiser": {"method": "seeded random starts, then bounded Nelder-Mead, screened with the effects' "
                                 "parameters refitted; the full criterion on the finalists",
@@ -207,4 +209,6 @@ def write(d: Design, targets: files.Targets) -> None:
     if not d.useful:
         files.write(targets, record(d), None, None)
         return
-    files.write(targets, record(d), files.csv_bytes(d.family.t, d.best.u), plot(picture(d)))
+    dt = d.context.log_dt
+    t = scenarios.grid(d.family.duration, dt)
+    files.write(targets, record(d), files.csv_bytes(t, d.family.sampled(d.best.z, dt)), plot(picture(d)))

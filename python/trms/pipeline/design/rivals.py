@@ -50,7 +50,8 @@ class DesignError(TrmsError, ValueError):
 @dataclass(frozen=True)
 class Context:
     """What a design starts from: the log (as the fits saw it, thinned), the rivals, the compared
-    channels with their noise sigmas, and whether the yaw turns freely (no cable range)."""
+    channels with their noise sigmas, whether the yaw turns freely (no cable range), and the
+    log's own sample time (the commands file's)."""
 
     log: Log
     rivals: tuple[Rival, Rival]
@@ -58,6 +59,7 @@ class Context:
     sigma: np.ndarray
     multi_turn_yaw: bool
     source: str
+    log_dt: float
 
     @property
     def u(self) -> np.ndarray:
@@ -118,14 +120,15 @@ def check_effects(names: Sequence[str]) -> None:
         raise DesignError(f"--between names {names[0]!r} twice: name two different effects")
 
 
-def _load(path: Path, rig_name: str) -> Log:
-    """The log as diagnose reads it: its sidecar, a free yaw on a rig without a cable, thinned."""
+def _load(path: Path, rig_name: str) -> tuple[Log, float]:
+    """The log as diagnose reads it (its sidecar, a free yaw on a rig without a cable) thinned
+    as the fits saw it, and its own sample time."""
     overlay = {"multi_turn_yaw": True} if rig(rig_name).multi_turn_yaw else None
     try:
         lg = load_log(path, config=resolve_config(path, None, None, overlay=overlay))
     except LogError as exc:
         raise DesignError(f"the log: {exc}") from None
-    return decimate(lg)
+    return decimate(lg), lg.dt
 
 
 def _swapped(first: Rival, names: tuple[str, ...], effect_values: Mapping[str, Value]) -> dict[str, Value]:
@@ -159,7 +162,7 @@ def from_report(folder: Path, between: Sequence[str] | None = None) -> Context:
     if not log_path.is_file():
         raise DesignError(f"the log {log_path} that {folder / 'report.json'} names is not found "
                           "(run trms design where trms diagnose ran)")
-    lg = _load(log_path, _field(report, folder, lambda r: str(r["rig"]["rig"])))
+    lg, log_dt = _load(log_path, _field(report, folder, lambda r: str(r["rig"]["rig"])))
     channels, sigma, parameters, refitted = _field(report, folder, lambda r: (
         tuple(str(c) for c in r["channels"]), np.array([float(r["noise_sigma"][c]) for c in r["channels"]]),
         dict(r["parameters"]), [str(n) for n in r["nominal"]["refitted"]]))
@@ -168,7 +171,8 @@ def from_report(folder: Path, between: Sequence[str] | None = None) -> Context:
     nominal = _nominal_params(refitted, values)
     augmented = Rival(names, values, _effect_params(names, values), nominal)
     rivals = tuple(augmented if a is alternatives[0] else _matched(augmented, a, lg, channels, sigma) for a in chosen)
-    return Context(lg, rivals, channels, sigma, lg.config.multi_turn_yaw, str(folder / "report.json"))  # type: ignore[arg-type]
+    return Context(lg, rivals, channels, sigma, lg.config.multi_turn_yaw, str(folder / "report.json"),  # type: ignore[arg-type]
+                   log_dt)
 
 
 def _matched(augmented: Rival, alternative: Mapping[str, object], lg: Log, channels: tuple[str, ...],
@@ -190,7 +194,7 @@ def _matched(augmented: Rival, alternative: Mapping[str, object], lg: Log, chann
 def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -> Context:
     """Fit the effects ``between`` to the log ``path``, each with the nominal parameters it determines."""
     check_effects(between)
-    lg = _load(path, resolved.rig.name)
+    lg, log_dt = _load(path, resolved.rig.name)
     try:
         replay = make_replay(lg, parameters=resolved.overrides)
     except ReplayError as exc:
@@ -204,7 +208,8 @@ def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -
         rivals = tuple(_fit_effect(replay, baseline.values, name, nominal, chosen) for name in between)
     except (CalibrationError, core.CoreError) as exc:
         raise DesignError(f"the fit of {' and '.join(between)} to the log failed: {exc}") from None
-    return Context(replay.log, rivals, replay.channels, replay.sigma, lg.config.multi_turn_yaw, str(path))  # type: ignore[arg-type]
+    return Context(replay.log, rivals, replay.channels, replay.sigma, lg.config.multi_turn_yaw, str(path),  # type: ignore[arg-type]
+                   log_dt)
 
 
 def _fit_effect(replay: Replay, current: Mapping[str, Value], name: str, nominal: Sequence[Param],

@@ -9,8 +9,10 @@ lengths. Its ``3 K`` parameters ``z`` lie in the unit box (the optimiser's space
 * ``z[2K:3K]`` the segment weights: segment ``k`` lasts ``(MIN_WEIGHT + z) / sum(MIN_WEIGHT + z)``
   of the run, so no segment is shorter than ``MIN_WEIGHT / (K (1 + MIN_WEIGHT))`` of it.
 
-The commands are sampled on the log's grid (a switch falls on a sample) and rounded to the
-micro-volt resolution of the log format, so the file a rig plays is exactly what was optimised.
+The commands are optimised on the grid the fits saw (the log's, thinned to at most 200 Hz), a
+switch on a sample of it, and written on the log's own grid, which holds the same switches; the
+levels are rounded to the micro-volt resolution of the log format, so the file a rig plays is
+exactly what was optimised.
 """
 
 from __future__ import annotations
@@ -64,8 +66,13 @@ class HeldLevels:
 
     def commands(self, z: np.ndarray) -> np.ndarray:
         """(n, 2): u_m and u_t on the grid :attr:`t`."""
-        t = self.t
-        segment = np.searchsorted(self.switch_times(z), t + 0.5 * self.dt, side="right") - 1
+        return self.sampled(z, self.dt)
+
+    def sampled(self, z: np.ndarray, dt: float) -> np.ndarray:
+        """The same commands on the grid of step ``dt`` over the run, a divisor of :attr:`dt` (the
+        log's own rate when the fits thinned it): the switches stay where they are."""
+        t = scenarios.grid(self.duration, dt)
+        segment = np.searchsorted(self.switch_times(z), t + 0.5 * dt, side="right") - 1
         return self.levels(z)[segment]
 
     def describe(self, z: np.ndarray) -> list[dict[str, float]]:
