@@ -9,7 +9,7 @@ lengths. Its ``3 K`` parameters ``z`` lie in the unit box (the optimiser's space
 * ``z[2K:3K]`` the segment weights: segment ``k`` lasts ``(MIN_WEIGHT + z) / sum(MIN_WEIGHT + z)``
   of the run, so no segment is shorter than ``MIN_WEIGHT / (K (1 + MIN_WEIGHT))`` of it.
 
-The commands are optimised on the grid the fits saw (the log's, thinned to at most 200 Hz), a
+The commands are optimised on the grid the fits saw (the log's, thinned as diagnose thins it), a
 switch on a sample of it, and written on the log's own grid, which holds the same switches; the
 levels are rounded to the micro-volt resolution of the log format, so the file a rig plays is
 exactly what was optimised.
