@@ -94,7 +94,8 @@ def _field(report: Mapping[str, object], folder: Path, read: Callable[[Any], T])
     try:
         return read(report)
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
-        raise DesignError(f"{folder / 'report.json'}: not a trms diagnose report ({type(exc).__name__}: {exc})") from None
+        raise DesignError(f"{folder / 'report.json'}: not a trms diagnose report "
+                          f"({type(exc).__name__}: {exc})") from None
 
 
 def _effect_params(names: Sequence[str], values: Mapping[str, Value]) -> tuple[Param, ...]:
@@ -171,8 +172,8 @@ def from_report(folder: Path, between: Sequence[str] | None = None) -> Context:
     nominal = _nominal_params(refitted, values)
     augmented = Rival(names, values, _effect_params(names, values), nominal)
     rivals = tuple(augmented if a is alternatives[0] else _matched(augmented, a, lg, channels, sigma) for a in chosen)
-    return Context(lg, rivals, channels, sigma, lg.config.multi_turn_yaw, str(folder / "report.json"),  # type: ignore[arg-type]
-                   log_dt)
+    return Context(lg, rivals, channels, sigma,  # type: ignore[arg-type]
+                   lg.config.multi_turn_yaw, str(folder / "report.json"), log_dt)
 
 
 def _matched(augmented: Rival, alternative: Mapping[str, object], lg: Log, channels: tuple[str, ...],
@@ -208,8 +209,8 @@ def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -
         rivals = tuple(_fit_effect(replay, baseline.values, name, nominal, chosen) for name in between)
     except (CalibrationError, core.CoreError) as exc:
         raise DesignError(f"the fit of {' and '.join(between)} to the log failed: {exc}") from None
-    return Context(replay.log, rivals, replay.channels, replay.sigma, lg.config.multi_turn_yaw, str(path),  # type: ignore[arg-type]
-                   log_dt)
+    return Context(replay.log, rivals, replay.channels, replay.sigma,  # type: ignore[arg-type]
+                   lg.config.multi_turn_yaw, str(path), log_dt)
 
 
 def _fit_effect(replay: Replay, current: Mapping[str, Value], name: str, nominal: Sequence[Param],
