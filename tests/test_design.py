@@ -266,3 +266,17 @@ def test_no_input_within_the_limits_is_no_design(ambiguous: Path, tmp_path: Path
     assert "no input within the limits" in capsys.readouterr().out
     record = json.loads((tmp_path / JSON_NAME).read_text())
     assert not record["useful"] and record["separation_sigma"] is None and not out.exists()
+
+
+def test_a_rerun_replaces_its_own_files_and_leaves_no_stale_run(log: Path, designed: tuple[Path, dict],
+                                                               tmp_path: Path) -> None:
+    """The files of an earlier design (their hashes in its design.json) are replaced; when the new
+    design is not useful, the earlier CSV and plot go, so the record never sits beside a stale run."""
+    out, _ = designed
+    for name in (out.name, JSON_NAME, PNG_NAME):
+        (tmp_path / name).write_bytes((out.parent / name).read_bytes())
+    same = _report(tmp_path / "same", log, [RIVALS[0], {"names": ["input_deadzone"],
+                                                       "parameters": {"u_dz_m": 0.1, "u_dz_t": 0.0}}])
+    assert main(["design", str(same), "--out", str(tmp_path / out.name), "--starts", "2", "--evaluations", "3"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([JSON_NAME, "same"])
+    assert not json.loads((tmp_path / JSON_NAME).read_text())["useful"]
