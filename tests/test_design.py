@@ -231,6 +231,8 @@ def test_bad_input_is_one_line_and_writes_nothing(log: Path, ambiguous: Path, tm
     _refused(["design", str(log), "--between", "input_deadzone", "no_such_effect", "--out", out], tmp_path, capsys,
              "unknown effect 'no_such_effect'")
     _refused(["design", str(ambiguous), "--out", out, "--u-max-m", "9"], tmp_path, capsys, "above the model's u_max")
+    _refused(["design", str(log), "--rig", "tras", "--between", "input_deadzone", "cable_cubic_stiffness", "--out", out],
+             tmp_path, capsys, "not observable")
     (tmp_path / "next_run.csv").write_text("mine\n")
     _refused(["design", str(ambiguous), "--out", out], tmp_path, capsys, "trms did not write it")
     (tmp_path / "design.json").write_text("{}\n")

@@ -201,6 +201,11 @@ def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -
     except ReplayError as exc:
         raise DesignError(f"the log: {exc}") from None
     setting = log_setting(replay)
+    for name in between:
+        cand = build_candidate(name, setting, replay.base)
+        if not cand.params and not cand.fixed:
+            raise DesignError(f"{name} is not observable on this log (its axis is locked, its input is zero, or "
+                              "it needs a cable the yaw lacks): its fit would be the baseline's")
     nuisance = nuisance_names(setting)
     chosen = select_nominal(replay, replay.base, nominal_pool(replay), nuisance).chosen
     nominal = [nominal_param(n, float(replay.base[n])) for n in (*chosen, *nuisance)]
