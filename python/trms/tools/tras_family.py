@@ -139,5 +139,11 @@ def summary_lines(outcomes: Sequence[FreeOutcome]) -> str:
         ("- right (named, inside an ambiguous pair, or generic for per_turn): "
          f"{count(('right', 'ambiguous_right', 'generic', 'clean_ok'))}"),
         f"- a wrong single name or a catalog name for per_turn: {count(('wrong', 'catalog_name'))}",
-        f"- clean logs: a false effect {count(('false_effect',), 'clean')}",
+        f"- clean logs: a false effect {count(('false_effect',), 'clean')}, "
+        f"no_significant_effect {_verdicts(outcomes, 'clean', 'no_significant_effect')}",
     ])
+
+
+def _verdicts(outcomes: Sequence[FreeOutcome], fam: str, verdict: str) -> str:
+    xs = [o for o in outcomes if family(o.case).startswith(f"{fam}:")]
+    return f"{sum(o.verdict == verdict for o in xs)} of {len(xs)}" if xs else "-"
