@@ -77,6 +77,22 @@ enum { TRMS_NSENS_MAX = 32 };
 trms_status trms_rhs_tangent(const trms_params *p, const int slot[TRMS_N_VARS], int n, const double x[TRMS_NX],
                              const double *S, const double u[TRMS_NU], double *dS, double *dY);
 
+/* dS = df/dx S + df/dtheta as trms_rhs_tangent writes it, from the derivative dx = f(x, u) that
+ * trms_rhs returned at the same point (a solver's stage has it): the partial derivatives of
+ * trms_rhs written out term by term (trms_jacobian.c), with the sparsity of eqs. (26)-(31), at a
+ * few times the cost of trms_rhs where the dual-number pass of trms_rhs_tangent costs 10-20 times;
+ * the same numbers to rounding (tests/test_sensitivities.py compares the two). slot as for
+ * trms_rhs_tangent but not NULL, and not checked here (trms_simulate_sens checks it once); S and
+ * dS must not overlap. */
+trms_status trms_rhs_sens(const trms_params *p, const int slot[TRMS_N_VARS], int n, const double x[TRMS_NX],
+                          const double dx[TRMS_NX], const double *S, const double u[TRMS_NU], double *dS);
+
+/* dY = dg/dx S + dg/dtheta as trms_rhs_tangent writes it (the states' rows are S's, the currents'
+ * those of eq. (3)), written out as trms_rhs_sens. dY may start at S (the states' rows in place),
+ * no other overlap. */
+trms_status trms_outputs_sens(const trms_params *p, const int slot[TRMS_N_VARS], int n, const double x[TRMS_NX],
+                              const double *S, const double u[TRMS_NU], double *dY);
+
 /* Initial state from the *_start parameters. */
 void trms_initial_state(const trms_params *p, double x[TRMS_NX]);
 

@@ -136,7 +136,7 @@ int trms_sens_supported(int vr)
            vr != TRMS_VR_abs_tol && vr != TRMS_VR_h_fixed;
 }
 
-/* The variational equations' right-hand side for the companion of the solver. */
+/* The variational equations of the chosen parameters. */
 typedef struct sens_context {
     const trms_params *p;
     int slot[TRMS_N_VARS];
@@ -144,19 +144,19 @@ typedef struct sens_context {
     const double *u; /* the held input of the current pass */
 } sens_context;
 
-static trms_status sens_rhs(void *ctx, const double x[TRMS_NX], const double *S, double *dS)
+/* The variational equations' right-hand side for the companion of the solver, from the state's
+ * derivative dx at the same stage (trms_rhs_sens). */
+static trms_status sens_rhs(void *ctx, const double x[TRMS_NX], const double dx[TRMS_NX], const double *S, double *dS)
 {
     const sens_context *c = ctx;
-    return trms_rhs_tangent(c->p, c->slot, c->m, x, S, c->u, dS, NULL);
+    return trms_rhs_sens(c->p, c->slot, c->m, x, dx, S, c->u, dS);
 }
 
 /* dy = dg/dx S + dg/dtheta at (x, u), written to dy (TRMS_NY x m), with the sensor offsets. */
 static trms_status sens_outputs(const sens_context *c, const double x[TRMS_NX], const double *S,
                                 const double u[TRMS_NU], const int *vr, double *dy)
 {
-    double S_copy[TRMS_NX * TRMS_NSENS_MAX];
-    memcpy(S_copy, S, sizeof(double) * (size_t)(TRMS_NX * c->m)); /* dy may hold S in its first rows */
-    const trms_status st = trms_rhs_tangent(c->p, c->slot, c->m, x, S_copy, u, NULL, dy);
+    const trms_status st = trms_outputs_sens(c->p, c->slot, c->m, x, S, u, dy); /* dy may hold S in its first rows */
     for (int j = 0; j < c->m && st == TRMS_OK; ++j) {
         if (vr[j] == TRMS_VR_psi_offset) dy[TRMS_Y_psi * c->m + j] += 1.0;
         if (vr[j] == TRMS_VR_phi_offset) dy[TRMS_Y_phi * c->m + j] += 1.0;

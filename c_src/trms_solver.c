@@ -164,7 +164,8 @@ static void dense_point(const double x[TRMS_NX], const double x5[TRMS_NX], doubl
 /* ---- the companion (trms_solver.h): s' = g(x, s) on the state's accepted steps ----------- */
 
 /* The n-dimensional forms of stage and dense_point, for the companion's k[j] = work + j * n. */
-static void companion_stage(double *out, const double *s0, double h, const double *k, size_t n, const double a[], int m)
+static inline void companion_stage_m(double *restrict out, const double *restrict s0, double h,
+                                     const double *restrict k, size_t n, const double a[], int m)
 {
     for (size_t i = 0; i < n; ++i) {
         double acc = 0.0;
@@ -172,6 +173,21 @@ static void companion_stage(double *out, const double *s0, double h, const doubl
             acc += a[j] * k[(size_t)j * n + i];
         }
         out[i] = s0[i] + h * acc;
+    }
+}
+
+/* stage's sums, in its order; m a constant in each case, so that the sum over the stages is
+ * unrolled and the loop over the companion's n entries runs in vector registers */
+static void companion_stage(double *out, const double *s0, double h, const double *k, size_t n, const double a[], int m)
+{
+    switch (m) {
+    case 1: companion_stage_m(out, s0, h, k, n, a, 1); break;
+    case 2: companion_stage_m(out, s0, h, k, n, a, 2); break;
+    case 3: companion_stage_m(out, s0, h, k, n, a, 3); break;
+    case 4: companion_stage_m(out, s0, h, k, n, a, 4); break;
+    case 5: companion_stage_m(out, s0, h, k, n, a, 5); break;
+    case 6: companion_stage_m(out, s0, h, k, n, a, 6); break;
+    default: companion_stage_m(out, s0, h, k, n, a, m); break;
     }
 }
 
@@ -190,21 +206,25 @@ static void companion_dense_point(const double *s0, const double *s5, const doub
 }
 
 /* The companion's stages of an accepted step, with the state's stage states xst[0..6] (x, the
- * five inner stages, x5): the same tableau applied to s' = g(x, s), so s5 is the companion at
- * the step's end and k[6] = g(x5, s5) the first stage of the next step (FSAL). k[0] is given. */
-static trms_status companion_step(const trms_companion *c, double xst[7][TRMS_NX], double h)
+ * five inner stages, x5) and their derivatives k[0..6]: the same tableau applied to
+ * s' = g(x, s), so s5 is the companion at the step's end and, with last_stage, k[6] = g(x5, s5)
+ * the first stage of the next step (FSAL) and the end slope of the continuous extension. Without
+ * it (the run's last step, no grid point inside it) k[6] would be computed for nothing: the next
+ * run starts from its own first stage, its input being the next sample's. k[0] is given. */
+static trms_status companion_step(const trms_companion *c, double xst[7][TRMS_NX], double k[7][TRMS_NX], double h,
+                                  int last_stage)
 {
     const size_t n = c->n;
-    double *k = c->work, *sc = k + 7 * n, *s5 = sc + n;
+    double *kc = c->work, *sc = kc + 7 * n, *s5 = sc + n;
     trms_status st;
     for (int i = 0; i < 5; ++i) {
-        companion_stage(sc, c->s, h, k, n, A_ROWS[i], i + 1);
-        if ((st = c->rhs(c->ctx, xst[i + 1], sc, k + (size_t)(i + 1) * n)) != TRMS_OK) {
+        companion_stage(sc, c->s, h, kc, n, A_ROWS[i], i + 1);
+        if ((st = c->rhs(c->ctx, xst[i + 1], k[i + 1], sc, kc + (size_t)(i + 1) * n)) != TRMS_OK) {
             return st;
         }
     }
-    companion_stage(s5, c->s, h, k, n, B, 6);
-    return c->rhs(c->ctx, xst[6], s5, k + 6 * n);
+    companion_stage(s5, c->s, h, kc, n, B, 6);
+    return last_stage ? c->rhs(c->ctx, xst[6], k[6], s5, kc + 6 * n) : TRMS_OK;
 }
 
 static trms_status failure(trms_status st, char *msg, size_t len, const char *what, double t, double h)
@@ -265,7 +285,7 @@ static trms_status dopri_run(const trms_params *p, double x[TRMS_NX], const doub
     s->t_reached = t0;
     trms_status st = eval(p, y, u, k[0], s);
     if (st == TRMS_OK && c) {
-        st = c->rhs(c->ctx, y, c->s, c->work);
+        st = c->rhs(c->ctx, y, k[0], c->s, c->work);
     }
     if (st != TRMS_OK) {
         return failure(st, msg, len, rhs_failure(st), t0, 0.0);
@@ -312,7 +332,9 @@ static trms_status dopri_run(const trms_params *p, double x[TRMS_NX], const doub
         if (c) { /* the companion on the accepted step only: step control sees the state alone */
             memcpy(xst[0], y, sizeof y);
             memcpy(xst[6], x5, sizeof x5);
-            if ((st = companion_step(c, xst, h_try)) != TRMS_OK) {
+            /* the end stage is needed to go on, or for a grid point inside this last step */
+            const int last_stage = !last || next + 1 < grid->n;
+            if ((st = companion_step(c, xst, k, h_try, last_stage)) != TRMS_OK) {
                 memcpy(x, y, sizeof y);
                 s->t_reached = t;
                 return failure(st, msg, len, "sensitivity derivative is not finite", t, h_try);
@@ -345,7 +367,9 @@ static trms_status dopri_run(const trms_params *p, double x[TRMS_NX], const doub
         memcpy(k[0], k[6], sizeof k[0]);
         if (c) {
             memcpy(c->s, c->work + 8 * c->n, sizeof(double) * c->n);
-            memcpy(c->work, c->work + 6 * c->n, sizeof(double) * c->n);
+            if (!last) { /* FSAL; after the last step the next run computes its own first stage */
+                memcpy(c->work, c->work + 6 * c->n, sizeof(double) * c->n);
+            }
         }
     }
     s->h = h;

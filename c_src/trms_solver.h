@@ -39,7 +39,8 @@ typedef struct trms_companion {
     size_t n;      /* doubles in s */
     double *s;     /* the companion at the start, advanced in place with x */
     double *work;  /* 9 * n doubles: the seven stages, a stage state and the step's end */
-    trms_status (*rhs)(void *ctx, const double x[TRMS_NX], const double *s, double *ds);
+    /* ds = g(x, s); dx = f(x) at the same point, the state's stage the solver has computed */
+    trms_status (*rhs)(void *ctx, const double x[TRMS_NX], const double dx[TRMS_NX], const double *s, double *ds);
     void *ctx;
     double *out;   /* dense: the companion at t_out[k] goes to out + k * stride */
     size_t stride;

@@ -234,3 +234,46 @@ def test_fit_chain_rule_in_log_space_and_scaled_coordinates() -> None:
         assert mixed.values[n] == pytest.approx(plain.values[n], abs=1e-3 * plain.stderr[n])
         assert mixed.stderr[n] == pytest.approx(plain.stderr[n], rel=1e-3)
     assert mixed.n_simulations < plain.n_simulations
+
+
+@pytest.mark.parametrize("run", RUNS)
+def test_written_out_linearisation_equals_the_dual_number_tangent(run: str) -> None:
+    """trms_rhs_sens and trms_outputs_sens (the sensitivity runs' right-hand side and outputs,
+    the partial derivatives of trms_rhs written out) against trms_rhs_tangent (the dual-number
+    pass the FMU's directional derivatives share) for every differentiable parameter, every
+    effect and the end stops on, at states that reverse both rotors and touch the stops."""
+    ffi, lib = core.library()
+    refs = core._value_references()
+    names = [n for n in (*NOMINAL, *EFFECT_PARAMETERS, *STOP_PARAMETERS) if core.has_sensitivity(n)]
+    values = {**GROUP_VALUES["stops"], **RUNS[run]}
+    p = core.make_params(values)
+    rng = np.random.default_rng(16)
+    nu = len(OUTPUT_NAMES) - len(STATE_NAMES)
+    for k in range(40):
+        x = rng.uniform([-0.9, -0.1, -2.0, -2.0, -300.0, -300.0], [0.2, 1.3, 2.0, 2.0, 300.0, 300.0])
+        x[2] *= 0.0 if values.get("lock_psi") else 1.0
+        x[3] *= 0.0 if values.get("lock_phi") else 1.0
+        u = rng.uniform(-1.5, 1.5, 2)
+        dx = np.empty(6)
+        assert lib.trms_rhs(p, ffi.from_buffer("double[]", x), ffi.from_buffer("double[]", u),
+                            ffi.from_buffer("double[]", dx)) == 0
+        for b in range(0, len(names), core.MAX_SENSITIVITIES):
+            chosen = names[b:b + core.MAX_SENSITIVITIES]
+            m = len(chosen)
+            slot = np.full(512, -1, dtype=np.intc)  # at least TRMS_N_VARS entries
+            for j, n in enumerate(chosen):
+                slot[refs[n]] = j
+            S = rng.uniform(-1.0, 1.0, (6, m)) if k % 2 else np.zeros((6, m))  # with and without the state's part
+            tangent, written = np.empty((6, m)), np.empty((6, m))
+            y_tangent, y_written = np.empty((6 + nu, m)), np.empty((6 + nu, m))
+            args = (p, ffi.from_buffer("int[]", slot), m, ffi.from_buffer("double[]", x))
+            assert lib.trms_rhs_tangent(*args, ffi.from_buffer("double[]", S), ffi.from_buffer("double[]", u),
+                                        ffi.from_buffer("double[]", tangent), ffi.from_buffer("double[]", y_tangent)) == 0
+            assert lib.trms_rhs_sens(*args, ffi.from_buffer("double[]", dx), ffi.from_buffer("double[]", S),
+                                     ffi.from_buffer("double[]", u), ffi.from_buffer("double[]", written)) == 0
+            assert lib.trms_outputs_sens(*args, ffi.from_buffer("double[]", S), ffi.from_buffer("double[]", u),
+                                         ffi.from_buffer("double[]", y_written)) == 0
+            # rounding only: the two evaluate the same derivatives in other orders
+            scale = np.max(np.abs(tangent), axis=0) + 1e-300
+            np.testing.assert_array_less(np.abs(written - tangent) / scale, 1e-11, err_msg=f"{run} {chosen}")
+            np.testing.assert_allclose(y_written, y_tangent, rtol=1e-13, atol=1e-300)
