@@ -9,7 +9,9 @@
  * by a zero parameter) the derivative is that of the piece the point lies in, as trms_rhs
  * evaluates that piece. Pure: no FMI types, no globals, no allocation.
  * tests/test_directional_derivatives.py checks trms_jacobian against central differences of
- * trms_rhs, tests/test_sensitivities.py the parameter derivatives through trms_simulate_sens. */
+ * trms_rhs, tests/test_sensitivities.py the parameter derivatives through trms_simulate_sens.
+ * The end of the file has the same derivatives written out for the sensitivity runs
+ * (trms_rhs_sens, trms_outputs_sens), checked against trms_rhs_tangent. */
 #include "trms_core.h"
 
 #include <math.h>
@@ -622,6 +624,10 @@ static int lin_directions(const lin *L, const lin_solve *v, const double *restri
     return check == 0.0;
 }
 
+/* Each term below is a term of trms_rhs with its partial derivatives in the states and in its
+ * parameters, on the piece trms_rhs evaluates (the sense of rotation of by_sign, the clip, dead
+ * zone and saturation of the drive command, Stribeck friction off for f_s = 0, end stops off for
+ * k = 0 and the damping factor's max(0, .)), as tangent() above differentiates it. */
 trms_status trms_rhs_sens(const trms_params *p, const int slot[TRMS_N_VARS], int n, const double x[TRMS_NX],
                           const double dx[TRMS_NX], const double *S, const double u[TRMS_NU], double *dS)
 {

@@ -44,9 +44,11 @@ SHOOTING_CONDITION_LIMIT = 1e8
 SHOOTING_INTERVAL = 5.0  # s, length of a multiple-shooting interval
 #: Whether output_error takes the Jacobian columns of the parameters with an analytic
 #: sensitivity from one sensitivity run of the C core (core.simulate_sensitivities) instead of
-#: one simulation each. Off: with the explicit Dormand-Prince solver a sensitivity run costs
-#: about as much as the differences it replaces (docs/model.md, `python -m trms.tools.bench.sensitivities`).
-USE_SENSITIVITIES = False
+#: one simulation each. On: for 10 parameters a sensitivity run costs about a quarter of the
+#: differences it replaces, with a column error three decades smaller, and a whole diagnosis of
+#: the demo log comes out faster with the same verdict and effect (docs/model.md, "Accuracy and
+#: cost"; `python -m trms.tools.bench.sensitivities`).
+USE_SENSITIVITIES = True
 
 
 def with_starts(replay: Replay, values: Mapping[str, float | int | bool]) -> Values:
