@@ -3,7 +3,7 @@
     python -m trms build                 build and validate build/trms.fmu
     python -m trms demo [--out DIR]      the paper's four open-loop tests through fmpy
     python -m trms params --from-geometry  parameters derived from Table 1, eqs. (33)-(44)
-    python -m trms diagnose LOG --out DIR  replay a rig log, find the missing effect, augmented FMU
+    python -m trms diagnose LOG [LOG ...] --out DIR  replay rig logs (several: jointly), find the missing effect
     python -m trms diagnose-many 'GLOB' --out DIR  many logs: a report folder each and a summary table
     python -m trms design REPORT_DIR --out next_run.csv  the next run that separates a report's alternatives
     python -m trms synth OUT.csv [...]   synthetic rig log with ground truth
@@ -140,13 +140,18 @@ def _overlay(args: argparse.Namespace) -> dict[str, object]:
     return overlay
 
 
+def _progress(event: ProgressEvent) -> None:
+    print(f"  ... {event}", file=sys.stderr, flush=True)
+
+
 def _cmd_diagnose(args: argparse.Namespace) -> int:
+    if len(args.log) > 1:
+        return _cmd_diagnose_logs(args)
+    args.log = args.log[0]
     from trms.parallel import job_count
     from trms.pipeline.diagnose import diagnose
 
-    def progress(event: ProgressEvent) -> None:
-        print(f"  ... {event}", file=sys.stderr, flush=True)
-
+    progress = _progress
     result = diagnose(Path(args.log), out_path(args.out), config=_experiment_config(args), force=args.force,
                       protect=[Path(args.config)] if args.config else [],
                       fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=progress,
@@ -166,6 +171,37 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     print(f"time: load {t.load:.2f} s, replay {t.replay:.2f} s, diagnostics {t.diagnostics:.2f} s, "
           f"discovery {t.discovery:.2f} s, refit {t.refit:.2f} s, report {t.report:.2f} s")
     print(f"wrote {display(result.out)}/report.html, report.md, report.json, trms_augmented.fmu")
+    return 0
+
+
+def _cmd_diagnose_logs(args: argparse.Namespace) -> int:
+    """Several logs in one diagnosis: each log's configuration is its own sidecar's, so the
+    options that describe one experiment are refused."""
+    from trms.parallel import job_count
+    from trms.pipeline.multilog import MultiLogError, diagnose_logs
+
+    given = [flag for flag, value in (("--config", args.config), ("--locked", args.locked),
+                                      ("--rotors-off", args.rotors_off), ("--rig-signs", args.rig_signs),
+                                      ("--offset", args.offset), ("--map", args.map), ("--unit", args.unit),
+                                      ("--default", args.default), ("--input", args.input),
+                                      ("--multi-turn-yaw", args.multi_turn_yaw),
+                                      ("--sample-time", args.sample_time is not None)) if value]
+    if given:
+        raise MultiLogError(f"{', '.join(given)} with several logs: each log's experiment is described by its own "
+                         "sidecar (LOG.json)")
+    result = diagnose_logs([Path(p) for p in args.log], out_path(args.out), force=args.force,
+                           fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=_progress,
+                           rig=args.rig, params_file=rig_options.params_file(args), jobs=job_count(args.jobs))
+    print(f"verdict: {result.verdict}")
+    for effect in result.summary["effects"]:  # type: ignore[union-attr]
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
+        print(f"effect: {effect['name']} ({params})")
+    for entry in result.summary["logs"]:  # type: ignore[union-attr]
+        print(f"log: {entry['log']}: alone {entry['own_verdict']}, jointly held-out "
+              f"{entry['joint']['holdout_noise_ratio']:.3g} x noise")
+    print(result.summary["statement"])
+    print(result.table)
+    print(f"wrote {display(result.out)}/report.json, report.md, plots, and logs/NAME/ for each log")
     return 0
 
 
@@ -236,7 +272,8 @@ def parser() -> argparse.ArgumentParser:
                    help="with --from-geometry: evaluate the equations exactly as printed, not as the authors computed")
     p.set_defaults(func=_cmd_params)
     g = sub.add_parser("diagnose", parents=[shared], help="replay a rig log, find the missing effect, write an augmented FMU")
-    g.add_argument("log", help="CSV or MATLAB .mat log, or a JSON sidecar naming the files to merge")
+    g.add_argument("log", nargs="+", help="CSV or MATLAB .mat log, or a JSON sidecar naming the files to merge; "
+                                          "several logs are diagnosed together (docs/measured-data.md)")
     g.add_argument("--out", required=True,
                    help="output folder (written atomically; an existing one is replaced only if trms wrote it)")
     _force_argument(g)

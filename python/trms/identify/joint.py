@@ -1,0 +1,190 @@
+"""Joint output-error fit of several logs of one rig.
+
+The physical parameters and effects are shared: one value for every log. Each log keeps its own
+replay (:class:`trms.identify.replay.Replay`): its experiment configuration (locked axes, rotors
+off, encoder offsets in its ``base``), its sample grid, its channels and noise sigmas, its
+fit/held-out split, and its initial states, which are fitted per log under the name
+``log{k}.{state}`` (k from 1). Each log is simulated from its own start; the fit minimises the
+sum over the logs of the squared residuals of their fit segments in noise units, so a log with
+more samples or more channels weighs more. The held-out segments are scored per log and pooled.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from trms.errors import TrmsError
+from trms.identify.discovery.candidates import Param, build_candidate, log_setting, nominal_param, nuisance_names
+from trms.identify.discovery.shooting import MAX_RESTARTS, REFIT_NFEV, RESTART_GAIN, clip_start, simulate_log
+from trms.identify.discovery.verdict import estimation_covariance, noise_consistent, prediction_sensitivities
+from trms.identify.fitting import FitResult, fit
+from trms.identify.replay import Replay
+from trms.model.description import Value, Values
+
+logger = logging.getLogger(__name__)
+
+
+class JointFitError(TrmsError, ValueError):
+    """The logs cannot be fitted together (no log, or nothing to fit)."""
+
+
+def local_name(k: int, name: str) -> str:
+    """The name of log ``k``'s (from 0) own parameter ``name`` in a joint fit."""
+    return f"log{k + 1}.{name}"
+
+
+def start_params(replays: Sequence[Replay], values: Sequence[Mapping[str, Value]]) -> list[Param]:
+    """Each log's fitted initial states (those its free axes and driven rotors have), at ``values``."""
+    return [replace(nominal_param(n, float(v[n])), name=local_name(k, n))
+            for k, (r, v) in enumerate(zip(replays, values)) for n in nuisance_names(log_setting(r))]
+
+
+_LOCAL = re.compile(r"^log(\d+)\.(.+)$")
+
+
+def base_name(name: str) -> str:
+    """The model parameter a joint fit's name stands for (``log2.psi_offset``: ``psi_offset``)."""
+    m = _LOCAL.match(name)
+    return name if m is None else m.group(2)
+
+
+@dataclass(frozen=True)
+class LogScore:
+    """One log's held-out residual under a joint fit, in noise units."""
+
+    holdout_noise_ratio: float
+    fit_noise_ratio: float
+    consistent_with_noise: bool
+
+    def to_dict(self) -> dict[str, object]:
+        return {"holdout_noise_ratio": self.holdout_noise_ratio, "fit_noise_ratio": self.fit_noise_ratio,
+                "consistent_with_noise": self.consistent_with_noise}
+
+
+@dataclass(frozen=True)
+class JointFit:
+    """A joint fit: the shared values, each log's full parameter set and whole-log prediction."""
+
+    shared: tuple[str, ...]
+    result: FitResult
+    values: tuple[Values, ...]
+    predictions: tuple[np.ndarray, ...]
+
+    def shared_values(self) -> dict[str, float]:
+        """The fitted parameters that are not the starts; those of PER_LOG as ``log{k}.name``."""
+        return {n: float(self.result.values[n]) for n in self.shared}
+
+    def standard_errors(self) -> dict[str, float]:
+        return {n: float(self.result.stderr[n]) for n in self.shared}
+
+
+def _per_log(k: int, r: Replay, base: Mapping[str, Value], x: Mapping[str, float]) -> Values:
+    own: dict[str, float] = {}
+    shared: dict[str, float] = {}
+    for n, v in x.items():
+        m = _LOCAL.match(n)
+        if m is None:
+            shared[n] = v
+        elif int(m.group(1)) == k + 1:
+            own[m.group(2)] = v
+    return {**r.base, **base, **shared, **own}
+
+
+def joint_fit(replays: Sequence[Replay], shared: Sequence[Param], fixed: Mapping[str, Value],
+              starts: Sequence[Mapping[str, Value]], max_nfev: int = REFIT_NFEV,
+              restarts: int = MAX_RESTARTS) -> JointFit:
+    """Fit the ``shared`` parameters (one value for all logs, ``fixed`` values on top of each
+    log's base; a parameter named ``log{k}.name`` is log k's alone) and each log's initial states
+    (started at ``starts[k]``) on the logs' fit segments together; restarted from its own optimum
+    (a fresh trust region) while that lowers the cost by more than RESTART_GAIN, at most
+    ``restarts`` times, as :func:`trms.identify.discovery.shooting.converged_fit` does."""
+    if not replays:
+        raise JointFitError("a joint fit needs at least one log")
+    local = start_params(replays, starts)
+    params = [*shared, *local]
+    if not params:
+        raise JointFitError("nothing to fit: no shared parameter and no log with a free axis or a driven rotor")
+    measured = np.concatenate([(r.measured[r.split.fit] / r.sigma).ravel() for r in replays])
+
+    def simulate(x: Mapping[str, float]) -> np.ndarray:
+        return np.concatenate([(simulate_log(r, _per_log(k, r, fixed, x), r.split.boundary) / r.sigma).ravel()
+                               for k, r in enumerate(replays)])
+
+    x0 = {p.name: clip_start(p, float(p.grid[0])) for p in params}
+    result: FitResult | None = None
+    for _ in range(restarts + 1):
+        again = fit(simulate, measured, [p.name for p in params], x0, {p.name: p.bounds for p in params},
+                    {p.name: p.scale for p in params if p.scale is not None},
+                    log_space=[p.name for p in params if p.scale is None], max_nfev=max_nfev)
+        gained = result is None or again.cost < result.cost * (1.0 - RESTART_GAIN)
+        if result is None or again.cost < result.cost:
+            result = again
+        if not gained:
+            break
+        x0 = {p.name: clip_start(p, float(result.values[p.name])) for p in params}
+    assert result is not None
+    values = tuple(_per_log(k, r, fixed, result.values) for k, r in enumerate(replays))
+    predictions = tuple(simulate_log(r, v) for r, v in zip(replays, values))
+    logger.info("joint fit of %s on %d logs: cost %.4g after %d evaluations", ", ".join(p.name for p in shared),
+                len(replays), result.cost, result.nfev)
+    return JointFit(tuple(p.name for p in shared), result, values, predictions)
+
+
+def normalised_holdout(r: Replay, prediction: np.ndarray) -> np.ndarray:
+    """The held-out residual in noise units, one column per channel."""
+    hp = r.split.holdout
+    return (r.measured[hp] - prediction[hp]) / r.sigma
+
+
+def pooled_holdout(replays: Sequence[Replay], predictions: Sequence[np.ndarray]) -> np.ndarray:
+    """Every log's held-out residual in noise units, as one column (the logs' channels differ)."""
+    return np.concatenate([normalised_holdout(r, p).ravel() for r, p in zip(replays, predictions)])[:, None]
+
+
+def _own_names(jf: JointFit, k: int) -> list[str]:
+    """The joint fit's parameters that move log ``k``'s prediction: the shared ones and its own."""
+    return [n for n in jf.result.names if (m := _LOCAL.match(n)) is None or int(m.group(1)) == k + 1]
+
+
+def log_scores(replays: Sequence[Replay], jf: JointFit) -> list[LogScore]:
+    """Each log's fit and held-out RMS residual in noise units, and its noise test
+    (:func:`~trms.identify.discovery.verdict.noise_consistent`, with the estimation error of the
+    joint fit's parameters along their sensitivities on the log, as discovery allows for it)."""
+    out = []
+    for k, (r, p) in enumerate(zip(replays, jf.predictions)):
+        fp = r.split.fit
+        fit_ratio = math.sqrt(float(np.mean(((r.measured[fp] - p[fp]) / r.sigma) ** 2)))
+        hold_ratio = math.sqrt(float(np.mean(normalised_holdout(r, p) ** 2)))
+        names = _own_names(jf, k)
+        sensitivities = prediction_sensitivities(r, jf.values[k], [base_name(n) for n in names])
+        consistent, _ = noise_consistent(r, p, sensitivities, estimation_covariance(jf.result, names))
+        out.append(LogScore(hold_ratio, fit_ratio, bool(consistent)))
+    return out
+
+
+#: Effect parameters that belong to a log, not to the rig: an encoder's zero is set anew each run.
+PER_LOG = frozenset({"psi_offset", "phi_offset"})
+
+
+def set_params(name: str, replays: Sequence[Replay], values: Sequence[Mapping[str, Value]],
+               start: Mapping[str, float]) -> tuple[list[Param], dict[str, Value]]:
+    """The parameters of catalog effect ``name`` that any of the logs observes (each fitted once,
+    or once per log that observes it for those of PER_LOG, started at ``start`` where it holds
+    them) and the values of the others, as the first log that holds them gives them."""
+    params: dict[str, Param] = {}
+    held: dict[str, Value] = {}
+    for k, (r, v) in enumerate(zip(replays, values)):
+        cand = build_candidate(name, log_setting(r), v)
+        for p in cand.params:
+            own = local_name(k, p.name) if p.name in PER_LOG else p.name
+            params.setdefault(own, replace(p, name=own, grid=(float(start.get(p.name, p.grid[len(p.grid) // 2])),)))
+        for n, h in cand.fixed.items():
+            held.setdefault(n, h)
+    fitted = {base_name(n) for n in params}
+    return list(params.values()), {n: h for n, h in held.items() if n not in fitted}

@@ -1,0 +1,132 @@
+"""Several logs in one diagnosis (docs/measured-data.md#several-logs-in-one-diagnosis): the joint
+fit shares the physical parameters and keeps each log's initial states; one log is diagnosed as
+before; bad input is one line, exit 2, nothing written."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from trms.cli.main import main
+from trms.data.logs import ExperimentConfig, Log
+from trms.data.synth.measure import synthesize
+from trms.data.synth.spec import SynthSpec
+from trms.identify.discovery.candidates import nominal_param
+from trms.identify.joint import joint_fit, local_name
+from trms.identify.replay import Replay, make_replay
+from trms.pipeline.diagnose import diagnose
+
+TRUE_F_VPSI = 0.003
+NOMINAL_F_VPSI = 0.0024
+
+
+def _replay(seed: int, rate: float, locked: str | None = None, start: dict[str, float] | None = None) -> Replay:
+    spec = SynthSpec(duration=8.0, sample_rate=rate, excitation="prbs", seed=seed, locked=locked,
+                     start=start or {}, parameters={"f_vpsi": TRUE_F_VPSI})
+    s = synthesize(spec)
+    channels = {"u_m": s.u[:, 0], "u_t": s.u[:, 1], **s.measured}
+    return make_replay(Log(s.time, channels, f"s{seed}.csv", [], ExperimentConfig(locked=locked)))
+
+
+def test_a_shared_parameter_is_recovered_better_from_two_logs_each_with_its_own_start() -> None:
+    """Two logs of different configuration (free beam; yaw locked, beam started at -0.3 rad)
+    and sample rate: the pitch friction fitted on both has a smaller standard error than on
+    either alone, lies within its standard errors of the truth, and each log's start is its own."""
+    free = _replay(1, 100.0)
+    locked = _replay(2, 200.0, locked="yaw", start={"psi": -0.3})
+    assert free.channels == ("psi", "phi") and locked.channels == ("psi",)
+    shared = [nominal_param("f_vpsi", NOMINAL_F_VPSI)]
+    alone = [joint_fit([r], shared, {}, [r.base]) for r in (free, locked)]
+    both = joint_fit([free, locked], shared, {}, [free.base, locked.base])
+    se = both.standard_errors()["f_vpsi"]
+    assert se < min(a.standard_errors()["f_vpsi"] for a in alone)
+    assert abs(both.shared_values()["f_vpsi"] - TRUE_F_VPSI) < 4.0 * se
+    for k, true_start in enumerate((0.0, -0.3)):
+        name = local_name(k, "psi_start")
+        assert abs(both.result.values[name] - true_start) < 4.0 * both.result.stderr[name] + 1e-3
+        assert both.values[k]["psi_start"] == both.result.values[name]
+    assert both.values[1]["lock_phi"] and not both.values[0]["lock_phi"]
+
+
+def _synth(folder: Path, name: str, *extra: str) -> Path:
+    path = folder / name
+    assert main(["synth", str(path), "--duration", "8", "--excitation", "prbs", *extra]) == 0
+    return path
+
+
+def _without_timings(report: dict[str, object]) -> dict[str, object]:
+    return {k: v for k, v in report.items() if k not in ("stage_seconds", "fmu")}
+
+
+def test_one_log_is_diagnosed_as_before(tmp_path: Path) -> None:
+    lg = _synth(tmp_path, "one.csv", "--seed", "4", "--duration", "6")
+    assert main(["diagnose", str(lg), "--out", str(tmp_path / "cli"), "--jobs", "1"]) == 0
+    diagnose(lg, tmp_path / "lib", jobs=1)
+    cli = json.loads((tmp_path / "cli" / "report.json").read_text())
+    lib = json.loads((tmp_path / "lib" / "report.json").read_text())
+    assert "logs" not in cli
+    assert _without_timings(cli) == _without_timings(lib)
+
+
+def test_two_logs_report_per_log_and_pooled(tmp_path: Path) -> None:
+    a = _synth(tmp_path, "a.csv", "--seed", "1")
+    b = _synth(tmp_path, "b.csv", "--seed", "2", "--locked", "yaw", "--start", "psi=-0.3")
+    out = tmp_path / "joint"
+    assert main(["diagnose", str(a), str(b), "--out", str(out), "--jobs", "1"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    logs = report["logs"]
+    assert [Path(e["log"]).name for e in logs] == ["a.csv", "b.csv"]
+    assert logs[0]["channels"] == ["psi", "phi"] and logs[1]["channels"] == ["psi"]
+    assert logs[1]["config"]["locked"] == "yaw"
+    assert abs(logs[1]["initial_state"]["psi_start"] + 0.3) < 0.01
+    assert abs(logs[0]["initial_state"]["psi_start"]) < 0.01
+    assert "phi_start" not in logs[1]["initial_state"]
+    for e in logs:
+        assert (out / e["report"]).is_file()
+    sets = report["joint"]["sets"]
+    assert sets[0]["names"] == [] and report["verdict"]
+    assert report["joint"]["pooled_holdout_noise_ratio"]["baseline"] == sets[0]["pooled_holdout_noise_ratio"]
+    assert (out / "traces.png").is_file() and (out / "report.md").is_file()
+
+
+@pytest.fixture
+def two_logs(tmp_path: Path) -> tuple[Path, Path]:
+    return _synth(tmp_path, "a.csv", "--seed", "1", "--duration", "2"), \
+        _synth(tmp_path, "b.csv", "--seed", "2", "--duration", "2")
+
+
+def _refused(argv: list[str], out: Path, capsys: pytest.CaptureFixture[str]) -> str:
+    capsys.readouterr()
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert not out.exists()
+    return err
+
+
+def test_the_same_log_twice_is_refused(two_logs: tuple[Path, Path], tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    a, _ = two_logs
+    out = tmp_path / "out"
+    same = tmp_path / "sub" / ".." / a.name
+    err = _refused(["diagnose", str(a), str(same), "--out", str(out)], out, capsys)
+    assert "the same log is given twice" in err
+
+
+def test_a_log_that_cannot_be_loaded_is_refused(two_logs: tuple[Path, Path], tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    a, _ = two_logs
+    out = tmp_path / "out"
+    err = _refused(["diagnose", str(a), str(tmp_path / "missing.csv"), "--out", str(out)], out, capsys)
+    assert "missing.csv" in err
+
+
+@pytest.mark.parametrize("option", [["--config", "x.json"], ["--locked", "yaw"], ["--sample-time", "0.01"]])
+def test_options_of_one_experiment_are_refused_with_several_logs(
+        option: list[str], two_logs: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    a, b = two_logs
+    out = tmp_path / "out"
+    err = _refused(["diagnose", str(a), str(b), "--out", str(out), *option], out, capsys)
+    assert option[0] in err and "sidecar" in err
