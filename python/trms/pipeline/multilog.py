@@ -194,15 +194,18 @@ def diagnose_logs(paths: Sequence[Path], out: Path, *, force: bool = False, fit_
     check_distinct(paths)
     resolved = resolve_inputs(rig, params_file, None)
     overlay = {"multi_turn_yaw": True} if resolved.rig.multi_turn_yaw else None
-    logs: list[Log] = []
     inputs: list[Path] = [*([params_file] if params_file else [])]
+    configs: list[tuple[ExperimentConfig, list[str]]] = []
     for path in paths:
         config_notes: list[str] = []
         cfg, own = _config_inputs(path, overlay, config_notes)
         inputs += own
+        configs.append((cfg, config_notes))
+    check_folder(out, inputs=inputs, force=force)
+    logs: list[Log] = []
+    for path, (cfg, config_notes) in zip(paths, configs):
         logs.append(load_log(path, config=cfg))
         logs[-1].notes[:0] = config_notes
-    check_folder(out, inputs=inputs, force=force)
     names = report_names(paths)
     with atomic_folder(out, inputs=inputs, force=force) as tmp:
         times = [StageTimes() for _ in logs]
