@@ -115,7 +115,7 @@ def _experiment_config(args: argparse.Namespace) -> ExperimentConfig:
     """Sidecar (given or found beside the log) overlaid with the command-line options."""
     from trms.data.logs import resolve_config
 
-    return resolve_config(Path(args.log), args.config or None, overlay=_overlay(args))
+    return resolve_config(Path(args.log[0]), args.config or None, overlay=_overlay(args))
 
 
 def _overlay(args: argparse.Namespace) -> dict[str, object]:
@@ -147,12 +147,11 @@ def _progress(event: ProgressEvent) -> None:
 def _cmd_diagnose(args: argparse.Namespace) -> int:
     if len(args.log) > 1:
         return _cmd_diagnose_logs(args)
-    args.log = args.log[0]
     from trms.parallel import job_count
     from trms.pipeline.diagnose import diagnose
 
     progress = _progress
-    result = diagnose(Path(args.log), out_path(args.out), config=_experiment_config(args), force=args.force,
+    result = diagnose(Path(args.log[0]), out_path(args.out), config=_experiment_config(args), force=args.force,
                       protect=[Path(args.config)] if args.config else [],
                       fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=progress,
                       rig=args.rig, params_file=rig_options.params_file(args), jobs=job_count(args.jobs))
