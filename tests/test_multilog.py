@@ -14,7 +14,7 @@ from trms.data.logs import ExperimentConfig, Log
 from trms.data.synth.measure import synthesize
 from trms.data.synth.spec import SynthSpec
 from trms.identify.discovery.candidates import nominal_param
-from trms.identify.joint import joint_fit, local_name
+from trms.identify.joint import joint_fit, local_name, set_params
 from trms.identify.replay import Replay, make_replay
 from trms.pipeline.diagnose import diagnose
 
@@ -48,6 +48,15 @@ def test_a_shared_parameter_is_recovered_better_from_two_logs_each_with_its_own_
         assert abs(both.result.values[name] - true_start) < 4.0 * both.result.stderr[name] + 1e-3
         assert both.values[k]["psi_start"] == both.result.values[name]
     assert both.values[1]["lock_phi"] and not both.values[0]["lock_phi"]
+
+
+def test_encoder_offsets_are_fitted_per_log_and_physical_effects_once() -> None:
+    free = _replay(1, 100.0)
+    locked = _replay(2, 100.0, locked="yaw")
+    offsets, _ = set_params("sensor_offset", [free, locked], [free.base, locked.base], {})
+    assert sorted(p.name for p in offsets) == ["log1.phi_offset", "log1.psi_offset", "log2.psi_offset"]
+    drag, _ = set_params("pitch_quadratic_drag", [free, locked], [free.base, locked.base], {})
+    assert [p.name for p in drag] == ["c_dpsi"]
 
 
 def _synth(folder: Path, name: str, *extra: str) -> Path:
