@@ -155,10 +155,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
                       protect=[Path(args.config)] if args.config else [],
                       fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=progress,
                       rig=args.rig, params_file=rig_options.params_file(args), jobs=job_count(args.jobs))
-    print(f"verdict: {result.verdict}")
-    for effect in result.summary["effects"]:  # type: ignore[union-attr]
-        params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
-        print(f"effect: {effect['name']} ({params})")
+    _print_verdict(result.verdict, result.summary)
     for alt in result.summary.get("alternatives", [])[1:]:  # type: ignore[union-attr]
         params = ", ".join(f"{k} = {v:.4g}" for k, v in alt["parameters"].items())
         print(f"alternative: {' + '.join(alt['names'])} ({params})")
@@ -191,10 +188,7 @@ def _cmd_diagnose_logs(args: argparse.Namespace) -> int:
     result = diagnose_logs([Path(p) for p in args.log], out_path(args.out), force=args.force,
                            fit_fraction=args.fit_fraction, max_effects=args.max_effects, progress=_progress,
                            rig=args.rig, params_file=rig_options.params_file(args), jobs=job_count(args.jobs))
-    print(f"verdict: {result.verdict}")
-    for effect in result.summary["effects"]:  # type: ignore[union-attr]
-        params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
-        print(f"effect: {effect['name']} ({params})")
+    _print_verdict(result.verdict, result.summary)
     for entry in result.summary["logs"]:  # type: ignore[union-attr]
         print(f"log: {entry['log']}: alone {entry['own_verdict']}, jointly held-out "
               f"{entry['joint']['holdout_noise_ratio']:.3g} x noise")
@@ -202,6 +196,14 @@ def _cmd_diagnose_logs(args: argparse.Namespace) -> int:
     print(result.table)
     print(f"wrote {display(result.out)}/report.json, report.md, plots, and logs/NAME/ for each log")
     return 0
+
+
+def _print_verdict(verdict: str, summary: dict[str, object]) -> None:
+    """The verdict and each accepted effect with its parameters, one line each."""
+    print(f"verdict: {verdict}")
+    for effect in summary["effects"]:  # type: ignore[attr-defined]
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in effect["parameters"].items())
+        print(f"effect: {effect['name']} ({params})")
 
 
 def _cmd_diagnose_many(args: argparse.Namespace) -> int:
