@@ -34,7 +34,9 @@ def test_quick_run_prints_one_table(built: BuildResult, tmp_path: Path, capsys: 
     for row in ("speed vs solve_ivp at pitch error 1e-06 (10 ms)", "C core, one process, sim s / wall s",
                 "2 threads vs 1", "FMU per step via fmpy vs trivial FMU (10 ms)", "diagnose, 2 s at 100 Hz",
                 "peak RSS increment, 10 instances", "augmented FMU written, resources vs gcc build (report stage)",
-                "fit Jacobian, 10 parameters, sensitivities vs differences (2 s at 100 Hz)"):
+                "fit Jacobian, 10 parameters, sensitivities vs differences (2 s at 100 Hz)",
+                "diagnose, 2 s at 100 Hz, in replays of the same log", "diagnose, 16 s at 100 Hz vs 2 s at 100 Hz",
+                "diagnose, 2 s at 1000 Hz vs 2 s at 100 Hz"):
         assert row in out
     assert (tmp_path / "work_precision.png").stat().st_size > 10_000
 
@@ -135,3 +137,15 @@ def test_cli_bench_options_are_the_bench_parser() -> None:
     args = tools_cli.parse(["bench", "--quick", "--no-build"])
     assert args.quick and args.no_build and args.func is bench.command and args.command == "bench"
     assert _options(tools_cli.parser("bench")) == _options(bench.add_arguments(argparse.ArgumentParser()))
+
+def test_diagnosis_cost_rows_are_ratios_to_the_benchs_log() -> None:
+    base = bench.Cost(60.0, 100.0, diagnose_s=10.0, replay_s=0.005)
+    longer = bench.Cost(480.0, 100.0, diagnose_s=90.0, replay_s=0.04)
+    fast = bench.Cost(60.0, 1000.0, diagnose_s=16.0, replay_s=0.05)
+    rows = bench.scaling_rows(base, longer, fast)
+    assert [r.measurement for r in rows] == ["diagnose, 60 s at 100 Hz, in replays of the same log",
+                                             "diagnose, 480 s at 100 Hz vs 60 s at 100 Hz",
+                                             "diagnose, 60 s at 1000 Hz vs 60 s at 100 Hz"]
+    assert [r.ratio for r in rows] == [2000.0, 9.0, 1.6]
+    assert [r.met for r in rows] == ["no", "no", "no"]
+    assert bench.scaling_rows(bench.Cost(60.0, 100.0, 1.0, 0.005), longer, fast)[0].met == "yes"

@@ -56,6 +56,11 @@ How each figure is obtained:
   units): the total by the bench's own clock, the stages (load, replay, diagnostics,
   discovery, refit, report) as the result's ``times`` reports them. While ``trms.pipeline.diagnose``
   does not exist or does not import, the row says so; nothing is estimated.
+* **Diagnosis cost** (:mod:`~trms.tools.bench.scaling`): ``diagnose`` on the same squares log
+  at ``log_rate`` for ``duration`` and for 8 x ``duration``, and for ``duration`` at 1 kHz, each
+  against the fastest replay of the same log in the same run: the bench's log in replays
+  (target at most 500), the long log against it (at most 8.5x: linear in the length), the
+  1 kHz log against it (at most 1.5x).
 * **Cluster sweep** (:mod:`~trms.tools.bench.cluster`, also alone: ``python -m trms bench --cluster``):
   the sweep of ``cluster_logs`` 10 s logs on a Dask LocalCluster of one worker, then of two, each
   started and warmed before its clock starts; the ratio is one worker's wall time over two
@@ -98,6 +103,7 @@ from trms.tools.bench.config import (
 from trms.tools.bench.loop import ClosedLoopResult, closed_loop, stage_seconds, write_closed_loop_log
 from trms.tools.bench.overhead import FmuTiming, build_trivial_fmu, fmu_overhead
 from trms.tools.bench.rss import MemoryResult, memory, rss_probe
+from trms.tools.bench.scaling import Cost, cost, scaling
 from trms.tools.bench.table import (
     BATCH,
     CLUSTER,
@@ -113,6 +119,7 @@ from trms.tools.bench.table import (
     fmu_rows,
     format_table,
     memory_rows,
+    scaling_rows,
     work_rows,
     work_table,
 )
@@ -168,6 +175,10 @@ __all__ = [
     "cheapest_meeting",
     "closed_loop",
     "closed_loop_rows",
+    "Cost",
+    "cost",
+    "scaling",
+    "scaling_rows",
     "cluster_rows",
     "cluster_sweep",
     "command",

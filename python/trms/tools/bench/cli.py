@@ -26,6 +26,7 @@ from trms.tools.bench.loop import closed_loop
 from trms.tools.bench.overhead import build_trivial_fmu, fmu_overhead
 from trms.tools.bench.report import report_stage
 from trms.tools.bench.rss import memory
+from trms.tools.bench.scaling import scaling
 from trms.tools.bench.table import (
     Row,
     augment_rows,
@@ -35,6 +36,7 @@ from trms.tools.bench.table import (
     fmu_rows,
     format_table,
     memory_rows,
+    scaling_rows,
     sensitivity_rows,
     work_rows,
     work_table,
@@ -78,6 +80,7 @@ def run(config: BenchConfig, build_first: bool = True, progress: bool | None = N
         ("batch sweep", lambda: batch_rows(batch_sweep(config, config.comm_steps[0]), config.comm_steps[0])),
         ("FMU overhead", fmu),
         ("closed loop", lambda: closed_loop_rows(closed_loop(config), config)),
+        ("diagnosis cost", lambda: scaling_rows(*scaling(config))),
         ("augmented FMU", lambda: augment_rows(augment_timing(config))),
         ("fit Jacobians", lambda: _sensitivities(config)),
         ("memory", lambda: memory_rows(memory(config, trivial[0]))),

@@ -13,6 +13,7 @@ from trms.tools.bench.config import DIAGNOSE_STAGES, BenchConfig, _fmt, _ms
 from trms.tools.bench.loop import ClosedLoopResult
 from trms.tools.bench.overhead import FmuTiming
 from trms.tools.bench.rss import MemoryResult
+from trms.tools.bench.scaling import Cost
 from trms.tools.bench.work import STEPWISE, WorkPoint, best_baseline, best_core_point
 
 
@@ -50,6 +51,9 @@ BATCH = Target(">=", 1.7, ">= 1.7x")
 DIAGNOSE = Target("<=", 30.0, "< 30 s")
 CLUSTER = Target(">=", 1.7, ">= 1.7x")
 SENSITIVITY = Target(">=", 3.0, ">= 3x")
+REPLAYS = Target("<=", 500.0, "<= 500")
+LENGTH = Target("<=", 8.5, "<= 8.5x")
+FAST = Target("<=", 1.5, "<= 1.5x")
 
 
 def work_rows(points: Sequence[WorkPoint], config: BenchConfig) -> list[Row]:
@@ -123,6 +127,19 @@ def closed_loop_rows(result: ClosedLoopResult, config: BenchConfig) -> list[Row]
     if missing:
         rows.append(Row(f"  stages not reported: {', '.join(missing)}", "-"))
     return [Row(f"{label}, total", _fmt(result.total, "s"), "-", result.total, DIAGNOSE), *rows]
+
+
+def scaling_rows(base: Cost, longer: Cost, fast: Cost) -> list[Row]:
+    """A diagnosis in replays of its own log; a longer log and a faster one against the bench's."""
+    def name(c: Cost) -> str:
+        return f"{c.duration:g} s at {c.rate:g} Hz"
+
+    return [Row(f"diagnose, {name(base)}, in replays of the same log", f"{base.replays:,.0f} replays",
+                f"one replay {1e3 * base.replay_s:.3g} ms", base.replays, REPLAYS),
+            Row(f"diagnose, {name(longer)} vs {name(base)}", _fmt(longer.diagnose_s, "s"), _fmt(base.diagnose_s, "s"),
+                longer.diagnose_s / base.diagnose_s, LENGTH),
+            Row(f"diagnose, {name(fast)} vs {name(base)}", _fmt(fast.diagnose_s, "s"), _fmt(base.diagnose_s, "s"),
+                fast.diagnose_s / base.diagnose_s, FAST)]
 
 
 def augment_rows(timing: AugmentTiming) -> list[Row]:
