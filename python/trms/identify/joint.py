@@ -21,9 +21,9 @@ import numpy as np
 
 from trms.errors import TrmsError
 from trms.identify.discovery.candidates import Param, build_candidate, log_setting, nominal_param, nuisance_names
-from trms.identify.discovery.shooting import MAX_RESTARTS, REFIT_NFEV, RESTART_GAIN, clip_start, simulate_log
+from trms.identify.discovery.shooting import MAX_RESTARTS, REFIT_NFEV, clip_start, fit_params, restarted, simulate_log
 from trms.identify.discovery.verdict import estimation_covariance, noise_consistent, prediction_sensitivities
-from trms.identify.fitting import FitResult, fit
+from trms.identify.fitting import FitResult
 from trms.identify.replay import Replay
 from trms.model.description import Value, Values
 
@@ -103,7 +103,7 @@ def joint_fit(replays: Sequence[Replay], shared: Sequence[Param], fixed: Mapping
     log's base; a parameter named ``log{k}.name`` is log k's alone) and each log's initial states
     (started at ``starts[k]``) on the logs' fit segments together; restarted from its own optimum
     (a fresh trust region) while that lowers the cost by more than RESTART_GAIN, at most
-    ``restarts`` times, as :func:`trms.identify.discovery.shooting.converged_fit` does."""
+    ``restarts`` times (:func:`trms.identify.discovery.shooting.restarted`)."""
     if not replays:
         raise JointFitError("a joint fit needs at least one log")
     local = start_params(replays, starts)
@@ -116,19 +116,11 @@ def joint_fit(replays: Sequence[Replay], shared: Sequence[Param], fixed: Mapping
         return np.concatenate([(simulate_log(r, _per_log(k, r, fixed, x), r.split.boundary) / r.sigma).ravel()
                                for k, r in enumerate(replays)])
 
-    x0 = {p.name: clip_start(p, float(p.grid[0])) for p in params}
-    result: FitResult | None = None
-    for _ in range(restarts + 1):
-        again = fit(simulate, measured, [p.name for p in params], x0, {p.name: p.bounds for p in params},
-                    {p.name: p.scale for p in params if p.scale is not None},
-                    log_space=[p.name for p in params if p.scale is None], max_nfev=max_nfev)
-        gained = result is None or again.cost < result.cost * (1.0 - RESTART_GAIN)
-        if result is None or again.cost < result.cost:
-            result = again
-        if not gained:
-            break
-        x0 = {p.name: clip_start(p, float(result.values[p.name])) for p in params}
-    assert result is not None
+    def once(previous: FitResult | None) -> FitResult:
+        x0 = {p.name: clip_start(p, float(p.grid[0] if previous is None else previous.values[p.name])) for p in params}
+        return fit_params(simulate, measured, params, x0, max_nfev=max_nfev)
+
+    result = restarted(once, lambda r: r.cost, restarts)
     values = tuple(_per_log(k, r, fixed, result.values) for k, r in enumerate(replays))
     predictions = tuple(simulate_log(r, v) for r, v in zip(replays, values))
     logger.info("joint fit of %s on %d logs: cost %.4g after %d evaluations", ", ".join(p.name for p in shared),

@@ -10,6 +10,7 @@ import logging
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -187,33 +188,53 @@ def output_error(replay: Replay, current: Values, params: Sequence[Param],
     use = USE_SENSITIVITIES if sensitivities is None else sensitivities
     model = sensitivity_model(replay, base, [p.name for p in params], replay.split.boundary) if use else None
     analytic, sensitivity = model if model is not None else ((), None)
-    result = fit(simulate, replay.measured[fit_part], [p.name for p in params], x0,
-                 {p.name: p.bounds for p in params},
-                 {p.name: p.scale for p in params if p.scale is not None},
-                 log_space=[p.name for p in params if p.scale is None],
-                 weights=1.0 / replay.sigma, max_nfev=nfev, sensitivity=sensitivity, analytic=analytic)
+    result = fit_params(simulate, replay.measured[fit_part], params, x0, weights=1.0 / replay.sigma, max_nfev=nfev,
+                        sensitivity=sensitivity, analytic=analytic)
     values = {**base, **result.values}
     return Fitted(values, tuple(p.name for p in params), result, simulate_log(replay, values))
 
 
+def fit_params(simulate: Callable[[Mapping[str, float]], np.ndarray], measured: np.ndarray, params: Sequence[Param],
+               x0: Mapping[str, float], **options: Any) -> FitResult:
+    """:func:`trms.identify.fitting.fit` of ``params`` from ``x0``: each parameter's bounds, its
+    linear scale where it has one and log space where it has none; ``options`` go to ``fit``."""
+    return fit(simulate, measured, [p.name for p in params], x0, {p.name: p.bounds for p in params},
+               {p.name: p.scale for p in params if p.scale is not None},
+               log_space=[p.name for p in params if p.scale is None], **options)
+
+
+R = TypeVar("R")
+
+
+def restarted(once: Callable[[R | None], R], cost: Callable[[R], float], restarts: int = MAX_RESTARTS) -> R:
+    """``once(None)``, then ``once(best)`` from the best result so far while that lowers ``cost``
+    by more than RESTART_GAIN, at most ``restarts`` more times; the lowest-cost result (the
+    earlier on a tie). A fresh trust region from its own optimum: the trust-region solver stops on
+    its step tolerance in the narrow valleys of a lightly damped oscillation's cost long before
+    the optimum."""
+    best = once(None)
+    best_cost = cost(best)
+    for _ in range(restarts):
+        again = once(best)
+        again_cost = cost(again)
+        gained = again_cost < best_cost * (1.0 - RESTART_GAIN)
+        if again_cost < best_cost:
+            best, best_cost = again, again_cost
+        if not gained:
+            break
+    return best
+
+
 def converged_fit(replay: Replay, current: Values, params: Sequence[Param], budget: float = REFIT_BUDGET,
                   restarts: int = MAX_RESTARTS) -> Fitted:
-    """Output-error fit restarted from its own optimum (a fresh trust region) while that lowers
-    the fit cost by more than RESTART_GAIN, at most ``restarts`` times, each fit within
-    ``budget`` right-hand-side evaluations: the trust-region solver stops on its step tolerance
-    in the narrow valleys of a lightly damped oscillation's cost long before the optimum."""
-    values = dict(current)
-    best: Fitted | None = None
-    cost = math.inf
-    for _ in range(restarts + 1):
-        fitted = output_error(replay, values, params, {}, {p.name: float(values[p.name]) for p in params},
-                              REFIT_NFEV, budget)
-        new = prediction_cost(replay, fitted.prediction)
-        if best is not None and not new < cost * (1.0 - RESTART_GAIN):
-            return best if cost <= new else fitted
-        best, cost, values = fitted, new, dict(fitted.values)
-    assert best is not None
-    return best
+    """Output-error fit :func:`restarted` while it gains, each fit within ``budget``
+    right-hand-side evaluations."""
+    def once(previous: Fitted | None) -> Fitted:
+        values = dict(current) if previous is None else dict(previous.values)
+        return output_error(replay, values, params, {}, {p.name: float(values[p.name]) for p in params},
+                            REFIT_NFEV, budget)
+
+    return restarted(once, lambda f: prediction_cost(replay, f.prediction), restarts)
 
 
 def _state_names(setting: LogSetting) -> tuple[str, ...]:

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from trms.identify.discovery.candidates import Param
-from trms.identify.discovery.shooting import clip_start
-from trms.identify.fitting import CalibrationError, fit
+from trms.identify.discovery.shooting import clip_start, fit_params
+from trms.identify.fitting import CalibrationError
 from trms.model.description import Value
 from trms.runtime import core
 
@@ -110,9 +110,7 @@ def refit(true: Rival, rival: Rival, target: np.ndarray, start: Mapping[str, flo
         before = rms_sigma(target - simulate({}), sigma)
         if not params or before == 0.0:
             return Refit(true.label, rival.label, before, before, {}, 0, "nothing to refit")
-        result = fit(simulate, target, [p.name for p in params], x0, {p.name: p.bounds for p in params},
-                     {p.name: p.scale for p in params if p.scale is not None},
-                     log_space=[p.name for p in params if p.scale is None], weights=1.0 / sigma, max_nfev=max_nfev)
+        result = fit_params(simulate, target, params, x0, weights=1.0 / sigma, max_nfev=max_nfev)
     except (CalibrationError, core.CoreError) as exc:
         logger.info("refit of %s to %s failed (%s): no separation credited", rival.label, true.label, exc)
         return Refit(true.label, rival.label, 0.0, math.nan, {}, 0, f"refit failed, no separation credited: {exc}")
