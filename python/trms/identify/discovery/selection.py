@@ -111,10 +111,21 @@ class _State:
     picks: dict[str, Pick] = field(default_factory=dict)
     #: The discovery's notes for the report (:attr:`Discovery.notes`), each once.
     notes: list[str] = field(default_factory=list)
+    #: :func:`_consistent` of the fits it was asked about, by id (with the fit, to rule out a
+    #: reused id): the unrefitted baseline is tested by round 1's gate and again by the verdict.
+    checks: dict[int, tuple[Fitted, tuple[str, ...], tuple[bool, list]]] = field(default_factory=dict)
 
     def note(self, text: str) -> None:
         if text not in self.notes:
             self.notes.append(text)
+
+    def consistent(self, replay: Replay, fitted: Fitted, names: Sequence[str]) -> tuple[bool, list]:
+        """:func:`_consistent`, computed once per fit and parameter list."""
+        known = self.checks.get(id(fitted))
+        if known is None or known[0] is not fitted or known[1] != tuple(names):
+            known = (fitted, tuple(names), _consistent(replay, fitted, names))
+            self.checks[id(fitted)] = known
+        return known[2]
 
 
 def _check_names(candidates: Sequence[str] | None, nominal: Sequence[str], replay: Replay) -> tuple[str, ...]:
@@ -302,7 +313,7 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
     generic = None
     if GENERIC in names and not st.generic_done:
         generic = _generic(replay, st, screen, setting, nominal, nominal_params, round_no, say)
-    noise_only = _consistent(replay, st.baseline, [p.name for p in nominal_params])[0]
+    noise_only = st.consistent(replay, st.baseline, [p.name for p in nominal_params])[0]
     return _choose(replay, st, scored, generic, noise_only)
 
 
@@ -535,7 +546,7 @@ def _converge(replay: Replay, st: _State, nominal_params: Sequence[Param]) -> No
 def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], baseline: Fitted,
               choice: NominalChoice, say: Progress) -> Discovery:
     baseline_names = [p.name for p in nominal_params]
-    base_consistent, base_reports = _consistent(replay, baseline, baseline_names)
+    base_consistent, base_reports = st.consistent(replay, baseline, baseline_names)
     decision: dict[str, object] = {
         "baseline_consistent_with_noise": base_consistent,
         "baseline_holdout_noise_ratio": _noise_ratios(replay, base_reports),
