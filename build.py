@@ -54,7 +54,7 @@ def bootstrap() -> None:
 def _workers(args: list[str]) -> list[str]:
     """One xdist worker per core, a test file per worker at a time (its module fixtures built
     once), unless the arguments choose the workers themselves."""
-    if any(a == "-n" or a.startswith(("-n", "--numprocesses")) or "xdist" in a for a in args):
+    if any(a.startswith(("-n", "--numprocesses")) or "xdist" in a for a in args):
         return []
     return ["-n", "auto", "--dist", "loadfile"]
 
