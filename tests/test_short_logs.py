@@ -44,9 +44,11 @@ def test_count_follows_the_regression() -> None:
 def test_undetermined_weak_form_does_not_switch_discovery_off() -> None:
     """A 6 s log (3.6 s fit segment) with a pitch drag: with 16 nominal regressors every torque
     candidate's weak-form t is NaN, yet the drag gets its output-error fit and held-out scores
-    (before, it was dropped unfitted with "t = nan"), and the discovery says why."""
+    (before, it was dropped unfitted with "t = nan"), and the discovery says why. The drag is
+    strong (c_dpsi = 0.03): with 16 parameters fitted on 3.6 s a weaker one leaves a baseline
+    that the estimation error allowed for calls consistent, and then no candidate is fitted."""
     spec = SynthSpec(duration=6.0, sample_rate=100.0, excitation="prbs", seed=3,
-                     effects={"pitch_quadratic_drag": {"c_dpsi": 0.01}})
+                     effects={"pitch_quadratic_drag": {"c_dpsi": 0.03}})
     synth = synthesize(spec)
     channels = {"u_m": synth.u[:, 0], "u_t": synth.u[:, 1], "psi": synth.measured["psi"], "phi": synth.measured["phi"]}
     lg = Log(synth.time, channels, "short.csv", [], ExperimentConfig())

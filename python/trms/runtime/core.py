@@ -102,9 +102,12 @@ def rhs(x: np.ndarray, u: np.ndarray, values: Mapping[str, float | int | bool] |
     xs = np.ascontiguousarray(np.atleast_2d(x), dtype=np.float64)
     us = np.ascontiguousarray(np.broadcast_to(np.atleast_2d(u), (xs.shape[0], NU)), dtype=np.float64)
     out = np.empty_like(xs)
+    # One buffer per array and pointer arithmetic per row: three from_buffer calls per row cost
+    # twice the right-hand side itself.
+    xp, up, op = (ffi.from_buffer("double[]", a) for a in (xs, us, out))
+    nx = xs.shape[1]
     for k in range(xs.shape[0]):
-        status = lib.trms_rhs(p, ffi.from_buffer("double[]", xs[k]), ffi.from_buffer("double[]", us[k]),
-                              ffi.from_buffer("double[]", out[k]))
+        status = lib.trms_rhs(p, xp + nx * k, up + NU * k, op + nx * k)
         if status != 0:
             raise CoreError(f"trms_rhs failed with status {status} at row {k}", status, k)
     return out[0] if np.ndim(x) == 1 else out

@@ -287,6 +287,11 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
         else:
             structural.append(cand)
     torque.sort(key=lambda item: -item[0] if math.isfinite(item[0]) else math.inf)
+    if st.consistent(replay, st.baseline, [p.name for p in nominal_params])[0]:
+        generic = [(Candidate(GENERIC, "generic", ()), math.nan)] if GENERIC in names and not st.generic_done else []
+        _not_fitted(st, [(cand, t) for t, cand, _ in torque] + [(cand, math.nan) for cand in structural] + generic,
+                    round_no)
+        return None
     scored: list[Scored] = []
     tasks: list[tuple[Candidate, Mapping[str, float], float]] = []
     for t, cand, hint in torque:
@@ -313,8 +318,17 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
     generic = None
     if GENERIC in names and not st.generic_done:
         generic = _generic(replay, st, screen, setting, nominal, nominal_params, round_no, say)
-    noise_only = st.consistent(replay, st.baseline, [p.name for p in nominal_params])[0]
-    return _choose(replay, st, scored, generic, noise_only)
+    return _choose(replay, st, scored, generic)
+
+
+def _not_fitted(st: _State, cands: Sequence[tuple[Candidate, float]], round_no: int) -> None:
+    """Record the round's candidates as not fitted, with their weak-form t: the round's baseline
+    residual is already consistent with the noise, so no fit could be accepted (the verdict's
+    test, :func:`_consistent`) and its cost is spared."""
+    for cand, t in cands:
+        st.scores.append(CandidateScore(cand.name, cand.kind, {}, _unscored(round_no, t), False,
+                                        "not fitted: the baseline held-out residual is already consistent with noise",
+                                        "the baseline held-out residual is already consistent with noise"))
 
 
 def _collect(st: _State, scored: list[Scored], result: Scored | CandidateScore) -> None:
@@ -349,19 +363,11 @@ def _generic(replay: Replay, st: _State, screen: WeakScreen, setting: LogSetting
     return result
 
 
-def _choose(replay: Replay, st: _State, scored: list[Scored], generic: Scored | None,
-            noise_only: bool) -> Pick | None:
+def _choose(replay: Replay, st: _State, scored: list[Scored], generic: Scored | None) -> Pick | None:
     """The best passing catalog candidate, unless the generic term passes and is clearly better;
     with it, the passing catalog candidates the held-out evidence cannot tell from it
-    (:func:`~trms.identify.discovery.scoring.indistinguishable`). Nothing is accepted when the
-    round's baseline residual is already consistent with noise. An implausible magnitude is
+    (:func:`~trms.identify.discovery.scoring.indistinguishable`). An implausible magnitude is
     advice carried with the candidate, never a reason to take a worse one."""
-    if noise_only:
-        why = Finding("the residual is already consistent with the noise",
-                      "the baseline held-out residual is already consistent with noise")
-        for s in [*scored, *([generic] if generic is not None else [])]:
-            _record_rejected(st, s, [why])
-        return None
     passing = sorted((s for s in scored if not s.problems), key=lambda s: s.scores["holdout_rmse"])
     best = passing[0] if passing else None
     chosen = best
