@@ -44,7 +44,7 @@ from trms.outputs import atomic_folder, check_folder
 from trms.pipeline import html_report
 from trms.pipeline.document import content
 from trms.pipeline.effect_curves import EffectCurve, effect_curve
-from trms.pipeline.figures import LogView, write_figures
+from trms.pipeline.figures import LogView, drawing, start_figures, write_figures
 from trms.pipeline.report import markdown, metrics, table, write_json
 from trms.progress import ProgressEvent, Reporter, Stage, silent
 from trms.runtime import fmu
@@ -334,7 +334,7 @@ def run(lg: Log, out: Path | None = None, *, fit_fraction: float = 0.6, max_effe
     protected = [*inputs, lg.source, *([params_file] if params_file else [])]
     with atomic_folder(out, inputs=protected, force=force) as tmp:
         analysis = analyse(lg, fit_fraction, max_effects, emit, times, resolved, jobs)
-        return _write(analysis, published_as or out, tmp, emit, times)
+        return _write(analysis, published_as or out, tmp, emit, times, jobs)
 
 
 def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, times: StageTimes,
@@ -379,10 +379,12 @@ def augmented_fmu(a: Analysis, tmp: Path) -> tuple[Path, float]:
 
 
 def documents(a: Analysis, out: Path, tmp: Path, deviation: float, times: StageTimes,
-              clock: float) -> dict[str, object]:
-    """Plots, report.md, report.html and report.json in ``tmp`` (``out`` is the folder's final name); the
-    report stage's time, measured from ``clock``, covers all of them but the JSON dump."""
-    figures = write_figures(tmp, _views(a), _curves(a), AUTOCORRELATION_LAGS)
+              clock: float, figures: list[dict[str, str]] | None = None) -> dict[str, object]:
+    """report.md, report.html and report.json in ``tmp`` (``out`` is the folder's final name), with
+    the ``figures`` already drawn there (None: drawn now); the report stage's time, measured from
+    ``clock``, covers all of them but the JSON dump."""
+    if figures is None:
+        figures = write_figures(tmp, _views(a), _curves(a), AUTOCORRELATION_LAGS)
     summary = a.summary(Path(os.path.abspath(out)) / "trms_augmented.fmu", times)
     summary["fmu_check"] = {"max_relative_deviation": deviation, "tolerance": FMU_CHECK_RTOL}
     page = content(summary, figures)
@@ -394,12 +396,16 @@ def documents(a: Analysis, out: Path, tmp: Path, deviation: float, times: StageT
     return summary
 
 
-def _write(a: Analysis, out: Path, tmp: Path, emit: Reporter, times: StageTimes) -> DiagnoseResult:
-    """The report stage: the augmented FMU (checked against the metrics), plots, JSON, Markdown."""
+def _write(a: Analysis, out: Path, tmp: Path, emit: Reporter, times: StageTimes, jobs: int = 1) -> DiagnoseResult:
+    """The report stage: the plots (on ``jobs`` processes, beside the rest), the augmented FMU
+    (checked against the metrics), JSON, Markdown, HTML."""
     clock = time.perf_counter()
     emit(ProgressEvent(Stage.REPORT, "writing the report and the augmented FMU"))
-    _, deviation = augmented_fmu(a, tmp)
-    summary = documents(a, out, tmp, deviation, times, clock)
+    with drawing(jobs) as pool:
+        drawn = start_figures(tmp, _views(a), _curves(a), AUTOCORRELATION_LAGS, pool)
+        _, deviation = augmented_fmu(a, tmp)
+        figures = drawn()
+    summary = documents(a, out, tmp, deviation, times, clock, figures)
     return DiagnoseResult(out, a.discovery.verdict, a.table(), summary, times)
 
 

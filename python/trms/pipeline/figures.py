@@ -9,7 +9,10 @@ MATLAB's ``resid`` shows them.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import concurrent.futures
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -238,14 +241,20 @@ def _skipped_note(curves: Sequence[EffectCurve]) -> str:
     return " ".join(f"No curve for {c.effect} on {c.log}: {c.skipped}." for c in curves if c.skipped)
 
 
-def write_figures(folder: Path, views: Sequence[LogView], curves: Sequence[EffectCurve],
-                  max_lag: int) -> list[dict[str, str]]:
-    """Every plot of the report into ``folder``; one entry (file, title, caption) per plot written."""
+def plots(folder: Path, views: Sequence[LogView], curves: Sequence[EffectCurve],
+          max_lag: int) -> list[tuple[Callable[..., None], tuple]]:
+    """Every plot of the report into ``folder``, as (function, arguments), the costliest first."""
+    drawn = [c for c in curves if not c.skipped]
+    return [(plot_traces, (folder / "traces.png", views)),
+            (plot_crosscorrelation, (folder / "crosscorrelation.png", views, max_lag)),
+            (plot_residuals, (folder / "residuals.png", views)),
+            (plot_autocorrelation, (folder / "autocorrelation.png", views, max_lag)),
+            *([(plot_effect_curves, (folder / "effects.png", drawn))] if drawn else [])]
+
+
+def entries(views: Sequence[LogView], curves: Sequence[EffectCurve], max_lag: int) -> list[dict[str, str]]:
+    """One entry (file, title, caption) per plot :func:`plots` writes, in the report's order."""
     lag_s = max_lag * views[0].dt
-    plot_traces(folder / "traces.png", views)
-    plot_residuals(folder / "residuals.png", views)
-    plot_autocorrelation(folder / "autocorrelation.png", views, max_lag)
-    plot_crosscorrelation(folder / "crosscorrelation.png", views, max_lag)
     figures = [
         {"file": "traces.png", "title": "Measured, baseline and augmented traces",
          "caption": "Left: the whole log, the held-out segment shaded (its start dotted). Right: a zoom on "
@@ -261,9 +270,7 @@ def write_figures(folder: Path, views: Sequence[LogView], curves: Sequence[Effec
          "caption": f"Held-out residual against each input, lags ±{lag_s:.3g} s (positive: the input leads); grey: the "
                     "95 % band of the augmented residual by Bartlett's formula (valid for a coloured residual)."},
     ]
-    drawn = [c for c in curves if not c.skipped]
-    if drawn:
-        plot_effect_curves(folder / "effects.png", drawn)
+    if any(not c.skipped for c in curves):
         figures.append({"file": "effects.png", "title": "Residual torque against the state each effect acts through",
                         "caption": "Orange: the residual torque of the final model with the effect switched off, in "
                                    "equal-count bins of the state (mean ± standard error; from the second derivative "
@@ -272,3 +279,41 @@ def write_figures(folder: Path, views: Sequence[LogView], curves: Sequence[Effec
     elif curves:
         figures.append({"file": "", "title": "Residual torque against the state", "caption": _skipped_note(curves)})
     return figures
+
+
+@contextmanager
+def drawing(jobs: int) -> Iterator[Executor | None]:
+    """Where the plots are drawn: in this process (``jobs`` 1, None), or on a pool of ``jobs``
+    processes, so that they are drawn beside each other and beside the caller's other work (the
+    augmented FMU's check). matplotlib is imported first, so that forked workers inherit it."""
+    if jobs <= 1:
+        yield None
+        return
+    _pyplot()
+    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
+        yield pool
+
+
+def start_figures(folder: Path, views: Sequence[LogView], curves: Sequence[EffectCurve], max_lag: int,
+                  pool: Executor | None = None) -> Callable[[], list[dict[str, str]]]:
+    """Start every plot of the report (:func:`plots`) on ``pool`` (None: draw them now); the
+    returned function waits for them and gives their entries (:func:`entries`)."""
+    tasks = plots(folder, views, curves, max_lag)
+    if pool is None:
+        for fn, args in tasks:
+            fn(*args)
+        return lambda: entries(views, curves, max_lag)
+    futures = [pool.submit(fn, *args) for fn, args in tasks]
+
+    def finish() -> list[dict[str, str]]:
+        for f in futures:
+            f.result()
+        return entries(views, curves, max_lag)
+
+    return finish
+
+
+def write_figures(folder: Path, views: Sequence[LogView], curves: Sequence[EffectCurve],
+                  max_lag: int) -> list[dict[str, str]]:
+    """Every plot of the report into ``folder``, in this process; one entry (file, title, caption) per plot."""
+    return start_figures(folder, views, curves, max_lag)()
