@@ -98,9 +98,10 @@ def test_closed_loop_times_the_stages_diagnose_reports(built: BuildResult, monke
 
     seen: dict[str, object] = {}
 
-    def diagnose(log: Path, out: Path) -> Result:
+    def diagnose(log: Path, out: Path, jobs: int) -> Result:
         seen["rows"] = len(Path(log).read_text().splitlines()) - 1
         seen["out"] = out
+        seen["jobs"] = jobs
         return Result(Times(load=0.25, refit=0.5))
 
     module = types.ModuleType("trms.pipeline.diagnose")
@@ -111,6 +112,7 @@ def test_closed_loop_times_the_stages_diagnose_reports(built: BuildResult, monke
     result = bench.closed_loop(config)
     assert result.available and result.stages == {"load": 0.25, "refit": 0.5}
     assert seen["rows"] == result.samples == int(config.duration * config.log_rate) + 1
+    assert seen["jobs"] == bench.JOBS  # as `trms diagnose` runs by default
     assert not Path(str(seen["out"])).exists()  # the bench leaves no files behind
     rows = bench.closed_loop_rows(result, config)
     assert rows[0].target is bench.DIAGNOSE and rows[0].met == "yes"
@@ -139,13 +141,15 @@ def test_cli_bench_options_are_the_bench_parser() -> None:
     assert _options(tools_cli.parser("bench")) == _options(bench.add_arguments(argparse.ArgumentParser()))
 
 def test_diagnosis_cost_rows_are_ratios_to_the_benchs_log() -> None:
-    base = bench.Cost(60.0, 100.0, diagnose_s=10.0, replay_s=0.005)
-    longer = bench.Cost(480.0, 100.0, diagnose_s=90.0, replay_s=0.04)
-    fast = bench.Cost(60.0, 1000.0, diagnose_s=16.0, replay_s=0.05)
-    rows = bench.scaling_rows(base, longer, fast)
-    assert [r.measurement for r in rows] == ["diagnose, 60 s at 100 Hz, in replays of the same log",
+    base = bench.Cost(60.0, 100.0, diagnose_s=10.0, replay_s=0.005, jobs=2)
+    longer = bench.Cost(480.0, 100.0, diagnose_s=90.0, replay_s=0.04, jobs=2)
+    fast = bench.Cost(60.0, 1000.0, diagnose_s=16.0, replay_s=0.05, jobs=2)
+    serial = bench.Cost(60.0, 100.0, diagnose_s=15.0, replay_s=0.006, jobs=1)
+    rows = bench.scaling_rows(base, longer, fast, serial)
+    assert [r.measurement for r in rows] == ["diagnose, 60 s at 100 Hz, in replays of the same log (2 processes)",
+                                             "  same, on one process",
                                              "diagnose, 480 s at 100 Hz vs 60 s at 100 Hz",
                                              "diagnose, 60 s at 1000 Hz vs 60 s at 100 Hz"]
-    assert [r.ratio for r in rows] == [2000.0, 9.0, 1.6]
-    assert [r.met for r in rows] == ["no", "no", "no"]
-    assert bench.scaling_rows(bench.Cost(60.0, 100.0, 1.0, 0.005), longer, fast)[0].met == "yes"
+    assert [r.ratio for r in rows] == [2000.0, 2500.0, 9.0, 1.6]
+    assert [r.met for r in rows] == ["no", "-", "no", "no"]
+    assert bench.scaling_rows(bench.Cost(60.0, 100.0, 1.0, 0.005, 2), longer, fast, serial)[0].met == "yes"

@@ -92,6 +92,7 @@ from trms.tools.bench.cli import BenchResult, CpuMeter, add_arguments, command, 
 from trms.tools.bench.cluster import ClusterResult, cluster_sweep
 from trms.tools.bench.config import (
     DIAGNOSE_STAGES,
+    JOBS,
     SWEPT,
     TRIVIAL_FMU,
     TRIVIAL_INPUTS,
@@ -147,6 +148,7 @@ __all__ = [
     "FMU_FLOOR",
     "REAL_TIME",
     "SPEEDUP",
+    "JOBS",
     "STEPWISE",
     "SWEPT",
     "TRIVIAL_FMU",

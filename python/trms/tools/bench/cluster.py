@@ -1,6 +1,6 @@
 """The sweep on a Dask LocalCluster of two workers against one worker, measured in the same run.
 
-    python -m trms bench --cluster [--cluster-logs 6]
+    python -m trms bench --cluster [--cluster-logs 12]
 
 Both clusters are started and their workers warmed (trms.tools.sweep imported, the core library
 loaded by one tiny simulation) before the clock starts, so the figure is the sweep's own
@@ -45,11 +45,9 @@ def cluster_tasks(logs: int) -> list[sweep.Task]:
 
 
 def _warm() -> None:
-    import numpy as np
-
-    from trms.runtime import core
-
-    core.simulate(np.array([0.0, 0.01]), np.zeros((2, 2)))
+    """One short clean log of the sweep: every module a log's discovery imports, and its core
+    library, loaded before the clock starts (each worker of two would otherwise pay it once)."""
+    sweep.outcome((sweep.CLEAN, 0, sweep.NOISE_LEVELS[0], 2.0))
 
 
 def timed_sweep(runs: Sequence[sweep.Task], workers: int) -> tuple[float, list[sweep.Outcome]]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,6 +19,8 @@ from trms.runtime.builder import BUILD_DIR
 
 #: The benchmarks' one logger (``python -m trms bench`` prints its lines on stderr).
 log = logging.getLogger("trms.tools.bench")
+#: Processes of a benchmarked diagnosis: ``trms diagnose``'s default, one per core.
+JOBS = os.cpu_count() or 1
 
 
 TRIVIAL_SOURCE = Path(__file__).parent.with_name("trivial_fmu")
@@ -53,7 +56,7 @@ class BenchConfig:
     batch_workers: int = 2
     instances: int = 1000
     log_rate: float = 100.0
-    cluster_logs: int = 6  #: logs of the LocalCluster sweep (0: not run)
+    cluster_logs: int = 12  #: logs of the LocalCluster sweep (0: not run)
     out: Path = Path("out/bench")
 
     @classmethod

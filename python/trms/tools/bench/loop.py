@@ -16,7 +16,7 @@ import numpy as np
 
 from trms.model import scenarios
 from trms.runtime import core
-from trms.tools.bench.config import BenchConfig, log
+from trms.tools.bench.config import JOBS, BenchConfig, log
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,6 @@ def closed_loop(config: BenchConfig) -> ClosedLoopResult:
         samples = write_closed_loop_log(path, config.duration, config.log_rate)
         log.info("closed loop: diagnose on %d samples", samples)
         start = time.perf_counter()
-        result = fn(path, Path(tmp) / "report")
+        result = fn(path, Path(tmp) / "report", jobs=JOBS)
         total = time.perf_counter() - start
     return ClosedLoopResult(True, stages=stage_seconds(result), total=total, samples=samples)

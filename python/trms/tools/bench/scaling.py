@@ -1,7 +1,9 @@
 """What a diagnosis costs against its log (issue 16's targets): ``trms diagnose`` on the squares
 log of :func:`~trms.tools.bench.loop.write_closed_loop_log` at the bench's rate and duration, the
 same LONGER times as long, and the same duration at FAST_RATE, each against one replay of the
-same log (the C core stepping as the FMU over the log's own grid), all in one run."""
+same log (the C core stepping as the FMU over the log's own grid), all in one run. Each
+diagnosis runs on JOBS processes, as ``trms diagnose`` does by default; the bench's log is
+also diagnosed on one process."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ from pathlib import Path
 
 from trms.model import scenarios
 from trms.runtime import core
-from trms.tools.bench.config import BenchConfig, _best, log
+from trms.tools.bench.config import JOBS, BenchConfig, _best, log
 from trms.tools.bench.loop import write_closed_loop_log
 
 #: The long log, in multiples of the bench's duration (480 s against 60 s).
@@ -29,15 +31,16 @@ class Cost:
     rate: float
     diagnose_s: float
     replay_s: float
+    jobs: int
 
     @property
     def replays(self) -> float:
         return self.diagnose_s / self.replay_s
 
 
-def cost(duration: float, rate: float, budget: float) -> Cost:
-    """``trms.pipeline.diagnose.diagnose`` on the squares log of ``duration`` at ``rate``, and the
-    fastest of the replays that fit in ``budget`` seconds."""
+def cost(duration: float, rate: float, budget: float, jobs: int = JOBS) -> Cost:
+    """``trms.pipeline.diagnose.diagnose`` on the squares log of ``duration`` at ``rate`` on
+    ``jobs`` processes, and the fastest of the replays that fit in ``budget`` seconds."""
     from trms.pipeline.diagnose import diagnose
 
     sc = scenarios.squares(duration=duration, dt=1.0 / rate)
@@ -47,13 +50,13 @@ def cost(duration: float, rate: float, budget: float) -> Cost:
         samples = write_closed_loop_log(path, duration, rate)
         log.info("diagnosis cost: %g s at %g Hz (%d samples)", duration, rate, samples)
         start = time.perf_counter()
-        diagnose(path, Path(tmp) / "report")
+        diagnose(path, Path(tmp) / "report", jobs=jobs)
         total = time.perf_counter() - start
-    return Cost(duration, rate, total, replay)
+    return Cost(duration, rate, total, replay, jobs)
 
 
-def scaling(config: BenchConfig) -> tuple[Cost, Cost, Cost]:
-    """The bench's log, the long one and the fast one."""
+def scaling(config: BenchConfig) -> tuple[Cost, Cost, Cost, Cost]:
+    """The bench's log, the long one, the fast one, and the bench's log on one process."""
     base = cost(config.duration, config.log_rate, config.budget)
     return (base, cost(LONGER * config.duration, config.log_rate, config.budget),
-            cost(config.duration, FAST_RATE, config.budget))
+            cost(config.duration, FAST_RATE, config.budget), cost(config.duration, config.log_rate, config.budget, 1))

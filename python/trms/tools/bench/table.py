@@ -129,13 +129,16 @@ def closed_loop_rows(result: ClosedLoopResult, config: BenchConfig) -> list[Row]
     return [Row(f"{label}, total", _fmt(result.total, "s"), "-", result.total, DIAGNOSE), *rows]
 
 
-def scaling_rows(base: Cost, longer: Cost, fast: Cost) -> list[Row]:
-    """A diagnosis in replays of its own log; a longer log and a faster one against the bench's."""
+def scaling_rows(base: Cost, longer: Cost, fast: Cost, serial: Cost) -> list[Row]:
+    """A diagnosis in replays of its own log, and on one process; a longer log and a faster one
+    against the bench's."""
     def name(c: Cost) -> str:
         return f"{c.duration:g} s at {c.rate:g} Hz"
 
-    return [Row(f"diagnose, {name(base)}, in replays of the same log", f"{base.replays:,.0f} replays",
-                f"one replay {1e3 * base.replay_s:.3g} ms", base.replays, REPLAYS),
+    return [Row(f"diagnose, {name(base)}, in replays of the same log ({base.jobs} processes)",
+                f"{base.replays:,.0f} replays", f"one replay {1e3 * base.replay_s:.3g} ms", base.replays, REPLAYS),
+            Row("  same, on one process", f"{serial.replays:,.0f} replays", f"one replay {1e3 * serial.replay_s:.3g} ms",
+                serial.replays),
             Row(f"diagnose, {name(longer)} vs {name(base)}", _fmt(longer.diagnose_s, "s"), _fmt(base.diagnose_s, "s"),
                 longer.diagnose_s / base.diagnose_s, LENGTH),
             Row(f"diagnose, {name(fast)} vs {name(base)}", _fmt(fast.diagnose_s, "s"), _fmt(base.diagnose_s, "s"),
