@@ -15,6 +15,7 @@ from trms.data.synth.measure import synthesize
 from trms.data.synth.spec import SynthSpec
 from trms.identify.discovery.candidates import nominal_param
 from trms.identify.joint import joint_fit, local_name, set_params
+from trms.identify.joint_choice import Proposal, agreement, choose
 from trms.identify.replay import Replay, make_replay
 from trms.pipeline.diagnose import diagnose
 
@@ -22,9 +23,10 @@ TRUE_F_VPSI = 0.003
 NOMINAL_F_VPSI = 0.0024
 
 
-def _replay(seed: int, rate: float, locked: str | None = None, start: dict[str, float] | None = None) -> Replay:
+def _replay(seed: int, rate: float, locked: str | None = None, start: dict[str, float] | None = None,
+            f_vpsi: float = TRUE_F_VPSI) -> Replay:
     spec = SynthSpec(duration=8.0, sample_rate=rate, excitation="prbs", seed=seed, locked=locked,
-                     start=start or {}, parameters={"f_vpsi": TRUE_F_VPSI})
+                     start=start or {}, parameters={"f_vpsi": f_vpsi})
     s = synthesize(spec)
     channels = {"u_m": s.u[:, 0], "u_t": s.u[:, 1], **s.measured}
     return make_replay(Log(s.time, channels, f"s{seed}.csv", [], ExperimentConfig(locked=locked)))
@@ -48,6 +50,44 @@ def test_a_shared_parameter_is_recovered_better_from_two_logs_each_with_its_own_
         assert abs(both.result.values[name] - true_start) < 4.0 * both.result.stderr[name] + 1e-3
         assert both.values[k]["psi_start"] == both.result.values[name]
     assert both.values[1]["lock_phi"] and not both.values[0]["lock_phi"]
+
+
+def test_standard_errors_take_each_logs_own_residual_variance() -> None:
+    """A second log equal to the first but with its residual about the first's optimum made ten
+    times larger (a log the model fits badly): the optimum stays where the first log puts it (its
+    gradient there is ten times the first's, zero), so the information of the two logs is
+    ``J^T J / s^2 (1 + 1/100)``: with a variance per log the standard error is the first log's
+    over sqrt(1.01), with one pooled variance ((1 + 100) / 2 of the first's) it would be
+    sqrt(50.5 / 2) = 5.0 times the first's."""
+    import copy
+
+    first = _replay(1, 100.0)
+    shared = [nominal_param("f_vpsi", NOMINAL_F_VPSI)]
+    alone = joint_fit([first], shared, {}, [first.base])
+    se_alone = alone.standard_errors()["f_vpsi"]
+    # one log: the variance per log is the fit's own (the same s^2 and J, by sensitivities here)
+    assert abs(se_alone / alone.result.stderr["f_vpsi"] - 1.0) < 0.01
+    worse = copy.copy(first)
+    worse.measured = alone.predictions[0] + 10.0 * (first.measured - alone.predictions[0])
+    both = joint_fit([first, worse], shared, {}, [alone.values[0], alone.values[0]])
+    assert abs(both.shared_values()["f_vpsi"] / alone.shared_values()["f_vpsi"] - 1.0) < 1e-3
+    assert abs(both.standard_errors()["f_vpsi"] * (1.01 ** 0.5) / se_alone - 1.0) < 0.02
+    assert abs(both.result.stderr["f_vpsi"] / se_alone / (50.5 / 2) ** 0.5 - 1.0) < 0.05
+
+
+@pytest.mark.parametrize(("second_f_vpsi", "disagree"), [(TRUE_F_VPSI, False), (4 * TRUE_F_VPSI, True)])
+def test_logs_that_contradict_each_other_are_told_apart_from_an_average(second_f_vpsi: float,
+                                                                        disagree: bool) -> None:
+    """Two logs whose pitch friction is the same, or four times larger in the second (another
+    rig): fitted alone, each log's held-out residual beats the joint compromise by the acceptance
+    rule only when they disagree."""
+    first, second = _replay(1, 100.0), _replay(2, 100.0, f_vpsi=second_f_vpsi)
+    proposed = Proposal({"f_vpsi": NOMINAL_F_VPSI}, (first.base, second.base), (), {})
+    chosen = choose([first, second], proposed).chosen
+    agree = agreement([first, second], proposed, chosen)
+    assert any(g.disagrees for g in agree) is disagree
+    if disagree:
+        assert all(g.separate < g.joint for g in agree)
 
 
 def test_encoder_offsets_are_fitted_per_log_and_physical_effects_once() -> None:

@@ -253,7 +253,7 @@ class FitResult:
         return "\n".join(lines)
 
 
-def _covariance(
+def covariance(
     jac: np.ndarray, s2: float, names: tuple[str, ...]
 ) -> tuple[np.ndarray, float, dict[str, str]]:
     """cov_z = s^2 (J^T J)^-1 through the SVD of the column-normalised J, and null-space flags."""
@@ -471,7 +471,7 @@ def fit(
     r = res.fun
     dof = r.size - len(names_t)
     s2 = float(r @ r) / dof
-    cov_z, cond, flags = _covariance(res.jac, s2, names_t)
+    cov_z, cond, flags = covariance(res.jac, s2, names_t)
     d = coords.dx_dz(res.x)
     cov_x = cov_z * np.outer(d, d)
     x = coords.to_x(res.x)

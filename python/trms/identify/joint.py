@@ -23,7 +23,7 @@ from trms.errors import TrmsError
 from trms.identify.discovery.candidates import Param, build_candidate, log_setting, nominal_param, nuisance_names
 from trms.identify.discovery.shooting import MAX_RESTARTS, REFIT_NFEV, clip_start, fit_params, restarted, simulate_log
 from trms.identify.discovery.verdict import estimation_covariance, noise_consistent, prediction_sensitivities
-from trms.identify.fitting import FitResult
+from trms.identify.fitting import FitResult, covariance
 from trms.identify.replay import Replay
 from trms.model.description import Value, Values
 
@@ -75,13 +75,16 @@ class JointFit:
     result: FitResult
     values: tuple[Values, ...]
     predictions: tuple[np.ndarray, ...]
+    #: Standard errors of the shared parameters with one residual variance per log
+    #: (:func:`per_log_stderr`).
+    stderr: Mapping[str, float]
 
     def shared_values(self) -> dict[str, float]:
         """The fitted parameters that are not the starts; those of PER_LOG as ``log{k}.name``."""
         return {n: float(self.result.values[n]) for n in self.shared}
 
     def standard_errors(self) -> dict[str, float]:
-        return {n: float(self.result.stderr[n]) for n in self.shared}
+        return {n: float(self.stderr[n]) for n in self.shared}
 
 
 def _per_log(k: int, r: Replay, base: Mapping[str, Value], x: Mapping[str, float]) -> Values:
@@ -125,7 +128,32 @@ def joint_fit(replays: Sequence[Replay], shared: Sequence[Param], fixed: Mapping
     predictions = tuple(simulate_log(r, v) for r, v in zip(replays, values))
     logger.info("joint fit of %s on %d logs: cost %.4g after %d evaluations", ", ".join(p.name for p in shared),
                 len(replays), result.cost, result.nfev)
-    return JointFit(tuple(p.name for p in shared), result, values, predictions)
+    return JointFit(tuple(p.name for p in shared), result, values, predictions,
+                    per_log_stderr(replays, result.names, values, predictions))
+
+
+def per_log_stderr(replays: Sequence[Replay], names: Sequence[str], values: Sequence[Values],
+                   predictions: Sequence[np.ndarray]) -> dict[str, float]:
+    """Standard errors of a joint fit's ``names`` with each log's own residual variance:
+    ``cov = (sum_k J_k^T J_k / s_k^2)^-1``, ``J_k`` the fit segment's sensitivities of log k in
+    noise units (to the shared parameters and its own starts), ``s_k^2`` its residual mean square
+    per degree of freedom. With one variance pooled over the logs (the fit's own ``s^2 (J^T
+    J)^-1``), a log whose model error leaves a residual of ten times the noise inflated the
+    standard errors of parameters that only the other, well-fitted logs determine."""
+    index = {n: i for i, n in enumerate(names)}
+    blocks = []
+    for k, (r, v, p) in enumerate(zip(replays, values, predictions)):
+        own = [n for n in names if (m := _LOCAL.match(n)) is None or int(m.group(1)) == k + 1]
+        fp = r.split.fit
+        sens = prediction_sensitivities(r, v, [base_name(n) for n in own], part=fp) / r.sigma[None, :, None]
+        residual = ((r.measured[fp] - p[fp]) / r.sigma).ravel()
+        s2 = float(residual @ residual) / max(residual.size - len(own), 1)
+        block = np.zeros((residual.size, len(names)))
+        block[:, [index[n] for n in own]] = sens.reshape(residual.size, len(own)) / math.sqrt(s2)
+        blocks.append(block)
+    cov, _, _ = covariance(np.vstack(blocks), 1.0, tuple(names))
+    with np.errstate(invalid="ignore"):
+        return {n: float(np.sqrt(cov[i, i])) for i, n in enumerate(names)}
 
 
 def normalised_holdout(r: Replay, prediction: np.ndarray) -> np.ndarray:

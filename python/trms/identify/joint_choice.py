@@ -10,6 +10,12 @@ MIN_RELATIVE_IMPROVEMENT lower RMS and ACCEPT_Z standard errors of the held-out 
 :func:`trms.identify.discovery.scoring.improvement_z`); the choice is ambiguous when another
 proposed set is not beaten by the same rule. The verdict's noise test is each log's own
 (:func:`trms.identify.discovery.verdict.noise_consistent`): consistent when every log is.
+
+Logs of different rigs, or of one rig changed between runs, contradict each other: no shared
+value fits them all, and the joint fit is a compromise. :func:`agreement` fits the chosen set
+to each log alone; a log whose held-out residual its own fit beats the joint fit's by the same
+acceptance rule says that the pooled fit is worse than the separate fits, and the report says
+so instead of presenting the average.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -25,7 +31,16 @@ from trms.identify.discovery import conclusion
 from trms.identify.discovery.candidates import Param, nominal_param
 from trms.identify.discovery.scoring import ACCEPT_Z, MIN_RELATIVE_IMPROVEMENT, improvement_z
 from trms.identify.fitting import CalibrationError
-from trms.identify.joint import JointFit, JointFitError, LogScore, joint_fit, log_scores, pooled_holdout, set_params
+from trms.identify.joint import (
+    JointFit,
+    JointFitError,
+    LogScore,
+    joint_fit,
+    log_scores,
+    normalised_holdout,
+    pooled_holdout,
+    set_params,
+)
 from trms.identify.replay import Replay
 from trms.model import effects
 from trms.model.description import Value
@@ -130,3 +145,39 @@ def choose(replays: Sequence[Replay], proposal: Proposal) -> JointChoice:
     consistent = all(s.consistent_with_noise for s in chosen.scores)
     verdict = conclusion.verdict(accepted, bool(rivals), consistent)
     return JointChoice(verdict, chosen, baseline, rivals, tuple(fits), gain, z)
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """One log's held-out residual (noise units, RMS) under the joint fit and under the chosen
+    set fitted to it alone, and whether the separate fit beats the joint one by the acceptance
+    rule (``disagrees``; NaN scores when the separate fit failed)."""
+
+    joint: float
+    separate: float
+    gain: float
+    z: float
+
+    @property
+    def disagrees(self) -> bool:
+        return self.gain >= MIN_RELATIVE_IMPROVEMENT and self.z >= ACCEPT_Z
+
+    def to_dict(self) -> dict[str, object]:
+        return {"joint_holdout_noise_ratio": self.joint, "separate_holdout_noise_ratio": self.separate,
+                "holdout_improvement": self.gain, "holdout_z": self.z, "disagrees": self.disagrees}
+
+
+def agreement(replays: Sequence[Replay], proposal: Proposal, chosen: SetFit) -> list[Agreement]:
+    """Each log fitted alone with ``chosen``'s set, against the joint fit on its held-out segment."""
+    assert chosen.fit is not None
+    out = []
+    for k, r in enumerate(replays):
+        joint = normalised_holdout(r, chosen.fit.predictions[k]).reshape(-1, 1)
+        alone = fit_set([r], replace(proposal, starts=(proposal.starts[k],)), chosen.names)
+        rms = float(np.sqrt(np.mean(joint ** 2)))
+        if alone.fit is None:
+            out.append(Agreement(rms, math.nan, math.nan, math.nan))
+            continue
+        gain = 1.0 - alone.pooled / rms if rms > 0 else 0.0
+        out.append(Agreement(rms, alone.pooled, gain, improvement_z(joint, alone.holdout, np.ones(1))))
+    return out

@@ -26,7 +26,7 @@ from trms.data.logs import ExperimentConfig, Log, find_sidecar, load_log, resolv
 from trms.errors import TrmsError
 from trms.identify.discovery.candidates import log_setting, nuisance_names
 from trms.identify.joint import base_name
-from trms.identify.joint_choice import JointChoice, Proposal, SetFit, choose
+from trms.identify.joint_choice import Agreement, JointChoice, Proposal, SetFit, agreement, choose
 from trms.markup import display, visible
 from trms.model import effects
 from trms.model.rigs import DEFAULT_RIG, ResolvedParameters, resolve_inputs
@@ -94,7 +94,7 @@ def proposal(analyses: Sequence[Analysis], notes: list[str]) -> Proposal:
     return Proposal(nominal, starts, tuple(sets), values)
 
 
-def _log_entry(a: Analysis, k: int, name: str, choice: JointChoice) -> dict[str, object]:
+def _log_entry(a: Analysis, k: int, name: str, choice: JointChoice, agree: Agreement) -> dict[str, object]:
     r = a.replay
     assert choice.baseline.fit is not None and choice.chosen.fit is not None
     before, after = choice.baseline.fit.predictions[k], choice.chosen.fit.predictions[k]
@@ -112,6 +112,7 @@ def _log_entry(a: Analysis, k: int, name: str, choice: JointChoice) -> dict[str,
         "baseline": metrics(r.measured, before, r.channels, r.split.holdout, r.sigma),
         "augmented": metrics(r.measured, after, r.channels, r.split.holdout, r.sigma),
         "joint": choice.chosen.scores[k].to_dict(),
+        "alone_with_the_joint_set": agree.to_dict(),
     }
 
 
@@ -126,29 +127,37 @@ def _effects(chosen: SetFit) -> list[dict[str, object]]:
     return out
 
 
-def statement(choice: JointChoice, n_logs: int) -> str:
+def statement(choice: JointChoice, names: Sequence[str], agree: Sequence[Agreement]) -> str:
     named = " + ".join(choice.chosen.names) or "no effect"
-    text = (f"{choice.verdict}: over {n_logs} logs fitted jointly, {named}; pooled held-out residual "
+    text = (f"{choice.verdict}: over {len(names)} logs fitted jointly, {named}; pooled held-out residual "
             f"{choice.chosen.pooled:.3g} x noise (nominal model {choice.baseline.pooled:.3g} x noise)")
     if choice.rivals:
         text += "; as good: " + "; ".join(" + ".join(f.names) for f in choice.rivals)
-    return text + "."
+    text += "."
+    against = [f"{visible(n)} ({g.separate:.3g} x noise alone against {g.joint:.3g} jointly, "
+               f"{100 * g.gain:.0f} % lower, {g.z:.1f} standard errors)" for n, g in zip(names, agree) if g.disagrees]
+    if against:
+        text += (" The logs disagree: the pooled fit is worse than the separate fits of the same set for "
+                 + "; ".join(against) + ". No one set of shared values describes them all (different rigs, or "
+                 "a rig changed between runs?): the joint values are a compromise, not a rig's.")
+    return text
 
 
-def summary(analyses: Sequence[Analysis], names: Sequence[str], choice: JointChoice, notes: Sequence[str],
-            resolved: ResolvedParameters, seconds: dict[str, object]) -> dict[str, object]:
+def summary(analyses: Sequence[Analysis], names: Sequence[str], choice: JointChoice, agree: Sequence[Agreement],
+            notes: Sequence[str], resolved: ResolvedParameters, seconds: dict[str, object]) -> dict[str, object]:
     chosen = choice.chosen
     assert chosen.fit is not None
     return {
-        "logs": [_log_entry(a, k, n, choice) for k, (a, n) in enumerate(zip(analyses, names))],
+        "logs": [_log_entry(a, k, n, choice, g) for k, (a, n, g) in enumerate(zip(analyses, names, agree))],
         "rig": resolved.provenance(),
         "verdict": choice.verdict,
-        "statement": statement(choice, len(analyses)),
+        "statement": statement(choice, names, agree),
         "effects": _effects(chosen) if chosen.names else [],
         "alternatives": [f.to_dict() for f in (chosen, *choice.rivals)] if choice.rivals else [],
         "joint": {"sets": [f.to_dict() for f in choice.fits],
                   "pooled_holdout_noise_ratio": {"baseline": choice.baseline.pooled, "augmented": chosen.pooled},
-                  "holdout_improvement": choice.gain, "holdout_z": choice.z},
+                  "holdout_improvement": choice.gain, "holdout_z": choice.z,
+                  "logs_agree": not any(g.disagrees for g in agree)},
         "shared": list(chosen.fit.shared),
         "parameters": chosen.fit.shared_values(),
         "standard_errors": chosen.fit.standard_errors(),
@@ -213,7 +222,9 @@ def diagnose_logs(paths: Sequence[Path], out: Path, *, force: bool = False, fit_
         clock = time.perf_counter()
         emit(ProgressEvent(Stage.REFIT, f"joint fit of the proposed effect sets on {len(logs)} logs"))
         notes: list[str] = []
-        choice = choose([a.replay for a in analyses], proposal(analyses, notes))
+        proposed = proposal(analyses, notes)
+        choice = choose([a.replay for a in analyses], proposed)
+        agree = agreement([a.replay for a in analyses], proposed, choice.chosen)
         joint_seconds = time.perf_counter() - clock
         emit(ProgressEvent(Stage.REPORT, "writing the joint report and each log's report"))
         for a, name, t in zip(analyses, names, times):
@@ -223,7 +234,7 @@ def diagnose_logs(paths: Sequence[Path], out: Path, *, force: bool = False, fit_
             _, deviation = augmented_fmu(a, sub)
             documents(a, out / LOGS_FOLDER / name, sub, deviation, t, started)
         seconds: dict[str, object] = {"logs": [asdict(t) for t in times], "joint": joint_seconds}
-        summ = summary(analyses, names, choice, notes, resolved, seconds)
+        summ = summary(analyses, names, choice, agree, notes, resolved, seconds)
         figures = write_figures(tmp, _views(analyses, choice), [], AUTOCORRELATION_LAGS)
         tables = _tables(analyses, summ)
         (tmp / "report.md").write_text(_markdown(summ, tables, figures), encoding="utf-8")
