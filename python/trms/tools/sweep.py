@@ -8,6 +8,7 @@ the median relative held-out RMSE improvement of the accepted model.
 
     python -m trms sweep [--seeds N] [--jobs N] [--scheduler S] [--quick] [--effects NAME ...]
     python -m trms sweep --null-size [--seeds N]
+    python -m trms sweep --family free|tras|pairs [--seeds N] [--jobs N] [--effects NAME ...]
 
 The logs run through :func:`trms.parallel.map_tasks`: a process pool by default, ``--scheduler
 local`` a Dask LocalCluster, ``--scheduler tcp://HOST:8786`` a Dask cluster. Every log's seed is
@@ -266,10 +267,12 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     help="instead: how often each residual test rejects clean logs against their true model")
     ap.add_argument("--quick", action="store_true",
                     help="tiny run: 2 seeds, clean and one 1-DOF effect, one noise level, 20 s logs")
-    ap.add_argument("--family", choices=("registry", "free", "tras"), default="registry",
+    ap.add_argument("--family", choices=("registry", "free", "tras", "pairs"), default="registry",
                     help="registry: the effect registry's 1-DOF-style cases (default); free: free 2-DOF logs "
                          "with every nominal parameter uncertain (trms.tools.free_sweep); tras: short 1 kHz "
-                         "tail-step yaw logs of an Inteco TRAS, diagnosed with --rig tras (trms.tools.tras_family)")
+                         "tail-step yaw logs of an Inteco TRAS, diagnosed with --rig tras (trms.tools.tras_family); pairs: "
+                         "effects one log cannot separate, each side the truth, through diagnose, design, the "
+                         "designed run and the joint diagnosis (trms.tools.pair_loop)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -280,8 +283,10 @@ def parser() -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sweep the options describe and print the table; 0 on success."""
-    if args.family in ("free", "tras"):
-        module = free_sweep if args.family == "free" else tras_family
+    if args.family in ("free", "tras", "pairs"):
+        from trms.tools import pair_loop
+
+        module = {"free": free_sweep, "tras": tras_family, "pairs": pair_loop}[args.family]
         unknown = [n for n in args.effects or () if n not in module.CASES
                    and n not in {free_sweep.family(c) for c in module.CASES}]
         if unknown:
