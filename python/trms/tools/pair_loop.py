@@ -32,8 +32,10 @@ Pairs (:data:`PAIRS`), each with both sides as the truth:
     depends on ``phi`` itself while the end stops and the generic ``phi`` terms are off, and the
     initial yaw is fitted per log). The design's rivals are fitted to log 1
     (:func:`offset_rest_context`): the offset with the nominal rest angle, and the rest angle
-    refitted without an offset; the design should find no input that separates them, and the
-    case records that (``cannot_separate``) instead of a joint diagnosis.
+    refitted without an offset. A design below 3 sigmas is recorded as ``cannot_separate``
+    without a joint diagnosis; the table is followed by the pair's equivalence note
+    (:attr:`Pair.equivalent`), since the design's criterion does credit a separation here (its
+    refit starts the rival from the true rival's rest, docs/design.md).
 ``quadratic_stribeck``
     ``pitch_quadratic_drag`` (``c_dpsi = 3e-3``) against pitch ``stribeck_friction``
     (``f_spsi = 2e-3``, ``v_spsi = 0.05``): both extra pitch damping.
