@@ -34,8 +34,8 @@ Pairs (:data:`PAIRS`), each with both sides as the truth:
     (:func:`offset_rest_context`): the offset with the nominal rest angle, and the rest angle
     refitted without an offset. A design below 3 sigmas is recorded as ``cannot_separate``
     without a joint diagnosis; the table is followed by the pair's equivalence note
-    (:attr:`Pair.equivalent`), since the design's criterion does credit a separation here (its
-    refit starts the rival from the true rival's rest, docs/design.md).
+    (:attr:`Pair.equivalent`). The design finds no separation (about 1e-10 sigmas): its refit
+    frees the rival's start angles, so the rival rests where its own model rests.
 ``quadratic_stribeck``
     ``pitch_quadratic_drag`` (``c_dpsi = 3e-3``) against pitch ``stribeck_friction``
     (``f_spsi = 2e-3``, ``v_spsi = 0.05``): both extra pitch damping.
@@ -130,7 +130,7 @@ PAIRS: dict[str, Pair] = {p.name: p for p in (
     Pair("offset_cable_rest", (Side("sensor_offset", "sensor_offset", {"phi_offset": CABLE_SHIFT}),
                                Side("phi_0", None, {"phi_0": PHI_0 + CABLE_SHIFT})),
          equivalent="a yaw offset d with the cable at rest at phi_0 is the rest at phi_0 + d under every input "
-                    "(linear cable, no other term in phi itself): a separation the design reports is not physical, "
+                    "(linear cable, no other term in phi itself): no input separates them, "
                     "and no_significant_effect (the nominal phi_0 refitted) is the parsimonious reading of equal fits"),
     Pair("quadratic_stribeck", (Side("pitch_quadratic_drag", "pitch_quadratic_drag", {"c_dpsi": 3e-3}),
                                 Side("stribeck_friction", "stribeck_friction", {"f_spsi": 2e-3, "v_spsi": 0.05}))),

@@ -49,7 +49,6 @@ from trms.identify.discovery.scoring import (
 )
 from trms.identify.discovery.shooting import (
     CANDIDATE_NFEV,
-    FIT_BUDGET,
     Fitted,
     clip_start,
     converged_fit,
@@ -201,25 +200,28 @@ def _evaluate_task(task: tuple) -> Scored | CandidateScore:
 
 
 #: The POLISH_COUNT candidates of a round with the lowest fit cost, if they lowered it by at
-#: least POLISH_GAIN, are refitted to convergence with the nominal parameters
-#: (:func:`converged_fit`) and scored again, so that the comparison sees the contenders at their
-#: best: with a dozen nominal parameters a fit on its iteration budget stops far from the
-#: optimum (a main-motor dead zone under commands through zero: 16 x noise after the budget, 2.3
-#: x noise converged), and a stiff candidate fitted alone (rotor Coulomb friction: its own
-#: parameters only) stops on its cost tolerance in a valley (31 x noise, where the joint refit
-#: reaches the noise) and lost to a dead zone at 7 x noise, second by fit cost. Two, not all,
-#: within a candidate fit's budget and one restart: a stiff candidate's simulation costs 30
-#: times a smooth one's (6.5e5 right-hand sides for 18 s of the fit segment).
+#: least POLISH_GAIN, and every candidate that passes the acceptance rules, are refitted to
+#: convergence with the nominal parameters, as an accepted set is (:func:`converged_fit`: the
+#: refit budget, restarted while it gains), and scored again, so that the comparison sees the
+#: contenders at their best: with a dozen nominal parameters a fit on its iteration budget stops
+#: far from the optimum (a main-motor dead zone under commands through zero: 16 x noise after
+#: the budget, 2.3 x noise converged), and a stiff candidate fitted alone (rotor Coulomb
+#: friction: its own parameters only) stops on its cost tolerance in a valley (31 x noise, where
+#: the joint refit reaches the noise) and lost to a dead zone at 7 x noise, second by fit cost.
+#: Every passing candidate, and to full convergence, because the choice between them must
+#: compare converged fits: on a 20 s log with a main dead zone of 0.12 whose command never goes
+#: below 0.7 V, with the candidate's budget and one restart the friction (12.0 x noise) beat the
+#: dead zone (18.8) by 5.7 standard errors and was named alone; converged, the dead zone reaches
+#: 1.9 x noise at u_dz_m = 0.1204 and beats the friction (2.4) by 8.8.
 POLISH_GAIN = 0.05
 POLISH_COUNT = 2
-POLISH_RESTARTS = 1
 
 
 def _polish_task(task: tuple[Replay, Scored, list[Param]]) -> Fitted | str:
     """The converged refit of one contender, or why it failed (a top-level function for the pool)."""
     replay, s, params = task
     try:
-        return converged_fit(replay, s.fitted.values, params, FIT_BUDGET, POLISH_RESTARTS)
+        return converged_fit(replay, s.fitted.values, params)
     except (CalibrationError, core.CoreError) as exc:
         return str(exc)
 
@@ -230,6 +232,7 @@ def _polish_contenders(replay: Replay, st: _State, scored: list[Scored], nominal
     costs = {id(s): prediction_cost(replay, s.fitted.prediction) for s in scored}
     contenders = sorted((s for s in scored if costs[id(s)] < (1.0 - POLISH_GAIN) * before),
                         key=lambda s: costs[id(s)])[:POLISH_COUNT]
+    contenders += [s for s in scored if not s.problems and s not in contenders]
     tasks = [(replay, s, [replace(p, grid=(float(s.fitted.values[p.name]),))
                           for p in [*nominal_params, *s.candidate.params]]) for s in contenders]
     out = list(scored)

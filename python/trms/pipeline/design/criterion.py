@@ -9,7 +9,11 @@ absorb is no evidence. The criterion is ``min(D(A -> B), D(B -> A))``, so whiche
 run shows the difference.
 
 Both runs start from the same state, the true model's: at rest (the beam hanging still, the rotors
-stopped) for a designed run, the log's fitted start for the log's own input.
+stopped) for a designed run, the log's fitted start for the log's own input. The rival's refit
+frees its start angles as well (:data:`FREE_STARTS`), as every diagnosis fits a log's initial
+states: a rival whose rest lies elsewhere in its own coordinates (a yaw encoder offset against a
+cable rest angle moved by as much, which are one model under a linear cable) would otherwise be
+charged for starting where it cannot be at rest, a separation no run would show.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trms.identify.discovery.candidates import Param
+from trms.identify.discovery.candidates import Param, nominal_param
 from trms.identify.discovery.shooting import clip_start, fit_params
 from trms.identify.fitting import CalibrationError
 from trms.model.description import Value
@@ -36,6 +40,10 @@ logger = logging.getLogger(__name__)
 REFIT_NFEV = 60
 #: The states a run starts from, as the core's ``*_start`` parameters.
 STARTS = ("psi_start", "phi_start", "psi_dot_start", "phi_dot_start", "omega_m_start", "omega_t_start")
+#: The start states a rival's refit frees, with the axis lock that makes each moot: the angles
+#: (where a model's beam rests, and where its encoders read zero, are the model's own); the rates
+#: and rotor speeds of a run from rest are zero in every model.
+FREE_STARTS = (("psi_start", "lock_psi"), ("phi_start", "lock_phi"))
 
 
 @dataclass(frozen=True)
@@ -100,11 +108,14 @@ def refit(true: Rival, rival: Rival, target: np.ndarray, start: Mapping[str, flo
           max_nfev: int = REFIT_NFEV) -> Refit:
     """Refit ``rival`` (its effect's parameters, with ``nominal`` also its nominal ones) to
     ``target``, ``true``'s prediction from ``start``: ``D(true -> rival)``."""
-    params = rival.refitted(nominal)
-    x0 = {p.name: clip_start(p, float(rival.values[p.name])) for p in params}
+    starts = tuple(nominal_param(n, float(start[n])) for n, lock in FREE_STARTS
+                   if n in start and not rival.values.get(lock, False))
+    params = (*rival.refitted(nominal), *starts)
+    x0 = {p.name: clip_start(p, float(p.grid[0] if p in starts else rival.values[p.name])) for p in params}
 
     def simulate(x: Mapping[str, float]) -> np.ndarray:
-        return outputs(run({**rival.values, **x}, start, t, u), channels)
+        return outputs(run({**rival.values, **x}, {**start, **{p.name: x[p.name] for p in starts if p.name in x}}, t, u),
+                       channels)
 
     try:
         before = rms_sigma(target - simulate({}), sigma)

@@ -35,7 +35,7 @@ from trms.identify.replay import Replay, ReplayError, lock_parameters, make_repl
 from trms.model import effects
 from trms.model.description import Value, default_parameters
 from trms.model.rigs import ResolvedParameters, rig
-from trms.pipeline.design.criterion import Rival, log_start, outputs, refit, run
+from trms.pipeline.design.criterion import STARTS, Rival, log_start, outputs, refit, run
 from trms.pipeline.diagnose import decimate, nominal_pool
 from trms.runtime import core
 
@@ -189,7 +189,7 @@ def _matched(augmented: Rival, alternative: Mapping[str, object], lg: Log, chann
     fitted = refit(augmented, rival, target, start, t, u, channels, sigma)
     logger.info("%s refitted to %s on the log's input: %.3g -> %.3g sigma", rival.label, augmented.label,
                 fitted.rms_before, fitted.rms)
-    return replace(rival, values={**values, **fitted.values})
+    return replace(rival, values={**values, **{n: v for n, v in fitted.values.items() if n not in STARTS}})
 
 
 def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -> Context:

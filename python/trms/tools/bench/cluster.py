@@ -1,6 +1,6 @@
 """The sweep on a Dask LocalCluster of two workers against one worker, measured in the same run.
 
-    python -m trms bench --cluster [--cluster-logs 12]
+    python -m trms bench --cluster [--cluster-logs 24]
 
 Both clusters are started and their workers warmed (trms.tools.sweep imported, the core library
 loaded by one tiny simulation) before the clock starts, so the figure is the sweep's own

@@ -56,7 +56,7 @@ class BenchConfig:
     batch_workers: int = 2
     instances: int = 1000
     log_rate: float = 100.0
-    cluster_logs: int = 12  #: logs of the LocalCluster sweep (0: not run)
+    cluster_logs: int = 24  #: logs of the LocalCluster sweep (0: not run)
     out: Path = Path("out/bench")
 
     @classmethod

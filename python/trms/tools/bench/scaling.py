@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from trms.model import scenarios
@@ -58,5 +58,9 @@ def cost(duration: float, rate: float, budget: float, jobs: int = JOBS) -> Cost:
 def scaling(config: BenchConfig) -> tuple[Cost, Cost, Cost, Cost]:
     """The bench's log, the long one, the fast one, and the bench's log on one process."""
     base = cost(config.duration, config.log_rate, config.budget)
-    return (base, cost(LONGER * config.duration, config.log_rate, config.budget),
-            cost(config.duration, FAST_RATE, config.budget), cost(config.duration, config.log_rate, config.budget, 1))
+    longer = cost(LONGER * config.duration, config.log_rate, config.budget)
+    fast = cost(config.duration, FAST_RATE, config.budget)
+    serial = cost(config.duration, config.log_rate, config.budget, 1)
+    # the same log's replay, timed twice: the faster is the better estimate (timing noise only adds)
+    replay = min(base.replay_s, serial.replay_s)
+    return replace(base, replay_s=replay), longer, fast, replace(serial, replay_s=replay)
