@@ -8,7 +8,6 @@ import shutil
 import subprocess
 import sys
 from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -16,22 +15,8 @@ from fmpy import extract
 
 from trms.data import synth
 from trms.runtime.binding import FMU_ENV, Binding
+from trms.locking import exclusive
 from trms.runtime.builder import BuildResult, build
-
-
-@contextmanager
-def _exclusive(lock: Path) -> Iterator[None]:
-    """Held by one process at a time: the suite runs on several pytest-xdist workers
-    (``python3 build.py test``), whose session fixtures would otherwise build into one folder at once."""
-    import fcntl
-
-    lock.parent.mkdir(parents=True, exist_ok=True)
-    with open(lock, "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _run_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
@@ -51,7 +36,7 @@ def built() -> BuildResult:
     from trms.runtime.builder import BUILD_DIR
 
     marker = BUILD_DIR / ".tests-built"
-    with _exclusive(BUILD_DIR / ".tests-build.lock"):
+    with exclusive(BUILD_DIR / ".tests-build.lock"):
         if marker.is_file() and marker.read_text() == _run_id():
             return BuildResult(fmu=BUILD_DIR / "trms.fmu", core_library=BUILD_DIR / "libtrms_core.so",
                                build_dir=BUILD_DIR)
@@ -66,7 +51,7 @@ def demo_report(built: BuildResult, tmp_path_factory: pytest.TempPathFactory) ->
     report folder and report.json."""
     folder = _run_root(tmp_path_factory) / "demo-diagnose"
     out = folder / "out"
-    with _exclusive(folder.parent / "demo-diagnose.lock"):
+    with exclusive(folder.parent / "demo-diagnose.lock"):
         if not (folder / "done").is_file():
             folder.mkdir(exist_ok=True)
             proc = subprocess.run([sys.executable, "-m", "trms", "diagnose", str(synth.default_log_path()),

@@ -18,6 +18,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from trms.locking import exclusive
 from trms.errors import TrmsError
 from trms.model import codegen
 from trms.model.description import MODEL_DESCRIPTION, SOURCE_ROOT
@@ -223,10 +224,24 @@ def build(build_dir: Path = BUILD_DIR, validate: bool = True, sanitize: bool = F
     return BuildResult(fmu=fmu, core_library=build_dir / "libtrms_core.so", build_dir=build_dir)
 
 
+#: The lock file of the first-use build, in the build folder.
+BUILD_LOCK = ".build.lock"
+
+
 def ensure_built(build_dir: Path = BUILD_DIR) -> BuildResult:
-    """The default build, made on first use (an installed trms builds into the user cache)."""
+    """The default build, made on first use (an installed trms builds into the user cache). Made
+    by one process at a time (:func:`trms.locking.exclusive`): the workers of a sweep that all
+    start on a fresh install wait for the first one's build and use it, where each started its
+    own CMake run in the same folder and every log of the sweep failed."""
     result = BuildResult(fmu=build_dir / "trms.fmu", core_library=build_dir / "libtrms_core.so", build_dir=build_dir)
-    if result.fmu.is_file() and result.core_library.is_file():
+    if _complete(result):
         return result
-    log.warning("building the trms FMU and core library into %s (first use; CMake and gcc, about 20 s)", build_dir)
-    return build(build_dir)
+    with exclusive(build_dir / BUILD_LOCK):
+        if _complete(result):
+            return result
+        log.warning("building the trms FMU and core library into %s (first use; CMake and gcc, about 20 s)", build_dir)
+        return build(build_dir)
+
+
+def _complete(result: BuildResult) -> bool:
+    return result.fmu.is_file() and result.core_library.is_file()
