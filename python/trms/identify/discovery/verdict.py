@@ -12,10 +12,11 @@ from scipy import stats
 
 from trms.identify.diagnostics import ChannelDiagnostics, NoiseConsistency, channel_report, is_consistent_with_noise
 from trms.identify.discovery.candidates import START_SCALE
-from trms.identify.discovery.shooting import simulate_log
+from trms.identify.discovery.shooting import sensitivity_model, simulate_log
 from trms.identify.fitting import FitResult
 from trms.identify.replay import Replay
 from trms.model import effects
+from trms.runtime import core
 
 #: Family-wise level of the noise-consistency tests behind the verdict (all channels and checks,
 #: Bonferroni): a clean log is called ``unexplained_residual`` at most this often.
@@ -89,25 +90,40 @@ def estimation_covariance(result: FitResult | None, names: Sequence[str]) -> np.
     return c / result.residual_variance
 
 
-#: Forward-difference step of :func:`prediction_sensitivities`, relative to a parameter's scale:
-#: the step's own error (1e-4 relative) and the solver's (rel_tol 1e-8 over a 1e-4 step) only
-#: tilt the directions, whose span is all the tests use.
+#: Forward-difference step of :func:`prediction_sensitivities` for a parameter without an
+#: analytic sensitivity, relative to its scale: the step's own error (1e-4 relative) and the
+#: solver's (rel_tol 1e-8 over a 1e-4 step) only tilt the directions, whose span is all the
+#: tests use.
 SENSITIVITY_STEP = 1e-4
 
 
 def prediction_sensitivities(replay: Replay, values: Mapping[str, float | int | bool],
                              names: Sequence[str], part: slice | None = None) -> np.ndarray:
     """Sensitivities of the prediction at ``values`` to the parameters ``names`` on ``part`` of
-    the log (default the held-out segment; samples x channels x parameters), by forward
-    differences. The parameters were estimated on the fit segment, so the held-out prediction
-    carries their estimation error along these directions even when the model is right."""
+    the log (default the held-out segment; samples x channels x parameters): from the core's
+    forward sensitivities in one run where it has them (:func:`~trms.identify.discovery.shooting.sensitivity_model`),
+    by forward differences for the rest. The parameters were estimated on the fit segment, so
+    the held-out prediction carries their estimation error along these directions even when
+    the model is right."""
     hp = replay.split.holdout if part is None else part
-    base = simulate_log(replay, values)[hp]
+    stop = hp.stop if hp.stop is not None else replay.split.n
+    model = sensitivity_model(replay, values, names, stop)
+    analytic: dict[str, np.ndarray] = {}
+    if model is not None and len(model[0]) <= core.MAX_SENSITIVITIES:
+        covered, run = model
+        base_full, jac = run({})
+        analytic = {n: jac[hp, :, k] for k, n in enumerate(covered)}
+        base = base_full[hp]
+    else:
+        base = simulate_log(replay, values, stop)[hp]
     columns = []
     for n in names:
+        if n in analytic:
+            columns.append(analytic[n])
+            continue
         x = float(values[n])
         h = SENSITIVITY_STEP * (START_SCALE.get(n) or abs(x) or 1.0)
-        columns.append((simulate_log(replay, {**values, n: x + h})[hp] - base) / h)
+        columns.append((simulate_log(replay, {**values, n: x + h}, stop)[hp] - base) / h)
     return np.stack(columns, axis=-1) if columns else np.zeros((base.shape[0], base.shape[1], 0))
 
 
