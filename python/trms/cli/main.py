@@ -300,7 +300,8 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--max-effects", type=int, default=3, help="most effects accepted")
     from trms.parallel import add_arguments as engine_arguments
     g.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                   help="processes fitting a round's candidates (default: one per core; the result does not depend on it)")
+                   help="processes fitting a round's candidates and drawing the report's plots (default: one per core; "
+                        "the result does not depend on it)")
     rig_options.add_arguments(g)
     g.set_defaults(func=_cmd_diagnose)
 
