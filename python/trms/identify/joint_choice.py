@@ -85,19 +85,42 @@ class Proposal:
 
 
 def fit_set(replays: Sequence[Replay], proposal: Proposal, names: tuple[str, ...]) -> SetFit:
-    """The joint fit of the nominal parameters and the effect set ``names``."""
-    params: list[Param] = [nominal_param(n, v) for n, v in proposal.nominal.items()]
-    fixed: dict[str, Value] = {}
-    for name in names:
-        own, held = set_params(name, replays, proposal.starts, proposal.effect_values)
-        params += own
-        fixed.update(held)
-    try:
-        jf = joint_fit(replays, params, fixed, proposal.starts)
-    except (CalibrationError, core.CoreError, JointFitError) as exc:
-        logger.info("joint fit of %s failed: %s", " + ".join(names) or "the nominal model", exc)
-        return SetFit(names, None, error=str(exc))
-    return SetFit(names, jf, tuple(log_scores(replays, jf)), pooled_holdout(replays, jf.predictions))
+    """The joint fit of the nominal parameters and the effect set ``names``, started from each
+    log's own values of the nominal parameters in turn (:func:`_nominal_starts`); the lowest cost wins."""
+    best: JointFit | None = None
+    error = ""
+    for nominal in _nominal_starts(proposal):
+        params: list[Param] = [nominal_param(n, v) for n, v in nominal.items()]
+        fixed: dict[str, Value] = {}
+        for name in names:
+            own, held = set_params(name, replays, proposal.starts, proposal.effect_values)
+            params += own
+            fixed.update(held)
+        try:
+            jf = joint_fit(replays, params, fixed, proposal.starts)
+        except (CalibrationError, core.CoreError, JointFitError) as exc:
+            logger.info("joint fit of %s failed: %s", " + ".join(names) or "the nominal model", exc)
+            error = error or str(exc)
+            continue
+        if best is None or jf.result.cost < best.result.cost:
+            best = jf
+    if best is None:
+        return SetFit(names, None, error=error)
+    return SetFit(names, best, tuple(log_scores(replays, best)), pooled_holdout(replays, best.predictions))
+
+
+def _nominal_starts(proposal: Proposal) -> list[dict[str, float]]:
+    """Where the joint fit starts: the nominal values of the first log that refitted each
+    (``proposal.nominal``), then each log's own where they differ. Logs of limited excitation
+    leave their nominal values far apart, and a joint fit from the first log's stopped in a
+    valley: the second log, fitted alone with the same set, then beat it (1.81 against 3.87 x
+    noise) and the logs were reported as disagreeing, where both came from one model."""
+    starts = [dict(proposal.nominal)]
+    for values in proposal.starts[1:]:
+        own = {n: float(values.get(n, v)) for n, v in proposal.nominal.items()}  # type: ignore[arg-type]
+        if own not in starts:
+            starts.append(own)
+    return starts
 
 
 def beats(better: SetFit, than: SetFit) -> tuple[bool, float, float]:
