@@ -49,3 +49,24 @@ def test_jobs_must_be_a_whole_number(value: str, tmp_path, capsys) -> None:
     assert exc.value.code == 2
     assert "--jobs" in capsys.readouterr().err.strip().splitlines()[-1]
     assert not any(tmp_path.iterdir())
+
+
+def test_the_report_drawn_on_a_process_pool_is_the_serial_one(tmp_path) -> None:
+    """The plots drawn on the --jobs processes beside the augmented FMU's check: the same files,
+    the PNGs byte for byte (the same matplotlib on the same numbers), report.json equal but for
+    the stage timings and the FMU's path (the two folders' names)."""
+    import json
+
+    from trms.pipeline.diagnose import run
+
+    log, _ = tras_log(TrasTask("yaw_quadratic_drag", 0, 5.0))
+    folders = {jobs: tmp_path / f"jobs{jobs}" for jobs in (1, 2)}
+    for jobs, out in folders.items():
+        run(log, out, rig="tras", jobs=jobs)
+    one, two = ({p.name: p.read_bytes() for p in f.iterdir()} for f in folders.values())
+    assert sorted(one) == sorted(two) and {n for n in one if n.endswith(".png")}
+    assert all(one[n] == two[n] for n in one if n.endswith(".png"))
+    reports = [json.loads(r["report.json"]) for r in (one, two)]
+    for r in reports:
+        r.pop("stage_seconds"), r.pop("fmu")
+    assert reports[0] == reports[1]
