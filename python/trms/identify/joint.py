@@ -143,7 +143,7 @@ def per_log_stderr(replays: Sequence[Replay], names: Sequence[str], values: Sequ
     index = {n: i for i, n in enumerate(names)}
     blocks = []
     for k, (r, v, p) in enumerate(zip(replays, values, predictions)):
-        own = [n for n in names if (m := _LOCAL.match(n)) is None or int(m.group(1)) == k + 1]
+        own = _own_names(names, k)
         fp = r.split.fit
         sens = prediction_sensitivities(r, v, [base_name(n) for n in own], part=fp) / r.sigma[None, :, None]
         residual = ((r.measured[fp] - p[fp]) / r.sigma).ravel()
@@ -167,9 +167,9 @@ def pooled_holdout(replays: Sequence[Replay], predictions: Sequence[np.ndarray])
     return np.concatenate([normalised_holdout(r, p).ravel() for r, p in zip(replays, predictions)])[:, None]
 
 
-def _own_names(jf: JointFit, k: int) -> list[str]:
-    """The joint fit's parameters that move log ``k``'s prediction: the shared ones and its own."""
-    return [n for n in jf.result.names if (m := _LOCAL.match(n)) is None or int(m.group(1)) == k + 1]
+def _own_names(names: Sequence[str], k: int) -> list[str]:
+    """The joint fit's parameters of ``names`` that move log ``k``'s prediction: the shared ones and its own."""
+    return [n for n in names if (m := _LOCAL.match(n)) is None or int(m.group(1)) == k + 1]
 
 
 def log_scores(replays: Sequence[Replay], jf: JointFit) -> list[LogScore]:
@@ -181,7 +181,7 @@ def log_scores(replays: Sequence[Replay], jf: JointFit) -> list[LogScore]:
         fp = r.split.fit
         fit_ratio = math.sqrt(float(np.mean(((r.measured[fp] - p[fp]) / r.sigma) ** 2)))
         hold_ratio = math.sqrt(float(np.mean(normalised_holdout(r, p) ** 2)))
-        names = _own_names(jf, k)
+        names = _own_names(jf.result.names, k)
         sensitivities = prediction_sensitivities(r, jf.values[k], [base_name(n) for n in names])
         consistent, _ = noise_consistent(r, p, sensitivities, estimation_covariance(jf.result, names))
         out.append(LogScore(hold_ratio, fit_ratio, bool(consistent)))

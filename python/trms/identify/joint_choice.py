@@ -87,15 +87,16 @@ class Proposal:
 def fit_set(replays: Sequence[Replay], proposal: Proposal, names: tuple[str, ...]) -> SetFit:
     """The joint fit of the nominal parameters and the effect set ``names``, started from each
     log's own values of the nominal parameters in turn (:func:`_nominal_starts`); the lowest cost wins."""
+    effect: list[Param] = []
+    fixed: dict[str, Value] = {}
+    for name in names:
+        own, held = set_params(name, replays, proposal.starts, proposal.effect_values)
+        effect += own
+        fixed.update(held)
     best: JointFit | None = None
     error = ""
     for nominal in _nominal_starts(proposal):
-        params: list[Param] = [nominal_param(n, v) for n, v in nominal.items()]
-        fixed: dict[str, Value] = {}
-        for name in names:
-            own, held = set_params(name, replays, proposal.starts, proposal.effect_values)
-            params += own
-            fixed.update(held)
+        params = [*(nominal_param(n, v) for n, v in nominal.items()), *effect]
         try:
             jf = joint_fit(replays, params, fixed, proposal.starts)
         except (CalibrationError, core.CoreError, JointFitError) as exc:
