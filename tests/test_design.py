@@ -10,6 +10,7 @@ it on the log's input (the nominal parameters are not refitted: ``"refitted": []
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from pathlib import Path
@@ -282,3 +283,31 @@ def test_a_rerun_replaces_its_own_files_and_leaves_no_stale_run(log: Path, desig
     assert main(["design", str(same), "--out", str(tmp_path / out.name), "--starts", "2", "--evaluations", "3"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([JSON_NAME, "same"])
     assert not json.loads((tmp_path / JSON_NAME).read_text())["useful"]
+
+
+class _Replay:
+    """What :func:`nested_rival` reads of a replay: the channels' noise sigmas."""
+
+    sigma = np.array([1e-3, 2e-3])
+
+
+def test_a_rival_fitted_as_the_baseline_is_nested_and_only_the_other_is_true() -> None:
+    """A rival whose log prediction is the baseline's within one unit of chi-square (400 samples of
+    two channels 0.03 sigma apart: 800 * 0.03^2 = 0.72) is nested; the criterion is then the direction with the
+    other one true, however small the nested one's own direction (zero, as it must be)."""
+    from trms.pipeline.design.criterion import Refit
+    from trms.pipeline.design.rivals import Context, DesignError, nested_rival
+
+    base = np.zeros((400, 2))
+    near = base + 0.03 * _Replay.sigma
+    far = base + 0.2 * _Replay.sigma  # chi-square 800 * 0.04 = 32
+    assert nested_rival(_Replay(), base, [far, near]) == 1
+    assert nested_rival(_Replay(), base, [near, far]) == 0
+    assert nested_rival(_Replay(), base, [far, far]) is None
+    with pytest.raises(DesignError, match="nothing to separate"):
+        nested_rival(_Replay(), base, [near, near])
+    refits = (Refit("A", "B", 2.5, 9.0, {}, 1, ""), Refit("B", "A", 0.0, 9.0, {}, 1, ""))
+    ctx = Context(None, (None, None), ("psi", "phi"), _Replay.sigma, False, "", 0.01)  # type: ignore[arg-type]
+    assert ctx.criterion(refits) == 0.0
+    assert dataclasses.replace(ctx, nested=1).criterion(refits) == 2.5
+    assert dataclasses.replace(ctx, nested=0).criterion(refits[::-1]) == 2.5

@@ -179,3 +179,22 @@ def test_options_of_one_experiment_are_refused_with_several_logs(
     out = tmp_path / "out"
     err = _refused(["diagnose", str(a), str(b), "--out", str(out), *option], out, capsys)
     assert option[0] in err and "sidecar" in err
+
+
+def test_candidates_a_log_saw_gain_without_accepting_are_fitted_jointly() -> None:
+    """Held-out gains below discovery's 3 standard errors are proposed from 1 up (two logs at
+    z = 2.2 each pool to about 3.1), the largest first, two per log; a loss, an accepted effect,
+    a generic term and a candidate that was never fitted are not."""
+    from trms.identify.discovery.results import CandidateScore, Discovery
+    from trms.pipeline.multilog import WEAK_PER_LOG, weak_candidates
+
+    def cand(name: str, z: float, gain: float = 0.05, accepted: bool = False) -> CandidateScore:
+        return CandidateScore(name, "torque", {}, {"holdout_z": z, "holdout_improvement": gain}, accepted, "")
+
+    found = Discovery("no_significant_effect", (), (
+        cand("pitch_quadratic_drag", 2.2), cand("yaw_quadratic_drag", 0.4), cand("stribeck_friction", 1.1),
+        cand("pitch_cubic_stiffness", 1.7), cand("cable_cubic_stiffness", 2.5, gain=-0.1),
+        cand("input_delay", 9.0, accepted=True), cand("generic_term", 5.0), cand("sensor_offset", float("nan"))),
+        {}, None)
+    assert [c.name for c in weak_candidates(found)] == ["pitch_quadratic_drag", "pitch_cubic_stiffness"]
+    assert WEAK_PER_LOG == 2

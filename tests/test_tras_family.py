@@ -56,3 +56,24 @@ def test_a_free_turning_yaw_offers_only_periodic_yaw_torques() -> None:
     assert "g_phi_sinphi" in library and "g_phi_cosphi" in library
     assert "g_phi_phi" not in library and "g_psi_phi" not in library
     assert not build_candidate("cable_cubic_stiffness", setting, replay.base).params
+
+
+def test_the_several_step_experiment_is_one_rig_stepped_to_each_level() -> None:
+    """Its logs share the truth and differ in the step level and in their noise; its first log is
+    the single 8 s log of the same seed (the same level and noise)."""
+    logs = [tras_log(TrasTask("clean", 0, tras_family.STEPS_DURATION, level)) for level in range(tras_family.STEPS)]
+    levels = {float(lg.channels["u_t"][-1]) for lg, _ in logs}
+    assert levels == set(tras_family.LEVELS)
+    assert all(truth == logs[0][1] for _, truth in logs)
+    single, _ = tras_log(TrasTask("clean", 0, tras_family.STEPS_DURATION))
+    assert np.array_equal(single.channels["phi"], logs[0][0].channels["phi"])
+    assert TrasTask("clean", 0, 8.0, steps=True).name == "clean:3x8s"
+
+
+def test_a_failing_experiment_is_counted_not_fatal(monkeypatch) -> None:
+    def broken(*_args: object, **_kw: object) -> object:
+        raise np.linalg.LinAlgError("Eigenvalues did not converge")
+
+    monkeypatch.setattr("trms.pipeline.diagnose.analyse", broken)
+    outcome = run_task(TrasTask("clean", 0, 8.0, steps=True))
+    assert (outcome.case, outcome.verdict, outcome.outcome) == ("clean:3x8s", "error", "error")

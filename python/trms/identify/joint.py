@@ -175,7 +175,8 @@ def _own_names(names: Sequence[str], k: int) -> list[str]:
 def log_scores(replays: Sequence[Replay], jf: JointFit) -> list[LogScore]:
     """Each log's fit and held-out RMS residual in noise units, and its noise test
     (:func:`~trms.identify.discovery.verdict.noise_consistent`, with the estimation error of the
-    joint fit's parameters along their sensitivities on the log, as discovery allows for it)."""
+    joint fit's parameters along their sensitivities on the log, as discovery allows for it, at
+    the family-wise level shared by all the logs' channels)."""
     out = []
     for k, (r, p) in enumerate(zip(replays, jf.predictions)):
         fp = r.split.fit
@@ -183,7 +184,7 @@ def log_scores(replays: Sequence[Replay], jf: JointFit) -> list[LogScore]:
         hold_ratio = math.sqrt(float(np.mean(normalised_holdout(r, p) ** 2)))
         names = _own_names(jf.result.names, k)
         sensitivities = prediction_sensitivities(r, jf.values[k], [base_name(n) for n in names])
-        consistent, _ = noise_consistent(r, p, sensitivities, estimation_covariance(jf.result, names))
+        consistent, _ = noise_consistent(r, p, sensitivities, estimation_covariance(jf.result, names), len(replays))
         out.append(LogScore(hold_ratio, fit_ratio, bool(consistent)))
     return out
 

@@ -16,6 +16,7 @@ under the joint fits (one column per log), and ``logs/NAME/``: each log's own re
 from __future__ import annotations
 
 import logging
+import math
 import os
 import time
 from collections.abc import Sequence
@@ -25,6 +26,7 @@ from pathlib import Path
 from trms.data.logs import ExperimentConfig, Log, find_sidecar, load_log, resolve_config
 from trms.errors import TrmsError
 from trms.identify.discovery.candidates import log_setting, nuisance_names
+from trms.identify.discovery.results import CandidateScore, Discovery
 from trms.identify.joint import base_name
 from trms.identify.joint_choice import Agreement, JointChoice, Proposal, SetFit, agreement, choose
 from trms.markup import display, visible
@@ -65,9 +67,30 @@ def _config_inputs(path: Path, overlay: dict[str, object] | None,
     return cfg, [p for p in (path, found, *merged) if isinstance(p, Path)]
 
 
+#: A catalog candidate that no log accepted is fitted jointly as well when a log's held-out segment
+#: saw it gain at least WEAK_Z standard errors of the held-out MSE (below discovery's ACCEPT_Z of 3):
+#: on several logs of one effect those gains add up (n logs at z each pool to about z sqrt(n)),
+#: so a set no single log can accept is still tried. At most WEAK_PER_LOG per log, the largest z.
+WEAK_Z = 1.0
+WEAK_PER_LOG = 2
+
+
+def weak_candidates(d: Discovery) -> list[CandidateScore]:
+    """The catalog candidates of one log's discovery that gained on its held-out segment by at least
+    WEAK_Z standard errors without being accepted, largest z first (at most WEAK_PER_LOG)."""
+    def z(c: CandidateScore) -> float:
+        return float(c.scores.get("holdout_z", math.nan))
+
+    weak = [c for c in d.candidates if not c.accepted and c.name in effects.CATALOG
+            and effects.CATALOG[c.name].kind != effects.GENERIC and z(c) >= WEAK_Z
+            and float(c.scores.get("holdout_improvement", 0.0)) > 0.0]
+    return sorted(weak, key=z, reverse=True)[:WEAK_PER_LOG]
+
+
 def proposal(analyses: Sequence[Analysis], notes: list[str]) -> Proposal:
     """The nominal parameters the logs refitted, their initial states and the effect sets their
-    diagnoses proposed (sets with a generic term, which has no catalog parameters, are left out)."""
+    diagnoses proposed (sets with a generic term, which has no catalog parameters, are left out),
+    with the candidates a log saw gain without accepting them (:func:`weak_candidates`)."""
     nominal: dict[str, float] = {}
     sets: list[tuple[str, ...]] = []
     values: dict[str, float] = {}
@@ -78,6 +101,14 @@ def proposal(analyses: Sequence[Analysis], notes: list[str]) -> Proposal:
         proposed = [tuple(alt.names) for alt in d.alternatives]
         if not proposed and d.effects:
             proposed = [tuple(e.name for e in d.effects)]
+        for c in weak_candidates(d):
+            if (c.name,) not in proposed and (c.name,) not in sets:
+                notes.append(f"{c.name} is fitted jointly as well: {visible(a.log.source)} saw it gain "
+                             f"{c.scores['holdout_z']:.2g} standard errors of its held-out MSE without accepting "
+                             f"it ({c.summary or c.reason})")
+                proposed.append((c.name,))
+                for n, v in c.parameters.items():
+                    values.setdefault(n, float(v))
         for names in proposed:
             if any(n not in effects.CATALOG or effects.CATALOG[n].kind == effects.GENERIC for n in names):
                 notes.append(f"{' + '.join(names)} (from {visible(a.log.source)}) is not fitted jointly: "

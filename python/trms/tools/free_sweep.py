@@ -238,8 +238,12 @@ def classify(case: FreeCase, disc: Discovery) -> str:
     at most two), ``wrong`` (a single wrong answer), ``ambiguous_wrong``, ``missed`` (nothing
     named), ``clean_ok`` / ``false_effect`` (clean logs), ``generic`` / ``catalog_name``
     (structure outside the catalog)."""
-    named = tuple(e.name for e in disc.effects)
-    sets = [set(a.names) for a in disc.alternatives]
+    return classify_names(case, disc.verdict, tuple(e.name for e in disc.effects),
+                          [set(a.names) for a in disc.alternatives])
+
+
+def classify_names(case: FreeCase, verdict: str, named: tuple[str, ...], sets: Sequence[set[str]]) -> str:
+    """:func:`classify` of a verdict, the effects it names and its alternatives' sets."""
     if case.expected is None:
         catalog = [n for n in named if n != "generic_term"]
         return "catalog_name" if catalog else ("generic" if named else "missed")
@@ -248,7 +252,7 @@ def classify(case: FreeCase, disc: Discovery) -> str:
     if not named:
         return "missed"
     want = set(case.expected)
-    if disc.verdict == "ambiguous":
+    if verdict == "ambiguous":
         return "ambiguous_right" if len(sets) <= 2 and any(want <= s for s in sets) else "ambiguous_wrong"
     return "right" if want <= set(named) else "wrong"
 

@@ -244,7 +244,7 @@ def offset_rest_context(path: Path):  # -> trms.pipeline.design.rivals.Context
     chosen = [n for n in select_nominal(replay, replay.base, nominal_pool(replay), nuisance).chosen if n != "phi_0"]
     nominal = [nominal_param(n, float(replay.base[n])) for n in (*chosen, *nuisance)]
     baseline = converged_fit(replay, dict(replay.base), nominal)
-    offset = _fit_effect(replay, baseline.values, "sensor_offset", nominal, chosen)
+    offset, _ = _fit_effect(replay, baseline.values, "sensor_offset", nominal, chosen)
     rest = converged_fit(replay, dict(baseline.values), [*nominal, nominal_param("phi_0", PHI_0)])
     values: dict[str, Value] = dict(rest.values)
     cable = Rival(("phi_0",), values, (nominal_param("phi_0", float(values["phi_0"])),),

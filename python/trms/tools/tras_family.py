@@ -16,6 +16,12 @@ thinning to 200 Hz, the profile, the PWM drive gain in the nominal pool, the nom
 what the log determines, discovery) and is classified as the free family's
 (:func:`trms.tools.free_sweep.classify`).
 
+A TRAS user records several steps of one experiment. So each case is also run as three 8 s logs
+of one rig, one step level each (:data:`LEVELS`, every log with its own noise), diagnosed together
+as ``trms diagnose LOG LOG LOG --rig tras`` does (:mod:`trms.pipeline.multilog`: each log's own
+diagnosis, then the joint fit of what they proposed, with the physical parameters shared), and
+classified on the joint verdict (rows ``CASE:3x8s``).
+
     python -m trms sweep --family tras [--seeds N] [--effects NAME ...]
 """
 
@@ -36,7 +42,16 @@ from trms.model.rigs import resolve_inputs, rig
 from trms.parallel import Engine, map_tasks
 from trms.progress import silent
 from trms.runtime import core
-from trms.tools.free_sweep import FreeCase, FreeOutcome, classify, draw_nominal, failed_outcome, family, outcome_table
+from trms.tools.free_sweep import (
+    FreeCase,
+    FreeOutcome,
+    classify,
+    classify_names,
+    draw_nominal,
+    failed_outcome,
+    family,
+    outcome_table,
+)
 
 RATE = 1000.0
 DURATIONS = (5.0, 8.0, 12.0)
@@ -58,11 +73,24 @@ CASES: dict[str, FreeCase] = {c.name: c for c in (
 )}
 
 
+#: The several-step experiment: this many logs of STEPS_DURATION s, one level of LEVELS each.
+STEPS = 3
+STEPS_DURATION = 8.0
+
+
 @dataclass(frozen=True)
 class TrasTask:
     case: str
     seed: int
     duration: float
+    #: Which level of LEVELS the step goes to, as an offset from the seed's (the several-step
+    #: experiment's logs are 0, 1, 2), and whether the task is that experiment as a whole.
+    level: int = 0
+    steps: bool = False
+
+    @property
+    def name(self) -> str:
+        return f"{self.case}:{STEPS}x{self.duration:g}s" if self.steps else f"{self.case}:{self.duration:g}s"
 
 
 def truth(case: FreeCase, seed: int) -> dict[str, Value]:
@@ -82,9 +110,9 @@ def tras_log(task: TrasTask) -> tuple[Log, dict[str, Value]]:
     values = truth(case, task.seed)
     t = np.arange(0.0, task.duration + 0.5 / RATE, 1.0 / RATE)
     u = np.zeros((t.size, 2))
-    u[t >= STEP_TIME, 1] = LEVELS[task.seed % len(LEVELS)]
+    u[t >= STEP_TIME, 1] = LEVELS[(task.seed + task.level) % len(LEVELS)]
     result = core.simulate(t, u, values)
-    rng = np.random.default_rng(task.seed + 1000 * DURATIONS.index(task.duration))
+    rng = np.random.default_rng(task.seed + 1000 * DURATIONS.index(task.duration) + 100_000 * task.level)
     q = 2.0 * math.pi / CPR
     phi = q * np.round((result["phi"] + NOISE * rng.standard_normal(t.size)) / q)
     omega_t = result["omega_t"] + TACHO_NOISE * rng.standard_normal(t.size)
@@ -104,16 +132,40 @@ def _size(disc: Discovery) -> float:
 def run_task(task: TrasTask) -> FreeOutcome:
     from trms.pipeline.diagnose import StageTimes, analyse
 
+    if task.steps:
+        return run_steps(task)
     clock = time.perf_counter()
-    name = f"{task.case}:{task.duration:g}s"
     try:
         log, _ = tras_log(task)
         disc = analyse(log, DEFAULT_FIT_FRACTION, 3, silent, StageTimes(), resolve_inputs("tras")).discovery
     except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted
-        return failed_outcome(name, task.seed, clock, exc)
-    return FreeOutcome(name, task.seed, disc.verdict,
+        return failed_outcome(task.name, task.seed, clock, exc)
+    return FreeOutcome(task.name, task.seed, disc.verdict,
                        tuple(e.name for e in disc.effects), tuple(a.names for a in disc.alternatives),
                        _size(disc), classify(CASES[task.case], disc), time.perf_counter() - clock)
+
+
+def run_steps(task: TrasTask) -> FreeOutcome:
+    """The several-step experiment: STEPS logs of one truth, each diagnosed, then decided jointly
+    (:func:`trms.identify.joint_choice.choose` on :func:`trms.pipeline.multilog.proposal`)."""
+    from trms.identify.joint_choice import choose
+    from trms.pipeline.diagnose import StageTimes, analyse
+    from trms.pipeline.multilog import proposal
+
+    clock = time.perf_counter()
+    try:
+        resolved = resolve_inputs("tras")
+        logs = [tras_log(TrasTask(task.case, task.seed, task.duration, level))[0] for level in range(STEPS)]
+        analyses = [analyse(lg, DEFAULT_FIT_FRACTION, 3, silent, StageTimes(), resolved) for lg in logs]
+        choice = choose([a.replay for a in analyses], proposal(analyses, []))
+    except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted
+        return failed_outcome(task.name, task.seed, clock, exc)
+    accepted = choice.chosen is not choice.baseline
+    named = tuple(choice.chosen.names) if accepted else ()
+    sets = [set(f.names) for f in (choice.chosen, *choice.rivals)] if choice.verdict == "ambiguous" else []
+    return FreeOutcome(task.name, task.seed, choice.verdict, named, tuple(tuple(x) for x in sets),
+                       max(_size(a.discovery) for a in analyses),
+                       classify_names(CASES[task.case], choice.verdict, named, sets), time.perf_counter() - clock)
 
 
 def run(names: Sequence[str] | None, seeds: int, engine: Engine) -> int:
@@ -121,6 +173,7 @@ def run(names: Sequence[str] | None, seeds: int, engine: Engine) -> int:
     per case and duration."""
     chosen = [n for n in CASES if names is None or n in names]
     tasks = [TrasTask(n, s, d) for n in chosen for d in DURATIONS for s in range(seeds)]
+    tasks += [TrasTask(n, s, STEPS_DURATION, steps=True) for n in chosen for s in range(seeds)]
     outcomes = map_tasks(run_task, tasks, engine, label="tras sweep", describe=FreeOutcome.describe)
     print(outcome_table(outcomes))
     print()

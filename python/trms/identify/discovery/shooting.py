@@ -15,6 +15,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from trms.identify.discovery.candidates import Param, log_setting
+from trms.identify.discovery.excess import Excess
 from trms.identify.discovery.results import DiscoveryError
 from trms.identify.fitting import CalibrationError, FitResult, fit
 from trms.identify.replay import Replay
@@ -171,7 +172,7 @@ def output_error(replay: Replay, current: Values, params: Sequence[Param],
     (:func:`sensitivity_model`), the rest from forward differences."""
     fit_part = replay.split.fit
     starts = start_values(replay, current, params, fixed, hint)
-    x0 = {p.name: clip_start(p, starts[p.name]) for p in params}
+    x0 = Excess.of([p.name for p in params]).admissible({p.name: clip_start(p, starts[p.name]) for p in params})
     base = {**current, **fixed}
     if not params:
         return Fitted(dict(base), (), None, simulate_log(replay, base))
@@ -197,10 +198,23 @@ def output_error(replay: Replay, current: Values, params: Sequence[Param],
 def fit_params(simulate: Callable[[Mapping[str, float]], np.ndarray], measured: np.ndarray, params: Sequence[Param],
                x0: Mapping[str, float], **options: Any) -> FitResult:
     """:func:`trms.identify.fitting.fit` of ``params`` from ``x0``: each parameter's bounds, its
-    linear scale where it has one and log space where it has none; ``options`` go to ``fit``."""
-    return fit(simulate, measured, [p.name for p in params], x0, {p.name: p.bounds for p in params},
-               {p.name: p.scale for p in params if p.scale is not None},
-               log_space=[p.name for p in params if p.scale is None], **options)
+    linear scale where it has one and log space where it has none; ``options`` go to ``fit``.
+    A static friction level fitted with its axis's Coulomb level is fitted as its excess over it
+    (:mod:`trms.identify.discovery.excess`); the result is in the core's parameters."""
+    names = [p.name for p in params]
+    excess = Excess.of(names)
+    bounds = {p.name: p.bounds for p in params}
+    scale = {p.name: p.scale for p in params if p.scale is not None}
+    log_space = [p.name for p in params if p.scale is None]
+    if not excess:
+        return fit(simulate, measured, names, x0, bounds, scale, log_space=log_space, **options)
+    if "sensitivity" in options:
+        options["sensitivity"], options["analytic"] = excess.sensitivity(options["sensitivity"],
+                                                                         options.get("analytic", ()))
+    result = fit(excess.simulator(simulate), measured, excess.fit_names(names), excess.start(x0),
+                 excess.bounds(bounds), {excess.fit_name(n): v for n, v in scale.items()},
+                 log_space=excess.fit_names(log_space), **options)
+    return excess.result(result)
 
 
 R = TypeVar("R")

@@ -127,16 +127,18 @@ def prediction_sensitivities(replay: Replay, values: Mapping[str, float | int | 
     return np.stack(columns, axis=-1) if columns else np.zeros((base.shape[0], base.shape[1], 0))
 
 
-def noise_verdicts(reports: Sequence[ChannelDiagnostics]) -> list[NoiseConsistency]:
+def noise_verdicts(reports: Sequence[ChannelDiagnostics], logs: int = 1) -> list[NoiseConsistency]:
     """:func:`is_consistent_with_noise` of each channel, the family-wise level VERDICT_ALPHA
-    shared by the channels (Bonferroni)."""
-    return [is_consistent_with_noise(r, alpha=VERDICT_ALPHA / len(reports)) for r in reports]
+    shared by the channels (Bonferroni), and by the ``logs`` of a joint verdict, which asks
+    every log to be consistent: without the share, three clean logs would fail it three times
+    as often as one."""
+    return [is_consistent_with_noise(r, alpha=VERDICT_ALPHA / (len(reports) * logs)) for r in reports]
 
 
 def noise_consistent(replay: Replay, prediction: np.ndarray, sensitivities: np.ndarray | None = None,
-                     covariance: np.ndarray | None = None) -> tuple[bool, list[ChannelDiagnostics]]:
+                     covariance: np.ndarray | None = None, logs: int = 1) -> tuple[bool, list[ChannelDiagnostics]]:
     reports = holdout_reports(replay, prediction, sensitivities, covariance)
-    return all(noise_verdicts(reports)), reports
+    return all(noise_verdicts(reports, logs)), reports
 
 
 def residual_signature(replay: Replay, reports: Sequence) -> str:

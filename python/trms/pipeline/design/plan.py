@@ -86,7 +86,7 @@ class Design:
 
     @property
     def log_separation(self) -> float:
-        return min(r.rms for r in self.on_log)
+        return self.context.criterion(self.on_log)
 
 
 Rests = tuple[Mapping[str, float], Mapping[str, float]]
@@ -113,7 +113,7 @@ def evaluate(ctx: Context, family: HeldLevels, limits: Limits, starts: Rests, z:
     if violation > 0.0 or not refit:
         return Evaluated(z, u, predictions, Score(0.0, violation))
     refits = separation(a, b, starts, predictions, t, u, ctx.channels, ctx.sigma, nominal=nominal, max_nfev=max_nfev)
-    return Evaluated(z, u, predictions, Score(min(r.rms for r in refits), 0.0), refits)
+    return Evaluated(z, u, predictions, Score(ctx.criterion(refits), 0.0), refits)
 
 
 def on_log_input(ctx: Context) -> tuple[Refit, Refit]:
@@ -132,7 +132,7 @@ def design(ctx: Context, limits: Limits, options: Options, progress: Reporter | 
     clock = time.perf_counter()
     family = HeldLevels(options.segments, limits.duration, ctx.log.dt, limits.u_max)
     on_log = on_log_input(ctx)
-    emit(ProgressEvent(Stage.DESIGN, f"on the log's own input the rivals are {min(r.rms for r in on_log):.3g} "
+    emit(ProgressEvent(Stage.DESIGN, f"on the log's own input the rivals are {ctx.criterion(on_log):.3g} "
                                      "noise sigmas apart after the refit"))
 
     starts = rests(ctx)
@@ -160,6 +160,17 @@ def _finite(value: float | None) -> float | None:
     return value if value is not None and math.isfinite(value) else None
 
 
+def _criterion_text(ctx: Context) -> str:
+    left = ("the RMS difference, in noise sigmas, left after refitting the other's effect and nominal "
+            "parameters to the true one's prediction")
+    if ctx.nested is None:
+        return f"T-optimal: min over A and B true of {left}"
+    nested, larger = ctx.rivals[ctx.nested].label, ctx.rivals[1 - ctx.nested].label
+    return (f"T-optimal for nested rivals: {nested} fits the log as the baseline does (its effect adds nothing), "
+            f"so it is nested in {larger}, which reproduces it by switching its effect off; the criterion is "
+            f"{left}, with {larger} true")
+
+
 def record(d: Design) -> dict[str, object]:
     """design.json's content (the file hashes are added by :func:`trms.pipeline.design.files.write`)."""
     a, b = d.context.rivals
@@ -171,8 +182,7 @@ def record(d: Design) -> dict[str, object]:
         "threshold_sigma": THRESHOLD,
         "separation_sigma": best.score.separation if best.score.feasible else None,
         "log_input_separation_sigma": _finite(d.log_separation),
-        "criterion": "T-optimal: min over A and B true of the RMS difference, in noise sigmas, left after "
-                     "refitting the other's effect and nominal parameters to the true one's prediction",
+        "criterion": _criterion_text(d.context),
         "alternatives": [{"names": list(r.names), "parameters": {p.name: float(r.values[p.name]) for p in r.effect},
                           "nominal": {p.name: float(r.values[p.name]) for p in r.nominal}} for r in (a, b)],
         "channels": list(d.context.channels),

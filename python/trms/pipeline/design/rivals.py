@@ -35,7 +35,7 @@ from trms.identify.replay import Replay, ReplayError, lock_parameters, make_repl
 from trms.model import effects
 from trms.model.description import Value, default_parameters
 from trms.model.rigs import ResolvedParameters, rig
-from trms.pipeline.design.criterion import STARTS, Rival, log_start, outputs, refit, run
+from trms.pipeline.design.criterion import STARTS, Refit, Rival, log_start, outputs, refit, run
 from trms.pipeline.diagnose import decimate, nominal_pool
 from trms.runtime import core
 
@@ -60,10 +60,22 @@ class Context:
     multi_turn_yaw: bool
     source: str
     log_dt: float
+    #: The rival (0 or 1) that fits the log as the baseline does, its effect at no excess
+    #: (:func:`nested_rival`), or None. It is nested in the other, which reproduces it exactly
+    #: by switching its own effect off, so only the other can be the true one in the criterion.
+    nested: int | None = None
 
     @property
     def u(self) -> np.ndarray:
         return commands(self.log)
+
+    def criterion(self, refits: Sequence[Refit]) -> float:
+        """The T-criterion of the two directions ``D(A -> B), D(B -> A)``: their minimum, or with a
+        nested rival the direction in which the other is true (Atkinson and Fedorov: the nested
+        model is reproduced by the larger one, so it cannot be told from it as the truth)."""
+        if self.nested is None:
+            return min(r.rms for r in refits)
+        return refits[1 - self.nested].rms
 
 
 def commands(lg: Log) -> np.ndarray:
@@ -211,16 +223,41 @@ def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -
     nominal = [nominal_param(n, float(replay.base[n])) for n in (*chosen, *nuisance)]
     try:
         baseline = converged_fit(replay, dict(replay.base), nominal)
-        rivals = tuple(_fit_effect(replay, baseline.values, name, nominal, chosen) for name in between)
+        fitted = [_fit_effect(replay, baseline.values, name, nominal, chosen) for name in between]
     except (CalibrationError, core.CoreError) as exc:
         raise DesignError(f"the fit of {' and '.join(between)} to the log failed: {exc}") from None
+    rivals = tuple(rival for rival, _ in fitted)
+    nested = nested_rival(replay, baseline.prediction, [prediction for _, prediction in fitted])
+    if nested is not None:
+        logger.warning("%s fits the log as the baseline does (its effect adds nothing): the design separates %s "
+                       "from it with %s as the truth", rivals[nested].label, rivals[1 - nested].label,
+                       rivals[1 - nested].label)
     return Context(replay.log, rivals, replay.channels, replay.sigma,  # type: ignore[arg-type]
-                   lg.config.multi_turn_yaw, str(path), log_dt)
+                   lg.config.multi_turn_yaw, str(path), log_dt, nested)
+
+
+#: A rival whose fit to the log differs from the baseline's by less than this in chi-square (the
+#: sum of the squared difference in noise units over the log) is the baseline: one unit is what
+#: one fitted parameter is worth, and the rival's effect is not even that.
+NESTED_CHI2 = 1.0
+
+
+def nested_rival(replay: Replay, baseline: np.ndarray, predictions: Sequence[np.ndarray]) -> int | None:
+    """Which of the two rivals' log predictions is the ``baseline``'s, within NESTED_CHI2 (its
+    effect fitted to no excess: a Stribeck level at the Coulomb level, a drag at zero); None when
+    neither is. Both being the baseline is a :class:`DesignError`: there is nothing to separate."""
+    chi2 = [float(np.sum(np.square((p - baseline) / replay.sigma))) for p in predictions]
+    at_baseline = [k for k, c in enumerate(chi2) if c < NESTED_CHI2]
+    if len(at_baseline) == 2:
+        raise DesignError("neither effect changes the fit of the log (each fits as the baseline does, chi-square "
+                          f"{chi2[0]:.2g} and {chi2[1]:.2g} from it): there is nothing to separate")
+    return at_baseline[0] if at_baseline else None
 
 
 def _fit_effect(replay: Replay, current: Mapping[str, Value], name: str, nominal: Sequence[Param],
-                chosen: Sequence[str]) -> Rival:
-    """One effect fitted with the nominal parameters and the start states, as a discovery round does."""
+                chosen: Sequence[str]) -> tuple[Rival, np.ndarray]:
+    """One effect fitted with the nominal parameters and the start states, as a discovery round
+    does, and its prediction of the log."""
     cand = build_candidate(name, log_setting(replay), current)
     hint = {p.name: float(current[p.name]) for p in nominal}
     first = output_error(replay, dict(current), [*nominal, *cand.params], cand.fixed, hint, CANDIDATE_NFEV,
@@ -230,4 +267,4 @@ def _fit_effect(replay: Replay, current: Mapping[str, Value], name: str, nominal
     values = dict(polished.values)
     cost = float(np.mean(((replay.measured - polished.prediction) / replay.sigma) ** 2))
     logger.info("%s fitted to the log: RMS %.3g sigma", name, math.sqrt(cost))
-    return Rival((name,), values, _effect_params((name,), values), _nominal_params(chosen, values))
+    return Rival((name,), values, _effect_params((name,), values), _nominal_params(chosen, values)), polished.prediction
