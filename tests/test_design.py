@@ -23,12 +23,13 @@ from trms.data import synth
 from trms.data.logs import ExperimentConfig, load_log
 from trms.data.synth import SynthSpec
 from trms.model.description import default_parameters
-from trms.pipeline.design.criterion import Rival, outputs, refit, rest_state, rms_sigma, run
+from trms.pipeline.design.criterion import Rival, outputs, refit, rms_sigma, run
 from trms.pipeline.design.files import JSON_NAME, PNG_NAME
 from trms.pipeline.design.limits import SAFE_MARGIN
 from trms.pipeline.design.plan import THRESHOLD
 from trms.pipeline.design.rivals import _effect_params, from_report
 from trms.pipeline.design.signal import HeldLevels
+from trms.runtime.rest import rest_state
 
 DEAD_ZONE = 0.12
 SIGMA = 2e-4  # rad, the log's angle noise

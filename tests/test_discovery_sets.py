@@ -134,12 +134,13 @@ def test_free_sweep_runs_a_seeded_case_and_prints_its_tables(capsys: pytest.Capt
     assert sweep.main(["--family", "free", "--seeds", "1", "--effects", "clean", "--jobs", "1"]) == 0
     out = capsys.readouterr().out
     assert "| clean | 1 | 1 (100 %) |" in out, out
-    assert "clean logs: a false effect 0 % of 1" in out
+    assert "clean logs: a false effect 0.0 % of 1" in out
 
 
 def test_free_sweep_classifies_outcomes() -> None:
     """What counts as right: an expected effect named, or inside an ambiguous pair; a single
-    other name is wrong; a catalog name for structure outside the catalog is wrong."""
+    other name is wrong; of two true effects, one named and nothing false is incomplete; a catalog
+    name for structure outside the catalog is wrong."""
     from trms.identify.discovery import Alternative, Discovery
     from trms.identify.discovery.results import AcceptedEffect
 
@@ -155,6 +156,10 @@ def test_free_sweep_classifies_outcomes() -> None:
     three = (("a",), ("b",), ("pitch_quadratic_drag",))
     assert free_sweep.classify(drag, disc("ambiguous", ("a",), three)) == "ambiguous_wrong"
     assert free_sweep.classify(drag, disc("unexplained_residual", ())) == "missed"
+    pair = free_sweep.FreeCase("p", {}, ("pitch_quadratic_drag", "input_deadzone"))
+    assert free_sweep.classify(pair, disc("effect_found", ("input_deadzone",))) == "incomplete"
+    assert free_sweep.classify(pair, disc("effect_found", ("input_deadzone", "sensor_offset"))) == "wrong"
+    assert free_sweep.classify(pair, disc("effect_found", ("input_deadzone", "pitch_quadratic_drag"))) == "right"
     outside = free_sweep.FreeCase("o", {}, None)
     assert free_sweep.classify(outside, disc("effect_found", ("generic_term",))) == "generic"
     assert free_sweep.classify(outside, disc("effect_found", ("sensor_offset",))) == "catalog_name"

@@ -6,6 +6,7 @@ NumPy reference path (structure the core cannot express) in about 0.3 s.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -415,3 +416,20 @@ def test_uneven_input_file_and_a_lone_input_excitation_are_refused(tmp_path: Pat
                                    **synth.input_grid(tmp_path / "uneven.csv")))
     with pytest.raises(SynthError, match="go together"):
         SynthSpec(excitation="input")
+
+
+def test_an_input_run_starts_at_rest_as_a_rig_run_does(tmp_path: Path) -> None:
+    """A commands file is played from rest, the beam hanging still, where the design predicted it:
+    the pitch starts where gravity balances at zero command (the paper's rig: about -0.51 rad,
+    G_s / G_c with the cable at rest), and ``start`` still overrides it."""
+    t = np.arange(0.0, 3.0, 0.01)
+    _commands(tmp_path / "in.csv", t)
+    spec = SynthSpec(excitation="input", input=str(tmp_path / "in.csv"), **synth.input_grid(tmp_path / "in.csv"))
+    values = synth.model_values(spec)
+    x = np.zeros(6)
+    x[0], x[1] = values["psi_start"], values["phi_start"]
+    assert -0.7 < values["psi_start"] < -0.3
+    full = {**default_parameters(), **values}
+    assert abs(core.rhs(x, np.zeros(2), full)[2]) < 1e-9 * abs(core.rhs(np.zeros(6), np.zeros(2), full)[2])
+    override = dataclasses.replace(spec, start={"psi": 0.0})
+    assert synth.model_values(override)["psi_start"] == 0.0

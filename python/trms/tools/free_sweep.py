@@ -235,9 +235,10 @@ class FreeOutcome:
 
 def classify(case: FreeCase, disc: Discovery) -> str:
     """``right`` (every expected effect named), ``ambiguous_right`` (inside an ambiguous set of
-    at most two), ``wrong`` (a single wrong answer), ``ambiguous_wrong``, ``missed`` (nothing
-    named), ``clean_ok`` / ``false_effect`` (clean logs), ``generic`` / ``catalog_name``
-    (structure outside the catalog)."""
+    at most two), ``wrong`` (an effect named that is not in the truth), ``incomplete`` (of two
+    true effects one named and nothing false), ``ambiguous_wrong``, ``missed`` (nothing named),
+    ``clean_ok`` / ``false_effect`` (clean logs), ``generic`` / ``catalog_name`` (structure
+    outside the catalog)."""
     return classify_names(case, disc.verdict, tuple(e.name for e in disc.effects),
                           [set(a.names) for a in disc.alternatives])
 
@@ -254,7 +255,9 @@ def classify_names(case: FreeCase, verdict: str, named: tuple[str, ...], sets: S
     want = set(case.expected)
     if verdict == "ambiguous":
         return "ambiguous_right" if len(sets) <= 2 and any(want <= s for s in sets) else "ambiguous_wrong"
-    return "right" if want <= set(named) else "wrong"
+    if want <= set(named):
+        return "right"
+    return "incomplete" if set(named) < want else "wrong"
 
 
 def _size(disc: Discovery) -> float:
@@ -291,18 +294,19 @@ def family(name: str) -> str:
 def outcome_table(outcomes: Sequence[FreeOutcome]) -> str:
     """Per case family: logs, right (incl. inside an ambiguous pair), ambiguous, wrong single
     name, missed, and the median time."""
-    lines = ["| case | logs | right | of which ambiguous | wrong name | missed | median time [s] | failed |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| case | logs | right | of which ambiguous | wrong name | incomplete | missed | median time [s] | failed |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for fam in dict.fromkeys(family(o.case) for o in outcomes):
         group = [o for o in outcomes if family(o.case) == fam]
         count = {k: sum(o.outcome == k for o in group) for k in
-                 ("right", "ambiguous_right", "wrong", "ambiguous_wrong", "missed", "clean_ok", "false_effect",
-                  "generic", "catalog_name")}
+                 ("right", "ambiguous_right", "wrong", "incomplete", "ambiguous_wrong", "missed", "clean_ok",
+                  "false_effect", "generic", "catalog_name")}
         n = len(group)
         right = count["right"] + count["ambiguous_right"] + count["clean_ok"] + count["generic"]
         wrong = count["wrong"] + count["false_effect"] + count["catalog_name"]
         lines.append(f"| {fam} | {n} | {right} ({100 * right / n:.0f} %) | {count['ambiguous_right']} | "
-                     f"{wrong} ({100 * wrong / n:.0f} %) | {count['missed'] + count['ambiguous_wrong']} | "
+                     f"{wrong} ({100 * wrong / n:.0f} %) | {count['incomplete']} | "
+                     f"{count['missed'] + count['ambiguous_wrong']} | "
                      f"{statistics.median(o.seconds for o in group):.0f} | {sum(o.outcome == 'error' for o in group)} |")
     return "\n".join(lines)
 
@@ -332,12 +336,13 @@ def summary_lines(outcomes: Sequence[FreeOutcome]) -> str:
     ooc = [o for o in outcomes if CASES[o.case].expected is None]
 
     def rate(xs: Sequence[FreeOutcome], *kinds: str) -> str:
-        return f"{100 * sum(o.outcome in kinds for o in xs) / len(xs):.0f} % of {len(xs)}" if xs else "-"
+        return f"{100 * sum(o.outcome in kinds for o in xs) / len(xs):.1f} % of {len(xs)}" if xs else "-"
 
     return "\n".join([
         f"- effect size >= 3 x noise, one effect: right or inside an ambiguous pair {rate(big, 'right', 'ambiguous_right')}",
         f"- logs with effects: a wrong single name {rate(effect_logs, 'wrong')}, ambiguous "
-        f"{rate(effect_logs, 'ambiguous_right', 'ambiguous_wrong')}",
+        f"{rate(effect_logs, 'ambiguous_right', 'ambiguous_wrong')}, of two effects one named and "
+        f"nothing false {rate(effect_logs, 'incomplete')}",
         f"- clean logs: a false effect {rate(clean, 'false_effect')}, no_significant_effect "
         f"{100 * sum(o.verdict == 'no_significant_effect' for o in clean) / max(len(clean), 1):.0f} %",
         f"- outside the catalog: given a catalog name {rate(ooc, 'catalog_name')}",

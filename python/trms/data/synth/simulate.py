@@ -23,6 +23,7 @@ from trms.data.synth.spec import (
 from trms.model import reference
 from trms.model.description import STATE_NAMES, default_parameters
 from trms.runtime import core
+from trms.runtime.rest import rest_state
 
 #: solve_ivp tolerances of the reference path (the C core runs rel_tol 1e-8, abs_tol 1e-10).
 _REFERENCE_RTOL, _REFERENCE_ATOL = 1e-10, 1e-12
@@ -31,7 +32,9 @@ _REFERENCE_RTOL, _REFERENCE_ATOL = 1e-10, 1e-12
 def model_values(spec: SynthSpec) -> dict[str, float | int | bool]:
     """Model parameters (beyond the defaults) the simulator runs: the rig profile's nominal values
     with its end stops on (a log the rig could record), the spec's parameters, catalog effects,
-    the structure the generic term represents, locked axes and start values, each over the last."""
+    the structure the generic term represents, locked axes and start values, each over the last.
+    A run of a commands file (``excitation="input"``: a designed next run) starts at rest, the beam
+    hanging still, as a rig run does and as the design predicted it; ``start`` overrides that."""
     profile = spec.profile
     values: dict[str, float | int | bool] = {**profile.values(), **profile.stops(), **spec.parameters,
                                              **_effect_values(spec.effects)}
@@ -40,6 +43,9 @@ def model_values(spec: SynthSpec) -> dict[str, float | int | bool]:
         values["g_psi_psi"] = float(values.get("g_psi_psi", 0.0)) - spring["k"]
     for name in LOCKED[spec.locked]:
         values[name] = True
+    if spec.excitation == "input":  # a commands file is played on a rig at rest (trms.runtime.rest)
+        rest = rest_state({**default_parameters(), **values})
+        values.update({n: rest[n] for n in ("psi_start", "phi_start")})
     values.update({f"{k}_start": float(v) for k, v in spec.start.items()})
     return values
 

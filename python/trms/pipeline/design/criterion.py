@@ -30,6 +30,7 @@ from trms.identify.discovery.shooting import clip_start, fit_params
 from trms.identify.fitting import CalibrationError
 from trms.model.description import Value
 from trms.runtime import core
+from trms.runtime.rest import START_NAMES
 
 logger = logging.getLogger(__name__)
 
@@ -39,7 +40,7 @@ logger = logging.getLogger(__name__)
 #: 54 iterations, and at 20 they were within 0.1 % of that (12.914 against 12.907 sigmas).
 REFIT_NFEV = 60
 #: The states a run starts from, as the core's ``*_start`` parameters.
-STARTS = ("psi_start", "phi_start", "psi_dot_start", "phi_dot_start", "omega_m_start", "omega_t_start")
+STARTS = START_NAMES
 #: The start states a rival's refit frees, with the axis lock that makes each moot: the angles
 #: (where a model's beam rests, and where its encoders read zero, are the model's own); the rates
 #: and rotor speeds of a run from rest are zero in every model.
@@ -138,30 +139,6 @@ def separation(a: Rival, b: Rival, starts: tuple[Mapping[str, float], Mapping[st
     (the criterion is their minimum)."""
     return (refit(a, b, predictions[0], starts[0], t, u, channels, sigma, nominal=nominal, max_nfev=max_nfev),
             refit(b, a, predictions[1], starts[1], t, u, channels, sigma, nominal=nominal, max_nfev=max_nfev))
-
-
-def rest_state(values: Mapping[str, Value]) -> dict[str, float]:
-    """The state of a rig at rest under ``values``: rotors stopped, rates zero, the beam where the
-    pitch (and the cable's yaw) torque vanishes at zero command. Bisection on the core's
-    right-hand side: the gravity and cable torques restore the beam about its rest. An axis
-    without a restoring torque (clamped, or a yaw without a cable) stays at its ``values`` start."""
-    x = np.zeros(6)
-    zero = np.zeros(2)
-    rest = {"psi_start": float(values.get("psi_start", 0.0)), "phi_start": float(values.get("phi_start", 0.0))}
-    for index, name, span in ((0, "psi_start", math.pi / 2), (1, "phi_start", math.pi)):
-        lo, hi = -span, span
-        x[index] = lo
-        a_lo = core.rhs(x, zero, values)[index + 2]
-        x[index] = hi
-        a_hi = core.rhs(x, zero, values)[index + 2]
-        if not (a_lo > 0.0 > a_hi):
-            x[index] = rest[name]
-            continue
-        for _ in range(60):
-            x[index] = 0.5 * (lo + hi)
-            lo, hi = (x[index], hi) if core.rhs(x, zero, values)[index + 2] > 0.0 else (lo, x[index])
-        x[index] = rest[name] = float(0.5 * (lo + hi))
-    return {**dict.fromkeys(STARTS, 0.0), **rest}
 
 
 def log_start(values: Mapping[str, Value]) -> dict[str, float]:

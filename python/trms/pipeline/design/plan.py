@@ -23,7 +23,7 @@ import numpy as np
 
 from trms.model import scenarios
 from trms.pipeline.design import files
-from trms.pipeline.design.criterion import REFIT_NFEV, Refit, log_start, outputs, rest_state, run, separation
+from trms.pipeline.design.criterion import REFIT_NFEV, Refit, log_start, outputs, run, separation
 from trms.pipeline.design.figure import Picture, plot
 from trms.pipeline.design.limits import Limits
 from trms.pipeline.design.rivals import Context
@@ -31,6 +31,7 @@ from trms.pipeline.design.search import Score, Search, optimise
 from trms.pipeline.design.signal import HeldLevels
 from trms.progress import ProgressEvent, Reporter, Stage, silent
 from trms.runtime import core
+from trms.runtime.rest import rest_state
 
 logger = logging.getLogger(__name__)
 
