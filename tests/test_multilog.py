@@ -138,6 +138,19 @@ def test_two_logs_report_per_log_and_pooled(tmp_path: Path) -> None:
     assert sets[0]["names"] == [] and report["verdict"]
     assert report["joint"]["pooled_holdout_noise_ratio"]["baseline"] == sets[0]["pooled_holdout_noise_ratio"]
     assert (out / "traces.png").is_file() and (out / "report.md").is_file()
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert "default-src 'none'" in page and "data:image/png;base64," in page and "a.csv" in page
+
+
+def test_the_joint_page_escapes_what_the_logs_bring(two_logs: tuple[Path, Path], tmp_path: Path) -> None:
+    """Log names are data: on the joint report.html they are escaped text, never markup."""
+    a = two_logs[0].rename(two_logs[0].with_name("<img src=x onerror=alert(1)>.csv"))
+    b = two_logs[1].rename(two_logs[1].with_name("b&'q\".csv"))
+    out = tmp_path / "joint"
+    assert main(["diagnose", str(a), str(b), "--out", str(out), "--jobs", "1"]) == 0
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert "<img src=x" not in page and "&lt;img src=x onerror=alert(1)&gt;.csv" in page
+    assert "b&amp;&#39;q&#34;.csv" in page
 
 
 @pytest.fixture

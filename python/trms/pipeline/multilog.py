@@ -35,6 +35,7 @@ from trms.model.rigs import DEFAULT_RIG, ResolvedParameters, resolve_inputs
 from trms.outputs import atomic_folder, check_folder
 from trms.pipeline.diagnose import Analysis, DiagnoseResult, StageTimes, analyse, augmented_fmu, documents
 from trms.pipeline.figures import LogView, write_figures
+from trms.pipeline.html_report import render_joint
 from trms.pipeline.many import report_names
 from trms.pipeline.report import metrics, table, write_json
 from trms.progress import ProgressEvent, Reporter, Stage, silent
@@ -270,6 +271,7 @@ def diagnose_logs(paths: Sequence[Path], out: Path, *, force: bool = False, fit_
         tables = _tables(analyses, summ)
         (tmp / "report.md").write_text(_markdown(summ, tables, figures), encoding="utf-8")
         write_json(tmp / "report.json", summ)
+        (tmp / "report.html").write_text(render_joint(summ, tables, figures, tmp), encoding="utf-8")
     total = StageTimes(**{f: sum(getattr(t, f) for t in times) for f in asdict(StageTimes())})
     total.refit += joint_seconds
     return DiagnoseResult(out, choice.verdict, tables, summ, total)
