@@ -269,18 +269,46 @@ def clearly_better(replay: Replay, better: Scored, than: Scored) -> bool:
 
 def gap_z(replay: Replay, best: Scored, other: Scored) -> float:
     """How many standard errors of a held-out MSE ``best``'s held-out MSE is below ``other``'s:
-    ``(MSE_other - MSE_best) / SE``, ``SE = MSE_best * sqrt(2 / n_eff)`` (the sampling error of a
-    mean square of ``n_eff`` independent Gaussian residuals, ``n_eff`` reduced for the
-    residual's autocorrelation). Not the paired test of :func:`improvement_z`: two hypotheses
-    that describe the log alike (a dead zone and a Coulomb friction while the rotor never
-    reverses) reach fits whose predictions differ by a tenth of the noise, and the paired test
-    calls even that difference significant (5.8 standard errors for a held-out RMSE 0.4 % apart)."""
+    ``(MSE_other - MSE_best) / SE``. ``SE^2`` is the sampling variance of a mean square of
+    ``n_eff`` independent Gaussian residuals, ``(MSE_best sqrt(2 / n_eff))^2`` (``n_eff`` reduced
+    for the residual's autocorrelation), plus the variance that each fit's estimation error gives
+    its held-out MSE (:func:`~trms.identify.discovery.verdict.estimation_mse_variance`, the two
+    taken as independent). Not the paired test of :func:`improvement_z`: two hypotheses that
+    describe the log alike (a dead zone and a Coulomb friction while the rotor never reverses)
+    reach fits whose predictions differ by a tenth of the noise, and the paired test calls even
+    that difference significant (5.8 standard errors for a held-out RMSE 0.4 % apart). Without
+    the estimation term, the noise alone: on a 20 s dead-zone log (sixteen nominal parameters
+    refitted on 12 s) the true dead zone's held-out RMSE was 1.70 x noise against the friction's
+    1.09, "36.5 standard errors" apart, while the true model refitted from its true values
+    reached 1.13: the gap was how eighteen parameters happened to be estimated."""
     hp = replay.split.holdout
     zb = (replay.measured[hp] - best.fitted.prediction[hp]) / replay.sigma
     zo = (replay.measured[hp] - other.fitted.prediction[hp]) / replay.sigma
     mse_b, mse_o = float(np.mean(zb * zb)), float(np.mean(zo * zo))
-    se = mse_b * math.sqrt(2.0 / _effective_n(zb))
-    return (mse_o - mse_b) / se if se > 0.0 else math.inf
+    se2 = mse_b * mse_b * 2.0 / _effective_n(zb) + _estimation_variance(replay, best) \
+        + _estimation_variance(replay, other)
+    return (mse_o - mse_b) / math.sqrt(se2) if se2 > 0.0 else math.inf
+
+
+#: Estimation variances already computed, by the fit they belong to (a round compares each
+#: passing candidate with the best more than once); the fit is kept so that its id stays its own.
+_ESTIMATION: dict[int, tuple[Fitted, float]] = {}
+
+
+def _estimation_variance(replay: Replay, s: Scored) -> float:
+    from trms.identify.discovery.verdict import estimation_mse_variance
+
+    key = id(s.fitted)
+    if key not in _ESTIMATION or _ESTIMATION[key][0] is not s.fitted:
+        if len(_ESTIMATION) > 64:
+            _ESTIMATION.clear()
+        try:
+            v = estimation_mse_variance(replay, s.fitted.values, s.fitted.result, s.fitted.fitted)
+        except (core.CoreError, np.linalg.LinAlgError, ValueError) as exc:
+            logger.info("no estimation variance for %s (%s): the noise's alone", s.candidate.name, exc)
+            v = 0.0
+        _ESTIMATION[key] = (s.fitted, v)
+    return _ESTIMATION[key][1]
 
 
 def indistinguishable(replay: Replay, best: Scored, other: Scored) -> bool:

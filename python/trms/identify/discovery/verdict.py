@@ -55,15 +55,38 @@ def estimation_quantile(s: np.ndarray, covariance: np.ndarray, alpha: float) -> 
     the eigenvalues of ``L' M L`` (``C = L L'``), referred to a scaled chi-square of the same mean
     and variance (Satterthwaite). Its mean, ``mean(s C s')``, would be exceeded by one estimation
     error in three when one direction dominates."""
-    m = s.T @ s / s.shape[0]
-    w, v = np.linalg.eigh(0.5 * (covariance + covariance.T))
-    root = v * np.sqrt(np.clip(w, 0.0, None))
-    lam = np.clip(np.linalg.eigvalsh(root.T @ m @ root), 0.0, None)
+    lam = estimation_weights(s, covariance)
     mean, square = float(np.sum(lam)), float(np.sum(lam * lam))
     if not mean > 0.0:
         return 0.0
     g, h = square / mean, mean * mean / square
     return float(g * stats.chi2.ppf(1.0 - alpha, h))
+
+
+def estimation_weights(s: np.ndarray, covariance: np.ndarray) -> np.ndarray:
+    """The weights ``lam`` of the mean square ``delta' M delta = sum lam_i chi2_1`` that an
+    estimation error ``delta ~ N(0, C)`` adds to a prediction with sensitivities ``s`` (samples x
+    parameters, ``M = s' s / n``): the eigenvalues of ``L' M L`` with ``C = L L'``. Its mean is
+    ``sum lam``, its variance ``2 sum lam^2``."""
+    m = s.T @ s / s.shape[0]
+    w, v = np.linalg.eigh(0.5 * (covariance + covariance.T))
+    root = v * np.sqrt(np.clip(w, 0.0, None))
+    return np.clip(np.linalg.eigvalsh(root.T @ m @ root), 0.0, None)
+
+
+def estimation_mse_variance(replay: Replay, values: Mapping[str, float | int | bool], result: FitResult | None,
+                            names: Sequence[str]) -> float:
+    """The variance that the estimation error of the fitted ``names`` gives a held-out MSE in
+    noise units (all channels pooled, as :func:`trms.identify.discovery.scoring.gap_z` compares
+    them): ``2 sum lam^2`` of :func:`estimation_weights` with the sensitivities in noise units. Two
+    fits of one log whose held-out MSEs differ by less than its spread differ by how their
+    parameters happened to be estimated, not by what the data show of their models."""
+    covariance = estimation_covariance(result, names)
+    if covariance is None or not names:
+        return 0.0
+    sens = prediction_sensitivities(replay, values, names) / replay.sigma[None, :, None]
+    lam = estimation_weights(sens.reshape(-1, sens.shape[-1]), covariance)
+    return float(2.0 * np.sum(lam * lam))
 
 
 def estimation_covariance(result: FitResult | None, names: Sequence[str]) -> np.ndarray | None:
