@@ -153,3 +153,18 @@ def test_diagnosis_cost_rows_are_ratios_to_the_benchs_log() -> None:
     assert [r.ratio for r in rows] == [2000.0, 2500.0, 9.0, 1.6]
     assert [r.met for r in rows] == ["no", "-", "no", "no"]
     assert bench.scaling_rows(bench.Cost(60.0, 100.0, 1.0, 0.005, 2), longer, fast, serial)[0].met == "yes"
+
+
+def test_design_and_joint_rows_are_seconds_and_a_ratio_to_the_single_diagnoses() -> None:
+    """design is held to an absolute 60 s (beside its ratio to the log's own diagnosis); the
+    diagnosis of two logs to the sum of the two single-log diagnoses."""
+    from trms.tools.bench.next_run import NextRunResult
+    from trms.tools.bench.table import next_run_rows
+
+    rows = next_run_rows(NextRunResult(40.0, (20.0, 30.0), 45.0, 12.5, 60.0, "effect_found"))
+    assert [r.ratio for r in rows] == [45.0, 2.25, 1.2]
+    assert [r.met for r in rows] == ["yes", "-", "no"]
+    assert next_run_rows(NextRunResult(40.0, (20.0, 30.0), 61.0, 12.5, 50.0, "ambiguous"))[2].met == "yes"
+    assert next_run_rows(NextRunResult(40.0, (20.0, 30.0), 61.0, 12.5, 50.0, "ambiguous"))[0].met == "no"
+    args = bench.add_arguments(argparse.ArgumentParser()).parse_args(["--design", "--seconds", "20"])
+    assert args.design and args.seconds == 20.0

@@ -23,6 +23,7 @@ from trms.tools.bench.batch import batch_sweep
 from trms.tools.bench.cluster import cluster_sweep
 from trms.tools.bench.config import TRIVIAL_FMU, BenchConfig, BenchError, log
 from trms.tools.bench.loop import closed_loop
+from trms.tools.bench.next_run import next_run
 from trms.tools.bench.overhead import build_trivial_fmu, fmu_overhead
 from trms.tools.bench.report import report_stage
 from trms.tools.bench.rss import memory
@@ -36,6 +37,7 @@ from trms.tools.bench.table import (
     fmu_rows,
     format_table,
     memory_rows,
+    next_run_rows,
     scaling_rows,
     sensitivity_rows,
     work_rows,
@@ -125,9 +127,12 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
                     help="only the sweep on a 2-worker Dask LocalCluster against one worker (a ratio)")
     ap.add_argument("--cluster-logs", type=int, default=BenchConfig.cluster_logs,
                     help=f"logs of the cluster sweep (default {BenchConfig.cluster_logs})")
+    ap.add_argument("--design", action="store_true",
+                    help="only trms design and a diagnosis of two logs, against the single-log diagnoses")
     ap.add_argument("--report-stage", action="store_true",
                     help="only the report stage of diagnose against its augmented-FMU part (a ratio)")
-    ap.add_argument("--seconds", type=float, default=20.0, help="--report-stage: seconds of the demo log (default 20)")
+    ap.add_argument("--seconds", type=float, default=None,
+                    help="--report-stage: seconds of the demo log (default 20); --design: of each log (default 40)")
     ap.add_argument("--rounds", type=int, default=5, help="--report-stage: rounds (default 5)")
     return ap
 
@@ -141,8 +146,12 @@ def command(args: argparse.Namespace) -> int:
         log.setLevel(logging.INFO)
         log.propagate = False
     before = CpuMeter.now()
+    if args.design:
+        print(format_table(next_run_rows(next_run(40.0 if args.seconds is None else args.seconds))))
+        print(machine_note(before, CpuMeter.now()))
+        return 0
     if args.report_stage:
-        print("\n".join(report_stage(args.seconds, args.rounds).lines()))
+        print("\n".join(report_stage(20.0 if args.seconds is None else args.seconds, args.rounds).lines()))
         print(machine_note(before, CpuMeter.now()))
         return 0
     if args.cluster:

@@ -11,6 +11,7 @@ from trms.tools.bench.batch import BatchResult
 from trms.tools.bench.cluster import ClusterResult
 from trms.tools.bench.config import DIAGNOSE_STAGES, BenchConfig, _fmt, _ms
 from trms.tools.bench.loop import ClosedLoopResult
+from trms.tools.bench.next_run import NextRunResult
 from trms.tools.bench.overhead import FmuTiming
 from trms.tools.bench.rss import MemoryResult
 from trms.tools.bench.scaling import Cost
@@ -54,6 +55,8 @@ SENSITIVITY = Target(">=", 3.0, ">= 3x")
 REPLAYS = Target("<=", 500.0, "<= 500")
 LENGTH = Target("<=", 8.5, "<= 8.5x")
 FAST = Target("<=", 1.5, "<= 1.5x")
+DESIGN = Target("<=", 60.0, "< 60 s")
+JOINT = Target("<=", 1.0, "<= 1x")
 
 
 def work_rows(points: Sequence[WorkPoint], config: BenchConfig) -> list[Row]:
@@ -205,3 +208,14 @@ def work_table(points: Sequence[WorkPoint]) -> str:
               f"{pt.state_error:.2e}") for pt in points]
     widths = [max(len(r[k]) for r in rows) for k in range(len(rows[0]))]
     return "\n".join("  ".join(r[k].ljust(widths[k]) for k in range(len(r))).rstrip() for r in rows)
+
+
+def next_run_rows(result: NextRunResult) -> list[Row]:
+    """``trms design`` on a log against the log's own diagnosis; a diagnosis of two logs against
+    the sum of the two single-log diagnoses (:mod:`trms.tools.bench.next_run`)."""
+    first, second = result.diagnoses
+    return [Row(f"design, {result.seconds:g} s log, --between (one process; {result.separation:.3g} sigma)",
+                _fmt(result.design, "s"), f"{_fmt(first, 's')} (diagnose of the log)", result.design, DESIGN),
+            Row("  same, against the log's diagnosis", _fmt(result.design / first, "x"), "1x", result.design / first),
+            Row(f"diagnose of both {result.seconds:g} s logs vs the two diagnoses ({result.joint_verdict})",
+                _fmt(result.joint, "s"), _fmt(first + second, "s"), result.joint / (first + second), JOINT)]
