@@ -79,6 +79,22 @@ def test_equivalent_explanations_are_reported_as_ambiguous() -> None:
     assert all(a.standard_errors for a in disc.alternatives)
 
 
+def test_a_gap_made_by_the_estimation_error_is_no_evidence(tmp_path) -> None:
+    """The pairs family's first log of seed 1 with the dead zone true (20 s, sixteen nominal
+    parameters refitted on 12 s): the dead zone's held-out RMSE came out 1.70 x noise against
+    the Coulomb friction's 1.09, 36.5 standard errors of the noise alone apart, and the friction
+    was named alone; the true model refitted from its true values reaches 1.13. With each fit's
+    estimation error in the standard error the two are alternatives."""
+    from trms.tools.pair_loop import PAIRS, first_log
+
+    pair = PAIRS["deadzone_coulomb"]
+    replay = make_replay(load_log(first_log(pair, pair.side("input_deadzone"), 1, tmp_path)))
+    disc = discover(replay, pool=nominal_pool(replay),
+                    candidates=("input_deadzone", "rotor_coulomb_friction"), max_effects=1)
+    assert disc.verdict == "ambiguous", disc.statement
+    assert {a.names for a in disc.alternatives} == {("input_deadzone",), ("rotor_coulomb_friction",)}
+
+
 def test_an_implausible_magnitude_is_advice_not_a_veto() -> None:
     """A pitch drag of 0.018, outside the registry's plausible range [1e-5, 5e-3]: still the
     best explanation, named, and flagged; not replaced by the worse-fitting Stribeck friction."""
