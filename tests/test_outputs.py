@@ -226,8 +226,11 @@ def test_signal_gives_one_line_and_leaves_nothing_behind(built, tmp_path: Path, 
     work = tmp_path / "work"
     work.mkdir()
     env = {**os.environ, "TMPDIR": str(tmpdir)}
+    # SIGINT at its default in the run, as under a terminal: a shell without job control starts
+    # a background job with SIGINT ignored, and an ignored signal stays ignored across exec.
     proc = subprocess.Popen([sys.executable, "-m", "trms", "diagnose", str(DEMO), "--out", str(work / "out")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60
     while not any(p.name.startswith(".trms-tmp.") for p in work.iterdir()):  # the run is under way
         assert proc.poll() is None and time.monotonic() < deadline
