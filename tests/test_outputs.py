@@ -235,9 +235,7 @@ def test_signal_gives_one_line_and_leaves_nothing_behind(built, tmp_path: Path, 
     while not any(p.name.startswith(".trms-tmp.") for p in work.iterdir()):  # the run is under way
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.05)
-    # At once: the folder exists from the start of the run to its end, the whole diagnosis (about
-    # 5 s), so the signal lands inside it however loaded the machine; a fixed wait after it
-    # overshot the run's end on a machine shared four ways.
+    time.sleep(1.0)  # into the replay and discovery
     proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == code, err
