@@ -1,6 +1,7 @@
-"""``report.html``: the report (one log's, or several logs' joint one) as one self-contained page (plots inlined as PNG data URIs, no
-script, a content security policy that forbids every request), rendered by jinja2 with
-autoescape on, so text from the log (its name, column names, notes) is always escaped."""
+"""``report.html``: the report (one log's, or several logs' joint one) as one self-contained page
+(plots inlined as PNG data URIs, no script, a content security policy that forbids every
+request), rendered by jinja2 with autoescape on, so text from the log (its name, column names,
+notes) is always escaped. Both pages extend ``page.html.j2`` (the head, its policy and style)."""
 
 from __future__ import annotations
 
@@ -31,10 +32,15 @@ def _data_uri(path: Path) -> str:
     return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
 
+def _inlined(figures: Sequence[Mapping[str, str]], folder: Path) -> list[dict[str, str]]:
+    """The figures with their PNG files read from ``folder`` as data URIs (``src``)."""
+    return [{**f, "src": _data_uri(folder / f["file"]) if f.get("file") else ""} for f in figures]
+
+
 def render(content: Content, folder: Path) -> str:
     """The page for ``content``, its figures read from ``folder`` and inlined."""
-    figures = [{**f, "src": _data_uri(folder / f["file"]) if f["file"] else ""} for f in content.figures]
-    return _environment().get_template("report.html.j2").render(c=replace(content, figures=figures))
+    return _environment().get_template("report.html.j2").render(
+        c=replace(content, figures=_inlined(content.figures, folder)))
 
 
 def render_joint(summary: Mapping[str, Any], tables: str, figures: Sequence[Mapping[str, str]], folder: Path) -> str:
@@ -52,5 +58,5 @@ def render_joint(summary: Mapping[str, Any], tables: str, figures: Sequence[Mapp
                   for n, v in summary["parameters"].items()]
     content = {"logs": logs, "verdict": summary["verdict"], "statement": summary["statement"], "sets": sets,
                "parameters": parameters, "tables": tables, "notes": list(summary["notes"]),
-               "figures": [{**f, "src": _data_uri(folder / f["file"]) if f.get("file") else ""} for f in figures]}
+               "figures": _inlined(figures, folder)}
     return _environment().get_template("joint.html.j2").render(c=content)

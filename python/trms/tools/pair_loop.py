@@ -270,17 +270,6 @@ def design_context(pair: Pair, log1: Path, report_dir: Path, report: Mapping[str
     return from_log(log1, pair.effects, resolve_inputs(DEFAULT_RIG)), "log"
 
 
-def default_limits(ctx) -> object:  # (Context) -> Limits
-    """The limits ``trms design`` takes without options: +-u_max on both commands, the rig's pitch
-    and cable ranges less the safety margin, the log's duration."""
-    from trms.pipeline.design.limits import Limits, default_ranges
-
-    values = ctx.rivals[0].values
-    u_max = float(values["u_max"])
-    pitch, yaw = default_ranges(values, ctx.multi_turn_yaw)
-    return Limits((u_max, u_max), pitch, yaw, float(ctx.log.time[-1] - ctx.log.time[0]))
-
-
 def write_plan(plan, folder: Path) -> Path | None:  # (Design, Path)
     """``next_run.csv`` and design.json as ``trms design --out FOLDER/next_run.csv`` writes them
     (without design.png, which nothing here reads); the CSV only for a useful design (None otherwise)."""
@@ -313,7 +302,7 @@ def run_case(task: PairTask) -> PairOutcome:
 
 def _loop(task: PairTask, folder: Path, clock: float, seen: dict[str, object]) -> PairOutcome:
     """Steps 1-5; ``seen`` receives each step's result as it comes (the outcome's fields)."""
-    from trms.pipeline.design.plan import Options, design
+    from trms.pipeline.design.plan import Options, default_limits, design
     from trms.pipeline.diagnose import diagnose
     from trms.pipeline.multilog import diagnose_logs
 

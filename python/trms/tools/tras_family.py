@@ -160,12 +160,12 @@ def run_steps(task: TrasTask) -> FreeOutcome:
         choice = choose([a.replay for a in analyses], proposal(analyses, []))
     except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted
         return failed_outcome(task.name, task.seed, clock, exc)
-    accepted = choice.chosen is not choice.baseline
-    named = tuple(choice.chosen.names) if accepted else ()
-    sets = [set(f.names) for f in (choice.chosen, *choice.rivals)] if choice.verdict == "ambiguous" else []
-    return FreeOutcome(task.name, task.seed, choice.verdict, named, tuple(tuple(x) for x in sets),
+    named = choice.chosen.names  # the nominal model's, (), when nothing is accepted
+    alternatives = tuple(f.names for f in (choice.chosen, *choice.rivals)) if choice.verdict == "ambiguous" else ()
+    return FreeOutcome(task.name, task.seed, choice.verdict, named, alternatives,
                        max(_size(a.discovery) for a in analyses),
-                       classify_names(CASES[task.case], choice.verdict, named, sets), time.perf_counter() - clock)
+                       classify_names(CASES[task.case], choice.verdict, named, [set(x) for x in alternatives]),
+                       time.perf_counter() - clock)
 
 
 def run(names: Sequence[str] | None, seeds: int, engine: Engine) -> int:

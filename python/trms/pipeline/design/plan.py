@@ -25,7 +25,7 @@ from trms.model import scenarios
 from trms.pipeline.design import files
 from trms.pipeline.design.criterion import REFIT_NFEV, Refit, log_start, outputs, run, separation
 from trms.pipeline.design.figure import Picture, plot
-from trms.pipeline.design.limits import Limits
+from trms.pipeline.design.limits import Limits, default_ranges
 from trms.pipeline.design.rivals import Context
 from trms.pipeline.design.search import Score, Search, optimise
 from trms.pipeline.design.signal import HeldLevels
@@ -125,6 +125,15 @@ def on_log_input(ctx: Context) -> tuple[Refit, Refit]:
     predictions = (outputs(run(a.values, starts[0], t, u), ctx.channels),
                    outputs(run(b.values, starts[1], t, u), ctx.channels))
     return separation(a, b, starts, predictions, t, u, ctx.channels, ctx.sigma)
+
+
+def default_limits(ctx: Context) -> Limits:
+    """The limits ``trms design`` takes without options: +-u_max on both commands, the rig's pitch
+    and cable ranges less the safety margin, the log's duration."""
+    values = ctx.rivals[0].values
+    u_max = float(values["u_max"])
+    pitch, yaw = default_ranges(values, ctx.multi_turn_yaw)
+    return Limits((u_max, u_max), pitch, yaw, float(ctx.log.time[-1] - ctx.log.time[0]))
 
 
 def design(ctx: Context, limits: Limits, options: Options, progress: Reporter | None = None) -> Design:

@@ -47,11 +47,10 @@ def _log(folder: Path, name: str, seconds: float, seed: int) -> Path:
 def next_run(seconds: float = 40.0) -> NextRunResult:
     """The three timings of the module's description, in a temporary folder."""
     from trms.model.rigs import resolve_inputs
-    from trms.pipeline.design.plan import Options, design
+    from trms.pipeline.design.plan import Options, default_limits, design
     from trms.pipeline.design.rivals import from_log
     from trms.pipeline.diagnose import diagnose
     from trms.pipeline.multilog import diagnose_logs
-    from trms.tools.pair_loop import default_limits
 
     with tempfile.TemporaryDirectory(prefix="trms-bench-design-") as tmp:
         folder = Path(tmp)
@@ -64,7 +63,7 @@ def next_run(seconds: float = 40.0) -> NextRunResult:
             log.info("diagnose %s: %.1f s", path.name, singles[-1])
         start = time.perf_counter()
         ctx = from_log(logs[0], BETWEEN, resolve_inputs())
-        plan = design(ctx, default_limits(ctx), Options())  # type: ignore[arg-type]
+        plan = design(ctx, default_limits(ctx), Options())
         design_s = time.perf_counter() - start
         log.info("design: %.1f s, %.3g sigma", design_s, plan.separation)
         start = time.perf_counter()
