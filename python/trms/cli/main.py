@@ -194,7 +194,7 @@ def _cmd_diagnose_logs(args: argparse.Namespace) -> int:
               f"{entry['joint']['holdout_noise_ratio']:.3g} x noise")
     print(result.summary["statement"])
     print(result.table)
-    print(f"wrote {display(result.out)}/report.json, report.md, plots, and logs/NAME/ for each log")
+    print(f"wrote {display(result.out)}/report.html, report.md, report.json, plots, and logs/NAME/ for each log")
     return 0
 
 
