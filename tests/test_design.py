@@ -28,7 +28,8 @@ from trms.pipeline.design.files import JSON_NAME, PNG_NAME
 from trms.pipeline.design.limits import SAFE_MARGIN
 from trms.pipeline.design.plan import THRESHOLD
 from trms.pipeline.design.rivals import _effect_params, from_report
-from trms.pipeline.design.signal import HeldLevels
+from trms.pipeline.design.search import Score, Space, optimise
+from trms.pipeline.design.signal import HeldLevels, Multisine
 from trms.runtime.rest import rest_state
 
 DEAD_ZONE = 0.12
@@ -123,6 +124,49 @@ def test_the_commands_file_holds_the_optimised_switches_at_the_logs_own_rate() -
     assert fine.shape == (8001, 2)
     np.testing.assert_array_equal(fine[::5], family.commands(z))
     assert set(map(tuple, fine)) == set(map(tuple, family.levels(z)))
+
+
+def test_a_multisine_stays_within_the_bounds_and_holds_its_samples_on_a_faster_grid() -> None:
+    """Offset plus amplitude never exceeds u_max (|c| + z (u_max - |c|) <= u_max), on any point of
+    the box; on a 1 kHz file each 200 Hz design sample is held for five samples, as the core holds
+    it, so the file plays what was simulated."""
+    family = Multisine(8.0, 0.005, (2.5, 1.5))
+    rng = np.random.default_rng(4)
+    for z in [*rng.random((50, family.dimension)), np.ones(family.dimension), np.zeros(family.dimension)]:
+        u = family.commands(z)
+        assert np.all(np.abs(u) <= np.array([2.5, 1.5])), z
+    z = rng.random(family.dimension)
+    coarse, fine = family.commands(z), family.sampled(z, 0.001)
+    assert fine.shape == (8001, 2)
+    np.testing.assert_array_equal(fine, coarse[np.arange(8001) // 5])
+
+
+def test_a_multisine_oscillates_at_its_frequency_and_rests_when_drawn_to_zero() -> None:
+    """Both sines at the band's top: the spectrum of the main command peaks there, to one DFT bin
+    (1 / duration); drawn towards rest by a factor 0, both commands are zero."""
+    family = Multisine(20.0, 0.01, (2.5, 2.5))
+    z = np.array([0.5, 1.0, 1.0, 1.0, 0.5, 0.5, 0.2, 0.3, 0.4, 0.5])
+    u = family.commands(z)[:, 0]
+    spectrum = np.abs(np.fft.rfft(u - u.mean()))
+    peak = np.fft.rfftfreq(len(u), 0.01)[np.argmax(spectrum)]
+    assert abs(peak - family.band[1]) <= 1.0 / 20.0
+    assert np.max(np.abs(u)) == pytest.approx(2.5, abs=1e-6)  # the peak is the amplitude: u_max at zero offset
+    np.testing.assert_array_equal(family.commands(family.towards_rest(z, 0.0)), 0.0)
+
+
+def test_the_search_refines_the_family_whose_start_is_best() -> None:
+    """Two spaces whose optimum is 1 in the first and 2 in the second: the starts take them in
+    turn, the local search runs in the second, and the leaders name their spaces."""
+    def space(name: str, height: float, where: float) -> Space:
+        return Space(name, 2, lambda z: Score(height - float(np.sum((z - where) ** 2)), 0.0), lambda z: 0.0,
+                     lambda z, factor: z)
+    search = optimise([space("a", 1.0, 0.2), space("b", 2.0, 0.7)], starts=4, evaluations=40, seed=0,
+                      progress=lambda event: None)
+    assert [k for k, _, _ in search.tried[:4]] == [0, 1, 0, 1]
+    assert search.best_space == 1 and all(k == 1 for k, _, _ in search.tried[4:])
+    assert search.best is not None and search.best.value > 2.0 - 0.01
+    assert "of the b" in search.stopped or "budget" in search.stopped
+    assert search.leaders(2)[0][0] == 1
 
 
 # ---- the key case -------------------------------------------------------------------------------

@@ -105,6 +105,27 @@ def test_a_case_that_raises_is_an_error_outcome_not_the_end() -> None:
     assert math.isnan(out.separation)
 
 
+def test_a_log_on_which_neither_effect_shows_cannot_separate(monkeypatch: pytest.MonkeyPatch) -> None:
+    """design's "nothing to separate" (both rivals the baseline on log 1) is cannot_separate at 0
+    sigmas, without a design or a second run, not a failed case."""
+    import types
+
+    import trms.pipeline.diagnose as diagnose_module
+    from trms.pipeline.design.rivals import NothingToSeparate
+
+    def nothing(*args: object) -> None:
+        raise NothingToSeparate("neither effect changes the fit of the log: there is nothing to separate")
+
+    monkeypatch.setattr(pl, "first_log", lambda pair, truth, seed, folder: folder / "log1.csv")
+    monkeypatch.setattr(diagnose_module, "diagnose",
+                        lambda *a, **k: types.SimpleNamespace(summary={"verdict": "no_significant_effect"}))
+    monkeypatch.setattr(pl, "design_context", nothing)
+    out = pl.run_case(pl.PairTask("quadratic_stribeck", "stribeck_friction", 0))
+    assert out.error == "" and out.first_verdict == "no_significant_effect"
+    assert (out.joint, out.separation, out.useful) == (pl.CANNOT_SEPARATE, 0.0, False)
+    assert "design" not in out.stage_seconds
+
+
 def test_sweep_refuses_an_unknown_pair() -> None:
     with pytest.raises(sweep.SweepError, match="unknown pairs case 'nope'"):
         sweep.main(["--family", "pairs", "--effects", "nope", "--seeds", "1"])

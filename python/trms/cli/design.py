@@ -14,6 +14,7 @@ from trms.pipeline.design import files
 from trms.pipeline.design.limits import Limits, default_ranges
 from trms.pipeline.design.plan import THRESHOLD, Options, design, write
 from trms.pipeline.design.rivals import Context, DesignError, check_effects, from_log, from_report
+from trms.pipeline.design.signal import FAMILIES
 from trms.progress import ProgressEvent
 
 
@@ -33,6 +34,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     help="pitch range [rad] both predictions must stay in (default: the rig's, less 10 degrees)")
     ap.add_argument("--yaw-range", type=float, nargs=2, metavar=("LOW", "HIGH"),
                     help="yaw range [rad] (default: the cable's range less 10 degrees; none on a free yaw)")
+    ap.add_argument("--signal", choices=("auto", *FAMILIES), default=Options.signal,
+                    help="the signal family: held levels, multisines, or auto (default): the search draws from both")
     ap.add_argument("--segments", type=int, default=Options.segments, help="held levels of each command (default 4)")
     ap.add_argument("--starts", type=int, default=Options.starts, help="random starts of the search (default 8)")
     ap.add_argument("--evaluations", type=int, default=Options.evaluations,
@@ -46,7 +49,7 @@ def _options(args: argparse.Namespace) -> Options:
                              ("--evaluations", args.evaluations, 1)):
         if value < low:
             raise DesignError(f"{flag} {value}: must be at least {low}")
-    return Options(args.segments, args.starts, args.evaluations, args.seed)
+    return Options(args.segments, args.starts, args.evaluations, args.seed, args.signal)
 
 
 def _positive(flag: str, value: float | None) -> None:

@@ -44,7 +44,10 @@ Pairs (:data:`PAIRS`), each with both sides as the truth:
 
 Every case runs in its own temporary folder, removed afterwards; its seeds are its own (log 1's
 noise and excitation from the seed, log 2's from ``seed + SECOND_SEED``), so the table is the
-same for any ``--jobs``. A case that raises is an ``error`` outcome with the reason.
+same for any ``--jobs``. A case that raises is an ``error`` outcome with the reason. A log 1 on
+which neither effect changes the fit (``trms design`` says "nothing to separate", exit 2) is
+``cannot_separate`` at 0 sigmas, without a design: rivals that are both the baseline are one model
+on every input.
 """
 
 from __future__ import annotations
@@ -303,6 +306,7 @@ def run_case(task: PairTask) -> PairOutcome:
 def _loop(task: PairTask, folder: Path, clock: float, seen: dict[str, object]) -> PairOutcome:
     """Steps 1-5; ``seen`` receives each step's result as it comes (the outcome's fields)."""
     from trms.pipeline.design.plan import Options, default_limits, design
+    from trms.pipeline.design.rivals import NothingToSeparate
     from trms.pipeline.diagnose import diagnose
     from trms.pipeline.multilog import diagnose_logs
 
@@ -321,7 +325,13 @@ def _loop(task: PairTask, folder: Path, clock: float, seen: dict[str, object]) -
     first = diagnose(log1, folder / "report1", jobs=1).summary
     seen.update(first_verdict=str(first["verdict"]), first=classify(first, truth, rival))
     started = lap("diagnose", started)
-    ctx, seen["design_from"] = design_context(pair, log1, folder / "report1", first)
+    try:
+        ctx, seen["design_from"] = design_context(pair, log1, folder / "report1", first)
+    except NothingToSeparate as exc:  # neither effect shows on log 1: no design, as trms design says (exit 2)
+        logger.info("%s truth %s seed %d: %s", task.pair, task.truth, task.seed, exc)
+        seen.update(design_from="log", separation=0.0, useful=False, joint_verdict="-", joint=CANNOT_SEPARATE)
+        return PairOutcome(task.pair, task.truth, task.seed, seconds=time.perf_counter() - clock,
+                           **seen)  # type: ignore[arg-type]
     plan = design(ctx, default_limits(ctx), Options())  # type: ignore[arg-type]
     next_run = write_plan(plan, folder / "plan")
     started = lap("design", started)

@@ -2,9 +2,10 @@
 
 1. the rivals (:mod:`~trms.pipeline.design.rivals`): from a report's alternatives, or two effects fitted to a log;
 2. their separation on the log's own input, the reference;
-3. the search (:mod:`~trms.pipeline.design.search`) over the held levels
-   (:mod:`~trms.pipeline.design.signal`) within the limits (:mod:`~trms.pipeline.design.limits`),
-   screening each candidate with the criterion whose refit frees the effects' parameters only;
+3. the search (:mod:`~trms.pipeline.design.search`) over the held levels and the multisines
+   (:mod:`~trms.pipeline.design.signal`, both or one) within the limits
+   (:mod:`~trms.pipeline.design.limits`), screening each candidate with a short refit (SCREEN_NFEV
+   iterations) of the same parameters as the full criterion's;
 4. the full criterion (effects' and nominal parameters refitted, :mod:`~trms.pipeline.design.criterion`)
    on the FINALISTS best candidates, the best of which is the design;
 5. the files (:mod:`~trms.pipeline.design.files`): the CSV only when the design separates the
@@ -27,8 +28,8 @@ from trms.pipeline.design.criterion import REFIT_NFEV, Refit, log_start, outputs
 from trms.pipeline.design.figure import Picture, plot
 from trms.pipeline.design.limits import Limits, default_ranges
 from trms.pipeline.design.rivals import Context
-from trms.pipeline.design.search import Score, Search, optimise
-from trms.pipeline.design.signal import HeldLevels
+from trms.pipeline.design.search import Score, Search, Space, optimise
+from trms.pipeline.design.signal import Family, chosen, families
 from trms.progress import ProgressEvent, Reporter, Stage, silent
 from trms.runtime import core
 from trms.runtime.rest import rest_state
@@ -38,8 +39,15 @@ logger = logging.getLogger(__name__)
 #: A design is worth running when the rivals' refitted difference is at least this many noise
 #: sigmas (RMS over the run): three sigmas of a systematic difference on every sample.
 THRESHOLD = 3.0
-#: Least-squares iterations of the screening refit (effect parameters only).
-SCREEN_NFEV = 10
+#: Least-squares iterations of the screening refit, which frees the effects' and the refitted
+#: nominal parameters as the full criterion does. A refit of the effects' parameters alone misleads
+#: the search where the nominal ones absorb the difference: on the quadratic drag against the
+#: Stribeck friction (docs/design.md) it screened 13.1 sigmas on the multisine it chose, where the
+#: full criterion found 0.22; screened with the nominal parameters at 5 iterations, the search
+#: found 3.1 (both families) and 5.5 (multisines alone), and its screen was within 3 % of the
+#: full criterion there (on a dead zone against the Coulomb friction it still overstated the full
+#: criterion by up to a factor 1.9: the finalists' full criterion is what design.json reports).
+SCREEN_NFEV = 5
 #: Candidates of the search given the full criterion.
 FINALISTS = 3
 
@@ -50,12 +58,16 @@ class Options:
     starts: int = 8
     evaluations: int = 40
     seed: int = 0
+    #: ``levels``, ``multisine``, or ``auto``: the search draws from both.
+    signal: str = "auto"
 
 
 @dataclass
 class Evaluated:
-    """A candidate input under both rivals: the commands, their predictions, the criterion's refits."""
+    """A candidate input under both rivals: its family and point, the commands, their predictions,
+    the criterion's refits."""
 
+    family: Family
     z: np.ndarray
     u: np.ndarray
     predictions: tuple[np.ndarray, np.ndarray]
@@ -68,7 +80,6 @@ class Design:
     """What :func:`design` found; ``useful`` when the best separation reaches THRESHOLD."""
 
     context: Context
-    family: HeldLevels
     limits: Limits
     options: Options
     on_log: tuple[Refit, Refit]
@@ -76,6 +87,11 @@ class Design:
     search: Search
     seconds: float = 0.0
     finalists: list[float] = field(default_factory=list)
+
+    @property
+    def family(self) -> Family:
+        """The signal family of the design."""
+        return self.best.family
 
     @property
     def separation(self) -> float:
@@ -98,7 +114,7 @@ def rests(ctx: Context) -> Rests:
     return rest_state(ctx.rivals[0].values), rest_state(ctx.rivals[1].values)
 
 
-def evaluate(ctx: Context, family: HeldLevels, limits: Limits, starts: Rests, z: np.ndarray, *, nominal: bool,
+def evaluate(ctx: Context, family: Family, limits: Limits, starts: Rests, z: np.ndarray, *, nominal: bool,
              max_nfev: int, refit: bool = True) -> Evaluated:
     """Both rivals from their ``starts`` (at rest) on the candidate ``z``; the criterion when
     both stay within the limits and ``refit`` is asked for (without it, the score's separation is 0)."""
@@ -108,13 +124,13 @@ def evaluate(ctx: Context, family: HeldLevels, limits: Limits, starts: Rests, z:
         runs = (run(a.values, starts[0], t, u), run(b.values, starts[1], t, u))
     except core.CoreError as exc:
         logger.info("a candidate failed to simulate (%s): infeasible", exc)
-        return Evaluated(z, u, (np.empty(0), np.empty(0)), Score(0.0, np.inf))
+        return Evaluated(family, z, u, (np.empty(0), np.empty(0)), Score(0.0, np.inf))
     violation = max(limits.violation(r["psi"], r["phi"]) for r in runs)
     predictions = (outputs(runs[0], ctx.channels), outputs(runs[1], ctx.channels))
     if violation > 0.0 or not refit:
-        return Evaluated(z, u, predictions, Score(0.0, violation))
+        return Evaluated(family, z, u, predictions, Score(0.0, violation))
     refits = separation(a, b, starts, predictions, t, u, ctx.channels, ctx.sigma, nominal=nominal, max_nfev=max_nfev)
-    return Evaluated(z, u, predictions, Score(ctx.criterion(refits), 0.0), refits)
+    return Evaluated(family, z, u, predictions, Score(ctx.criterion(refits), 0.0), refits)
 
 
 def on_log_input(ctx: Context) -> tuple[Refit, Refit]:
@@ -137,32 +153,38 @@ def default_limits(ctx: Context) -> Limits:
 
 
 def design(ctx: Context, limits: Limits, options: Options, progress: Reporter | None = None) -> Design:
-    """The held-level input within ``limits`` that maximises the criterion (see the module)."""
+    """The input within ``limits`` that maximises the criterion (see the module)."""
     emit = progress or silent
     clock = time.perf_counter()
-    family = HeldLevels(options.segments, limits.duration, ctx.log.dt, limits.u_max)
+    drawn = families(options.signal, options.segments, limits.duration, ctx.log.dt, limits.u_max)
     on_log = on_log_input(ctx)
     emit(ProgressEvent(Stage.DESIGN, f"on the log's own input the rivals are {ctx.criterion(on_log):.3g} "
                                      "noise sigmas apart after the refit"))
 
     starts = rests(ctx)
 
+    search = optimise([space(ctx, family, limits, starts) for family in drawn], starts=options.starts,
+                      evaluations=options.evaluations, seed=options.seed, progress=emit)
+    leaders = search.leaders(FINALISTS) or [(search.best_space, search.best_z)]
+    emit(ProgressEvent(Stage.DESIGN, f"the full criterion (nominal parameters refitted too) on the best "
+                                     f"{len(leaders)} candidates"))
+    finals = [evaluate(ctx, drawn[k], limits, starts, z, nominal=True, max_nfev=REFIT_NFEV)  # type: ignore[arg-type]
+              for k, z in leaders]
+    best = max(finals, key=lambda e: e.score.value)
+    return Design(ctx, limits, options, on_log, best, search, time.perf_counter() - clock,
+                  [e.score.value for e in finals])
+
+
+def space(ctx: Context, family: Family, limits: Limits, starts: Rests) -> Space:
+    """The search's view of one family: screened with a short refit (SCREEN_NFEV)."""
+
     def screen(z: np.ndarray) -> Score:
-        return evaluate(ctx, family, limits, starts, z, nominal=False, max_nfev=SCREEN_NFEV).score
+        return evaluate(ctx, family, limits, starts, z, nominal=True, max_nfev=SCREEN_NFEV).score
 
     def violation(z: np.ndarray) -> float:
         return evaluate(ctx, family, limits, starts, z, nominal=False, max_nfev=0, refit=False).score.violation
 
-    search = optimise(screen, violation, family.dimension, family.levels_dimension, starts=options.starts,
-                      evaluations=options.evaluations, seed=options.seed, progress=emit)
-    leaders = search.leaders(FINALISTS) or [search.best_z]
-    emit(ProgressEvent(Stage.DESIGN, f"the full criterion (nominal parameters refitted too) on the best "
-                                     f"{len(leaders)} candidates"))
-    finals = [evaluate(ctx, family, limits, starts, z, nominal=True, max_nfev=REFIT_NFEV)  # type: ignore[arg-type]
-              for z in leaders]
-    best = max(finals, key=lambda e: e.score.value)
-    return Design(ctx, family, limits, options, on_log, best, search, time.perf_counter() - clock,
-                  [e.score.value for e in finals])
+    return Space(family.name, family.dimension, screen, violation, family.towards_rest)
 
 
 def _finite(value: float | None) -> float | None:
@@ -200,11 +222,11 @@ def record(d: Design) -> dict[str, object]:
         "refits": [r.to_dict() for r in best.refits] if best.refits else [],
         "log_input_refits": [r.to_dict() for r in d.on_log],
         "limits": d.limits.to_dict(),
-        "signal": {"family": "held levels", "segments": d.family.segments, "dt": d.family.dt,
-                   "file_dt": d.context.log_dt,
-                   "levels": d.family.describe(best.z)},
-        "optimiser": {"method": "seeded random starts, then bounded Nelder-Mead, screened with the effects' "
-                                "parameters refitted; the full criterion on the finalists",
+        "signal": {**d.family.describe(best.z), "searched": list(chosen(d.options.signal)),
+                   "dt": d.family.dt, "file_dt": d.context.log_dt},
+        "optimiser": {"method": "seeded random starts taking the families in turn, then bounded Nelder-Mead "
+                                "in the best start's family, screened with a short refit; the full criterion "
+                                "on the finalists",
                       "seed": d.options.seed, "starts": d.options.starts, "budget": d.options.evaluations,
                       "evaluations": d.search.evaluations, "stopped": d.search.stopped,
                       "screen_best_sigma": _finite(d.search.best.value if d.search.best else None),

@@ -47,6 +47,10 @@ class DesignError(TrmsError, ValueError):
     """A design cannot be made from this input; the message is one line for the user."""
 
 
+class NothingToSeparate(DesignError):
+    """Both rivals fit the log as the baseline does: there is no difference to design for."""
+
+
 @dataclass(frozen=True)
 class Context:
     """What a design starts from: the log (as the fits saw it, thinned), the rivals, the compared
@@ -249,7 +253,7 @@ def nested_rival(replay: Replay, baseline: np.ndarray, predictions: Sequence[np.
     chi2 = [float(np.sum(np.square((p - baseline) / replay.sigma))) for p in predictions]
     at_baseline = [k for k, c in enumerate(chi2) if c < NESTED_CHI2]
     if len(at_baseline) == 2:
-        raise DesignError("neither effect changes the fit of the log (each fits as the baseline does, chi-square "
+        raise NothingToSeparate("neither effect changes the fit of the log (each fits as the baseline does, chi-square "
                           f"{chi2[0]:.2g} and {chi2[1]:.2g} from it): there is nothing to separate")
     return at_baseline[0] if at_baseline else None
 
