@@ -45,19 +45,6 @@ RIVALS = {
     "stribeck_friction": ("yaw_quadratic_drag",),
     "end_stop": ("pitch_cubic_stiffness", "sensor_offset"),
 }
-#: Effects that discovery does not name on their sweep case yet. end_stop: a lightly damped
-#: pitch pressed against a stop rings after each release with an amplitude that depends sharply
-#: on the stop's position (5 mrad moves the held-out error by 90 noise sigmas) and on the start
-#: state the replay estimated without the stop; the fit from the start beyond the extreme
-#: lowers the held-out error by 90 % but stops short of the noise level.
-NOT_YET_NAMED = {"end_stop"}
-
-
-def _named(effects: list[str]) -> list[object]:
-    return [pytest.param(e, marks=pytest.mark.xfail(reason="not named on its sweep case yet", strict=True))
-            if e in NOT_YET_NAMED else e for e in effects]
-
-
 @pytest.fixture(scope="module", autouse=True)
 def _core(built: object) -> None:
     """The C core library must be built."""
@@ -91,7 +78,7 @@ def test_every_catalog_effect_has_a_test_case() -> None:
     assert names == set(RIVALS) == {c.expected for c in sweep.CASES.values() if c.expected}
 
 
-@pytest.mark.parametrize("effect", _named(sorted(RIVALS)))
+@pytest.mark.parametrize("effect", sorted(RIVALS))
 def test_effect_is_named_and_held_out_error_halves(effect: str) -> None:
     disc = _run(effect, (effect, *RIVALS[effect], "generic_term"), max_effects=1)
     _check_found(disc, effect)
@@ -159,7 +146,7 @@ def test_sweep_quick_prints_the_table(capsys: pytest.CaptureFixture[str]) -> Non
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("effect", _named(sorted(RIVALS)))
+@pytest.mark.parametrize("effect", sorted(RIVALS))
 def test_effect_is_named_against_the_whole_catalog(effect: str) -> None:
     _check_found(_run(effect, None, max_effects=3), effect)
 

@@ -101,3 +101,23 @@ def test_contacts_are_extremes_visited_again_and_again() -> None:
     # one swing that ends near the nominal stop touches it
     assert stop_contacts(swing, (-1.0, 0.47)) == (None, pytest.approx(np.max(swing)))
     assert stop_contacts(swing, (-1.0, 0.6)) == (None, None)
+
+
+def test_start_states_estimated_with_the_stop_on_leave_the_stop_free_valley(built) -> None:
+    """The replay estimates a log's unmeasured start states over its first seconds without a stop;
+    on a beam that reaches its stop at once they settle where the trajectory never touches it
+    (the beam's rate and the rotor speed bent to mimic the clipped swing), so that no stop
+    position changes the output. Fitted again with the true stop on and the rest-or-steady
+    guesses (``wide``), they give the truth's fit cost: its residual is the measurement error
+    alone, a mean square of 1 in the log's own noise estimate, within 1.5 for the window's
+    start-state estimate; the narrow guesses stay in the valley (over 100 times that)."""
+    from trms.identify.discovery.shooting import fit_cost
+    from trms.identify.replay import fitted_starts
+    from trms.tools import sweep
+
+    case = sweep.CASES["end_stop"]
+    replay = sweep.synthetic_replay(case, 0, 2e-4, 30.0)
+    stop = {**replay.base, **case.values}
+    narrow, wide = fitted_starts(replay, stop), fitted_starts(replay, stop, wide=True)
+    assert fit_cost(replay, {**stop, **wide}) < 1.5
+    assert fit_cost(replay, {**stop, **narrow}) > 100 * 1.5

@@ -139,31 +139,46 @@ def _unmeasured_starts(r: "Replay") -> list[str]:
     return names
 
 
-def estimate_initial_state(r: "Replay", window: float = START_WINDOW) -> list[str]:
-    """Fit the unmeasured initial states (rates, rotor speeds) by output error over the first
-    ``window`` seconds, starting from the estimate of :func:`initial_state`; for each rotor also
-    try the other plausible start (at rest, or running at steady state) and keep the better."""
+def fitted_starts(r: "Replay", values: Mapping[str, float | int | bool] | None = None,
+                  window: float = START_WINDOW, wide: bool = False) -> dict[str, float]:
+    """The unmeasured initial states (rates, rotor speeds) fitted by output error over the first
+    ``window`` seconds with the model at ``values`` (over ``r.base``), from their values there;
+    for each rotor the other plausible start (at rest, or running at steady state) is tried too
+    and the better kept. ``wide`` tries both plausible rotor starts whatever the values say, and
+    the axes at rest as well: where ``values`` add an effect, the estimate made without it can
+    lie in a valley of its own (a start that never reaches the stop the effect adds)."""
     names = _unmeasured_starts(r)
     if not names:
-        return []
+        return {}
+    at = r.values(values)
     k = max(int(np.searchsorted(r.t, r.t[0] + window)), 2 * len(names) + 10)
     part = slice(0, min(k, r.split.boundary))
 
-    def simulate(values: Mapping[str, float]) -> np.ndarray:
-        return r.simulate(values)[part]
+    def simulate(guess: Mapping[str, float]) -> np.ndarray:
+        return r.simulate({**at, **guess})[part]
 
-    guesses = [{n: float(r.base[n]) for n in names}]
+    guesses = [{n: float(at[n]) for n in names}]
     for rotor, u_index in (("m", 0), ("t", 1)):
         name = f"omega_{rotor}_start"
         if name in names:
-            alt = 0.0 if r.base[name] != 0.0 else steady_rotor_speed(r.base, float(r.u[0, u_index]), rotor)
-            guesses += [{**g, name: alt} for g in guesses]
+            steady = steady_rotor_speed(at, float(r.u[0, u_index]), rotor)
+            alts = [0.0, steady] if wide else [0.0 if at[name] != 0.0 else steady]
+            guesses += [{**g, name: alt} for g in guesses for alt in alts]
+    if wide:
+        rates = [n for n in names if n.endswith("dot_start")]
+        guesses += [{**g, **dict.fromkeys(rates, 0.0)} for g in guesses] if rates else []
     costs = [float(np.sum(((r.measured[part] - simulate(g)) / r.sigma) ** 2)) for g in guesses]
     x0 = guesses[int(np.argmin(costs))]
     scale = {n: (1.0 if n.endswith("dot_start") else 50.0) for n in names}
     result = fit(simulate, r.measured[part], names, x0, scale=scale, log_space=(), weights=1.0 / r.sigma)
-    r.base.update(result.values)
-    return names
+    return {n: float(result.values[n]) for n in names}
+
+
+def estimate_initial_state(r: "Replay", window: float = START_WINDOW) -> list[str]:
+    """:func:`fitted_starts` at the replay's own parameters, written into ``r.base``; the names."""
+    starts = fitted_starts(r, None, window)
+    r.base.update(starts)
+    return list(starts)
 
 
 def _channels(lg: Log, requested: tuple[str, ...] | None) -> tuple[str, ...]:

@@ -51,6 +51,9 @@ class Candidate:
     #: common (diagonal) one, and at the unrefitted nominal values as well as the refitted ones
     #: (:func:`trms.identify.discovery.selection._grid_prescreen`).
     broad_start: bool = False
+    #: Each grid start fits the log's unmeasured start states again with the candidate on
+    #: (:attr:`trms.model.effects.Effect.starts_with_effect`).
+    starts_with_effect: bool = False
 
 
 def log_setting(replay: Replay) -> LogSetting:
@@ -123,7 +126,7 @@ def build_candidate(name: str, s: LogSetting, base: Mapping[str, Value]) -> Cand
         raise DiscoveryError(f"no discovery rule for effect {name!r}")
     params = tuple(p for p in (_fitted(q, s, base) for q in e.parameters) if p is not None)
     held = {q.name: v for q in e.parameters if (v := q.held_value(s)) is not None}
-    return Candidate(name, e.kind, params, held, e.broad_start)
+    return Candidate(name, e.kind, params, held, e.broad_start, e.starts_with_effect)
 
 
 def generic_library(s: LogSetting, nominal: Sequence[str]) -> tuple[str, ...]:

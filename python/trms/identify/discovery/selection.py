@@ -67,7 +67,7 @@ from trms.identify.discovery.verdict import (
 )
 from trms.identify.discovery.weakform import WeakScreen, stlsq, torque_t, weak_screen
 from trms.identify.fitting import CalibrationError
-from trms.identify.replay import Replay
+from trms.identify.replay import Replay, fitted_starts
 from trms.model import effects
 from trms.model.description import Value, Values
 from trms.model.effects import LogSetting
@@ -83,6 +83,10 @@ logger = logging.getLogger(__name__)
 #: yaw input, quadratic yaw drag is 0.95 correlated with viscous yaw friction) but can still be
 #: told apart by output error.
 PRESCREEN_T = 2.0
+#: A grid start changes nothing when its fit cost differs from the cost with the candidate off
+#: by at most this fraction: the simulations of the fit segment are deterministic, so an
+#: untouched stop gives the same cost to the last digits, and 1e-9 is far above that rounding.
+IDLE_COST = 1e-9
 
 Progress = Callable[[str], None]
 #: Maps a function over a round's tasks (candidate fits, polishing), in order (:func:`_mapper`).
@@ -160,11 +164,44 @@ def _grid_prescreen(replay: Replay, st: _State, cand: Candidate,
     best: tuple[dict[str, float], float] | None = None
     for nominal in alternatives:
         at = {**st.current, **nominal}
-        starts = {**nominal, **start_values(replay, at, cand.params, cand.fixed, {}, cand.broad_start)}
+        if cand.starts_with_effect:
+            starts = {**nominal, **_starts_with_effect(replay, at, cand)}
+        else:
+            starts = {**nominal, **start_values(replay, at, cand.params, cand.fixed, {}, cand.broad_start)}
         cost = fit_cost(replay, {**at, **cand.fixed, **starts})
         if best is None or cost < best[1]:
             best = (starts, cost)
     return best
+
+
+def _starts_with_effect(replay: Replay, at: Values, cand: Candidate) -> dict[str, float]:
+    """The candidate's start, chosen one parameter at a time from its grid (the others held at
+    their choice so far, first their grid's first point), each point with the log's unmeasured
+    start states fitted again with the candidate on (:func:`trms.identify.replay.fitted_starts`):
+    the point and its start states. One at a time, because the stops of two axes are independent
+    (a yaw that only comes back to the same extreme has no stop, and moving it with the pitch's
+    would hide the pitch's). Points at which the candidate changes the prediction come first:
+    one that changes nothing (a stop the trajectory never reaches) gives its fit no gradient."""
+    point = {p.name: float(p.grid[0]) for p in cand.params}
+    chosen: dict[str, float] = dict(point)
+    for param in cand.params:
+        best: tuple[tuple[bool, float], dict[str, float]] | None = None
+        for value in param.grid:
+            trial = {**point, param.name: float(value)}
+            values = {**at, **cand.fixed, **trial}
+            try:
+                starts = fitted_starts(replay, values, wide=True)
+            except (CalibrationError, core.CoreError):
+                continue
+            cost, off = fit_cost(replay, {**values, **starts}), fit_cost(replay, {**at, **starts})
+            idle = not abs(cost - off) > IDLE_COST * off
+            logger.debug("%s start %s: fit cost %.4g (%.4g with it off)", cand.name, trial, cost, off)
+            if best is None or (idle, cost) < best[0]:
+                best = ((idle, cost), {**trial, **starts})
+        if best is not None:
+            chosen = best[1]
+            point = {p.name: chosen[p.name] for p in cand.params}
+    return chosen
 
 
 def _evaluate(replay: Replay, st: _State, cand: Candidate, nominal_params: Sequence[Param],

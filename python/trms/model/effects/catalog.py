@@ -83,6 +83,11 @@ STOP_REACH = 0.1
 #: Where a stop's fit starts, beyond the extreme the log reaches [rad]: twenty onset widths
 #: (trms.model.reference.STOP_ONSET), so that the start pushes nothing.
 STOP_CLEAR = 0.01
+#: Further starts of a stop's fit, inside the extreme by these multiples of STOP_CLEAR: the
+#: refitted baseline may never reach the extreme the log shows (its nominal refit bent the
+#: trajectory below it), so that a stop beyond the extreme changes no output and its fit cannot
+#: leave its start. The grid prescreen takes the start of lowest fit cost.
+STOP_INSIDE = (0.0, 1.0, 3.0)
 
 
 def _contact(name: str, s: LogSetting) -> float | None:
@@ -103,7 +108,8 @@ def _stop_fit(name: str, fit: Fit, s: LogSetting, base: Values) -> Fit | None:
     lo, hi = max(lo, fit.bounds[0]), min(hi, fit.bounds[1])
     if not lo < hi:
         return None
-    return replace(fit, bounds=(lo, hi), starts=(min(max(at - inward * STOP_CLEAR, lo), hi),))
+    starts = [at - inward * STOP_CLEAR, *(at + inward * k * STOP_CLEAR for k in STOP_INSIDE)]
+    return replace(fit, bounds=(lo, hi), starts=tuple(min(max(x, lo), hi) for x in starts))
 
 
 def _stop_held(axis: str) -> Callable[[LogSetting], Value | None]:
@@ -219,7 +225,8 @@ EFFECTS: tuple[Effect, ...] = (
             _p("c_stop", 0.05, 5.0, off=1.0, switch=False, sign=1.0)),
            "mechanical end stops of pitch and yaw: a stiff, damped contact (Hunt-Crossley) past a limit angle",
            ("psi", "phi"),
-           STRUCTURAL, sweep=(SweepCase({"k_stop_psi": STOP_STIFFNESS, "psi_max": 0.1}, locked="yaw",
+           STRUCTURAL, broad_start=True, starts_with_effect=True,
+           sweep=(SweepCase({"k_stop_psi": STOP_STIFFNESS, "psi_max": 0.1}, locked="yaw",
                                         excitation="square_pitch", nominal=("f_vpsi",)),)),
     Effect("generic_term",
            (_basis("g_psi_psi", -0.05, 0.05, "psi", PITCH),

@@ -162,6 +162,10 @@ class Effect:
     #: Discovery starts its fit from the full factorial grid of the parameters' starts, and at
     #: the unrefitted nominal values as well as the refitted ones.
     broad_start: bool = False
+    #: Discovery fits the log's unmeasured start states again with the effect on, at each start
+    #: of its grid: the replay estimated them over the first seconds without it, and an effect
+    #: that acts from the first samples (a beam pressed on its stop) biased that estimate.
+    starts_with_effect: bool = False
     sweep: tuple[SweepCase, ...] = ()
     pitch_model: tuple[PitchVariant, ...] = ()
 
