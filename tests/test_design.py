@@ -115,6 +115,25 @@ def test_criterion_is_positive_for_a_separable_pair(log: Path, ambiguous: Path) 
     assert THRESHOLD < d.rms <= d.rms_before, d
 
 
+def test_the_refit_with_analytic_columns_ends_where_differences_end(ambiguous: Path,
+                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """The rival's refit takes its Jacobian from one sensitivity run: it ends at the optimum the
+    all-differences refit ends at, so the separation, a minimum and stationary there, agrees to
+    second order (1e-3 relative)."""
+    import trms.pipeline.design.criterion as criterion
+
+    ctx = from_report(ambiguous)
+    a, b = ctx.rivals
+    t = np.arange(1001) * 0.01
+    u = np.column_stack([np.where(t < 5.0, 1.2, -0.6), np.zeros_like(t)])
+    start = rest_state(a.values)
+    target = outputs(run(a.values, start, t, u), ctx.channels)
+    analytic = refit(a, b, target, start, t, u, ctx.channels, ctx.sigma)
+    monkeypatch.setattr(criterion, "_sensitivities", lambda *args: {})
+    differences = refit(a, b, target, start, t, u, ctx.channels, ctx.sigma)
+    assert analytic.rms == pytest.approx(differences.rms, rel=1e-3)
+
+
 def test_the_commands_file_holds_the_optimised_switches_at_the_logs_own_rate() -> None:
     """A 1 kHz log is fitted at 200 Hz: the file at 1 kHz holds the same levels and switches, so
     every fifth sample is the optimised command."""

@@ -52,6 +52,25 @@ def test_a_shared_parameter_is_recovered_better_from_two_logs_each_with_its_own_
     assert both.values[1]["lock_phi"] and not both.values[0]["lock_phi"]
 
 
+def test_the_joint_fit_with_analytic_columns_agrees_with_differences(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The joint Jacobian from one sensitivity run per log (the shared columns in every log's
+    rows, a log's own starts in its rows alone) reaches the optimum the all-differences fit
+    reaches, within a small fraction of each standard error, in fewer simulations."""
+    import trms.identify.joint as joint_module
+
+    free = _replay(1, 100.0)
+    locked = _replay(2, 200.0, locked="yaw", start={"psi": -0.3})
+    shared = [nominal_param("f_vpsi", NOMINAL_F_VPSI), nominal_param("I_psi", 0.068)]
+    analytic = joint_fit([free, locked], shared, {}, [free.base, locked.base])
+    monkeypatch.setattr(joint_module, "_sensitivities", lambda *args: {})
+    differences = joint_fit([free, locked], shared, {}, [free.base, locked.base])
+    a, b = analytic.result, differences.result
+    assert a.n_simulations < b.n_simulations
+    assert set(a.names) == set(b.names) and local_name(1, "psi_start") in a.names
+    for n in a.names:
+        assert abs(a.values[n] - b.values[n]) <= 0.01 * b.stderr[n], (n, a.values[n], b.values[n], b.stderr[n])
+
+
 def test_standard_errors_take_each_logs_own_residual_variance() -> None:
     """A second log equal to the first but with its residual about the first's optimum made ten
     times larger (a log the model fits badly): the optimum stays where the first log puts it (its

@@ -21,7 +21,8 @@ import numpy as np
 
 from trms.errors import TrmsError
 from trms.identify.discovery.candidates import Param, build_candidate, log_setting, nominal_param, nuisance_names
-from trms.identify.discovery.shooting import MAX_RESTARTS, REFIT_NFEV, clip_start, fit_params, restarted, simulate_log
+from trms.identify.discovery.shooting import (MAX_RESTARTS, REFIT_NFEV, clip_start, fit_params, restarted,
+                                             sensitivity_model, simulate_log)
 from trms.identify.discovery.verdict import estimation_covariance, noise_consistent, prediction_sensitivities
 from trms.identify.fitting import FitResult, covariance
 from trms.identify.replay import Replay
@@ -119,9 +120,11 @@ def joint_fit(replays: Sequence[Replay], shared: Sequence[Param], fixed: Mapping
         return np.concatenate([(simulate_log(r, _per_log(k, r, fixed, x), r.split.boundary) / r.sigma).ravel()
                                for k, r in enumerate(replays)])
 
+    analytic = _sensitivities(replays, fixed, [p.name for p in params])
+
     def once(previous: FitResult | None) -> FitResult:
         x0 = {p.name: clip_start(p, float(p.grid[0] if previous is None else previous.values[p.name])) for p in params}
-        return fit_params(simulate, measured, params, x0, max_nfev=max_nfev)
+        return fit_params(simulate, measured, params, x0, max_nfev=max_nfev, **analytic)
 
     result = restarted(once, lambda r: r.cost, restarts)
     values = tuple(_per_log(k, r, fixed, result.values) for k, r in enumerate(replays))
@@ -130,6 +133,39 @@ def joint_fit(replays: Sequence[Replay], shared: Sequence[Param], fixed: Mapping
                 len(replays), result.cost, result.nfev)
     return JointFit(tuple(p.name for p in shared), result, values, predictions,
                     per_log_stderr(replays, result.names, values, predictions))
+
+
+def _sensitivities(replays: Sequence[Replay], fixed: Mapping[str, Value], names: Sequence[str]) -> dict[str, object]:
+    """``fit``'s options for the joint fit's analytic Jacobian columns: per log, one run with
+    forward sensitivities of the shared parameters and its own (``log{k}.name``), the same
+    outputs as :func:`simulate_log` to the bit; a log's rows hold zeros in the other logs' own
+    columns. None (differences throughout) where a log cannot have them (an input delay, the
+    fixed-step solver)."""
+    def base(n: str) -> tuple[int | None, str]:
+        m = _LOCAL.match(n)
+        return (int(m.group(1)) - 1, m.group(2)) if m else (None, n)
+
+    models = []
+    for k, r in enumerate(replays):
+        own = [n for n in names if base(n)[0] in (None, k)]
+        model = sensitivity_model(r, _per_log(k, r, fixed, {}), [base(n)[1] for n in own], r.split.boundary)
+        if model is None:
+            return {}
+        covered, run = model
+        models.append(([n for n in own if base(n)[1] in covered], run))
+    analytic = tuple(dict.fromkeys(n for own, _ in models for n in own))
+
+    def sensitivity(x: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
+        ys, jacs = [], []
+        for k, (r, (own, run)) in enumerate(zip(replays, models)):
+            y, jac = run(_per_log(k, r, fixed, x))
+            block = np.zeros((y.size, len(analytic)))
+            block[:, [analytic.index(n) for n in own]] = (jac / r.sigma[None, :, None]).reshape(y.size, len(own))
+            ys.append((y / r.sigma).ravel())
+            jacs.append(block)
+        return np.concatenate(ys), np.vstack(jacs)
+
+    return {"sensitivity": sensitivity, "analytic": analytic}
 
 
 def per_log_stderr(replays: Sequence[Replay], names: Sequence[str], values: Sequence[Values],

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +30,7 @@ from trms.identify.discovery.shooting import clip_start, fit_params
 from trms.identify.fitting import CalibrationError
 from trms.model.description import Value
 from trms.runtime import core
+from trms.runtime.fmu import OUTPUT_NAMES
 from trms.runtime.rest import START_NAMES
 
 logger = logging.getLogger(__name__)
@@ -114,21 +115,43 @@ def refit(true: Rival, rival: Rival, target: np.ndarray, start: Mapping[str, flo
     params = (*rival.refitted(nominal), *starts)
     x0 = {p.name: clip_start(p, float(p.grid[0] if p in starts else rival.values[p.name])) for p in params}
 
+    def values(x: Mapping[str, float]) -> dict[str, Value]:
+        return {**rival.values, **x, **start, **{p.name: x[p.name] for p in starts if p.name in x}}
+
     def simulate(x: Mapping[str, float]) -> np.ndarray:
-        return outputs(run({**rival.values, **x}, {**start, **{p.name: x[p.name] for p in starts if p.name in x}}, t, u),
-                       channels)
+        return outputs(core.simulate(t - t[0], u, values(x)), channels)
 
     try:
         before = rms_sigma(target - simulate({}), sigma)
         if not params or before == 0.0:
             return Refit(true.label, rival.label, before, before, {}, 0, "nothing to refit")
-        result = fit_params(simulate, target, params, x0, weights=1.0 / sigma, max_nfev=max_nfev)
+        result = fit_params(simulate, target, params, x0, weights=1.0 / sigma, max_nfev=max_nfev,
+                            **_sensitivities(values, [p.name for p in params], rival.values, t, u, channels))
     except (CalibrationError, core.CoreError) as exc:
         logger.info("refit of %s to %s failed (%s): no separation credited", rival.label, true.label, exc)
         return Refit(true.label, rival.label, 0.0, math.nan, {}, 0, f"refit failed, no separation credited: {exc}")
     after = rms_sigma(target - result.prediction, sigma)
     return Refit(true.label, rival.label, min(after, before), before, dict(result.values), result.nfev,
                  result.message)
+
+
+def _sensitivities(values: Callable[[Mapping[str, float]], Mapping[str, Value]], names: Sequence[str],
+                   at: Mapping[str, Value], t: np.ndarray, u: np.ndarray, channels: Sequence[str]) -> dict[str, object]:
+    """``fit``'s options for the Jacobian columns the core differentiates analytically (one run
+    with forward sensitivities instead of one run per parameter, the same outputs to the bit);
+    none where it cannot (an input delay, the fixed-step solver)."""
+    if "T_d" in names or float(at.get("T_d", 0.0)) > 0.0 or int(at.get("solver", 0)) != 0:
+        return {}
+    analytic = tuple(n for n in names if core.has_sensitivity(n))
+    if not analytic:
+        return {}
+    columns = [OUTPUT_NAMES.index(c) for c in channels]
+
+    def sensitivity(x: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
+        y, jac = core.simulate_sensitivities(t - t[0], u, values(x), analytic)
+        return y[:, columns], jac[:, columns, :]
+
+    return {"sensitivity": sensitivity, "analytic": analytic}
 
 
 def separation(a: Rival, b: Rival, starts: tuple[Mapping[str, float], Mapping[str, float]],
