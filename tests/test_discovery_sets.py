@@ -196,3 +196,19 @@ def test_augmented_fmu_description_says_that_alternatives_exist() -> None:
     description = root.get("description") or ""
     assert "carries input_deadzone" in description and "rotor_coulomb_friction" in description
     assert description.endswith("<x>")  # the XML writer escaped it; parsing gives the text back
+
+
+def test_a_truth_that_does_not_simulate_is_drawn_again() -> None:
+    """The softening cubic pitch spring at its largest magnitude lets the beam escape on seed 1's
+    first nominal draws (the solver runs out of steps): the log comes from a later draw, which
+    its source names, and its truth is that draw's. A case that never simulates is one error."""
+    case = free_sweep.CASES["pitch_cubic_stiffness@3"]
+    log, truth = free_sweep.free_log(case, 1)
+    draw = int(log.source.split(":draw")[1].split(":")[0])
+    assert draw >= 1
+    assert truth["I_psi"] == free_sweep.draw_nominal(1 + free_sweep.REDRAW_STRIDE * draw)["I_psi"]
+    first, _ = free_sweep.free_log(case, 0)
+    assert ":draw" not in first.source
+    hopeless = free_sweep.FreeCase("escape", {"C_psi3": -10.0}, ("pitch_cubic_stiffness",))
+    with pytest.raises(free_sweep.FreeSweepError, match="no truth of 10 draws simulates"):
+        free_sweep.free_log(hopeless, 0)

@@ -34,6 +34,7 @@ import numpy as np
 
 from trms.data.logs import ExperimentConfig, Log
 from trms.data.synth.simulate import simulate_reference
+from trms.errors import TrmsError
 from trms.identify.discovery import Discovery, discover
 from trms.identify.discovery.candidates import log_setting
 from trms.identify.discovery.nominal import PRIORS
@@ -56,6 +57,16 @@ LEVELS = (0.25, 0.5, 0.75)
 CLEAN = "clean"
 #: Effect sizes (held-out excess over the noise, in noise units) of the detection curves' bins.
 SIZE_BINS = (0.0, 1.0, 3.0, 10.0, math.inf)
+#: Draws of a case's truth before its log is given up (:func:`free_log`), and the step between
+#: the nominal draws' seeds, beyond any seed a sweep uses. The softening cubic pitch spring at
+#: its largest magnitude (C_psi3 = -0.063) lets the beam escape over the top on about half the
+#: nominal draws (4 of the first 8 of seed 1), as a rig without stops would.
+REDRAWS = 10
+REDRAW_STRIDE = 100_000
+
+
+class FreeSweepError(TrmsError, RuntimeError):
+    """A case whose log cannot be made (counted as a failed log, never the sweep's end)."""
 
 
 @dataclass(frozen=True)
@@ -144,8 +155,8 @@ def _inputs(excitation: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return sc.t, u
 
 
-def _truth(case: FreeCase, seed: int, u0: np.ndarray) -> dict[str, Value]:
-    truth: dict[str, Value] = {**draw_nominal(seed), **case.values}
+def _truth(case: FreeCase, seed: int, u0: np.ndarray, draw: int = 0) -> dict[str, Value]:
+    truth: dict[str, Value] = {**draw_nominal(seed + REDRAW_STRIDE * draw), **case.values}
     if "f_spsi" in truth:
         truth["f_spsi"] = max(float(truth["f_spsi"]), 1.2 * float(truth["f_cpsi"]))
     if "f_sphi" in truth:
@@ -192,25 +203,41 @@ def _closed_loop(t: np.ndarray, u: np.ndarray, truth: Mapping[str, Value],
 
 
 def free_log(case: FreeCase, seed: int) -> tuple[Log, dict[str, Value]]:
-    """The case's log for ``seed`` and its true values."""
+    """The case's log for ``seed`` and its true values. A truth that does not simulate (a large
+    cubic stiffness on some drawn nominal values makes the yaw rate run away) is drawn again, at
+    most REDRAWS times; the log's source names the draw when it is not the first."""
     excitation = EXCITATIONS[seed % len(EXCITATIONS)]
     t, u = _inputs("multisine" if case.closed_loop else excitation, seed)
-    truth = _truth(case, seed, u[0])
+    failure: core.CoreError | None = None
+    for draw in range(REDRAWS):
+        truth = _truth(case, seed, u[0], draw)
+        try:
+            u_run, channels = _measured(case, seed, t, u, truth)
+        except core.CoreError as exc:
+            logger.info("%s seed %d draw %d does not simulate (%s): drawn again", case.name, seed, draw, exc)
+            failure = exc
+            continue
+        kind = "closed_loop" if case.closed_loop else excitation
+        log = Log(t, {"u_m": u_run[:, 0], "u_t": u_run[:, 1], **channels},
+                  f"synthetic:free:{case.name}:seed{seed}{f':draw{draw}' if draw else ''}:{kind}",
+                  config=ExperimentConfig())
+        return log, truth
+    raise FreeSweepError(f"{case.name} seed {seed}: no truth of {REDRAWS} draws simulates: {failure}")
+
+
+def _measured(case: FreeCase, seed: int, t: np.ndarray, u: np.ndarray,
+              truth: Mapping[str, Value]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The commands played and the encoder channels of the truth's run (noise from ``seed``)."""
     rng = np.random.default_rng(seed)
     if case.closed_loop:
         u, states, phi = _closed_loop(t, u, truth, rng)
-        channels = {"psi": _measure(states["psi"] + float(truth.get("psi_offset", 0.0)), rng), "phi": phi}
+        return u, {"psi": _measure(states["psi"] + float(truth.get("psi_offset", 0.0)), rng), "phi": phi}
+    if case.disturbance is not None:
+        a, f = case.disturbance
+        result = simulate_reference(t, u, truth, lambda time, _psi: a * math.sin(2 * math.pi * f * time))
     else:
-        if case.disturbance is not None:
-            a, f = case.disturbance
-            result = simulate_reference(t, u, truth, lambda time, _psi: a * math.sin(2 * math.pi * f * time))
-        else:
-            result = core.simulate(t, u, truth)  # type: ignore[assignment]
-        channels = {"psi": _measure(result["psi"], rng), "phi": _measure(result["phi"], rng)}
-    log = Log(t, {"u_m": u[:, 0], "u_t": u[:, 1], **channels},
-              f"synthetic:free:{case.name}:seed{seed}:{'closed_loop' if case.closed_loop else excitation}",
-              config=ExperimentConfig())
-    return log, truth
+        result = core.simulate(t, u, truth)  # type: ignore[assignment]
+    return u, {"psi": _measure(result["psi"], rng), "phi": _measure(result["phi"], rng)}
 
 
 @dataclass(frozen=True)
