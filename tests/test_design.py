@@ -23,7 +23,7 @@ from trms.data import synth
 from trms.data.logs import ExperimentConfig, load_log
 from trms.data.synth import SynthSpec
 from trms.model.description import default_parameters
-from trms.pipeline.design.criterion import Rival, outputs, refit, rms_sigma, run
+from trms.pipeline.design.criterion import Refit, Rival, outputs, refit, rms_sigma, run
 from trms.pipeline.design.files import JSON_NAME, PNG_NAME
 from trms.pipeline.design.limits import SAFE_MARGIN
 from trms.pipeline.design.plan import THRESHOLD
@@ -101,17 +101,23 @@ def test_criterion_is_zero_when_the_rivals_are_one_model(log: Path) -> None:
     assert off.rms <= min(1e-3 * off.rms_before, 1e-3), off
 
 
-def test_criterion_is_positive_for_a_separable_pair(log: Path, ambiguous: Path) -> None:
-    """A main command stepped through zero reverses the rotor: the dead zone's rotor coasts, the
-    Coulomb friction's stops; no friction level makes one the other. The refit never ends above
-    where it starts."""
+def _reversal_refit(ambiguous: Path) -> Refit:
+    """The friction rival refitted to the dead zone's run from rest on a main command stepped
+    from 1.2 V through zero to -0.6 V at 5 s, the tail off."""
     ctx = from_report(ambiguous)
     a, b = ctx.rivals
     t = np.arange(1001) * 0.01
     u = np.column_stack([np.where(t < 5.0, 1.2, -0.6), np.zeros_like(t)])
     start = rest_state(a.values)
     target = outputs(run(a.values, start, t, u), ctx.channels)
-    d = refit(a, b, target, start, t, u, ctx.channels, ctx.sigma)
+    return refit(a, b, target, start, t, u, ctx.channels, ctx.sigma)
+
+
+def test_criterion_is_positive_for_a_separable_pair(log: Path, ambiguous: Path) -> None:
+    """A main command stepped through zero reverses the rotor: the dead zone's rotor coasts, the
+    Coulomb friction's stops; no friction level makes one the other. The refit never ends above
+    where it starts."""
+    d = _reversal_refit(ambiguous)
     assert THRESHOLD < d.rms <= d.rms_before, d
 
 
@@ -122,15 +128,9 @@ def test_the_refit_with_analytic_columns_ends_where_differences_end(ambiguous: P
     second order (1e-3 relative)."""
     import trms.pipeline.design.criterion as criterion
 
-    ctx = from_report(ambiguous)
-    a, b = ctx.rivals
-    t = np.arange(1001) * 0.01
-    u = np.column_stack([np.where(t < 5.0, 1.2, -0.6), np.zeros_like(t)])
-    start = rest_state(a.values)
-    target = outputs(run(a.values, start, t, u), ctx.channels)
-    analytic = refit(a, b, target, start, t, u, ctx.channels, ctx.sigma)
+    analytic = _reversal_refit(ambiguous)
     monkeypatch.setattr(criterion, "_sensitivities", lambda *args: {})
-    differences = refit(a, b, target, start, t, u, ctx.channels, ctx.sigma)
+    differences = _reversal_refit(ambiguous)
     assert analytic.rms == pytest.approx(differences.rms, rel=1e-3)
 
 
