@@ -359,7 +359,6 @@ def test_a_rival_fitted_as_the_baseline_is_nested_and_only_the_other_is_true() -
     """A rival whose log prediction is the baseline's within one unit of chi-square (400 samples of
     two channels 0.03 sigma apart: 800 * 0.03^2 = 0.72) is nested; the criterion is then the direction with the
     other one true, however small the nested one's own direction (zero, as it must be)."""
-    from trms.pipeline.design.criterion import Refit
     from trms.pipeline.design.rivals import Context, DesignError, nested_rival
 
     base = np.zeros((400, 2))
