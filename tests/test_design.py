@@ -173,6 +173,15 @@ def test_a_multisine_oscillates_at_its_frequency_and_rests_when_drawn_to_zero() 
     np.testing.assert_array_equal(family.commands(family.towards_rest(z, 0.0)), 0.0)
 
 
+def test_a_signal_family_is_one_of_the_named_ones() -> None:
+    from trms.pipeline.design.rivals import DesignError
+    from trms.pipeline.design.signal import families
+
+    assert [f.name for f in families("auto", 4, 10.0, 0.01, (1.0, 1.0))] == ["levels", "multisine"]
+    with pytest.raises(DesignError, match="signal family 'sines': one of auto, levels, multisine"):
+        families("sines", 4, 10.0, 0.01, (1.0, 1.0))
+
+
 def test_the_search_refines_the_family_whose_start_is_best() -> None:
     """Two spaces whose optimum is 1 in the first and 2 in the second: the starts take them in
     turn, the local search runs in the second, and the leaders name their spaces."""

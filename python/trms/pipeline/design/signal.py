@@ -37,6 +37,7 @@ import numpy as np
 
 from trms.data.synth.spec import U_DECIMALS
 from trms.model import scenarios
+from trms.pipeline.design.rivals import DesignError
 
 #: The shortest segment's weight against the longest's (1 + MIN_WEIGHT): at K = 4 the shortest
 #: still holds 5 % of the run, 3 s of a 60 s run, about a rotor time constant (3.4 s nominal).
@@ -208,6 +209,8 @@ Family = HeldLevels | Multisine
 
 def chosen(signal: str) -> tuple[str, ...]:
     """The names of the families ``--signal`` asks for: one, or every one for ``auto``."""
+    if signal != "auto" and signal not in FAMILIES:
+        raise DesignError(f"signal family {signal!r}: one of auto, {', '.join(FAMILIES)}")
     return FAMILIES if signal == "auto" else (signal,)
 
 
