@@ -212,3 +212,14 @@ def test_a_truth_that_does_not_simulate_is_drawn_again() -> None:
     hopeless = free_sweep.FreeCase("escape", {"C_psi3": -10.0}, ("pitch_cubic_stiffness",))
     with pytest.raises(free_sweep.FreeSweepError, match="no truth of 10 draws simulates"):
         free_sweep.free_log(hopeless, 0)
+
+
+def test_a_sine_of_an_angle_is_fitted_with_its_cosine() -> None:
+    """A tilt torque -a sin(phi - b) needs both bases of phi: the partner the weak form's
+    elimination dropped is added, once, and only from the log's library."""
+    from trms.identify.discovery.candidates import phase_partners
+
+    library = ("g_phi_sinphi", "g_phi_cosphi", "g_psi_sinpsi", "g_phi_phi")
+    assert phase_partners(["g_phi_sinphi", "g_phi_phi"], library) == ("g_phi_cosphi",)
+    assert phase_partners(["g_phi_cosphi", "g_phi_sinphi"], library) == ()
+    assert phase_partners(["g_psi_sinpsi"], library) == ()  # its cosine is not in this log's library

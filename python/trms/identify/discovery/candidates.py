@@ -135,6 +135,21 @@ def generic_library(s: LogSetting, nominal: Sequence[str]) -> tuple[str, ...]:
                  if q.fit is not None and s.excites(q.fit.needs) and q.fit.omit_with not in nominal)
 
 
+def phase_partners(chosen: Sequence[str], library: Sequence[str]) -> tuple[str, ...]:
+    """The library's sin/cos bases of one angle that ``chosen`` holds only one of: a torque
+    ``a sin(x - b) = a cos(b) sin(x) - a sin(b) cos(x)`` is a phase-shifted sinusoid of the angle,
+    which the two bases span only together (one alone fixes the phase at 0 or a quarter turn)."""
+    swap = {"_sin": "_cos", "_cos": "_sin"}
+    out = []
+    for name in chosen:
+        for mine, other in swap.items():
+            head, sep, angle = name.rpartition(mine)
+            partner = f"{head}{other}{angle}"
+            if sep and partner in library and partner not in chosen and partner not in out:
+                out.append(partner)
+    return tuple(out)
+
+
 def generic_param(name: str) -> Param:
     q = effects.PARAMETERS[name]
     assert q.fit is not None, name

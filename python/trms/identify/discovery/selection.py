@@ -29,6 +29,7 @@ from trms.identify.discovery.candidates import (
     log_setting,
     nominal_param,
     nuisance_names,
+    phase_partners,
 )
 from trms.identify.discovery.cautions import cautions
 from trms.identify.discovery.nominal import NominalChoice, select_nominal
@@ -391,6 +392,7 @@ def _generic(replay: Replay, st: _State, screen: WeakScreen, setting: LogSetting
                                         f"functions on the fit segment, {len(screen.nominal)} nominal regressors "
                                         f"per axis)", "no term of the library is determined by the log"))
         return None
+    estimates = {**estimates, **dict.fromkeys(phase_partners(list(estimates), library), 0.0)}
     say(f"round {round_no}: generic_term ({', '.join(estimates)})")
     params = tuple(generic_param(n) for n in estimates)
     hint = {p.name: clip_start(p, estimates[p.name]) for p in params}
