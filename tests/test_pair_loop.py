@@ -124,6 +124,7 @@ def test_a_log_on_which_neither_effect_shows_cannot_separate(monkeypatch: pytest
     assert out.error == "" and out.first_verdict == "no_significant_effect"
     assert (out.joint, out.separation, out.useful) == (pl.CANNOT_SEPARATE, 0.0, False)
     assert "design" not in out.stage_seconds
+    assert out.family == "-" and "(-)" not in out.describe()
 
 
 def test_sweep_refuses_an_unknown_pair() -> None:
@@ -160,6 +161,7 @@ def test_one_case_end_to_end(monkeypatch: pytest.MonkeyPatch) -> None:
     assert out.useful == (out.separation >= 3.0)
     assert (out.joint == pl.CANNOT_SEPARATE) == (not out.useful)
     assert ("joint" in out.stage_seconds) == out.useful
+    assert out.family in ("levels", "multisine") and f"({out.family})" in out.describe()
 
 
 def test_the_equivalent_pair_is_noted_under_the_table() -> None:

@@ -154,7 +154,8 @@ class PairTask:
 @dataclass(frozen=True)
 class PairOutcome:
     """What one case gave: log 1's verdict and its class, where the design's rivals came from,
-    its separation [noise sigmas] (nan without a design), the joint verdict and its class."""
+    its separation [noise sigmas] (nan without a design) and signal family, the joint verdict
+    and its class."""
 
     pair: str
     truth: str
@@ -169,6 +170,8 @@ class PairOutcome:
     seconds: float
     error: str = ""
     stage_seconds: Mapping[str, float] = field(default_factory=dict)
+    #: The designed run's signal family (``-`` without a design).
+    family: str = "-"
 
     def result(self) -> PairOutcome:
         """The outcome without its wall times: what must not depend on where it ran."""
@@ -176,6 +179,7 @@ class PairOutcome:
 
     def describe(self) -> str:
         sep = "-" if math.isnan(self.separation) else f"{self.separation:.3g} sigma"
+        sep += f" ({self.family})" if self.family != "-" else ""
         text = (f"{self.pair} truth {self.truth} seed {self.seed}: log 1 {self.first_verdict} ({self.first}); "
                 f"design from {self.design_from} {sep}; joint {self.joint_verdict} ({self.joint}), "
                 f"{self.seconds:.0f} s")
@@ -335,7 +339,8 @@ def _loop(task: PairTask, folder: Path, clock: float, seen: dict[str, object]) -
     plan = design(ctx, default_limits(ctx), Options())  # type: ignore[arg-type]
     next_run = write_plan(plan, folder / "plan")
     started = lap("design", started)
-    seen.update(separation=plan.separation if plan.best.score.feasible else math.nan, useful=plan.useful)
+    seen.update(separation=plan.separation if plan.best.score.feasible else math.nan, useful=plan.useful,
+                family=plan.family.name)
     if next_run is None:
         seen.update(joint_verdict="-", joint=CANNOT_SEPARATE)
     else:
