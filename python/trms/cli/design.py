@@ -11,8 +11,8 @@ from trms.cli import rig as rig_options
 from trms.markup import display
 from trms.model.rigs import DEFAULT_RIG, resolve_inputs
 from trms.pipeline.design import files
-from trms.pipeline.design.limits import Limits, default_ranges
-from trms.pipeline.design.plan import THRESHOLD, Options, design, write
+from trms.pipeline.design.limits import Limits
+from trms.pipeline.design.plan import THRESHOLD, Options, default_limits, design, write
 from trms.pipeline.design.rivals import Context, DesignError, check_effects, from_log, from_report
 from trms.pipeline.design.signal import FAMILIES
 from trms.progress import ProgressEvent
@@ -67,17 +67,17 @@ def _range(flag: str, given: list[float] | None, default: tuple[float, float] | 
 
 
 def _limits(args: argparse.Namespace, ctx: Context) -> Limits:
-    values = ctx.rivals[0].values
-    u_max = float(values["u_max"])
+    """The defaults (:func:`~trms.pipeline.design.plan.default_limits`) with the flags' on top."""
+    default = default_limits(ctx)
+    u_max = default.u_max[0]
     bounds = []
     for flag, given in (("--u-max-m", args.u_max_m), ("--u-max-t", args.u_max_t)):
         if given is not None and given > u_max:
             raise DesignError(f"{flag} {given:g}: above the model's u_max = {u_max:g}, where the commands are clipped")
         bounds.append(u_max if given is None else given)
-    pitch, yaw = default_ranges(values, ctx.multi_turn_yaw)
-    duration = args.duration if args.duration is not None else float(ctx.log.time[-1] - ctx.log.time[0])
-    return Limits((bounds[0], bounds[1]), _range("--pitch-range", args.pitch_range, pitch),  # type: ignore[arg-type]
-                  _range("--yaw-range", args.yaw_range, yaw), duration)
+    duration = args.duration if args.duration is not None else default.duration
+    return Limits((bounds[0], bounds[1]), _range("--pitch-range", args.pitch_range, default.pitch),  # type: ignore[arg-type]
+                  _range("--yaw-range", args.yaw_range, default.yaw), duration)
 
 
 def _context(args: argparse.Namespace, source: Path) -> Context:

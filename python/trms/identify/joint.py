@@ -154,13 +154,14 @@ def _sensitivities(replays: Sequence[Replay], fixed: Mapping[str, Value], names:
         covered, run = model
         models.append(([n for n in own if base(n)[1] in covered], run))
     analytic = tuple(dict.fromkeys(n for own, _ in models for n in own))
+    columns = [[analytic.index(n) for n in own] for own, _ in models]
 
     def sensitivity(x: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
         ys, jacs = [], []
-        for k, (r, (own, run)) in enumerate(zip(replays, models)):
+        for k, (r, (_, run)) in enumerate(zip(replays, models)):
             y, jac = run(_per_log(k, r, fixed, x))
             block = np.zeros((y.size, len(analytic)))
-            block[:, [analytic.index(n) for n in own]] = (jac / r.sigma[None, :, None]).reshape(y.size, len(own))
+            block[:, columns[k]] = (jac / r.sigma[None, :, None]).reshape(y.size, len(columns[k]))
             ys.append((y / r.sigma).ravel())
             jacs.append(block)
         return np.concatenate(ys), np.vstack(jacs)

@@ -75,16 +75,22 @@ def simulate_log(replay: Replay, values: Mapping[str, float | int | bool], stop:
     return outputs(replay, core_run(replay, values, stop))
 
 
+def analytic_names(names: Sequence[str], values: Mapping[str, float | int | bool]) -> tuple[str, ...]:
+    """Those of ``names`` whose Jacobian columns the core gives from one run with forward
+    sensitivities at ``values``: none when an input delay is fitted or on (T_d is differenced,
+    and with T_d > 0 every parameter is) or the fixed-step solver runs."""
+    if "T_d" in names or float(values.get("T_d", 0.0)) > 0.0 or int(values.get("solver", 0)) != 0:
+        return ()
+    return tuple(n for n in names if core.has_sensitivity(n))
+
+
 def sensitivity_model(replay: Replay, base: Mapping[str, float | int | bool], names: Sequence[str],
                       stop: int | None = None) -> tuple[tuple[str, ...], Callable[[Mapping[str, float]], tuple[np.ndarray, np.ndarray]]] | None:
     """The fitted ``names`` with an analytic sensitivity and the model run giving the log's
     channels (as :func:`simulate_log`, the same numbers) with their derivatives, for
     :func:`trms.identify.fitting.fit`; None when no sensitivity run is possible (an input delay
     or the fixed-step solver: the delay T_d is differenced, and with T_d > 0 every parameter is)."""
-    full = with_starts(replay, base)
-    if "T_d" in names or float(full.get("T_d", 0.0)) > 0.0 or int(full.get("solver", 0)) != 0:
-        return None
-    analytic = tuple(n for n in names if core.has_sensitivity(n))
+    analytic = analytic_names(names, with_starts(replay, base))
     if not analytic:
         return None
     from trms.runtime.fmu import OUTPUT_NAMES

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from trms.identify.discovery.candidates import Param, nominal_param
-from trms.identify.discovery.shooting import clip_start, fit_params
+from trms.identify.discovery.shooting import analytic_names, clip_start, fit_params
 from trms.identify.fitting import CalibrationError
 from trms.model.description import Value
 from trms.runtime import core
@@ -140,9 +140,7 @@ def _sensitivities(values: Callable[[Mapping[str, float]], Mapping[str, Value]],
     """``fit``'s options for the Jacobian columns the core differentiates analytically (one run
     with forward sensitivities instead of one run per parameter, the same outputs to the bit);
     none where it cannot (an input delay, the fixed-step solver)."""
-    if "T_d" in names or float(at.get("T_d", 0.0)) > 0.0 or int(at.get("solver", 0)) != 0:
-        return {}
-    analytic = tuple(n for n in names if core.has_sensitivity(n))
+    analytic = analytic_names(names, at)
     if not analytic:
         return {}
     columns = [OUTPUT_NAMES.index(c) for c in channels]
