@@ -111,6 +111,28 @@ def test_fit_refuses_bad_setups_with_actionable_messages() -> None:
         fit(broken, t, ("a",), {"a": 1.0})
 
 
+def test_a_trial_step_that_cannot_be_simulated_is_rejected_not_fatal() -> None:
+    """A trust-region step into parameters where the model cannot run (here a < 1.2, as a pitch
+    driven through the mass matrix's singularity) is a rejected step: the region shrinks and the
+    fit goes on to the optimum. The step from a = 2 over-shoots to a = 1.06 on this model (a
+    fit that stopped there failed before). The start itself must still simulate."""
+    t = np.linspace(0.0, 3.0, 60)
+    tried: list[float] = []
+
+    def model(v: Mapping[str, float]) -> np.ndarray:
+        tried.append(v["a"])
+        if v["a"] < 1.2:
+            raise core.CoreError("beyond the singularity", 3)
+        return np.exp(-v["a"] * t)
+
+    r = fit(model, np.exp(-1.3 * t), ("a",), {"a": 2.0}, log_space=(), scale={"a": 1.0})
+    assert min(tried) < 1.2  # a step did fail
+    assert r.success
+    assert r.values["a"] == pytest.approx(1.3, abs=1e-6)  # exact data: the optimum, to the solver's xtol
+    with pytest.raises(SimulationFailedError, match="singularity"):
+        fit(model, np.exp(-1.3 * t), ("a",), {"a": 1.0}, log_space=(), scale={"a": 1.0})
+
+
 def test_fit_bounds_are_narrowed_to_the_physical_bounds() -> None:
     """A fit must never produce a value the FMU refuses: the bounds asked for are cut to the
     parameters' min and max in modelDescription.xml (here I_psi >= 0 and |psi_start| <= 2 pi),

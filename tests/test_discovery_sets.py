@@ -223,3 +223,21 @@ def test_a_sine_of_an_angle_is_fitted_with_its_cosine() -> None:
     assert phase_partners(["g_phi_sinphi", "g_phi_phi"], library) == ("g_phi_cosphi",)
     assert phase_partners(["g_phi_cosphi", "g_phi_sinphi"], library) == ()
     assert phase_partners(["g_psi_sinpsi"], library) == ()  # its cosine is not in this log's library
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_a_strong_cubic_cable_is_found_past_the_distorted_baseline(seed: int) -> None:
+    """The free family's largest cubic cable (C_c3 = 0.0106): the linear cable's refit absorbs it
+    into a baseline far outside the priors (seed 1: the cable rest angle at +1.07 rad, 30 SDs
+    from -0.46; I_phi 80 x below its nominal). Two things bring the fit back:
+    - seed 1: a nominal parameter's sign is the physics', not the baseline's, so the rest angle
+      can return to -0.45 (it was held positive);
+    - seed 2: the contender is also polished from the nominal values (FAR_FROM_PRIOR); from the
+      baseline alone its fit stays in the distorted basin and the log is unexplained.
+    Then the effect is found and its value is within 4 standard errors of the truth."""
+    log, truth = free_sweep.free_log(free_sweep.CASES["cable_cubic_stiffness@3"], seed)
+    replay = make_replay(log)
+    disc = discover(replay, pool=nominal_pool(replay), candidates=("cable_cubic_stiffness",), max_effects=1)
+    assert disc.verdict == "effect_found", disc.statement
+    assert abs(disc.values["C_c3"] - truth["C_c3"]) <= 4.0 * _se(disc, "C_c3"), disc.values["C_c3"]
+    assert abs(disc.values["phi_0"] - truth["phi_0"]) <= 4.0 * _se(disc, "phi_0"), disc.values["phi_0"]

@@ -418,6 +418,7 @@ def fit(
         return pred
 
     calls = [0]
+    failed: list[str] = []
     last: dict[str, np.ndarray] = {}
 
     def residual(z: np.ndarray) -> np.ndarray:
@@ -425,6 +426,20 @@ def fit(
         r = ((predict(z) - y) * w).ravel()
         last["z"], last["r"] = z.copy(), r
         return r
+
+    def trial(z: np.ndarray) -> np.ndarray:
+        """The residual at a trust-region trial point; where the model cannot be simulated there
+        (the beam driven through the mass matrix's singularity, the solver giving up), a
+        non-finite residual, on which scipy's "trf" rejects the step and shrinks the trust region
+        to a quarter of it, as for any step that does not reduce the cost. The start itself must
+        simulate (it is evaluated first, and fails the fit with the reason)."""
+        if "z" in last and np.array_equal(last["z"], z):
+            return last["r"]
+        try:
+            return residual(z)
+        except SimulationFailedError as exc:
+            failed.append(str(exc))
+            return np.full(y.size, np.inf)
 
     zlo, zhi = coords.to_z(lo), coords.to_z(hi)
     zlo = np.where(np.isnan(zlo), -np.inf, zlo)
@@ -465,8 +480,12 @@ def fit(
     # parallel processes (a 25000 x 14 SVD: 13 ms on one thread, 79 ms with two threads on two
     # busy cores).
     with threadpool_limits(limits=1, user_api="blas"):
-        res = least_squares(residual, np.zeros(len(names_t)), jac=jacobian, bounds=(zlo, zhi),
+        residual(np.zeros(len(names_t)))
+        res = least_squares(trial, np.zeros(len(names_t)), jac=jacobian, bounds=(zlo, zhi),
                             method="trf", max_nfev=max_nfev, x_scale=1.0)
+    if failed:
+        logger.info("fit of %s: %d trial steps could not be simulated and were rejected (the first: %s)",
+                    ", ".join(names_t), len(failed), failed[0])
     pred = predict(res.x)
     r = res.fun
     dof = r.size - len(names_t)

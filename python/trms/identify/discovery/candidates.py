@@ -13,7 +13,7 @@ import numpy as np
 from trms.identify.discovery.results import DiscoveryError
 from trms.identify.replay import Replay
 from trms.model import effects
-from trms.model.description import Value, Values
+from trms.model.description import Value, Values, physical_bounds
 from trms.model.effects import LogSetting
 
 #: Candidates that add a generalised torque (prescreened by the weak form).
@@ -173,11 +173,20 @@ def nuisance_names(setting: LogSetting) -> tuple[str, ...]:
 
 
 def nominal_param(name: str, value: float) -> Param:
+    """A nominal parameter to refit from ``value``: a magnitude the physics keeps positive
+    (modelDescription.xml's min >= 0) within a factor of 100 of it, fitted in log space; any
+    other, whose sign the physics leaves open (the gravity terms, the cable rest angle), on the
+    whole line, at the scale of ``value``. (The sign of the value is not the physics': a baseline
+    that put the cable rest angle at +1.07 rad must leave the next fit free to take it back to
+    -0.45.)"""
     if name in START_SCALE:
         return Param(name, (-math.inf, math.inf), (value,), scale=START_SCALE[name])
-    if value > 0.0:
+    if value > 0.0 and _PHYSICAL.get(name, (-math.inf, math.inf))[0] >= 0.0:
         return Param(name, (value / 100.0, value * 100.0), (value,))
     return Param(name, (-math.inf, math.inf), (value,), scale=max(abs(value), 1e-3))
+
+
+_PHYSICAL = physical_bounds()
 
 
 def off_values(cand: Candidate) -> dict[str, Value]:

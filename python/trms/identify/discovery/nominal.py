@@ -102,6 +102,37 @@ class NominalChoice:
                                for n in self.norms}}
 
 
+#: A refitted nominal parameter this many prior SDs from its nominal value has left what the rig
+#: can be (:func:`prior_distance`): the refit has absorbed a missing effect into a distorted
+#: baseline, and a candidate fitted from there stays in the distorted basin (a cubic cable of
+#: 0.0106 under the linear cable's refit: the cable rest angle at 1.07 rad, 30 SDs from -0.45,
+#: I_phi 80 x below its nominal, and the cubic candidate stuck at 0.002 from that start).
+FAR_FROM_PRIOR = 5.0
+
+
+def prior_distance(name: str, nominal: float, value: float) -> float:
+    """How far ``value`` is from ``nominal`` in prior SDs: the difference for an absolute prior,
+    the log ratio over the relative SD for a relative one (a factor of 80 is 44 SDs of 10 %, not
+    one), infinite where a relative prior's value changed sign; 0 for a parameter without a prior."""
+    prior = PRIOR.get(name)
+    if prior is None or value == nominal:
+        return 0.0
+    if not prior.relative:
+        return abs(value - nominal) / prior.sd
+    if nominal == 0.0 or value / nominal <= 0.0:
+        return math.inf
+    return abs(math.log(value / nominal)) / prior.sd
+
+
+def farthest_from_prior(names: Sequence[str], nominal: Mapping[str, Value],
+                        values: Mapping[str, Value]) -> tuple[str, float]:
+    """The parameter of ``names`` farthest from its nominal value in prior SDs, and that distance
+    (``("", 0.0)`` without names)."""
+    dist = {n: prior_distance(n, float(nominal[n]), float(values[n])) for n in names}
+    worst = max(dist, key=dist.__getitem__, default="")
+    return worst, dist.get(worst, 0.0)
+
+
 def pool(replay: Replay, setting: LogSetting, extra: Sequence[str] = ()) -> tuple[str, ...]:
     """The parameters of :data:`PRIORS` this log can act on (its axes free, its rotors driven,
     rotor-speed parameters only with the speed logged), then ``extra`` ones."""

@@ -32,7 +32,7 @@ from trms.identify.discovery.candidates import (
     phase_partners,
 )
 from trms.identify.discovery.cautions import cautions
-from trms.identify.discovery.nominal import NominalChoice, select_nominal
+from trms.identify.discovery.nominal import FAR_FROM_PRIOR, PRIOR, NominalChoice, farthest_from_prior, select_nominal
 from trms.identify.discovery.results import AcceptedEffect, Alternative, CandidateScore, Discovery, DiscoveryError
 from trms.identify.discovery.scoring import (
     ACCEPT_Z,
@@ -255,13 +255,27 @@ POLISH_GAIN = 0.05
 POLISH_COUNT = 2
 
 
-def _polish_task(task: tuple[Replay, Scored, list[Param]]) -> Fitted | str:
-    """The converged refit of one contender, or why it failed (a top-level function for the pool)."""
-    replay, s, params = task
+def _polish_task(task: tuple[Replay, Scored, list[Param], Values]) -> Fitted | str:
+    """The converged refit of one contender from ``start``, or why it failed (a top-level
+    function for the pool)."""
+    replay, s, params, start = task
     try:
-        return converged_fit(replay, s.fitted.values, params)
+        return converged_fit(replay, start, params)
     except (CalibrationError, core.CoreError) as exc:
         return str(exc)
+
+
+def _polish_starts(replay: Replay, st: _State, s: Scored, nominal_params: Sequence[Param]) -> list[Values]:
+    """Where a contender's polish starts: its own fit; and, when the baseline refit left the
+    priors (:data:`~trms.identify.discovery.nominal.FAR_FROM_PRIOR`), also the nominal values
+    with the contender's own parameters as fitted, out of the baseline's distorted basin."""
+    names = [p.name for p in nominal_params if p.name in PRIOR]
+    worst, far = farthest_from_prior(names, replay.base, st.baseline.values)
+    if far < FAR_FROM_PRIOR:
+        return [s.fitted.values]
+    logger.info("the baseline refit put %s %.3g prior SDs from its nominal value: %s is also polished "
+                "from the nominal values", worst, far, s.candidate.name)
+    return [s.fitted.values, {**s.fitted.values, **{n: replay.base[n] for n in names}}]
 
 
 def _polish_contenders(replay: Replay, st: _State, scored: list[Scored], nominal_params: Sequence[Param],
@@ -272,13 +286,19 @@ def _polish_contenders(replay: Replay, st: _State, scored: list[Scored], nominal
                         key=lambda s: costs[id(s)])[:POLISH_COUNT]
     contenders += [s for s in scored if not s.problems and s not in contenders]
     tasks = [(replay, s, [replace(p, grid=(float(s.fitted.values[p.name]),))
-                          for p in [*nominal_params, *s.candidate.params]]) for s in contenders]
-    out = list(scored)
-    for s, polished in zip(contenders, evaluate_all(_polish_task, tasks)):  # type: ignore[arg-type]
+                          for p in [*nominal_params, *s.candidate.params]], start)
+             for s in contenders for start in _polish_starts(replay, st, s, nominal_params)]
+    best: dict[int, Fitted] = {}
+    for (_, s, _, _), polished in zip(tasks, evaluate_all(_polish_task, tasks)):  # type: ignore[arg-type]
         if isinstance(polished, str):
             logger.info("polishing %s failed (%s); keeping its first fit", s.candidate.name, polished)
-            continue
-        if not prediction_cost(replay, polished.prediction) < costs[id(s)]:
+        elif id(s) not in best or prediction_cost(replay, polished.prediction) < \
+                prediction_cost(replay, best[id(s)].prediction):
+            best[id(s)] = polished
+    out = list(scored)
+    for s in contenders:
+        polished = best.get(id(s))
+        if polished is None or not prediction_cost(replay, polished.prediction) < costs[id(s)]:
             continue
         cand, fitted = switch_off_unsupported(replay, s.candidate, polished)
         out[out.index(s)] = score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params],
