@@ -192,6 +192,42 @@ def test_failed_run_removes_the_parents_it_created(tmp_path: Path) -> None:
     assert not any(tmp_path.iterdir())
 
 
+@pytest.mark.parametrize("step", ["folder", "owner"])
+@pytest.mark.parametrize("existing", [False, True])
+def test_a_signal_just_after_a_temporary_folder_is_made_leaves_nothing(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, step: str, existing: bool) -> None:
+    """The interrupt lands the instant the temporary folder exists (the folder of the new output,
+    or, when an old output of ours is replaced, the one it is moved aside into), or the instant
+    its owner file is written: neither folder stays, and an old output stays as it was."""
+    out = tmp_path / "out"
+    if existing:
+        with atomic_folder(out) as tmp:
+            (tmp / "old.txt").write_text("old\n")
+    real_mkdir, real_owner = os.mkdir, outputs._write_owner
+    calls = {"n": 0}
+
+    def interrupted_mkdir(path, mode=0o777):  # type: ignore[no-untyped-def]
+        real_mkdir(path, mode)
+        calls["n"] += 1
+        if step == "folder" and calls["n"] == (2 if existing else 1):
+            raise KeyboardInterrupt
+
+    def interrupted_owner(folder: Path) -> None:
+        real_owner(folder)
+        if step == "owner" and folder.name.startswith(".trms-old." if existing else ".trms-tmp."):
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(outputs.os, "mkdir", interrupted_mkdir)
+    monkeypatch.setattr(outputs, "_write_owner", interrupted_owner)
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_folder(out, force=True) as tmp:
+            (tmp / "new.txt").write_text("new\n")
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == (["out"] if existing else []), left
+    if existing:
+        assert (out / "old.txt").read_text() == "old\n"
+
+
 def test_forged_marker_listing_fewer_files_is_not_ours(tmp_path: Path) -> None:
     out = tmp_path / "out"
     out.mkdir()

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import shutil
 import socket
 import stat
@@ -256,12 +257,42 @@ def write_marker(folder: Path) -> None:
     (folder / MARKER).write_text(json.dumps({"trms": MARKER_FORMAT, "files": entries}, indent=1) + "\n")
 
 
+def _temp_name(parent: Path, prefix: str) -> Path:
+    """A fresh folder name in ``parent``, known before the folder exists."""
+    return parent / f"{prefix}{secrets.token_hex(8)}"
+
+
+def _make_temp(folder: Path) -> None:
+    """Create ``folder`` (a :func:`_temp_name`; only its owner may enter). The caller holds the
+    name before the folder exists, so a signal that lands between the creation and the caller's
+    next step is cleaned up by the caller's handler with :func:`_unmake_temp` (tempfile.mkdtemp
+    returns the name only after creating the folder, and a signal in between left it behind,
+    without the owner file that lets a later run remove it)."""
+    os.mkdir(folder, 0o700)
+
+
+def _unmake_temp(folder: Path) -> None:
+    """Remove what :func:`_make_temp` created, if it did, with the owner file written into it, if
+    any: nothing else can be in it (its owner alone may enter, and its random name was never
+    anyone else's); a folder with anything else in it is left alone."""
+    (folder / OWNER).unlink(missing_ok=True)
+    try:
+        os.rmdir(folder)
+    except OSError:
+        pass
+
+
 def _swap(tmp: Path, path: Path) -> None:
     """Rename ``tmp`` to ``path``; what was at ``path`` (already checked) is moved aside and removed."""
     old = None
     if os.path.lexists(path):
-        old = Path(tempfile.mkdtemp(prefix=f"{_OLD_PREFIX}{path.name}.", dir=path.parent))
-        _write_owner(old)
+        old = _temp_name(path.parent, f"{_OLD_PREFIX}{path.name}.")
+        try:
+            _make_temp(old)
+            _write_owner(old)
+        except BaseException:
+            _unmake_temp(old)
+            raise
         os.replace(path, old / "previous")  # rename moves a link itself, never its target
     os.replace(tmp, path)
     if old is not None:
@@ -275,10 +306,12 @@ def atomic_folder(target: str | os.PathLike[str], *, inputs: Sequence[str | os.P
     it vanishes, with any parent folders this call created."""
     path = check_folder(target, inputs=inputs, force=force)
     created = _make_parents(path)
+    tmp = _temp_name(path.parent, f"{_TMP_PREFIX}{path.name}.")
     try:
         remove_stale(path.parent)
-        tmp = Path(tempfile.mkdtemp(prefix=f"{_TMP_PREFIX}{path.name}.", dir=path.parent))
+        _make_temp(tmp)
     except BaseException:
+        _unmake_temp(tmp)
         _remove_created(created)
         raise
     try:
@@ -346,8 +379,9 @@ def process_tmpdir(kind: str) -> Iterator[Path]:
     """A temporary folder in the system's temp dir, named with the pid so that a later run can
     remove it if this process is killed (:func:`remove_stale_process_dirs`)."""
     remove_stale_process_dirs()
-    folder = Path(tempfile.mkdtemp(prefix=f"{PROCESS_TMP_PREFIX}{os.getpid()}-{kind}-"))
+    folder = _temp_name(Path(tempfile.gettempdir()), f"{PROCESS_TMP_PREFIX}{os.getpid()}-{kind}-")
     try:
+        _make_temp(folder)
         yield folder
     finally:
         shutil.rmtree(folder, ignore_errors=True)
