@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ from trms.model.description import default_parameters
 from trms.pipeline.design.criterion import Refit, Rival, outputs, refit, rms_sigma, run
 from trms.pipeline.design.files import JSON_NAME, PNG_NAME
 from trms.pipeline.design.limits import SAFE_MARGIN
-from trms.pipeline.design.plan import THRESHOLD
+from trms.pipeline.design.plan import threshold
 from trms.pipeline.design.rivals import _effect_params, from_report
 from trms.pipeline.design.search import Score, Space, optimise
 from trms.pipeline.design.signal import HeldLevels, Multisine
@@ -118,7 +119,17 @@ def test_criterion_is_positive_for_a_separable_pair(log: Path, ambiguous: Path) 
     Coulomb friction's stops; no friction level makes one the other. The refit never ends above
     where it starts."""
     d = _reversal_refit(ambiguous)
-    assert THRESHOLD < d.rms <= d.rms_before, d
+    assert threshold(1001, 2) < d.rms <= d.rms_before, d
+
+
+def test_the_threshold_is_what_the_joint_diagnosis_can_tell_apart() -> None:
+    """Two models D sigmas apart on N held-out samples: their MSE gap D^2 has the standard error
+    2 D / sqrt(N), so it reaches 3 standard errors at D = 6 / sqrt(N), and the threshold asks
+    twice that. A 20 s run at 100 Hz on psi and phi holds 0.4 * 2001 * 2 = 1600.8 held-out
+    values: 12 / 40.01 = 0.2999 sigmas; four times the samples halve it."""
+    assert threshold(2001, 2) == pytest.approx(12.0 / math.sqrt(1600.8), rel=1e-12)
+    assert threshold(2001, 2) == pytest.approx(0.2999, abs=1e-4)
+    assert threshold(8001, 2) == pytest.approx(threshold(2001, 2) / 2.0, rel=1e-3)
 
 
 def test_the_refit_with_analytic_columns_ends_where_differences_end(ambiguous: Path,
@@ -221,13 +232,13 @@ def _simulated(ambiguous: Path, out: Path) -> tuple[np.ndarray, np.ndarray, np.n
 
 def test_the_design_separates_what_the_log_cannot(log: Path, ambiguous: Path, designed: tuple[Path, dict]) -> None:
     """On the log (u_m >= 0.7 > the dead zone) the refitted friction reproduces the dead zone to a
-    fraction of a sigma; the designed run separates them by at least THRESHOLD and by more than
+    fraction of a sigma; the designed run separates them by at least its threshold and by more than
     the log does. Independently, the rivals simulated on next_run.csv differ by at least the
     criterion: the refit that the criterion adds starts there and never ends above it."""
     lg = load_log(log)
     assert float(np.min(lg.channels["u_m"])) > 0.5
     out, record = designed
-    assert record["useful"] and record["separation_sigma"] >= THRESHOLD
+    assert record["useful"] and record["separation_sigma"] >= record["threshold_sigma"] > 0.0
     assert record["log_input_separation_sigma"] < 1.0
     assert record["separation_sigma"] > record["log_input_separation_sigma"]
     assert (out.parent / PNG_NAME).stat().st_size > 0
@@ -278,7 +289,7 @@ def test_no_useful_design_writes_the_record_only(log: Path, tmp_path: Path, caps
     assert sum(line.startswith("no useful design") for line in lines) == 1
     assert sorted(p.name for p in out.parent.iterdir()) == [JSON_NAME]
     record = json.loads((out.parent / JSON_NAME).read_text())
-    assert not record["useful"] and record["separation_sigma"] < THRESHOLD and record["files"] == {}
+    assert not record["useful"] and record["separation_sigma"] < record["threshold_sigma"] and record["files"] == {}
 
 
 def _refused(argv: list[str], folder: Path, capsys: pytest.CaptureFixture, phrase: str) -> None:

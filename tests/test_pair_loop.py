@@ -10,6 +10,7 @@ import pytest
 
 from trms.data.synth import SynthSpec, excitation
 from trms.model.description import default_parameters
+from trms.pipeline.design.plan import threshold
 from trms.tools import pair_loop as pl
 from trms.tools import sweep
 
@@ -151,14 +152,14 @@ def test_the_cable_rest_and_a_yaw_offset_are_one_model() -> None:
 def test_one_case_end_to_end(monkeypatch: pytest.MonkeyPatch) -> None:
     """One case of the loop on an 8 s log of the offset pair (its fits are the cheapest): every
     step runs, the design's rivals are the fitted offset and cable rest, and the outcome is
-    consistent with itself (a joint diagnosis exactly when the design reached 3 sigmas)."""
+    consistent with itself (a joint diagnosis exactly when the design reached its threshold)."""
     short = pl.Pair("offset_cable_rest", OFFSET.sides, duration=8.0, equivalent=OFFSET.equivalent)
     monkeypatch.setitem(pl.PAIRS, "offset_cable_rest", short)
     out = pl.run_case(pl.PairTask("offset_cable_rest", "sensor_offset", 0))
     assert out.error == ""
     assert out.design_from == "fitted rivals"
     assert out.first_verdict in ("effect_found", "ambiguous", "no_significant_effect", "unexplained_residual")
-    assert out.useful == (out.separation >= 3.0)
+    assert out.useful == (out.separation >= threshold(801, 2))  # 8 s at 100 Hz, psi and phi
     assert (out.joint == pl.CANNOT_SEPARATE) == (not out.useful)
     assert ("joint" in out.stage_seconds) == out.useful
     assert out.family in ("levels", "multisine") and f"({out.family})" in out.describe()

@@ -12,7 +12,7 @@ from trms.markup import display
 from trms.model.rigs import DEFAULT_RIG, resolve_inputs
 from trms.pipeline.design import files
 from trms.pipeline.design.limits import Limits
-from trms.pipeline.design.plan import THRESHOLD, Options, default_limits, design, write
+from trms.pipeline.design.plan import Options, default_limits, design, write
 from trms.pipeline.design.rivals import Context, DesignError, check_effects, from_log, from_report
 from trms.pipeline.design.signal import FAMILIES
 from trms.progress import ProgressEvent
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     if not d.useful:
         best = f"{d.separation:.3g}" if d.best.score.feasible else "no input within the limits"
         print(f"no useful design: the best separation within the limits is {best} noise sigmas, below "
-              f"{THRESHOLD:g}; wrote {display(targets.json)} only")
+              f"{d.threshold:.3g}, what the joint diagnosis could tell apart; wrote {display(targets.json)} only")
         return 0
     print(f"designed run: {d.separation:.3g} noise sigmas apart after refitting each to the other "
           f"({d.search.evaluations} evaluations, {d.search.stopped})")

@@ -13,7 +13,8 @@ one of docs/design.md's measured example, run as a user runs it:
    the design sees log 1 and its report only, never the truth;
 4. log 2 (:func:`second_log`): the designed ``next_run.csv`` played with the same truth and a
    fresh noise seed (``trms synth --input``), when the design separates the pair (at least
-   :data:`~trms.pipeline.design.plan.THRESHOLD` noise sigmas);
+   :func:`~trms.pipeline.design.plan.threshold` noise sigmas, what the joint diagnosis can tell
+   apart on the run's held-out segment);
 5. ``trms diagnose LOG1 LOG2`` (:func:`trms.pipeline.multilog.diagnose_logs`), classified by
    :func:`classify`.
 
@@ -32,7 +33,7 @@ Pairs (:data:`PAIRS`), each with both sides as the truth:
     depends on ``phi`` itself while the end stops and the generic ``phi`` terms are off, and the
     initial yaw is fitted per log). The design's rivals are fitted to log 1
     (:func:`offset_rest_context`): the offset with the nominal rest angle, and the rest angle
-    refitted without an offset. A design below 3 sigmas is recorded as ``cannot_separate``
+    refitted without an offset. A design below its threshold is recorded as ``cannot_separate``
     without a joint diagnosis; the table is followed by the pair's equivalence note
     (:attr:`Pair.equivalent`). The design finds no separation (about 1e-10 sigmas): its refit
     frees the rival's start angles, so the rival rests where its own model rests.
@@ -380,7 +381,7 @@ def _count(group: Sequence[PairOutcome], field_name: str, *kinds: str) -> str:
 
 def outcome_table(outcomes: Sequence[PairOutcome]) -> str:
     """Per pair and truth side: cases; log 1 ambiguous with the truth in the set, and the truth
-    named alone; the designed separation (median, min) and the designs below THRESHOLD; the joint
+    named alone; the designed separation (median, min) and the designs below their threshold; the joint
     diagnosis naming the truth alone, the rival, staying ambiguous, other; failed cases; the median time."""
     head = ("| pair | truth | n | log 1 ambiguous, truth in set | log 1 truth alone | separation median (min) "
             "[sigma] | cannot separate | joint: truth alone | joint: rival | joint: ambiguous | joint: other "

@@ -9,7 +9,7 @@
 4. the full criterion (effects' and nominal parameters refitted, :mod:`~trms.pipeline.design.criterion`)
    on the FINALISTS best candidates, the best of which is the design;
 5. the files (:mod:`~trms.pipeline.design.files`): the CSV only when the design separates the
-   rivals by at least THRESHOLD noise sigmas.
+   rivals by at least :func:`threshold` noise sigmas (what the joint diagnosis can tell apart).
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from trms.identify.discovery.scoring import ACCEPT_Z
+from trms.identify.replay import DEFAULT_FIT_FRACTION
 from trms.model import scenarios
 from trms.pipeline.design import files
 from trms.pipeline.design.criterion import REFIT_NFEV, Refit, log_start, outputs, run, separation
@@ -36,9 +38,23 @@ from trms.runtime.rest import rest_state
 
 logger = logging.getLogger(__name__)
 
-#: A design is worth running when the rivals' refitted difference is at least this many noise
-#: sigmas (RMS over the run): three sigmas of a systematic difference on every sample.
-THRESHOLD = 3.0
+#: A design is worth running when the joint diagnosis of the logs and the designed run can tell
+#: the rivals apart on the run's held-out segment (:func:`threshold`). Where the two predictions
+#: differ by D noise sigmas RMS over N held-out samples and channels, the held-out MSE gap is D^2
+#: and its sampling standard error 2 D / sqrt(N) (the cross term 2 e d of the noise e with the
+#: difference d; the noise's own mean square cancels between two models of one log), so the gap
+#: reaches the discovery's ACCEPT_Z standard errors at D = 2 ACCEPT_Z / sqrt(N). MARGIN doubles
+#: that: the fitted parameters' estimation error adds to the standard error
+#: (:func:`trms.identify.discovery.scoring.gap_z`), and the refitted difference need not be spread
+#: evenly over the run. A 20 s run at 100 Hz on two channels needs 0.3 sigmas.
+MARGIN = 2.0
+
+
+def threshold(samples: int, channels: int, fit_fraction: float = DEFAULT_FIT_FRACTION) -> float:
+    """The separation [noise sigmas RMS] a designed run of ``samples`` samples on ``channels``
+    channels must reach to be worth running (see MARGIN)."""
+    held_out = max((1.0 - fit_fraction) * samples * channels, 1.0)
+    return MARGIN * 2.0 * ACCEPT_Z / math.sqrt(held_out)
 #: Least-squares iterations of the screening refit, which frees the effects' and the refitted
 #: nominal parameters as the full criterion does. A refit of the effects' parameters alone misleads
 #: the search where the nominal ones absorb the difference: on the quadratic drag against the
@@ -77,7 +93,7 @@ class Evaluated:
 
 @dataclass
 class Design:
-    """What :func:`design` found; ``useful`` when the best separation reaches THRESHOLD."""
+    """What :func:`design` found; ``useful`` when the best separation reaches :attr:`threshold`."""
 
     context: Context
     limits: Limits
@@ -98,8 +114,13 @@ class Design:
         return self.best.score.separation
 
     @property
+    def threshold(self) -> float:
+        """The separation this run needs to be worth running (:func:`threshold`)."""
+        return threshold(len(self.family.t), len(self.context.channels))
+
+    @property
     def useful(self) -> bool:
-        return self.best.score.feasible and self.separation >= THRESHOLD
+        return self.best.score.feasible and self.separation >= self.threshold
 
     @property
     def log_separation(self) -> float:
@@ -211,7 +232,7 @@ def record(d: Design) -> dict[str, object]:
         "source": d.context.source,
         "log": d.context.log.source,
         "useful": d.useful,
-        "threshold_sigma": THRESHOLD,
+        "threshold_sigma": d.threshold,
         "separation_sigma": best.score.separation if best.score.feasible else None,
         "log_input_separation_sigma": _finite(d.log_separation),
         "criterion": _criterion_text(d.context),
