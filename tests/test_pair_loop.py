@@ -94,10 +94,11 @@ def test_outcome_table_counts_per_pair_and_truth() -> None:
             _outcome("rotor_coulomb_friction", 0, pl.AMBIGUOUS_TRUTH, math.nan, pl.ERROR)]
     table = pl.outcome_table(rows).splitlines()
     assert len(table) == 4
+    # seed 2: no useful design, so log 1's own answer (the truth alone) stands: 3 of 4 answers
     assert table[2] == ("| deadzone_coulomb | input_deadzone | 4 | 2 (50 %) | 1 (25 %) | 9 (2) | 1 (25 %) | "
-                        "2 (50 %) | 1 (25 %) | 0 (0 %) | 0 (0 %) | 0 (0 %) | 102 |")
+                        "2 (50 %) | 1 (25 %) | 0 (0 %) | 0 (0 %) | 0 (0 %) | 3 (75 %) | 102 |")
     assert table[3].startswith("| deadzone_coulomb | rotor_coulomb_friction | 1 | 1 (100 %) | 0 (0 %) | - |")
-    assert "| 1 (100 %) | 100 |" in table[3]
+    assert "| 1 (100 %) | 0 (0 %) | 100 |" in table[3]
 
 
 def test_a_case_that_raises_is_an_error_outcome_not_the_end() -> None:

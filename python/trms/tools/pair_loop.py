@@ -174,6 +174,13 @@ class PairOutcome:
     #: The designed run's signal family (``-`` without a design).
     family: str = "-"
 
+    @property
+    def answer(self) -> str:
+        """What the loop leaves the user with: the joint diagnosis where a run was designed, else
+        log 1's own (no run within the limits separates the pair further, so log 1's verdict
+        stands, right or wrong)."""
+        return self.first if self.joint == CANNOT_SEPARATE else self.joint
+
     def result(self) -> PairOutcome:
         """The outcome without its wall times: what must not depend on where it ran."""
         return dataclasses.replace(self, seconds=0.0, stage_seconds={})
@@ -382,11 +389,12 @@ def _count(group: Sequence[PairOutcome], field_name: str, *kinds: str) -> str:
 def outcome_table(outcomes: Sequence[PairOutcome]) -> str:
     """Per pair and truth side: cases; log 1 ambiguous with the truth in the set, and the truth
     named alone; the designed separation (median, min) and the designs below their threshold; the joint
-    diagnosis naming the truth alone, the rival, staying ambiguous, other; failed cases; the median time."""
+    diagnosis naming the truth alone, the rival, staying ambiguous, other; failed cases; the loop's
+    answer (:attr:`PairOutcome.answer`) naming the truth alone; the median time."""
     head = ("| pair | truth | n | log 1 ambiguous, truth in set | log 1 truth alone | separation median (min) "
             "[sigma] | cannot separate | joint: truth alone | joint: rival | joint: ambiguous | joint: other "
-            "| failed | median time [s] |")
-    lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "| failed | answer: truth alone | median time [s] |")
+    lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for key in dict.fromkeys((o.pair, o.truth) for o in outcomes):
         group = [o for o in outcomes if (o.pair, o.truth) == key]
         n = len(group)
@@ -397,7 +405,8 @@ def outcome_table(outcomes: Sequence[PairOutcome]) -> str:
         lines.append(f"| {key[0]} | {key[1]} | {n} | {count('first', AMBIGUOUS_TRUTH)} | {count('first', TRUTH)} | "
                      f"{sep} | {count('joint', CANNOT_SEPARATE)} | {count('joint', TRUTH)} | {count('joint', RIVAL)} | "
                      f"{count('joint', AMBIGUOUS_TRUTH, AMBIGUOUS_RIVAL)} | {count('joint', OTHER)} | "
-                     f"{count('joint', ERROR)} | {statistics.median(o.seconds for o in group):.0f} |")
+                     f"{count('joint', ERROR)} | {count('answer', TRUTH)} | "
+                     f"{statistics.median(o.seconds for o in group):.0f} |")
     return "\n".join(lines)
 
 
