@@ -230,3 +230,19 @@ def test_candidates_a_log_saw_gain_without_accepting_are_fitted_jointly() -> Non
         {}, None)
     assert [c.name for c in weak_candidates(found)] == ["pitch_quadratic_drag", "pitch_cubic_stiffness"]
     assert WEAK_PER_LOG == 2
+
+
+def test_a_generic_term_is_fitted_jointly_as_the_terms_the_logs_chose() -> None:
+    """A set with the generic term is fitted on all the logs: its parameters are the bases some
+    log's diagnosis chose (those the proposal holds) that some log observes, started at the
+    proposal's values; a yaw basis is kept though one log has the yaw locked, since the other
+    observes it, and nothing is held fixed."""
+    free = _replay(1, 100.0)
+    locked = _replay(2, 200.0, locked="yaw")
+    start = {"g_phi_sinphi": 3e-4, "g_phi_cosphi": 1.5e-4, "g_psi_psidot": -1e-3, "f_cm": 1e-3}
+    params, held = set_params("generic_term", [locked, free], [locked.base, free.base], start)
+    assert {p.name: p.grid for p in params} == {"g_phi_sinphi": (3e-4,), "g_phi_cosphi": (1.5e-4,),
+                                                "g_psi_psidot": (-1e-3,)}
+    assert held == {}
+    only_locked, _ = set_params("generic_term", [locked], [locked.base], start)
+    assert [p.name for p in only_locked] == ["g_psi_psidot"]

@@ -20,7 +20,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from trms.errors import TrmsError
-from trms.identify.discovery.candidates import Param, build_candidate, log_setting, nominal_param, nuisance_names
+from trms.identify.discovery.candidates import (GENERIC, Param, build_candidate, generic_library, generic_param,
+                                               log_setting, nominal_param, nuisance_names)
 from trms.identify.discovery.shooting import (MAX_RESTARTS, REFIT_NFEV, clip_start, fit_params, restarted,
                                              sensitivity_model, simulate_log)
 from trms.identify.discovery.verdict import estimation_covariance, noise_consistent, prediction_sensitivities
@@ -230,11 +231,23 @@ def log_scores(replays: Sequence[Replay], jf: JointFit) -> list[LogScore]:
 PER_LOG = frozenset({"psi_offset", "phi_offset"})
 
 
+def generic_params(replays: Sequence[Replay], start: Mapping[str, float]) -> list[Param]:
+    """The generic term's bases that the logs' diagnoses chose (those ``start`` holds: each log's
+    own choice, and the sin/cos partner of an angle's) and that any of the logs observes, started
+    at ``start``'s values: the generic term is fitted jointly as the one torque the logs' terms
+    make together."""
+    observed = {n for r in replays for n in generic_library(log_setting(r), ())}
+    return [replace(generic_param(n), grid=(float(v),)) for n, v in start.items() if n in observed]
+
+
 def set_params(name: str, replays: Sequence[Replay], values: Sequence[Mapping[str, Value]],
                start: Mapping[str, float]) -> tuple[list[Param], dict[str, Value]]:
     """The parameters of catalog effect ``name`` that any of the logs observes (each fitted once,
     or once per log that observes it for those of PER_LOG, started at ``start`` where it holds
-    them) and the values of the others, as the first log that holds them gives them."""
+    them) and the values of the others, as the first log that holds them gives them; for the
+    generic term, :func:`generic_params`."""
+    if name == GENERIC:
+        return generic_params(replays, start), {}
     params: dict[str, Param] = {}
     held: dict[str, Value] = {}
     for k, (r, v) in enumerate(zip(replays, values)):

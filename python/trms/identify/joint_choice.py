@@ -153,7 +153,7 @@ class JointChoice:
 def choose(replays: Sequence[Replay], proposal: Proposal) -> JointChoice:
     """Fit every proposed set and the nominal model on all the logs and decide (module docstring)."""
     for names in proposal.sets:
-        unknown = [n for n in names if n not in effects.CATALOG or effects.CATALOG[n].kind == effects.GENERIC]
+        unknown = [n for n in names if n not in effects.CATALOG]
         if unknown:
             raise JointFitError(f"effect set {' + '.join(names)}: {', '.join(unknown)} cannot be fitted jointly "
                                 "(not a catalog effect)")

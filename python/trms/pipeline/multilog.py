@@ -90,8 +90,9 @@ def weak_candidates(d: Discovery) -> list[CandidateScore]:
 
 def proposal(analyses: Sequence[Analysis], notes: list[str]) -> Proposal:
     """The nominal parameters the logs refitted, their initial states and the effect sets their
-    diagnoses proposed (sets with a generic term, which has no catalog parameters, are left out),
-    with the candidates a log saw gain without accepting them (:func:`weak_candidates`)."""
+    diagnoses proposed (a generic term as the terms the logs chose, :func:`trms.identify.joint.
+    generic_params`), with the candidates a log saw gain without accepting them
+    (:func:`weak_candidates`)."""
     nominal: dict[str, float] = {}
     sets: list[tuple[str, ...]] = []
     values: dict[str, float] = {}
@@ -111,10 +112,7 @@ def proposal(analyses: Sequence[Analysis], notes: list[str]) -> Proposal:
                 for n, v in c.parameters.items():
                     values.setdefault(n, float(v))
         for names in proposed:
-            if any(n not in effects.CATALOG or effects.CATALOG[n].kind == effects.GENERIC for n in names):
-                notes.append(f"{' + '.join(names)} (from {visible(a.log.source)}) is not fitted jointly: "
-                             "a generic term is no catalog effect")
-            elif names not in sets:
+            if names not in sets:
                 sets.append(names)
         for alt in d.alternatives:
             for n, v in alt.parameters.items():
