@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from trms.cli.main import main
@@ -230,6 +231,42 @@ def test_candidates_a_log_saw_gain_without_accepting_are_fitted_jointly() -> Non
         {}, None)
     assert [c.name for c in weak_candidates(found)] == ["pitch_quadratic_drag", "pitch_cubic_stiffness"]
     assert WEAK_PER_LOG == 2
+
+
+def test_a_generic_term_the_fit_segment_supports_is_proposed_whatever_its_held_out_said() -> None:
+    """The generic term is proposed by its fit segment's BIC (at least WEAK_BIC lower), not by its
+    held-out gain: a short log's held-out segment is an extrapolation its fit never saw."""
+    from trms.identify.discovery.results import CandidateScore, Discovery
+    from trms.pipeline.multilog import WEAK_BIC, weak_candidates
+
+    def generic(bic: float, z: float) -> CandidateScore:
+        return CandidateScore("generic_term", "generic", {"g_phi_sinphi": 3e-4, "g_phi_cosphi": 1.4e-4},
+                              {"holdout_z": z, "holdout_improvement": -0.17, "bic_delta": bic}, False, "")
+
+    assert WEAK_BIC == 10.0
+    for bic, z, proposed in ((-52.7, -0.9, True), (-10.0, -3.0, True), (-9.9, 5.0, False), (3.0, 5.0, False)):
+        found = Discovery("unexplained_residual", (), (generic(bic, z),), {}, None)
+        assert bool(weak_candidates(found)) == proposed, (bic, z)
+
+
+def test_the_joint_choice_prefers_a_catalog_set_the_generic_one_does_not_clearly_beat() -> None:
+    """As in discovery: the generic set replaces the best catalog set only by the acceptance rule
+    (10 % lower pooled held-out RMS and 3 standard errors); short of that the catalog set is
+    chosen, and the generic set is not its rival."""
+    from trms.identify.joint_choice import SetFit, _preferred
+
+    rng = np.random.default_rng(3)
+    noise = rng.standard_normal((4000, 1))
+
+    def fitted(names: tuple[str, ...], scale: float) -> SetFit:
+        return SetFit(names, object(), (), scale * noise)  # type: ignore[arg-type]
+
+    drag = fitted(("yaw_quadratic_drag",), 1.50)
+    assert _preferred([drag, fitted(("generic_term",), 1.45)]) is drag  # 3 % better: not enough
+    better = fitted(("generic_term",), 1.20)  # 20 % lower on the same residual: far beyond 3 SE
+    assert _preferred([drag, better]) is better
+    assert _preferred([fitted(("generic_term",), 2.0)]).names == ("generic_term",)
+    assert _preferred([]) is None
 
 
 def test_a_generic_term_is_fitted_jointly_as_the_terms_the_logs_chose() -> None:

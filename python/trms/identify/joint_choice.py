@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from trms.identify.discovery import conclusion
-from trms.identify.discovery.candidates import Param, nominal_param
+from trms.identify.discovery.candidates import GENERIC, Param, nominal_param
 from trms.identify.discovery.scoring import ACCEPT_Z, MIN_RELATIVE_IMPROVEMENT, improvement_z
 from trms.identify.fitting import CalibrationError
 from trms.identify.joint import (
@@ -150,6 +150,18 @@ class JointChoice:
     z: float
 
 
+def _preferred(contenders: Sequence[SetFit]) -> SetFit | None:
+    """The contender with the lowest pooled held-out residual, where a set with the generic term
+    replaces the best catalog set only when it beats it by the acceptance rule (as in discovery:
+    structure outside the catalog is not forced onto a catalog name, and a catalog set that
+    explains as well is preferred, and not called ambiguous with the generic one)."""
+    catalog = min((f for f in contenders if GENERIC not in f.names), key=lambda f: f.pooled, default=None)
+    generic = min((f for f in contenders if GENERIC in f.names), key=lambda f: f.pooled, default=None)
+    if generic is not None and (catalog is None or beats(generic, catalog)[0]):
+        return generic
+    return catalog
+
+
 def choose(replays: Sequence[Replay], proposal: Proposal) -> JointChoice:
     """Fit every proposed set and the nominal model on all the logs and decide (module docstring)."""
     for names in proposal.sets:
@@ -162,10 +174,12 @@ def choose(replays: Sequence[Replay], proposal: Proposal) -> JointChoice:
         raise JointFitError(f"the joint fit of the nominal model failed: {baseline.error}")
     fits = [baseline, *(fit_set(replays, proposal, names) for names in proposal.sets if names)]
     contenders = [f for f in fits[1:] if f.fit is not None]
-    best = min(contenders, key=lambda f: f.pooled, default=None)
+    best = _preferred(contenders)
     accepted, gain, z = beats(best, baseline) if best is not None else (False, math.nan, math.nan)
     chosen = best if accepted and best is not None else baseline
-    rivals = tuple(f for f in contenders if accepted and f is not best and not beats(chosen, f)[0])
+    generic_chosen = GENERIC in chosen.names
+    rivals = tuple(f for f in contenders if accepted and f is not best and not beats(chosen, f)[0]
+                   and (generic_chosen or GENERIC not in f.names))
     consistent = all(s.consistent_with_noise for s in chosen.scores)
     verdict = conclusion.verdict(accepted, bool(rivals), consistent)
     return JointChoice(verdict, chosen, baseline, rivals, tuple(fits), gain, z)

@@ -74,18 +74,32 @@ def _config_inputs(path: Path, overlay: dict[str, object] | None,
 #: so a set no single log can accept is still tried. At most WEAK_PER_LOG per log, the largest z.
 WEAK_Z = 1.0
 WEAK_PER_LOG = 2
+#: The generic term that no log accepted is fitted jointly as well when a log's fit segment
+#: supports it by a BIC lower by at least WEAK_BIC ("very strong" on Kass and Raftery's scale),
+#: whatever its held-out segment said: its bases are chosen on the fit segment, and on a short
+#: log the held-out segment is an extrapolation the fit segment never saw (three 8 s TRAS tail
+#: steps with a once-per-turn yaw torque: each log's generic fit had BIC -52 to -102 and a
+#: held-out loss, a third of a turn in its fit segment; jointly, over both directions, it is
+#: named on each of three seeds where none was without it). The catalog candidates keep the
+#: held-out rule alone; the joint choice prefers a catalog set the generic one does not clearly
+#: beat (:func:`trms.identify.joint_choice.choose`), as discovery does.
+WEAK_BIC = 10.0
 
 
 def weak_candidates(d: Discovery) -> list[CandidateScore]:
     """The catalog candidates of one log's discovery that gained on its held-out segment by at least
-    WEAK_Z standard errors without being accepted, largest z first (at most WEAK_PER_LOG)."""
+    WEAK_Z standard errors without being accepted, largest z first (at most WEAK_PER_LOG), and the
+    generic term where the fit segment supported it (WEAK_BIC) without its being accepted."""
     def z(c: CandidateScore) -> float:
         return float(c.scores.get("holdout_z", math.nan))
 
     weak = [c for c in d.candidates if not c.accepted and c.name in effects.CATALOG
             and effects.CATALOG[c.name].kind != effects.GENERIC and z(c) >= WEAK_Z
             and float(c.scores.get("holdout_improvement", 0.0)) > 0.0]
-    return sorted(weak, key=z, reverse=True)[:WEAK_PER_LOG]
+    generic = [c for c in d.candidates if not c.accepted and c.name in effects.CATALOG
+               and effects.CATALOG[c.name].kind == effects.GENERIC and c.parameters
+               and float(c.scores.get("bic_delta", 0.0)) <= -WEAK_BIC]
+    return sorted(weak, key=z, reverse=True)[:WEAK_PER_LOG] + generic[:1]
 
 
 def proposal(analyses: Sequence[Analysis], notes: list[str]) -> Proposal:
@@ -105,9 +119,11 @@ def proposal(analyses: Sequence[Analysis], notes: list[str]) -> Proposal:
             proposed = [tuple(e.name for e in d.effects)]
         for c in weak_candidates(d):
             if (c.name,) not in proposed and (c.name,) not in sets:
-                notes.append(f"{c.name} is fitted jointly as well: {visible(a.log.source)} saw it gain "
-                             f"{c.scores['holdout_z']:.2g} standard errors of its held-out MSE without accepting "
-                             f"it ({c.summary or c.reason})")
+                seen = (f"its fit segment's BIC fall by {-c.scores['bic_delta']:.3g}"
+                        if effects.CATALOG[c.name].kind == effects.GENERIC else
+                        f"it gain {c.scores['holdout_z']:.2g} standard errors of its held-out MSE")
+                notes.append(f"{c.name} is fitted jointly as well: {visible(a.log.source)} saw {seen} without "
+                             f"accepting it ({c.summary or c.reason})")
                 proposed.append((c.name,))
                 for n, v in c.parameters.items():
                     values.setdefault(n, float(v))
