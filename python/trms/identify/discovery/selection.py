@@ -265,17 +265,17 @@ def _polish_task(task: tuple[Replay, Scored, list[Param], Values]) -> Fitted | s
         return str(exc)
 
 
-def _polish_starts(replay: Replay, st: _State, s: Scored, nominal_params: Sequence[Param]) -> list[Values]:
-    """Where a contender's polish starts: its own fit; and, when the baseline refit left the
-    priors (:data:`~trms.identify.discovery.nominal.FAR_FROM_PRIOR`), also the nominal values
-    with the contender's own parameters as fitted, out of the baseline's distorted basin."""
+def _prior_restart(replay: Replay, st: _State, nominal_params: Sequence[Param]) -> dict[str, Value] | None:
+    """The nominal values a round's contenders are also polished from (their own parameters as
+    fitted), out of the baseline's distorted basin, when the baseline refit left the priors
+    (:data:`~trms.identify.discovery.nominal.FAR_FROM_PRIOR`); None when it did not."""
     names = [p.name for p in nominal_params if p.name in PRIOR]
     worst, far = farthest_from_prior(names, replay.base, st.baseline.values)
     if far < FAR_FROM_PRIOR:
-        return [s.fitted.values]
-    logger.info("the baseline refit put %s %.3g prior SDs from its nominal value: %s is also polished "
-                "from the nominal values", worst, far, s.candidate.name)
-    return [s.fitted.values, {**s.fitted.values, **{n: replay.base[n] for n in names}}]
+        return None
+    logger.info("the baseline refit put %s %.3g prior SDs from its nominal value: the contenders are also "
+                "polished from the nominal values", worst, far)
+    return {n: replay.base[n] for n in names}
 
 
 def _polish_contenders(replay: Replay, st: _State, scored: list[Scored], nominal_params: Sequence[Param],
@@ -285,21 +285,24 @@ def _polish_contenders(replay: Replay, st: _State, scored: list[Scored], nominal
     contenders = sorted((s for s in scored if costs[id(s)] < (1.0 - POLISH_GAIN) * before),
                         key=lambda s: costs[id(s)])[:POLISH_COUNT]
     contenders += [s for s in scored if not s.problems and s not in contenders]
+    restart = _prior_restart(replay, st, nominal_params) if contenders else None
     tasks = [(replay, s, [replace(p, grid=(float(s.fitted.values[p.name]),))
                           for p in [*nominal_params, *s.candidate.params]], start)
-             for s in contenders for start in _polish_starts(replay, st, s, nominal_params)]
-    best: dict[int, Fitted] = {}
+             for s in contenders
+             for start in (s.fitted.values, *(() if restart is None else ({**s.fitted.values, **restart},)))]
+    best: dict[int, tuple[float, Fitted]] = {}
     for (_, s, _, _), polished in zip(tasks, evaluate_all(_polish_task, tasks)):  # type: ignore[arg-type]
         if isinstance(polished, str):
             logger.info("polishing %s failed (%s); keeping its first fit", s.candidate.name, polished)
-        elif id(s) not in best or prediction_cost(replay, polished.prediction) < \
-                prediction_cost(replay, best[id(s)].prediction):
-            best[id(s)] = polished
+            continue
+        cost = prediction_cost(replay, polished.prediction)
+        if id(s) not in best or cost < best[id(s)][0]:
+            best[id(s)] = (cost, polished)
     out = list(scored)
     for s in contenders:
-        polished = best.get(id(s))
-        if polished is None or not prediction_cost(replay, polished.prediction) < costs[id(s)]:
+        if id(s) not in best or not best[id(s)][0] < costs[id(s)]:
             continue
+        polished = best[id(s)][1]
         cand, fitted = switch_off_unsupported(replay, s.candidate, polished)
         out[out.index(s)] = score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params],
                                   s.scores["weak_form_t"], round_no)

@@ -55,6 +55,8 @@ def threshold(samples: int, channels: int, fit_fraction: float = DEFAULT_FIT_FRA
     channels must reach to be worth running (see MARGIN)."""
     held_out = max((1.0 - fit_fraction) * samples * channels, 1.0)
     return MARGIN * 2.0 * ACCEPT_Z / math.sqrt(held_out)
+
+
 #: Least-squares iterations of the screening refit, which frees the effects' and the refitted
 #: nominal parameters as the full criterion does. A refit of the effects' parameters alone misleads
 #: the search where the nominal ones absorb the difference: on the quadratic drag against the
