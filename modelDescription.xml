@@ -419,7 +419,7 @@
     </ScalarVariable>
     <!-- index 55 -->
     <ScalarVariable name="v_c" valueReference="54" causality="parameter" variability="fixed" initial="exact"
-      description="Velocity scale of the smoothed Coulomb friction f_c*tanh(q_dot/v_c)">
+      description="Velocity scale of the smoothed Coulomb friction of pitch and yaw f_c*tanh(q_dot/v_c)">
       <Real unit="rad/s" min="0" start="0.001"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (friction treatment)"/></Tool></Annotations>
     </ScalarVariable>
@@ -539,13 +539,13 @@
     </ScalarVariable>
     <!-- index 75 -->
     <ScalarVariable name="f_cm" valueReference="74" causality="parameter" variability="fixed" initial="exact"
-      description="Main rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_cm*tanh(omega_m/v_c)">
+      description="Main rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_cm*tanh(omega_m/v_cr)">
       <Real unit="N.m" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 76 -->
     <ScalarVariable name="f_ct" valueReference="75" causality="parameter" variability="fixed" initial="exact"
-      description="Tail rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_ct*tanh(omega_t/v_c)">
+      description="Tail rotor Coulomb friction (effect rotor_coulomb_friction): torque -f_ct*tanh(omega_t/v_cr)">
       <Real unit="N.m" min="0" start="0.0"/>
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
@@ -706,22 +706,28 @@
       <Annotations><Tool name="trms"><Provenance source="design choice (effect catalog, off by default)"/></Tool></Annotations>
     </ScalarVariable>
     <!-- index 103 -->
-    <ScalarVariable name="psi_ddot" valueReference="102" causality="local" variability="continuous"
+    <ScalarVariable name="v_cr" valueReference="102" causality="parameter" variability="fixed" initial="exact"
+      description="Velocity scale of the rotors' smoothed Coulomb friction f_c*tanh(omega/v_cr) (effect rotor_coulomb_friction)">
+      <Real unit="rad/s" min="0" start="1.0"/>
+      <Annotations><Tool name="trms"><Provenance source="design choice (friction treatment)"/></Tool></Annotations>
+    </ScalarVariable>
+    <!-- index 104 -->
+    <ScalarVariable name="psi_ddot" valueReference="103" causality="local" variability="continuous"
       description="Pitch acceleration d(psi_dot)/dt: eqs. (26)-(27) solved for psi''">
       <Real unit="rad/s2" displayUnit="deg/s2" derivative="5"/>
     </ScalarVariable>
-    <!-- index 104 -->
-    <ScalarVariable name="phi_ddot" valueReference="103" causality="local" variability="continuous"
+    <!-- index 105 -->
+    <ScalarVariable name="phi_ddot" valueReference="104" causality="local" variability="continuous"
       description="Yaw acceleration d(phi_dot)/dt: eqs. (26)-(27) solved for phi''">
       <Real unit="rad/s2" displayUnit="deg/s2" derivative="6"/>
     </ScalarVariable>
-    <!-- index 105 -->
-    <ScalarVariable name="omega_m_dot" valueReference="104" causality="local" variability="continuous"
+    <!-- index 106 -->
+    <ScalarVariable name="omega_m_dot" valueReference="105" causality="local" variability="continuous"
       description="Main rotor acceleration d(omega_m)/dt: eq. (30), or (28) with full_rotor_dynamics">
       <Real unit="rad/s2" displayUnit="deg/s2" derivative="7"/>
     </ScalarVariable>
-    <!-- index 106 -->
-    <ScalarVariable name="omega_t_dot" valueReference="105" causality="local" variability="continuous"
+    <!-- index 107 -->
+    <ScalarVariable name="omega_t_dot" valueReference="106" causality="local" variability="continuous"
       description="Tail rotor acceleration d(omega_t)/dt: eq. (31), or (29) with full_rotor_dynamics">
       <Real unit="rad/s2" displayUnit="deg/s2" derivative="8"/>
     </ScalarVariable>
@@ -740,10 +746,10 @@
     <Derivatives>
       <Unknown index="5" dependencies="5" dependenciesKind="constant"/>
       <Unknown index="6" dependencies="6" dependenciesKind="constant"/>
-      <Unknown index="103" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="104" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="105" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
       <Unknown index="106" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="107" dependencies="1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent"/>
     </Derivatives>
     <InitialUnknowns>
       <Unknown index="3"/>
@@ -754,10 +760,10 @@
       <Unknown index="8"/>
       <Unknown index="9"/>
       <Unknown index="10"/>
-      <Unknown index="103"/>
       <Unknown index="104"/>
       <Unknown index="105"/>
       <Unknown index="106"/>
+      <Unknown index="107"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -122,8 +122,8 @@ static const trms_state_info STATE_INFO[TRMS_NX] = {
     {"phi", "rad", YAW_PARAMETERS},
     {"psi_dot", "rad/s", PITCH_PARAMETERS},
     {"phi_dot", "rad/s", YAW_PARAMETERS},
-    {"omega_m", "rad/s", "I_m1, k_tm, k_vm, k_um, R_m, f_vm, C_Qm_pos, C_Qm_neg, f_cm, v_c"},
-    {"omega_t", "rad/s", "I_t1, k_tt, k_vt, k_ut, R_t, f_vt, C_Qt, f_ct, v_c"},
+    {"omega_m", "rad/s", "I_m1, k_tm, k_vm, k_um, R_m, f_vm, C_Qm_pos, C_Qm_neg, f_cm, v_cr"},
+    {"omega_t", "rad/s", "I_t1, k_tt, k_vt, k_ut, R_t, f_vt, C_Qt, f_ct, v_cr"},
 };
 
 const trms_state_info *trms_state_info_of(int k)
@@ -174,10 +174,13 @@ trms_status trms_rhs(const trms_params *p, const double x[TRMS_NX], const double
     reduced_inertias(p, &i_psi, &i_c);
 
     /* Rotor shaft torques: right-hand sides of eqs. (30)-(31), generalised forces (24)-(25), with
-     * the brush/bearing friction the paper neglects at high speed (effect rotor_coulomb_friction). */
+     * the brush/bearing friction the paper neglects at high speed (effect rotor_coulomb_friction).
+     * Its sgn is smoothed over v_cr, the rotors' own scale: at the beam's v_c the tail rotor at rest
+     * would be a stiff term f_c/(v_c*I_t1) ~ 1e5 1/s, while a rotor creeping below 1 rad/s has no
+     * thrust to speak of (C_T*w^2 ~ 1e-5 N). */
     const double Q_m = p->k_tm * i_m - p->f_vm * w_m - by_sign(w_m, p->C_Qm_pos, p->C_Qm_neg) * w_m2
-                       - coulomb(p->f_cm, w_m, p->v_c);
-    const double Q_t = p->k_tt * i_t - p->f_vt * w_t - p->C_Qt * w_t2 - coulomb(p->f_ct, w_t, p->v_c);
+                       - coulomb(p->f_cm, w_m, p->v_cr);
+    const double Q_t = p->k_tt * i_t - p->f_vt * w_t - p->C_Qt * w_t2 - coulomb(p->f_ct, w_t, p->v_cr);
 
     /* Thrusts C_T*w|w| of section 2.2.4, less the blade-element loss k_in*|w|*v of the axial
      * velocity v of each rotor disc, the first components of eqs. (7) and (10) (effect
@@ -354,7 +357,7 @@ trms_status trms_check_params(const trms_params *p, char *msg, size_t len)
      * the tolerances and step), min = 0 is not enough: it must be positive. */
     const named positive[] = {
         NAMED(I_m1), NAMED(I_t1), NAMED(I_psi), NAMED(I_phi), NAMED(l_m), NAMED(l_t),
-        NAMED(R_m), NAMED(R_t), NAMED(u_max), NAMED(v_c), NAMED(rel_tol), NAMED(abs_tol),
+        NAMED(R_m), NAMED(R_t), NAMED(u_max), NAMED(v_c), NAMED(v_cr), NAMED(rel_tol), NAMED(abs_tol),
         NAMED(h_fixed), NAMED(v_spsi), NAMED(v_sphi),
     };
     trms_status st;

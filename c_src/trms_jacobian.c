@@ -236,15 +236,15 @@ static trms_status tangent(const knowns *kn, const dual X[TRMS_NX], const dual U
 
     const dual s = d_sin(psi), c = d_cos(psi), s2 = d_sin(scale(psi, 2.0));
     const dual w_m2 = signed_square(w_m), w_t2 = signed_square(w_t);
-    const dual I_m1 = PAR(I_m1), I_t1 = PAR(I_t1), I_c = PAR(I_c), v_c = PAR(v_c);
+    const dual I_m1 = PAR(I_m1), I_t1 = PAR(I_t1), I_c = PAR(I_c), v_c = PAR(v_c), v_cr = PAR(v_cr);
     const dual i_psi = p->full_rotor_dynamics ? sub(PAR(I_psi), I_t1) : PAR(I_psi);
     const dual i_c = p->full_rotor_dynamics ? sub(I_c, I_m1) : I_c;
 
     /* eqs. (30)-(31), (24)-(25) */
     const dual Q_m = sub(sub(sub(mul(PAR(k_tm), i_m), mul(PAR(f_vm), w_m)),
-                             mul(by_sign(w_m.v, PAR(C_Qm_pos), PAR(C_Qm_neg)), w_m2)), coulomb(PAR(f_cm), w_m, v_c));
+                             mul(by_sign(w_m.v, PAR(C_Qm_pos), PAR(C_Qm_neg)), w_m2)), coulomb(PAR(f_cm), w_m, v_cr));
     const dual Q_t = sub(sub(sub(mul(PAR(k_tt), i_t), mul(PAR(f_vt), w_t)), mul(PAR(C_Qt), w_t2)),
-                         coulomb(PAR(f_ct), w_t, v_c));
+                         coulomb(PAR(f_ct), w_t, v_cr));
     /* thrusts less the inflow loss */
     const dual l_m = PAR(l_m), l_t = PAR(l_t);
     const dual T_m = sub(mul(by_sign(w_m.v, PAR(C_Tm_pos), PAR(C_Tm_neg)), w_m2),
@@ -458,20 +458,20 @@ static double lin_drive(double u, double u_max, double u_dz, double u_sat, doubl
     return v;
 }
 
-/* The rotor torque Q = k_tq i - f_v w - C_Q w|w| - f_c tanh(w/v_c) of eqs. (30)-(31), i the
+/* The rotor torque Q = k_tq i - f_v w - C_Q w|w| - f_c tanh(w/v_cr) of eqs. (30)-(31), i the
  * current (k_u u - k_v w)/R of eq. (3), with the partials of quantity q (iw: w's index). */
 typedef struct rotor_vrs { int k_t, k_u, k_v, R, f_v, C_Q, f_c, u_dz, u_sat; } rotor_vrs;
 
 static double lin_rotor(lin *L, int q, int iw, const rotor_vrs *vr, double w, double u, double u_max, double u_dz,
                         double u_sat, double k_u, double k_v, double R, double k_t, double f_v, double C_Q,
-                        double f_c, double v_c)
+                        double f_c, double v_cr)
 {
     double du[3];
     const double uc = lin_drive(u, u_max, u_dz, u_sat, du);
     const double i = (k_u * uc - k_v * w) / R, kr = k_t / R;
     const int coulomb_on = f_c != 0.0 || chosen(L, vr->f_c); /* effect rotor_coulomb_friction */
-    const double th = coulomb_on ? tanh(w / v_c) : 0.0;
-    const double sl = (1.0 - th * th) / v_c; /* d tanh(w/v_c) / dw */
+    const double th = coulomb_on ? tanh(w / v_cr) : 0.0;
+    const double sl = (1.0 - th * th) / v_cr; /* d tanh(w/v_cr) / dw */
     L->dz[q][iw] += -kr * k_v - f_v - 2.0 * C_Q * fabs(w) - f_c * sl;
     dpar(L, vr->k_t, q, i);
     dpar(L, vr->k_u, q, kr * uc);
@@ -483,7 +483,7 @@ static double lin_rotor(lin *L, int q, int iw, const rotor_vrs *vr, double w, do
     dpar(L, vr->f_v, q, -w);
     dpar(L, vr->C_Q, q, -w * fabs(w));
     dpar(L, vr->f_c, q, -th);
-    dpar(L, TRMS_VR_v_c, q, f_c * sl * w / v_c);
+    dpar(L, TRMS_VR_v_cr, q, f_c * sl * w / v_cr);
     return k_t * i - f_v * w - C_Q * w * fabs(w) - f_c * th;
 }
 
@@ -661,9 +661,9 @@ trms_status trms_rhs_sens(const trms_params *p, const int slot[TRMS_N_VARS], int
     const rotor_vrs vr_t = {TRMS_VR_k_tt, TRMS_VR_k_ut, TRMS_VR_k_vt, TRMS_VR_R_t, TRMS_VR_f_vt, TRMS_VR_C_Qt,
                             TRMS_VR_f_ct, TRMS_VR_u_dz_t, TRMS_VR_u_sat_t};
     const double Q_m = lin_rotor(L, L_QM, W_M, &vr_m, wm, u[TRMS_U_u_m], p->u_max, p->u_dz_m, p->u_sat_m, p->k_um,
-                                 p->k_vm, p->R_m, p->k_tm, p->f_vm, m_pos ? p->C_Qm_pos : p->C_Qm_neg, p->f_cm, p->v_c);
+                                 p->k_vm, p->R_m, p->k_tm, p->f_vm, m_pos ? p->C_Qm_pos : p->C_Qm_neg, p->f_cm, p->v_cr);
     lin_rotor(L, L_QT, W_T, &vr_t, wt, u[TRMS_U_u_t], p->u_max, p->u_dz_t, p->u_sat_t, p->k_ut, p->k_vt, p->R_t,
-              p->k_tt, p->f_vt, p->C_Qt, p->f_ct, p->v_c);
+              p->k_tt, p->f_vt, p->C_Qt, p->f_ct, p->v_cr);
 
     /* pitch: the main thrust less its inflow loss at the arm l_m, then the beam torques of F_psi */
     double *g = L->dz[L_GPSI];

@@ -109,6 +109,7 @@ const trms_var_info trms_vars[TRMS_N_VARS] = {
     {"phi_max", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, phi_max), -6.283185307179586, 6.283185307179586},
     {"k_stop_phi", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, k_stop_phi), 0.0, HUGE_VAL},
     {"c_stop", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, c_stop), 0.0, HUGE_VAL},
+    {"v_cr", TRMS_REAL, TRMS_PARAMETER, offsetof(trms_params, v_cr), 0.0, HUGE_VAL},
     {"psi_ddot", TRMS_REAL, TRMS_LOCAL, 2, -HUGE_VAL, HUGE_VAL},
     {"phi_ddot", TRMS_REAL, TRMS_LOCAL, 3, -HUGE_VAL, HUGE_VAL},
     {"omega_m_dot", TRMS_REAL, TRMS_LOCAL, 4, -HUGE_VAL, HUGE_VAL},
@@ -209,4 +210,5 @@ void trms_default_params(trms_params *p)
     p->phi_max = 2.9670597283903604;
     p->k_stop_phi = 0.0;
     p->c_stop = 1.0;
+    p->v_cr = 1.0;
 }

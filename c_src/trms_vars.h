@@ -5,7 +5,7 @@
 
 #include <stddef.h>
 
-enum { TRMS_N_VARS = 106, TRMS_NU = 2, TRMS_NY = 8 };
+enum { TRMS_N_VARS = 107, TRMS_NU = 2, TRMS_NY = 8 };
 
 /* Value references: the index of the variable in modelDescription.xml. */
 typedef enum trms_vr {
@@ -111,10 +111,11 @@ typedef enum trms_vr {
     TRMS_VR_phi_max = 99,
     TRMS_VR_k_stop_phi = 100,
     TRMS_VR_c_stop = 101,
-    TRMS_VR_psi_ddot = 102,
-    TRMS_VR_phi_ddot = 103,
-    TRMS_VR_omega_m_dot = 104,
-    TRMS_VR_omega_t_dot = 105,
+    TRMS_VR_v_cr = 102,
+    TRMS_VR_psi_ddot = 103,
+    TRMS_VR_phi_ddot = 104,
+    TRMS_VR_omega_m_dot = 105,
+    TRMS_VR_omega_t_dot = 106,
 } trms_vr;
 
 /* Positions in the input vector u[] and the output vector y[]. */
@@ -226,6 +227,7 @@ typedef struct trms_params {
     double phi_max; /* [rad] */
     double k_stop_phi; /* [N.m/rad] */
     double c_stop; /* [s/rad] */
+    double v_cr; /* [rad/s] */
 } trms_params;
 
 typedef enum trms_kind { TRMS_REAL = 0, TRMS_INTEGER = 1, TRMS_BOOLEAN = 2 } trms_kind;

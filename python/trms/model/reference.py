@@ -6,7 +6,8 @@ shared with the C core:
 * inputs are clipped to [-u_max, u_max] before eq. (3), i = (k_u u_c - k_v omega) / R;
 * C_Tm, C_Rm, C_Qm take their ``_pos`` value when omega_m >= 0 and ``_neg`` otherwise, C_Tt
   likewise with omega_t (Table 2 fits each half-characteristic separately; never averaged);
-* Coulomb friction sgn(q_dot) in (22)-(23) is smoothed to tanh(q_dot / v_c) so the right-hand
+* Coulomb friction sgn(q_dot) in (22)-(23) is smoothed to tanh(q_dot / v_c) (a rotor's, of the
+  effect rotor_coulomb_friction, to tanh(omega / v_cr)) so the right-hand
   side is smooth and the adaptive solver does not chatter at velocity reversals;
 * ``full_rotor_dynamics`` selects the rotor equations (28)-(29) instead of (30)-(31);
 * the effect catalog (:mod:`trms.model.effects`), every effect absent with its default parameters:
@@ -105,6 +106,7 @@ class _Params:
     k_int: float
     f_cm: float
     f_ct: float
+    v_cr: float
     f_spsi: float
     v_spsi: float
     f_sphi: float
@@ -147,7 +149,7 @@ def _unpack(p: Parameters) -> _Params:
         )
     values = {name: float(p[name]) for name in _REAL_FIELDS}
     params = _Params(**values, **{name: bool(p[name]) for name in _BOOL_FIELDS})
-    for name in ("v_c", "v_spsi", "v_sphi"):
+    for name in ("v_c", "v_cr", "v_spsi", "v_sphi"):
         if not getattr(params, name) > 0.0:
             raise ValueError(f"{name} = {getattr(params, name)} must be > 0: it is a velocity scale")
     if not (params.psi_min < params.psi_max and params.phi_min < params.phi_max):
@@ -297,8 +299,8 @@ def _derivatives(
     i_m, i_t = _currents(P, omega_m, omega_t, u_mc, u_tc)
 
     # Rotor generalised forces (24)-(25), plus rotor_coulomb_friction.
-    q_m = P.k_tm * i_m - P.f_vm * omega_m - C_Qm * sq_m - P.f_cm * ops.tanh(omega_m / P.v_c)
-    q_t = P.k_tt * i_t - P.f_vt * omega_t - P.C_Qt * sq_t - P.f_ct * ops.tanh(omega_t / P.v_c)
+    q_m = P.k_tm * i_m - P.f_vm * omega_m - C_Qm * sq_m - P.f_cm * ops.tanh(omega_m / P.v_cr)
+    q_t = P.k_tt * i_t - P.f_vt * omega_t - P.C_Qt * sq_t - P.f_ct * ops.tanh(omega_t / P.v_cr)
     # Thrusts less rotor_inflow_thrust_loss, with the axial disc speeds of (7) and (10).
     thrust_m = C_Tm * sq_m - P.k_inm * abs(omega_m) * (P.l_m * psi_dot)
     thrust_t = C_Tt * sq_t - P.k_int * abs(omega_t) * (P.l_t * phi_dot * c)

@@ -155,7 +155,8 @@ def _grid_prescreen(replay: Replay, st: _State, cand: Candidate,
     so that no start beats the baseline at its own values although the joint fit would. The
     returned starts then include the nominal values of the better of the two. Other candidates
     start at the refitted values only: a rotor Coulomb friction started from the unrefitted ones
-    had the lower grid cost, but its stiff fit could not converge from there within its budget."""
+    had the lower grid cost, but its fit (stiff then: smoothed at the beam's v_c, not v_cr) could
+    not converge from there within its budget."""
     if not cand.params or any(0.0 in p.grid or len(p.grid) < 2 for p in cand.params):
         return None
     alternatives: list[dict[str, float]] = [{}]
@@ -243,8 +244,8 @@ def _evaluate_task(task: tuple) -> Scored | CandidateScore:
 #: refit budget, restarted while it gains), and scored again, so that the comparison sees the
 #: contenders at their best: with a dozen nominal parameters a fit on its iteration budget stops
 #: far from the optimum (a main-motor dead zone under commands through zero: 16 x noise after
-#: the budget, 2.3 x noise converged), and a stiff candidate fitted alone (rotor Coulomb
-#: friction: its own parameters only) stops on its cost tolerance in a valley (31 x noise, where
+#: the budget, 2.3 x noise converged), and a stiff candidate fitted alone (its own parameters
+#: only: rotor Coulomb friction when it was smoothed at the beam's v_c) stops on its cost tolerance in a valley (31 x noise, where
 #: the joint refit reaches the noise) and lost to a dead zone at 7 x noise, second by fit cost.
 #: Every passing candidate, and to full convergence, because the choice between them must
 #: compare converged fits: on a 20 s log with a main dead zone of 0.12 whose command never goes

@@ -30,7 +30,7 @@ CANDIDATE_NFEV = 15
 REFIT_NFEV = 30
 #: Work budget of one output-error fit, in right-hand-side evaluations of the C core (about
 #: 0.9 us each here, so 2e7 is about 18 s): an ordinary log gets its full CANDIDATE_NFEV, a
-#: candidate whose simulation is stiff (rotor Coulomb friction at rest: f_c/(v_c*I_t1) ~ 3e4 1/s)
+#: candidate whose simulation is stiff (a stop struck hard, a large static friction at rest)
 #: fewer iterations, at least MIN_NFEV. Counting solver work rather than seconds keeps the
 #: result the same however loaded the machine is.
 FIT_BUDGET = 2e7
