@@ -216,10 +216,11 @@ def test_options_of_one_experiment_are_refused_with_several_logs(
 
 def test_candidates_a_log_saw_gain_without_accepting_are_fitted_jointly() -> None:
     """Held-out gains below discovery's 3 standard errors are proposed from 1 up (two logs at
-    z = 2.2 each pool to about 3.1), the largest first, two per log; a loss, an accepted effect,
-    a generic term and a candidate that was never fitted are not."""
+    z = 2.2 each pool to about 3.1), the largest first, two per log and those within one of the
+    second (z is known to about one); a loss, an accepted effect, a generic term and a candidate
+    that was never fitted are not."""
     from trms.identify.discovery.results import CandidateScore, Discovery
-    from trms.pipeline.multilog import WEAK_PER_LOG, weak_candidates
+    from trms.pipeline.multilog import WEAK_PER_LOG, WEAK_TIE, weak_candidates
 
     def cand(name: str, z: float, gain: float = 0.05, accepted: bool = False) -> CandidateScore:
         return CandidateScore(name, "torque", {}, {"holdout_z": z, "holdout_improvement": gain}, accepted, "")
@@ -229,8 +230,12 @@ def test_candidates_a_log_saw_gain_without_accepting_are_fitted_jointly() -> Non
         cand("pitch_cubic_stiffness", 1.7), cand("cable_cubic_stiffness", 2.5, gain=-0.1),
         cand("input_delay", 9.0, accepted=True), cand("generic_term", 5.0), cand("sensor_offset", float("nan"))),
         {}, None)
-    assert [c.name for c in weak_candidates(found)] == ["pitch_quadratic_drag", "pitch_cubic_stiffness"]
-    assert WEAK_PER_LOG == 2
+    assert [c.name for c in weak_candidates(found)] == ["pitch_quadratic_drag", "pitch_cubic_stiffness", "stribeck_friction"]
+    assert WEAK_PER_LOG == 2 and WEAK_TIE == 1.0
+    tied = Discovery("unexplained_residual", (), (
+        cand("input_saturation", 13.33), cand("input_deadzone", 13.27), cand("rotor_coulomb_friction", 12.93),
+        cand("input_delay", 12.2), cand("yaw_quadratic_drag", 13.3, gain=-0.001)), {}, None)
+    assert [c.name for c in weak_candidates(tied)] == ["input_saturation", "input_deadzone", "rotor_coulomb_friction"]
 
 
 def test_a_generic_term_the_fit_segment_supports_is_proposed_whatever_its_held_out_said() -> None:

@@ -71,9 +71,14 @@ def _config_inputs(path: Path, overlay: dict[str, object] | None,
 #: A catalog candidate that no log accepted is fitted jointly as well when a log's held-out segment
 #: saw it gain at least WEAK_Z standard errors of the held-out MSE (below discovery's ACCEPT_Z of 3):
 #: on several logs of one effect those gains add up (n logs at z each pool to about z sqrt(n)),
-#: so a set no single log can accept is still tried. At most WEAK_PER_LOG per log, the largest z.
+#: so a set no single log can accept is still tried. At most WEAK_PER_LOG per log, the largest z,
+#: and those within WEAK_TIE of the last one taken: a z has a sampling spread of about one, so the
+#: log cannot order them (three 8 s TRAS tail steps with a tail rotor Coulomb friction: on one log
+#: the saturation, the dead zone and the friction at z = 13.33, 13.27 and 12.93; the friction,
+#: the truth, was left out, and the dead zone was named jointly).
 WEAK_Z = 1.0
 WEAK_PER_LOG = 2
+WEAK_TIE = 1.0
 #: The generic term that no log accepted is fitted jointly as well when a log's fit segment
 #: supports it by a BIC lower by at least WEAK_BIC ("very strong" on Kass and Raftery's scale),
 #: whatever its held-out segment said: its bases are chosen on the fit segment, and on a short
@@ -88,8 +93,9 @@ WEAK_BIC = 10.0
 
 def weak_candidates(d: Discovery) -> list[CandidateScore]:
     """The catalog candidates of one log's discovery that gained on its held-out segment by at least
-    WEAK_Z standard errors without being accepted, largest z first (at most WEAK_PER_LOG), and the
-    generic term where the fit segment supported it (WEAK_BIC) without its being accepted."""
+    WEAK_Z standard errors without being accepted, largest z first (WEAK_PER_LOG, and those tied
+    with the last of them within WEAK_TIE), and the generic term where the fit segment supported
+    it (WEAK_BIC) without its being accepted."""
     def z(c: CandidateScore) -> float:
         return float(c.scores.get("holdout_z", math.nan))
 
@@ -99,7 +105,9 @@ def weak_candidates(d: Discovery) -> list[CandidateScore]:
     generic = [c for c in d.candidates if not c.accepted and c.name in effects.CATALOG
                and effects.CATALOG[c.name].kind == effects.GENERIC and c.parameters
                and float(c.scores.get("bic_delta", 0.0)) <= -WEAK_BIC]
-    return sorted(weak, key=z, reverse=True)[:WEAK_PER_LOG] + generic[:1]
+    weak.sort(key=z, reverse=True)
+    cut = z(weak[min(WEAK_PER_LOG, len(weak)) - 1]) - WEAK_TIE if weak else math.inf
+    return [c for c in weak if z(c) >= cut] + generic[:1]
 
 
 def proposal(analyses: Sequence[Analysis], notes: list[str]) -> Proposal:
