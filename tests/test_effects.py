@@ -166,6 +166,23 @@ def test_each_rhs_term_matches_reference(built, name: str) -> None:
     assert not np.allclose(c_dx, core.rhs(x, u, default_parameters()), rtol=1e-9, atol=0.0)
 
 
+def test_a_rotor_held_at_rest_by_its_coulomb_friction_is_not_a_stiff_simulation(built) -> None:
+    """Smoothed over v_cr = 1 rad/s, the friction at rest is a damper of rate
+    f_c/(v_cr*I_t1) = 154 1/s at f_c = 5e-3; with the 0.01 s grid that is h*rate = 1.5, inside the
+    Dormand-Prince stability bound (about 3.3), so stability never shortens a step below what
+    the friction-free run takes, and the tail rotor resting for half of the run (u_t = 0 for
+    2 s at a time) costs at most twice its steps. Over the beam's v_c = 1e-3 the rate is 1.5e5
+    1/s and the run takes about 120 times the steps."""
+    t = np.arange(0.0, 10.0 + 1e-9, 0.01)
+    u = np.column_stack([np.full(t.size, 1.0), np.where((t // 2.0) % 2.0 == 0.0, 0.0, 0.8)])
+    p = {**default_parameters(), **SOLVER}
+    free = core.simulate(t, u, p)
+    held = core.simulate(t, u, {**p, "f_cm": 5e-3, "f_ct": 5e-3})
+    assert np.all(held["omega_t"][(t > 0.5) & (t < 2.0)] == 0.0)  # at rest while u_t = 0
+    assert np.max(np.abs(held["omega_t"] - free["omega_t"])) > 1.0  # the friction acts when it turns
+    assert held.stats.n_steps <= 2 * free.stats.n_steps, (held.stats.n_steps, free.stats.n_steps)
+
+
 # ---- effects off: the model as before the catalog ---------------------------------------------
 
 def _golden_scenario() -> tuple[np.ndarray, np.ndarray]:
