@@ -15,9 +15,9 @@ from trms.data import TRAS_LOGS
 from trms.data.logs import load_log
 from trms.identify.diagnostics import channel_report, is_consistent_with_noise
 from trms.identify.discovery import discover, select_nominal
-from trms.identify.discovery.candidates import log_setting, nuisance_names
+from trms.identify.discovery.candidates import Param, log_setting, nominal_param, nuisance_names
 from trms.identify.discovery.scoring import set_supports
-from trms.identify.discovery.shooting import Fitted
+from trms.identify.discovery.shooting import Fitted, output_error
 from trms.identify.replay import Replay, make_replay
 from trms.pipeline.diagnose import _trim_to_release, nominal_pool
 from trms.tools import free_sweep
@@ -241,3 +241,18 @@ def test_a_strong_cubic_cable_is_found_past_the_distorted_baseline(seed: int) ->
     assert disc.verdict == "effect_found", disc.statement
     assert abs(disc.values["C_c3"] - truth["C_c3"]) <= 4.0 * _se(disc, "C_c3"), disc.values["C_c3"]
     assert abs(disc.values["phi_0"] - truth["phi_0"]) <= 4.0 * _se(disc, "phi_0"), disc.values["phi_0"]
+
+
+def test_a_fit_beyond_its_work_budget_fits_only_the_candidates_own_parameters() -> None:
+    """Where even MIN_NFEV iterations of the whole fit cost more right-hand-side evaluations than
+    its budget (a stiff simulation), the nominal parameters stay as they are and only the
+    essential ones (the candidate's) move; within the budget all are fitted."""
+    replay, _ = _free({"c_dpsi": 3e-3}, 0)
+    drag = Param("c_dpsi", (0.0, 0.05), (1e-3,), 1e-3)
+    params = [nominal_param("f_vpsi", float(replay.base["f_vpsi"])), drag]
+    hint = {"f_vpsi": float(replay.base["f_vpsi"]), "c_dpsi": 1e-3}
+    cut = output_error(replay, replay.base, params, {}, hint, 3, budget=1.0, essential=["c_dpsi"])
+    assert cut.fitted == ("c_dpsi",) and cut.values["f_vpsi"] == replay.base["f_vpsi"]
+    assert cut.values["c_dpsi"] != 1e-3
+    whole = output_error(replay, replay.base, params, {}, hint, 3, essential=["c_dpsi"])
+    assert whole.fitted == ("f_vpsi", "c_dpsi") and whole.values["f_vpsi"] != replay.base["f_vpsi"]
