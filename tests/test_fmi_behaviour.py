@@ -93,6 +93,7 @@ def test_non_finite_input_is_rejected_and_state_untouched(slave: FMU2LoggedSlave
     ("I_psi", 0.0, ["I_psi", "positive"]),  # min = 0 admits it; a zero inertia divides
     ("I_m1", 0.0, ["I_m1", "positive"]),
     ("v_c", 0.0, ["v_c", "positive"]),
+    ("v_cr", 0.0, ["v_cr", "positive"]),
     ("H_s", 0.05, ["singular", "H_s"]),
 ])
 def test_bad_parameter_rejected_at_exit_initialization(slave: FMU2LoggedSlave, name: str, value: float,
