@@ -230,7 +230,8 @@ def test_candidates_a_log_saw_gain_without_accepting_are_fitted_jointly() -> Non
         cand("pitch_cubic_stiffness", 1.7), cand("cable_cubic_stiffness", 2.5, gain=-0.1),
         cand("input_delay", 9.0, accepted=True), cand("generic_term", 5.0), cand("sensor_offset", float("nan"))),
         {}, None)
-    assert [c.name for c in weak_candidates(found)] == ["pitch_quadratic_drag", "pitch_cubic_stiffness", "stribeck_friction"]
+    assert [c.name for c in weak_candidates(found)] == ["pitch_quadratic_drag", "pitch_cubic_stiffness",
+                                                        "stribeck_friction"]
     assert WEAK_PER_LOG == 2 and WEAK_TIE == 1.0
     tied = Discovery("unexplained_residual", (), (
         cand("input_saturation", 13.33), cand("input_deadzone", 13.27), cand("rotor_coulomb_friction", 12.93),

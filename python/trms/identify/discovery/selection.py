@@ -245,8 +245,9 @@ def _evaluate_task(task: tuple) -> Scored | CandidateScore:
 #: contenders at their best: with a dozen nominal parameters a fit on its iteration budget stops
 #: far from the optimum (a main-motor dead zone under commands through zero: 16 x noise after
 #: the budget, 2.3 x noise converged), and a stiff candidate fitted alone (its own parameters
-#: only: rotor Coulomb friction when it was smoothed at the beam's v_c) stops on its cost tolerance in a valley (31 x noise, where
-#: the joint refit reaches the noise) and lost to a dead zone at 7 x noise, second by fit cost.
+#: only: rotor Coulomb friction when it was smoothed at the beam's v_c) stops on its cost
+#: tolerance in a valley (31 x noise, where the joint refit reaches the noise) and lost to a dead
+#: zone at 7 x noise, second by fit cost.
 #: Every passing candidate, and to full convergence, because the choice between them must
 #: compare converged fits: on a 20 s log with a main dead zone of 0.12 whose command never goes
 #: below 0.7 V, with the candidate's budget and one restart the friction (12.0 x noise) beat the
@@ -259,7 +260,7 @@ POLISH_COUNT = 2
 def _polish_task(task: tuple[Replay, Scored, list[Param], Values]) -> Fitted | str:
     """The converged refit of one contender from ``start``, or why it failed (a top-level
     function for the pool)."""
-    replay, s, params, start = task
+    replay, _, params, start = task
     try:
         return converged_fit(replay, start, params)
     except (CalibrationError, core.CoreError) as exc:
