@@ -9,6 +9,8 @@ clean 1 kHz PRBS log; these tests fail on that construction.
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -16,7 +18,9 @@ import pytest
 from trms.data.logs import ExperimentConfig, Log
 from trms.data.synth import SynthSpec, synthesize
 from trms.identify.replay import make_replay, rms
-from trms.pipeline.diagnose import MAX_RATE, decimate, decimation_factor
+from trms.model import rigs
+from trms.pipeline.diagnose import MAX_RATE, decimate, decimation_factor, run
+from trms.tools import rate_family
 
 
 def _log(rate: float, seed: int = 5, duration: float = 20.0) -> tuple[Log, dict]:
@@ -58,3 +62,30 @@ def test_clean_fast_log_replays_to_the_noise(rate: float) -> None:
     for k, channel in enumerate(replay.channels):
         ratio = rms(residual[held, k]) / replay.sigma[k]
         assert math.isfinite(ratio) and ratio < 1.15, (channel, ratio)
+
+
+@pytest.mark.parametrize("rate", [200.0, 500.0, 1000.0])
+def test_a_clean_fast_log_has_no_significant_effect(rate: float) -> None:
+    """The whole diagnosis of a clean 60 s PRBS log at each rate: nothing hidden, so nothing found.
+    The beam hits the rig's lower pitch stop once, in the held-out part (-1.233 rad against the
+    stop at -1.222): the baseline must have the rig's stops there, or the held-out pitch residual
+    is 61 x the noise and the verdict `unexplained_residual`."""
+    lg, _ = _log(rate, duration=60.0)
+    assert np.min(lg.channels["psi"]) < rigs.ASSUMED_PITCH_RANGE[0]
+    result = run(lg)
+    assert result.verdict == "no_significant_effect", result.summary
+
+
+def test_the_rates_family_is_synths_log_through_the_sweep_command() -> None:
+    """`trms sweep --family rates`: seed k plays excitation k % 3 at the case's rate, as
+    `trms synth --seed k // 3` writes it, and the command prints each rate's count."""
+    task = rate_family.RateTask("clean_500hz", 4)
+    lg = rate_family.rate_log(task)
+    assert task.excitation == "multisine" and 1.0 / lg.dt == pytest.approx(500.0)
+    spec = SynthSpec(duration=rate_family.DURATION, sample_rate=500.0, excitation="multisine", seed=1)
+    assert np.array_equal(lg.channels["psi"], synthesize(spec).measured["psi"])
+    done = subprocess.run([sys.executable, "-m", "trms", "sweep", "--family", "rates", "--seeds", "1", "--jobs", "1",
+                           "--effects", "clean_200hz"], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert "| clean_200hz | 1 | 1 (100 %) |" in done.stdout
+    assert "- clean_200hz: no_significant_effect 1 of 1" in done.stdout

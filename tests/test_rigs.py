@@ -71,6 +71,34 @@ def test_precedence_defaults_then_rig_then_parameter_files() -> None:
     assert len(prov["sources"]) == len(DEFAULTS)  # type: ignore[arg-type]
 
 
+PITCH_LOW, PITCH_HIGH = rigs.ASSUMED_PITCH_RANGE
+
+
+@pytest.mark.parametrize("extreme, on", [
+    (PITCH_LOW + 0.1, False),                  # well inside: the baseline is the paper's model
+    (PITCH_LOW + 0.5 * rigs.STOP_NEAR, True),  # comes to the stop
+    (PITCH_LOW - 0.5 * rigs.STOP_NEAR, True),  # presses into it, as a hit does
+    (PITCH_LOW - 2.0 * rigs.STOP_NEAR, False),  # beyond it: the profile's stop is not this rig's
+])
+def test_the_baseline_has_the_rigs_stops_where_the_log_reaches_them(extreme: float, on: bool) -> None:
+    r, notes = rigs.resolve("trms").with_stops_reached({"psi": (extreme, 0.5), "phi": (-0.3, 0.3)})
+    assert (r.values["k_stop_psi"] == rigs.STOP_STIFFNESS) is on and r.values["k_stop_phi"] == 0.0
+    assert (r.sources["k_stop_psi"] == "rig:trms") is on and (r.sources["c_stop"] == "rig:trms") is on
+    assert set(r.overrides) == {n for n, s in r.sources.items() if s != "default"}
+    assert len(notes) == (extreme < PITCH_LOW + 0.1)  # a note whenever the log is at or past a stop
+    if on:
+        assert "end stops" in r.provenance()["values"]["k_stop_psi"]["note"]  # type: ignore[index]
+
+
+def test_stops_a_file_set_or_a_rig_lacks_are_left_alone() -> None:
+    near = {"psi": (PITCH_LOW, 0.5), "phi": (-3.0, 3.0)}
+    chosen = rigs.resolve("trms", [("p.json", {"k_stop_psi": 0.0, "c_stop": 0.3})])
+    r, _ = chosen.with_stops_reached(near)
+    assert r.values["k_stop_psi"] == 0.0 and r.values["c_stop"] == 0.3
+    r, notes = rigs.resolve("tras").with_stops_reached({"phi": (-12.0, 0.0)})  # a multi-turn yaw: no stop
+    assert r.values["k_stop_phi"] == 0.0 and notes == []
+
+
 def test_a_parameter_file_is_read_and_typed(tmp_path: Path) -> None:
     f = tmp_path / "p.json"
     f.write_text(json.dumps({"C_c": 0, "max_steps": 5000.0, "lock_phi": True}))

@@ -38,6 +38,11 @@ STOP_DAMPING = 1.0  # s/rad
 ASSUMED_PITCH_RANGE = (-7.0 * math.pi / 18.0, 7.0 * math.pi / 18.0)
 ASSUMED_YAW_RANGE = (-17.0 * math.pi / 18.0, 17.0 * math.pi / 18.0)
 _ASSUMED = "assumed mechanical range (not measured on a rig): give the rig's own with --params"
+#: A log reaches a stop when its angle comes within STOP_NEAR of it, and goes beyond the stops when
+#: it passes one by more: a hit at a few rad/s penetrates the rigs' stops by about 1 mrad per rad/s
+#: (docs/model.md, "End stops"), the 1 kHz PRBS of docs/measured-data.md by 11 mrad.
+STOP_NEAR = 0.02  # rad
+_REACHED = "the rig's end stops, on in the baseline because the log reaches one (docs/measured-data.md#end-stops)"
 
 
 class RigError(TrmsError, ValueError):
@@ -147,8 +152,40 @@ class ResolvedParameters:
     def _note(self, name: str) -> str:
         if self.sources[name] != f"rig:{self.rig.name}":
             return ""
+        if name in self.rig.stops():
+            return _REACHED
         known = self.rig.nominal.get(name)
         return known.source if known else self.rig.range_source
+
+    def with_stops_reached(self, extremes: Mapping[str, tuple[float, float]]) -> tuple[ResolvedParameters, list[str]]:
+        """The run with the rig's end stops on for each axis (``psi``, ``phi``) whose log
+        ``extremes`` (lowest, highest angle) come within STOP_NEAR of its stops, and notes saying
+        so. The rig has them whether or not the model lacks them, so a log of a beam that hits
+        one is the paper's model with the stops, not a missing effect. Left as they are: an axis
+        whose stiffness a file or the API set, an axis the rig does not limit, and an axis whose
+        log goes beyond the stops (their positions are not this rig's; ``end_stop`` may find them)."""
+        stops, on, notes = self.rig.stops(), {}, []
+        for axis, (low, high) in extremes.items():
+            k = f"k_stop_{axis}"
+            if stops[k] == 0.0 or self.sources[k] != DEFAULT_SOURCE:
+                continue
+            bounds = (float(self.values[f"{axis}_min"]), float(self.values[f"{axis}_max"]))
+            if low < bounds[0] - STOP_NEAR or high > bounds[1] + STOP_NEAR:
+                notes.append(f"{axis} spans [{low:.4g}, {high:.4g}] rad, beyond the stops [{bounds[0]:.4g}, "
+                             f"{bounds[1]:.4g}] of rig {self.rig.name}: the baseline leaves them off; a parameter "
+                             f"file gives this rig's {axis}_min and {axis}_max")
+            elif low <= bounds[0] + STOP_NEAR or high >= bounds[1] - STOP_NEAR:
+                on[k] = stops[k]
+                notes.append(f"{axis} reaches [{low:.4g}, {high:.4g}] rad, within {STOP_NEAR:g} rad of the stops "
+                             f"[{bounds[0]:.4g}, {bounds[1]:.4g}] of rig {self.rig.name}: the baseline has them "
+                             f"on ({k} = {stops[k]:g})")
+        if not on:
+            return self, notes
+        if self.sources["c_stop"] == DEFAULT_SOURCE:
+            on["c_stop"] = stops["c_stop"]
+        source = f"rig:{self.rig.name}"
+        return (ResolvedParameters(self.rig, {**self.values, **on}, {**self.sources, **dict.fromkeys(on, source)},
+                                   {**self.overrides, **on}), notes)
 
 
 def resolve(rig_name: str = DEFAULT_RIG, layers: Sequence[tuple[str, Values]] = ()) -> ResolvedParameters:

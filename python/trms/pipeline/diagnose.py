@@ -35,7 +35,7 @@ from trms.identify.diagnostics import ChannelDiagnostics
 from trms.identify.discovery import Discovery, discover
 from trms.identify.discovery.candidates import log_setting
 from trms.identify.discovery.nominal import pool as nominal_candidates
-from trms.identify.replay import Replay, make_replay
+from trms.identify.replay import Replay, lock_parameters, make_replay
 from trms.identify.tras.experiments import free_response_start, is_pwm
 from trms.markup import visible
 from trms.model.description import Values
@@ -195,6 +195,17 @@ def decimation_factor(dt: float) -> int:
     return max(1, int(math.floor(rate / MAX_RATE)))
 
 
+def _stops_reached(lg: Log, resolved: ResolvedParameters) -> ResolvedParameters:
+    """``resolved`` with the rig's stops on for each free axis whose log reaches them
+    (:meth:`trms.model.rigs.ResolvedParameters.with_stops_reached`), with the log's notes."""
+    locks = lock_parameters(lg.config.locked)
+    extremes = {axis: (float(np.min(lg.channels[axis])), float(np.max(lg.channels[axis])))
+                for axis in ("psi", "phi") if axis in lg.channels and not locks[f"lock_{axis}"]}
+    resolved, notes = resolved.with_stops_reached(extremes)
+    lg.notes.extend(notes)
+    return resolved
+
+
 def decimate(lg: Log) -> Log:
     """Every k-th sample of the outputs, with each input averaged over the k samples it is held
     for until the next kept sample.
@@ -344,6 +355,7 @@ def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, time
     resolved = resolved or resolve_inputs()
     clock = time.perf_counter()
     lg = decimate(_trim_to_release(lg))
+    resolved = _stops_reached(lg, resolved)
     replay = make_replay(lg, parameters=resolved.overrides, fit_fraction=fit_fraction)
     pool = nominal_pool(replay)
     times.replay = time.perf_counter() - clock

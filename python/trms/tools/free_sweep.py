@@ -287,7 +287,8 @@ def classify_names(case: FreeCase, verdict: str, named: tuple[str, ...], sets: S
     return "incomplete" if set(named) < want else "wrong"
 
 
-def _size(disc: Discovery) -> float:
+def effect_size(disc: Discovery) -> float:
+    """The pooled held-out excess of the baseline over the noise, in noise units."""
     ratios = disc.decision.get("baseline_holdout_noise_ratio") or {}
     r2 = statistics.fmean(float(v) ** 2 for v in ratios.values()) if ratios else 1.0  # type: ignore[union-attr]
     return math.sqrt(max(r2 - 1.0, 0.0))
@@ -303,7 +304,7 @@ def run_free(name: str, seed: int) -> FreeOutcome:
     except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted
         return failed_outcome(name, seed, clock, exc)
     return FreeOutcome(name, seed, disc.verdict, tuple(e.name for e in disc.effects),
-                       tuple(a.names for a in disc.alternatives), _size(disc), classify(case, disc),
+                       tuple(a.names for a in disc.alternatives), effect_size(disc), classify(case, disc),
                        time.perf_counter() - clock)
 
 

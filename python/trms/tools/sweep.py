@@ -8,7 +8,7 @@ the median relative held-out RMSE improvement of the accepted model.
 
     python -m trms sweep [--seeds N] [--jobs N] [--scheduler S] [--quick] [--effects NAME ...]
     python -m trms sweep --null-size [--seeds N]
-    python -m trms sweep --family free|tras|pairs [--seeds N] [--jobs N] [--effects NAME ...]
+    python -m trms sweep --family free|tras|pairs|rates [--seeds N] [--jobs N] [--effects NAME ...]
 
 The logs run through :func:`trms.parallel.map_tasks`: a process pool by default, ``--scheduler
 local`` a Dask LocalCluster, ``--scheduler tcp://HOST:8786`` a Dask cluster. Every log's seed is
@@ -267,12 +267,13 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     help="instead: how often each residual test rejects clean logs against their true model")
     ap.add_argument("--quick", action="store_true",
                     help="tiny run: 2 seeds, clean and one 1-DOF effect, one noise level, 20 s logs")
-    ap.add_argument("--family", choices=("registry", "free", "tras", "pairs"), default="registry",
+    ap.add_argument("--family", choices=("registry", "free", "tras", "pairs", "rates"), default="registry",
                     help="registry: the effect registry's 1-DOF-style cases (default); free: free 2-DOF logs "
                          "with every nominal parameter uncertain (trms.tools.free_sweep); tras: short 1 kHz "
                          "tail-step yaw logs of an Inteco TRAS, diagnosed with --rig tras (trms.tools.tras_family); pairs: "
                          "effects one log cannot separate, each side the truth, through diagnose, design, the "
-                         "designed run and the joint diagnosis (trms.tools.pair_loop)")
+                         "designed run and the joint diagnosis (trms.tools.pair_loop); rates: clean 60 s logs at "
+                         "200, 500 and 1000 Hz through the whole diagnosis (trms.tools.rate_family)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -283,10 +284,10 @@ def parser() -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sweep the options describe and print the table; 0 on success."""
-    if args.family in ("free", "tras", "pairs"):
-        from trms.tools import pair_loop
+    if args.family in ("free", "tras", "pairs", "rates"):
+        from trms.tools import pair_loop, rate_family
 
-        module = {"free": free_sweep, "tras": tras_family, "pairs": pair_loop}[args.family]
+        module = {"free": free_sweep, "tras": tras_family, "pairs": pair_loop, "rates": rate_family}[args.family]
         unknown = [n for n in args.effects or () if n not in module.CASES
                    and n not in {free_sweep.family(c) for c in module.CASES}]
         if unknown:
