@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from trms.tools import free_sweep, tras_family
 from trms.tools.tras_family import CASES, TrasTask, run_task, tras_log
@@ -20,8 +21,13 @@ def test_logs_are_what_a_tras_records() -> None:
     assert truth["C_c"] == 0.0 and truth["lock_psi"]
 
 
-def test_clean_short_log_is_no_significant_effect() -> None:
-    outcome = run_task(TrasTask("clean", 1, 5.0))
+@pytest.mark.parametrize("seed", [1, 2])
+def test_clean_short_log_is_no_significant_effect(seed: int) -> None:
+    """Seed 2 leaves the yaw inertia unrefitted, 10 % off its truth, and the refit's compensation
+    for it shows in the held-out segment at 8 x the noise. Only the allowance for the unrefitted
+    parameters' prior spread (trms.identify.discovery.nominal.held_out_directions) calls that
+    consistent; with the refitted parameters' estimation error alone it was `unexplained_residual`."""
+    outcome = run_task(TrasTask("clean", seed, 5.0))
     assert outcome.verdict == "no_significant_effect" and outcome.outcome == "clean_ok"
 
 

@@ -20,10 +20,26 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from trms.errors import TrmsError
-from trms.identify.discovery.candidates import (GENERIC, Param, build_candidate, generic_library, generic_param,
-                                               log_setting, nominal_param, nuisance_names)
-from trms.identify.discovery.shooting import (MAX_RESTARTS, REFIT_NFEV, clip_start, fit_params, restarted,
-                                             sensitivity_model, simulate_log)
+from trms.identify.discovery.candidates import (
+    GENERIC,
+    Param,
+    build_candidate,
+    generic_library,
+    generic_param,
+    log_setting,
+    nominal_param,
+    nuisance_names,
+)
+from trms.identify.discovery.nominal import held_out_directions
+from trms.identify.discovery.shooting import (
+    MAX_RESTARTS,
+    REFIT_NFEV,
+    clip_start,
+    fit_params,
+    restarted,
+    sensitivity_model,
+    simulate_log,
+)
 from trms.identify.discovery.verdict import estimation_covariance, noise_consistent, prediction_sensitivities
 from trms.identify.fitting import FitResult, covariance
 from trms.identify.replay import Replay
@@ -221,8 +237,9 @@ def log_scores(replays: Sequence[Replay], jf: JointFit) -> list[LogScore]:
         fit_ratio = math.sqrt(float(np.mean(((r.measured[fp] - p[fp]) / r.sigma) ** 2)))
         hold_ratio = math.sqrt(float(np.mean(normalised_holdout(r, p) ** 2)))
         names = _own_names(jf.result.names, k)
-        sensitivities = prediction_sensitivities(r, jf.values[k], [base_name(n) for n in names])
-        consistent, _ = noise_consistent(r, p, sensitivities, estimation_covariance(jf.result, names), len(replays))
+        directions, cov = held_out_directions(r, jf.values[k], [base_name(n) for n in names],
+                                              estimation_covariance(jf.result, names))
+        consistent, _ = noise_consistent(r, p, directions, cov, len(replays))
         out.append(LogScore(hold_ratio, fit_ratio, bool(consistent)))
     return out
 

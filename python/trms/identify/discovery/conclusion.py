@@ -135,9 +135,10 @@ def statement(verdict_name: str, effects: Sequence[AcceptedEffect], alternatives
                 return (f"The residual is consistent with the measurement noise (held-out RMSE {ratio}): "
                         "no effect is needed.")
             # above the plain bound only the estimation allowance makes it consistent: say so
-            return (f"The residual is consistent with the measurement noise and the refitted parameters' "
-                    f"estimation error (held-out RMSE {ratio}): the log cannot show an effect beyond what "
-                    "refitting the nominal parameters already explains.")
+            return (f"The residual is consistent with the measurement noise and the nominal parameters' "
+                    f"uncertainty: the refitted ones' estimation error, and the prior spread of those left at "
+                    f"their nominal values (held-out RMSE {ratio}). The log cannot show an effect beyond "
+                    "what the nominal model's uncertainty already explains.")
         return f"No candidate explains the residual (held-out RMSE {ratio}): {signature}."
     named = "; ".join(f"{e.name} ({_fmt(e.parameters, e.evidence.get('standard_errors', {}))})"  # type: ignore[arg-type]
                       for e in effects)

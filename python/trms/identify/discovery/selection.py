@@ -32,7 +32,14 @@ from trms.identify.discovery.candidates import (
     phase_partners,
 )
 from trms.identify.discovery.cautions import cautions
-from trms.identify.discovery.nominal import FAR_FROM_PRIOR, PRIOR, NominalChoice, farthest_from_prior, select_nominal
+from trms.identify.discovery.nominal import (
+    FAR_FROM_PRIOR,
+    PRIOR,
+    NominalChoice,
+    farthest_from_prior,
+    held_out_directions,
+    select_nominal,
+)
 from trms.identify.discovery.results import AcceptedEffect, Alternative, CandidateScore, Discovery, DiscoveryError
 from trms.identify.discovery.scoring import (
     ACCEPT_Z,
@@ -63,7 +70,6 @@ from trms.identify.discovery.verdict import (
     estimation_covariance,
     generic_expression,
     noise_consistent,
-    prediction_sensitivities,
     residual_signature,
 )
 from trms.identify.discovery.weakform import WeakScreen, stlsq, torque_t, weak_screen
@@ -673,8 +679,9 @@ def _consistent(replay: Replay, fitted: Fitted, names: Sequence[str]) -> tuple[b
     accepts nothing where the verdict would call its baseline consistent (a tail-step log whose
     baseline was, had a Stribeck yaw friction named ``input_saturation`` at an implausible
     magnitude, and the report said the baseline needed no effect)."""
-    return noise_consistent(replay, fitted.prediction, prediction_sensitivities(replay, fitted.values, names),
-                            estimation_covariance(fitted.result, names))
+    directions, covariance = held_out_directions(replay, fitted.values, names,
+                                                 estimation_covariance(fitted.result, names))
+    return noise_consistent(replay, fitted.prediction, directions, covariance)
 
 
 def _noise_ratios(replay: Replay, reports: Sequence) -> dict[str, float]:
