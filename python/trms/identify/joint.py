@@ -30,7 +30,7 @@ from trms.identify.discovery.candidates import (
     nominal_param,
     nuisance_names,
 )
-from trms.identify.discovery.nominal import held_out_directions
+from trms.identify.discovery.nominal import held_out_directions, pool
 from trms.identify.discovery.shooting import (
     MAX_RESTARTS,
     REFIT_NFEV,
@@ -237,8 +237,10 @@ def log_scores(replays: Sequence[Replay], jf: JointFit) -> list[LogScore]:
         fit_ratio = math.sqrt(float(np.mean(((r.measured[fp] - p[fp]) / r.sigma) ** 2)))
         hold_ratio = math.sqrt(float(np.mean(normalised_holdout(r, p) ** 2)))
         names = _own_names(jf.result.names, k)
-        directions, cov = held_out_directions(r, jf.values[k], [base_name(n) for n in names],
-                                              estimation_covariance(jf.result, names))
+        own = [base_name(n) for n in names]
+        unrefitted = [n for n in pool(r, log_setting(r)) if n not in own]
+        directions, cov = held_out_directions(r, jf.values[k], own, estimation_covariance(jf.result, names),
+                                              unrefitted)
         consistent, _ = noise_consistent(r, p, directions, cov, len(replays))
         out.append(LogScore(hold_ratio, fit_ratio, bool(consistent)))
     return out

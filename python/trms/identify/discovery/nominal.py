@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trms.identify.discovery.candidates import START_SCALE, log_setting
+from trms.identify.discovery.candidates import START_SCALE
 from trms.identify.discovery.verdict import prediction_sensitivities
 from trms.identify.replay import Replay
 from trms.model.description import Value
@@ -193,7 +193,8 @@ def select_nominal(replay: Replay, values: Mapping[str, Value], candidates: Sequ
 
 
 def held_out_directions(replay: Replay, values: Mapping[str, Value], names: Sequence[str],
-                        covariance: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+                        covariance: np.ndarray | None,
+                        unrefitted: Sequence[str] = ()) -> tuple[np.ndarray, np.ndarray | None]:
     """The directions a right model's held-out prediction can be off in, and the covariance of
     its errors along them, for the verdict's noise tests
     (:func:`trms.identify.discovery.verdict.noise_consistent`).
@@ -201,8 +202,9 @@ def held_out_directions(replay: Replay, values: Mapping[str, Value], names: Sequ
     Two sources of error:
 
     * the estimation error of the fitted ``names``, with their ``covariance``;
-    * the error of each nominal parameter of :func:`pool` that the log did not refit. It stays
-      at its nominal value, which may be off by its prior SD. The fitted parameters absorb what
+    * the error of each ``unrefitted`` nominal parameter: one of the pool that the log did not
+      determine (:func:`select_nominal`). It stays at its nominal value, which may be off by its
+      prior SD. The fitted parameters absorb what
       they can of that error on the fit segment (the weighted least-squares map ``A = Sr^+ Sx``
       of the fit segment's sensitivities). The rest, ``Sx_h - Sr_h A`` on the held-out segment, is
       what the held-out prediction carries.
@@ -211,8 +213,7 @@ def held_out_directions(replay: Replay, values: Mapping[str, Value], names: Sequ
     left unrefitted, 10 % off, and the refit's compensation showed in the held-out segment: the
     residual was 8 x the noise, against an allowance of 7.5 x.
     """
-    setting = log_setting(replay)
-    fixed = [n for n in pool(replay, setting) if n not in names and float(values[n]) != 0.0]
+    fixed = [n for n in unrefitted if n not in names and float(values[n]) != 0.0]
     p = len(names)
     full = prediction_sensitivities(replay, values, [*names, *fixed], slice(0, replay.split.n))
     held = full[replay.split.holdout]

@@ -124,6 +124,10 @@ class _State:
     #: :func:`_consistent` of the fits it was asked about, by id (with the fit, to rule out a
     #: reused id): the unrefitted baseline is tested by round 1's gate and again by the verdict.
     checks: dict[int, tuple[Fitted, tuple[str, ...], tuple[bool, list]]] = field(default_factory=dict)
+    #: The nominal parameters of the pool that the log left at their nominal values: the noise
+    #: tests allow for their prior spread (:func:`_consistent`). Empty when the caller named
+    #: the parameters to refit and the pool was empty: the others are then known.
+    unrefitted: tuple[str, ...] = ()
 
     def note(self, text: str) -> None:
         if text not in self.notes:
@@ -133,7 +137,7 @@ class _State:
         """:func:`_consistent`, computed once per fit and parameter list."""
         known = self.checks.get(id(fitted))
         if known is None or known[0] is not fitted or known[1] != tuple(names):
-            known = (fitted, tuple(names), _consistent(replay, fitted, names))
+            known = (fitted, tuple(names), _consistent(replay, fitted, names, self.unrefitted))
             self.checks[id(fitted)] = known
         return known[2]
 
@@ -382,7 +386,7 @@ def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting
     for cand in structural:
         say(f"round {round_no}: {cand.name}")
         tasks.append((cand, {}, math.nan))
-    given = _State(st.current, st.baseline, accepted_params=list(st.accepted_params))
+    given = _State(st.current, st.baseline, accepted_params=list(st.accepted_params), unrefitted=st.unrefitted)
     for result in evaluate_all(_evaluate_task, [(replay, given, cand, nominal_params, hint, t, round_no)
                                                 for cand, hint, t in tasks]):
         _collect(st, scored, result)
@@ -554,7 +558,7 @@ def _discover(replay: Replay, nominal: Sequence[str], pool: Sequence[str], candi
     except (CalibrationError, core.CoreError) as exc:
         raise DiscoveryError(f"the baseline refit of {', '.join(nominal)} failed: {exc}; check the log "
                              "and the nominal parameter names") from exc
-    st = _State(dict(baseline.values), baseline)
+    st = _State(dict(baseline.values), baseline, unrefitted=tuple(n for n in pool if n not in nominal))
     for round_no in range(1, max_effects + 1):
         pick = _round(replay, st, names, setting, nominal, round_no, say, evaluate_all)
         if pick is None:
@@ -582,7 +586,7 @@ def _prune(replay: Replay, st: _State, nominal_params: Sequence[Param], round_no
     for effect in list(st.accepted[:-1]):
         off = {q.name: q.off for q in effects.CATALOG[effect.name].parameters}
         rest = [p for p in st.accepted_params if p.name not in off]
-        trial = _State({**st.current, **off}, st.baseline, accepted_params=rest)
+        trial = _State({**st.current, **off}, st.baseline, accepted_params=rest, unrefitted=st.unrefitted)
         try:
             without = converged_fit(replay, trial.current, _joint_params(trial, nominal_params))
         except (CalibrationError, core.CoreError) as exc:
@@ -651,7 +655,7 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
     info["holdout_rmse_baseline"] = channel_rmse(replay, baseline.prediction, hp)
     info["baseline_parameters"] = baseline_names
     info["standard_errors"] = _nominal_se(final, [p.name for p in joint])
-    consistent, reports = _consistent(replay, final, [p.name for p in joint])
+    consistent, reports = _consistent(replay, final, [p.name for p in joint], st.unrefitted)
     info["residual_consistent_with_noise"] = consistent
     signature = None if consistent else residual_signature(replay, reports)
     effects_out = tuple(AcceptedEffect(e.name, {n: float(final.values[n]) for n in e.parameters}, e.evidence)
@@ -672,15 +676,17 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
                      cautions(replay, final, joint))
 
 
-def _consistent(replay: Replay, fitted: Fitted, names: Sequence[str]) -> tuple[bool, list]:
-    """Whether ``fitted``'s held-out residual is consistent with the noise and the estimation
-    error of its fitted ``names`` (:func:`~trms.identify.discovery.verdict.noise_consistent`),
-    with the per-channel reports. The one test of both a round's gate and the verdict: a round
+def _consistent(replay: Replay, fitted: Fitted, names: Sequence[str],
+                unrefitted: Sequence[str] = ()) -> tuple[bool, list]:
+    """Whether ``fitted``'s held-out residual is consistent with the noise, the estimation
+    error of its fitted ``names`` and the prior spread of the ``unrefitted`` nominal parameters
+    (:func:`~trms.identify.discovery.nominal.held_out_directions`,
+    :func:`~trms.identify.discovery.verdict.noise_consistent`), with the per-channel reports. The one test of both a round's gate and the verdict: a round
     accepts nothing where the verdict would call its baseline consistent (a tail-step log whose
     baseline was, had a Stribeck yaw friction named ``input_saturation`` at an implausible
     magnitude, and the report said the baseline needed no effect)."""
     directions, covariance = held_out_directions(replay, fitted.values, names,
-                                                 estimation_covariance(fitted.result, names))
+                                                 estimation_covariance(fitted.result, names), unrefitted)
     return noise_consistent(replay, fitted.prediction, directions, covariance)
 
 
