@@ -202,9 +202,10 @@ def held_out_directions(replay: Replay, values: Mapping[str, Value], names: Sequ
     Two sources of error:
 
     * the estimation error of the fitted ``names``, with their ``covariance``;
-    * the error of each ``unrefitted`` nominal parameter: one of the pool that the log did not
-      determine (:func:`select_nominal`). It stays at its nominal value, which may be off by its
-      prior SD. The fitted parameters absorb what
+    * the error of each ``unrefitted`` nominal parameter with a declared prior (:data:`PRIORS`):
+      one of the pool that the log did not determine (:func:`select_nominal`). It stays at its
+      nominal value, which may be off by its prior SD. A pool's extra without a prior (a PWM
+      drive gain) gets no invented one. The fitted parameters absorb what
       they can of that error on the fit segment (the weighted least-squares map ``A = Sr^+ Sx``
       of the fit segment's sensitivities). The rest, ``Sx_h - Sr_h A`` on the held-out segment, is
       what the held-out prediction carries.
@@ -213,7 +214,7 @@ def held_out_directions(replay: Replay, values: Mapping[str, Value], names: Sequ
     left unrefitted, 10 % off, and the refit's compensation showed in the held-out segment: the
     residual was 8 x the noise, against an allowance of 7.5 x.
     """
-    fixed = [n for n in unrefitted if n not in names and float(values[n]) != 0.0]
+    fixed = [n for n in unrefitted if n in PRIOR and n not in names and float(values[n]) != 0.0]
     p = len(names)
     full = prediction_sensitivities(replay, values, [*names, *fixed], slice(0, replay.split.n))
     held = full[replay.split.holdout]
