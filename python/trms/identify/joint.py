@@ -20,26 +20,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from trms.errors import TrmsError
-from trms.identify.discovery.candidates import (
-    GENERIC,
-    Param,
-    build_candidate,
-    generic_library,
-    generic_param,
-    log_setting,
-    nominal_param,
-    nuisance_names,
-)
+from trms.identify.discovery.candidates import (GENERIC, Param, build_candidate, generic_library, generic_param,
+                                               log_setting, nominal_param, nuisance_names)
 from trms.identify.discovery.nominal import held_out_directions, pool
-from trms.identify.discovery.shooting import (
-    MAX_RESTARTS,
-    REFIT_NFEV,
-    clip_start,
-    fit_params,
-    restarted,
-    sensitivity_model,
-    simulate_log,
-)
+from trms.identify.discovery.shooting import (MAX_RESTARTS, REFIT_NFEV, clip_start, fit_params, restarted,
+                                             sensitivity_model, simulate_log)
 from trms.identify.discovery.verdict import estimation_covariance, noise_consistent, prediction_sensitivities
 from trms.identify.fitting import FitResult, covariance
 from trms.identify.replay import Replay

@@ -205,10 +205,10 @@ def held_out_directions(replay: Replay, values: Mapping[str, Value], names: Sequ
     * the error of each ``unrefitted`` nominal parameter with a declared prior (:data:`PRIORS`):
       one of the pool that the log did not determine (:func:`select_nominal`). It stays at its
       nominal value, which may be off by its prior SD. A pool's extra without a prior (a PWM
-      drive gain) gets no invented one. The fitted parameters absorb what
-      they can of that error on the fit segment (the weighted least-squares map ``A = Sr^+ Sx``
-      of the fit segment's sensitivities). The rest, ``Sx_h - Sr_h A`` on the held-out segment, is
-      what the held-out prediction carries.
+      drive gain) gets no invented one. The fitted parameters absorb what they can of that
+      error on the fit segment (the weighted least-squares map ``A = Sr^+ Sx`` of the fit
+      segment's sensitivities). The rest, ``Sx_h - Sr_h A`` on the held-out segment, is what the
+      held-out prediction carries.
 
     Without the second source, a clean 5 s TRAS tail step failed the test. Its yaw inertia was
     left unrefitted, 10 % off, and the refit's compensation showed in the held-out segment: the

@@ -32,14 +32,8 @@ from trms.identify.discovery.candidates import (
     phase_partners,
 )
 from trms.identify.discovery.cautions import cautions
-from trms.identify.discovery.nominal import (
-    FAR_FROM_PRIOR,
-    PRIOR,
-    NominalChoice,
-    farthest_from_prior,
-    held_out_directions,
-    select_nominal,
-)
+from trms.identify.discovery.nominal import (FAR_FROM_PRIOR, PRIOR, NominalChoice, farthest_from_prior,
+                                            held_out_directions, select_nominal)
 from trms.identify.discovery.results import AcceptedEffect, Alternative, CandidateScore, Discovery, DiscoveryError
 from trms.identify.discovery.scoring import (
     ACCEPT_Z,
@@ -681,10 +675,11 @@ def _consistent(replay: Replay, fitted: Fitted, names: Sequence[str],
     """Whether ``fitted``'s held-out residual is consistent with the noise, the estimation
     error of its fitted ``names`` and the prior spread of the ``unrefitted`` nominal parameters
     (:func:`~trms.identify.discovery.nominal.held_out_directions`,
-    :func:`~trms.identify.discovery.verdict.noise_consistent`), with the per-channel reports. The one test of both a round's gate and the verdict: a round
-    accepts nothing where the verdict would call its baseline consistent (a tail-step log whose
-    baseline was, had a Stribeck yaw friction named ``input_saturation`` at an implausible
-    magnitude, and the report said the baseline needed no effect)."""
+    :func:`~trms.identify.discovery.verdict.noise_consistent`), with the per-channel reports.
+    The one test of both a round's gate and the verdict: a round accepts nothing where the
+    verdict would call its baseline consistent (a tail-step log whose baseline was, had a
+    Stribeck yaw friction named ``input_saturation`` at an implausible magnitude, and the report
+    said the baseline needed no effect)."""
     directions, covariance = held_out_directions(replay, fitted.values, names,
                                                  estimation_covariance(fitted.result, names), unrefitted)
     return noise_consistent(replay, fitted.prediction, directions, covariance)
