@@ -15,7 +15,7 @@ import sys
 import numpy as np
 import pytest
 
-from trms.data.logs import ExperimentConfig, Log
+from trms.data.logs import Log
 from trms.data.synth import SynthSpec, synthesize
 from trms.identify.replay import make_replay, rms
 from trms.model import rigs
@@ -25,8 +25,7 @@ from trms.tools import rate_family
 
 def _log(rate: float, seed: int = 5, duration: float = 20.0) -> tuple[Log, dict]:
     synth = synthesize(SynthSpec(duration=duration, sample_rate=rate, excitation="prbs", seed=seed))
-    channels = {"u_m": synth.u[:, 0], "u_t": synth.u[:, 1], **{c: synth.measured[c] for c in ("psi", "phi")}}
-    return Log(synth.time, channels, f"synthetic {rate:g} Hz", [], ExperimentConfig()), synth.model_values
+    return synth.as_log(f"synthetic {rate:g} Hz"), synth.model_values
 
 
 @pytest.mark.parametrize("dt, k", [(1e-3, 5), (0.0010000000000000002, 5), (0.0009999999999999998, 5),

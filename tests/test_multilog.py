@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from trms.cli.main import main
-from trms.data.logs import ExperimentConfig, Log
+from trms.data.logs import ExperimentConfig
 from trms.data.synth.measure import synthesize
 from trms.data.synth.spec import SynthSpec
 from trms.identify.discovery.candidates import nominal_param
@@ -28,9 +28,7 @@ def _replay(seed: int, rate: float, locked: str | None = None, start: dict[str, 
             f_vpsi: float = TRUE_F_VPSI) -> Replay:
     spec = SynthSpec(duration=8.0, sample_rate=rate, excitation="prbs", seed=seed, locked=locked,
                      start=start or {}, parameters={"f_vpsi": f_vpsi})
-    s = synthesize(spec)
-    channels = {"u_m": s.u[:, 0], "u_t": s.u[:, 1], **s.measured}
-    return make_replay(Log(s.time, channels, f"s{seed}.csv", [], ExperimentConfig(locked=locked)))
+    return make_replay(synthesize(spec).as_log(f"s{seed}.csv", ExperimentConfig(locked=locked)))
 
 
 def test_a_shared_parameter_is_recovered_better_from_two_logs_each_with_its_own_start() -> None:

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from trms.data import synth
-from trms.data.logs import Log
 from trms.model import rigs
 from trms.model.description import default_parameters, parameters
 from trms.pipeline.diagnose import run
@@ -143,7 +142,7 @@ def test_a_bad_parameter_file_is_one_line_and_exit_2(tmp_path: Path, command: st
 def test_diagnose_reports_the_source_of_every_value(built) -> None:
     """The Python API: the rig, a mapping over it; report.json's summary carries both."""
     log = synth.synthesize(synth.SynthSpec(duration=8.0, seed=3))
-    lg = Log(log.time, {"u_m": log.u[:, 0], "u_t": log.u[:, 1], **log.measured}, "synthetic:rig-test")
+    lg = log.as_log("synthetic:rig-test")
     result = run(lg, None, rig="tras", parameters={"C_c": 0.016}, max_effects=0)
     rig = result.summary["rig"]
     assert rig["rig"] == "tras" and rig["sources"]["C_c"] == "params:python"  # type: ignore[index]

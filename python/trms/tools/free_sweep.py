@@ -303,8 +303,15 @@ def run_free(name: str, seed: int) -> FreeOutcome:
         disc = discover(replay, pool=nominal_pool(replay, log_setting(replay)))
     except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted
         return failed_outcome(name, seed, clock, exc)
+    return discovery_outcome(name, seed, case, disc, effect_size(disc), clock)
+
+
+def discovery_outcome(name: str, seed: int, case: FreeCase, disc: Discovery, size: float,
+                      clock: float) -> FreeOutcome:
+    """The outcome of a log whose diagnosis is ``disc``, begun at ``clock`` (perf_counter), with
+    the effect ``size`` its family measures."""
     return FreeOutcome(name, seed, disc.verdict, tuple(e.name for e in disc.effects),
-                       tuple(a.names for a in disc.alternatives), effect_size(disc), classify(case, disc),
+                       tuple(a.names for a in disc.alternatives), size, classify(case, disc),
                        time.perf_counter() - clock)
 
 

@@ -17,12 +17,13 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from trms.data.logs import ExperimentConfig, Log
+from trms.data.logs import Log
 from trms.data.synth import SynthSpec, synthesize
 from trms.identify.replay import DEFAULT_FIT_FRACTION
 from trms.parallel import Engine, map_tasks
 from trms.progress import silent
-from trms.tools.free_sweep import FreeCase, FreeOutcome, classify, effect_size, failed_outcome, outcome_table
+from trms.tools.free_sweep import (FreeCase, FreeOutcome, discovery_outcome, effect_size, failed_outcome,
+                                   outcome_table)
 
 RATES = (200.0, 500.0, 1000.0)
 EXCITATIONS = ("prbs", "multisine", "squares")
@@ -43,14 +44,16 @@ class RateTask:
     def excitation(self) -> str:
         return EXCITATIONS[self.seed % len(EXCITATIONS)]
 
+    @property
+    def synth_seed(self) -> int:
+        return self.seed // len(EXCITATIONS)
+
 
 def rate_log(task: RateTask) -> Log:
     """The task's log, as the loader makes it of synth's file (SI units, model signs)."""
     log = synthesize(SynthSpec(duration=DURATION, sample_rate=task.rate, excitation=task.excitation,
-                               seed=task.seed // len(EXCITATIONS)))
-    channels = {"u_m": log.u[:, 0], "u_t": log.u[:, 1], **{c: log.measured[c] for c in ("psi", "phi")}}
-    return Log(log.time, channels, f"synthetic:{task.case}:{task.excitation}:seed{task.seed}", [],
-               ExperimentConfig())
+                               seed=task.synth_seed))
+    return log.as_log(f"synthetic:{task.case}:{task.excitation}:seed{task.seed}")
 
 
 def run_task(task: RateTask) -> FreeOutcome:
@@ -61,9 +64,7 @@ def run_task(task: RateTask) -> FreeOutcome:
         disc = analyse(rate_log(task), DEFAULT_FIT_FRACTION, 3, silent, StageTimes()).discovery
     except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted
         return failed_outcome(task.case, task.seed, clock, exc)
-    return FreeOutcome(task.case, task.seed, disc.verdict, tuple(e.name for e in disc.effects),
-                       tuple(a.names for a in disc.alternatives), effect_size(disc), classify(CASES[task.case], disc),
-                       time.perf_counter() - clock)
+    return discovery_outcome(task.case, task.seed, CASES[task.case], disc, effect_size(disc), clock)
 
 
 def run(names: Sequence[str] | None, seeds: int, engine: Engine) -> int:
@@ -82,7 +83,7 @@ def summary_lines(tasks: Sequence[RateTask], outcomes: Sequence[FreeOutcome]) ->
     for case in dict.fromkeys(t.case for t in tasks):
         pairs = [(t, o) for t, o in zip(tasks, outcomes) if t.case == case]
         quiet = sum(o.verdict == "no_significant_effect" for _, o in pairs)
-        others = ", ".join(f"{t.excitation} seed {t.seed // len(EXCITATIONS)}: {o.verdict}"
+        others = ", ".join(f"{t.excitation} seed {t.synth_seed}: {o.verdict}"
                            for t, o in pairs if o.verdict != "no_significant_effect")
         lines.append(f"- {case}: no_significant_effect {quiet} of {len(pairs)}" + (f" ({others})" if others else ""))
     return "\n".join(lines)

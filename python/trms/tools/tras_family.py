@@ -45,8 +45,8 @@ from trms.runtime import core
 from trms.tools.free_sweep import (
     FreeCase,
     FreeOutcome,
-    classify,
     classify_names,
+    discovery_outcome,
     draw_nominal,
     failed_outcome,
     family,
@@ -140,9 +140,7 @@ def run_task(task: TrasTask) -> FreeOutcome:
         disc = analyse(log, DEFAULT_FIT_FRACTION, 3, silent, StageTimes(), resolve_inputs("tras")).discovery
     except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted
         return failed_outcome(task.name, task.seed, clock, exc)
-    return FreeOutcome(task.name, task.seed, disc.verdict,
-                       tuple(e.name for e in disc.effects), tuple(a.names for a in disc.alternatives),
-                       _size(disc), classify(CASES[task.case], disc), time.perf_counter() - clock)
+    return discovery_outcome(task.name, task.seed, CASES[task.case], disc, _size(disc), clock)
 
 
 def run_steps(task: TrasTask) -> FreeOutcome:

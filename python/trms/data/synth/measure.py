@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trms.data.logs import ExperimentConfig, Log
 from trms.data.synth.excitation import excitation, play
 from trms.data.synth.simulate import _simulate, model_values
 from trms.data.synth.spec import _STREAMS, U_DECIMALS, U_MAX, SynthError, SynthSpec, _structure, logger
@@ -59,6 +60,13 @@ class SynthLog:
     measured: dict[str, np.ndarray]
     model_values: dict[str, float | int | bool]
     simulator: str
+
+    def as_log(self, source: str, config: ExperimentConfig | None = None) -> Log:
+        """The log in memory as the loader makes it of the written file (commands and logged
+        channels, SI units, model signs), without the file. ``config`` is the experiment's
+        configuration a sidecar would give (default: none); it is not derived from the spec."""
+        channels = {"u_m": self.u[:, 0], "u_t": self.u[:, 1], **self.measured}
+        return Log(self.time, channels, source, [], config or ExperimentConfig())
 
 
 def rig_commands(spec: SynthSpec, u: np.ndarray, values: Mapping[str, float | int | bool]) -> np.ndarray:

@@ -214,11 +214,12 @@ def held_out_directions(replay: Replay, values: Mapping[str, Value], names: Sequ
     left unrefitted, 10 % off, and the refit's compensation showed in the held-out segment: the
     residual was 8 x the noise, against an allowance of 7.5 x.
     """
-    fixed = [n for n in unrefitted if n in PRIOR and n not in names and float(values[n]) != 0.0]
+    fixed = ([n for n in unrefitted if n in PRIOR and n not in names and float(values[n]) != 0.0]
+             if covariance is not None else [])
     p = len(names)
     full = prediction_sensitivities(replay, values, [*names, *fixed], slice(0, replay.split.n))
     held = full[replay.split.holdout]
-    if not fixed or covariance is None:
+    if not fixed:
         return held[..., :p], covariance
     weighted = full[replay.split.fit] / replay.sigma[None, :, None]
     fitted, left = weighted[..., :p].reshape(-1, p), weighted[..., p:].reshape(-1, len(fixed))
