@@ -394,3 +394,35 @@ def test_a_rival_fitted_as_the_baseline_is_nested_and_only_the_other_is_true() -
     assert ctx.criterion(refits) == 0.0
     assert dataclasses.replace(ctx, nested=1).criterion(refits) == 2.5
     assert dataclasses.replace(ctx, nested=0).criterion(refits[::-1]) == 2.5
+
+
+def test_an_effect_the_log_does_not_show_is_designed_for_at_its_detection_limit(tmp_path: Path) -> None:
+    """On a clean log a pitch drag does not show (its fit is the baseline), so ``--between`` takes
+    it at the magnitude the log would have shown at UNSEEN_Z standard errors. Checked against
+    its definition, independently of the projection that computed it: the nominal refit (the
+    parameters the log determines and the start states, the effect at no excess) of the drag's
+    noise-free prediction at its limit leaves a chi-square of UNSEEN_Z^2 on the log. Bounds: a
+    nonlinear refit may absorb a little more than the linear projection (second order in a change
+    of 2 sigmas, a few per cent), never more than the linear model's chi-square by more than that."""
+    from trms.identify.discovery.candidates import log_setting, nominal_param, nuisance_names
+    from trms.identify.discovery.shooting import fit_params, simulate_log
+    from trms.identify.replay import make_replay
+    from trms.model.rigs import resolve_inputs
+    from trms.pipeline.design.rivals import UNSEEN_Z, from_log
+
+    path = tmp_path / "clean.csv"
+    synth.write_log(synth.synthesize(SynthSpec(duration=10.0, sample_rate=100.0, excitation="multisine", seed=0)),
+                    path)
+    ctx = from_log(path, ["pitch_quadratic_drag", "stribeck_friction"], resolve_inputs())
+    assert "pitch_quadratic_drag" in ctx.unseen and ctx.nested is None
+    drag = ctx.rivals[0]
+    assert drag.values["c_dpsi"] > 0.0
+    replay = make_replay(ctx.log)
+    target = simulate_log(replay, drag.values)
+    base = {**drag.values, "c_dpsi": 0.0}
+    params = [nominal_param(n, float(base[n])) for n in (*(p.name for p in drag.nominal),
+                                                         *nuisance_names(log_setting(replay)))]
+    fitted = fit_params(lambda v: simulate_log(replay, {**base, **v}), target, params,
+                        {p.name: float(base[p.name]) for p in params}, weights=1.0 / replay.sigma, max_nfev=50)
+    chi2 = 2.0 * fitted.cost
+    assert 0.9 * UNSEEN_Z ** 2 <= chi2 <= 1.1 * UNSEEN_Z ** 2, chi2

@@ -29,7 +29,7 @@ from trms.pipeline.design import files
 from trms.pipeline.design.criterion import REFIT_NFEV, Refit, log_start, outputs, run, separation
 from trms.pipeline.design.figure import Picture, plot
 from trms.pipeline.design.limits import Limits, default_ranges
-from trms.pipeline.design.rivals import Context
+from trms.pipeline.design.rivals import UNSEEN_Z, Context
 from trms.pipeline.design.search import Score, Search, Space, optimise
 from trms.pipeline.design.signal import Family, chosen, families
 from trms.progress import ProgressEvent, Reporter, Stage, silent
@@ -218,12 +218,14 @@ def _finite(value: float | None) -> float | None:
 def _criterion_text(ctx: Context) -> str:
     left = ("the RMS difference, in noise sigmas, left after refitting the other's effect and nominal "
             "parameters to the true one's prediction")
+    unseen = "".join(f"; the log does not show {label}, which is taken at the magnitude the log would have shown "
+                     f"at {UNSEEN_Z:g} standard errors" for label in ctx.unseen)
     if ctx.nested is None:
-        return f"T-optimal: min over A and B true of {left}"
+        return f"T-optimal: min over A and B true of {left}{unseen}"
     nested, larger = ctx.rivals[ctx.nested].label, ctx.rivals[1 - ctx.nested].label
     return (f"T-optimal for nested rivals: {nested} fits the log as the baseline does (its effect adds nothing), "
             f"so it is nested in {larger}, which reproduces it by switching its effect off; the criterion is "
-            f"{left}, with {larger} true")
+            f"{left}, with {larger} true{unseen}")
 
 
 def record(d: Design) -> dict[str, object]:

@@ -24,12 +24,16 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
+from scipy import stats
 
 from trms.data.logs import Log, LogError, load_log, resolve_config
 from trms.errors import TrmsError
 from trms.identify.discovery import select_nominal
 from trms.identify.discovery.candidates import Param, build_candidate, log_setting, nominal_param, nuisance_names
+from trms.identify.discovery.excess import STATIC_OVER_COULOMB
+from trms.identify.discovery.nominal import NUMERICAL_FLOOR
 from trms.identify.discovery.shooting import CANDIDATE_NFEV, FIT_BUDGET, converged_fit, output_error
+from trms.identify.discovery.verdict import prediction_sensitivities
 from trms.identify.fitting import CalibrationError
 from trms.identify.replay import Replay, ReplayError, lock_parameters, make_replay
 from trms.model import effects
@@ -68,6 +72,9 @@ class Context:
     #: (:func:`nested_rival`), or None. It is nested in the other, which reproduces it exactly
     #: by switching its own effect off, so only the other can be the true one in the criterion.
     nested: int | None = None
+    #: The rivals (labels) whose effect the log does not show, taken at their detection limit
+    #: (:func:`at_detection_limit`).
+    unseen: tuple[str, ...] = ()
 
     @property
     def u(self) -> np.ndarray:
@@ -76,7 +83,12 @@ class Context:
     def criterion(self, refits: Sequence[Refit]) -> float:
         """The T-criterion of the two directions ``D(A -> B), D(B -> A)``: their minimum, or with a
         nested rival the direction in which the other is true (Atkinson and Fedorov: the nested
-        model is reproduced by the larger one, so it cannot be told from it as the truth)."""
+        model is reproduced by the larger one, so it cannot be told from it as the truth). When the
+        log shows neither (both :attr:`unseen`, at their detection limits), the maximum: a rival
+        that no run can show at its limit makes the minimum zero on every input, and the run that
+        shows the other one is the run that can tell anything."""
+        if len(self.unseen) == 2:
+            return max(r.rms for r in refits)
         if self.nested is None:
             return min(r.rms for r in refits)
         return refits[1 - self.nested].rms
@@ -230,14 +242,24 @@ def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -
         fitted = [_fit_effect(replay, baseline.values, name, nominal, chosen) for name in between]
     except (CalibrationError, core.CoreError) as exc:
         raise DesignError(f"the fit of {' and '.join(between)} to the log failed: {exc}") from None
-    rivals = tuple(rival for rival, _ in fitted)
-    nested = nested_rival(replay, baseline.prediction, [prediction for _, prediction in fitted])
+    gains = [_chi2(replay, replay.measured, baseline.prediction) - _chi2(replay, replay.measured, prediction)
+             for _, prediction in fitted]
+    limits = [at_detection_limit(replay, rival, [*chosen, *nuisance], gain) for (rival, _), gain in zip(fitted, gains)]
+    rivals = tuple(limit or rival for limit, (rival, _) in zip(limits, fitted))
+    unseen = tuple(r.label for r, limit in zip(rivals, limits) if limit is not None)
+    if unseen:
+        logger.warning("the log does not show %s: the design takes %s at the magnitude the log would have shown "
+                       "at %g standard errors (%s)", " nor ".join(unseen), "them" if len(unseen) > 1 else "it",
+                       UNSEEN_Z, "; ".join(f"{p.name} = {r.values[p.name]:.3g}" for r in rivals if r.label in unseen
+                                           for p in r.effect))
+    seen = [prediction if limit is None else None for limit, (_, prediction) in zip(limits, fitted)]
+    nested = nested_rival(replay, baseline.prediction, seen)
     if nested is not None:
         logger.warning("%s fits the log as the baseline does (its effect adds nothing): the design separates %s "
                        "from it with %s as the truth", rivals[nested].label, rivals[1 - nested].label,
                        rivals[1 - nested].label)
     return Context(replay.log, rivals, replay.channels, replay.sigma,  # type: ignore[arg-type]
-                   lg.config.multi_turn_yaw, str(path), log_dt, nested)
+                   lg.config.multi_turn_yaw, str(path), log_dt, nested, unseen)
 
 
 #: A rival whose fit to the log differs from the baseline's by less than this in chi-square (the
@@ -246,16 +268,78 @@ def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -
 NESTED_CHI2 = 1.0
 
 
-def nested_rival(replay: Replay, baseline: np.ndarray, predictions: Sequence[np.ndarray]) -> int | None:
+def _chi2(replay: Replay, a: np.ndarray, b: np.ndarray) -> float:
+    """The sum of the squared difference of two (n, channels) series in noise units."""
+    return float(np.sum(np.square((a - b) / replay.sigma)))
+
+
+def nested_rival(replay: Replay, baseline: np.ndarray, predictions: Sequence[np.ndarray | None]) -> int | None:
     """Which of the two rivals' log predictions is the ``baseline``'s, within NESTED_CHI2 (its
     effect fitted to no excess: a Stribeck level at the Coulomb level, a drag at zero); None when
-    neither is. Both being the baseline is a :class:`DesignError`: there is nothing to separate."""
-    chi2 = [float(np.sum(np.square((p - baseline) / replay.sigma))) for p in predictions]
+    neither is. A rival taken at its detection limit (prediction None) is not. Both being the
+    baseline is a :class:`DesignError`: there is nothing to separate."""
+    chi2 = [math.inf if p is None else _chi2(replay, p, baseline) for p in predictions]
     at_baseline = [k for k, c in enumerate(chi2) if c < NESTED_CHI2]
     if len(at_baseline) == 2:
         raise NothingToSeparate("neither effect changes the fit of the log (each fits as the baseline does, chi-square "
                           f"{chi2[0]:.2g} and {chi2[1]:.2g} from it): there is nothing to separate")
     return at_baseline[0] if at_baseline else None
+
+
+#: An effect the log does not show may still be there, up to about the magnitude the log would
+#: have shown at UNSEEN_Z standard errors; a design for it as fitted has little or nothing to
+#: separate. The design takes it there: the smallest magnitude the log rules out at about 95 %
+#: (one-sided 97.7 %). The log shows an effect of k magnitudes when its fit lowers the log's
+#: chi-square below the baseline's by more than a fit of k magnitudes to the noise alone does
+#: with the probability of UNSEEN_Z for one (the likelihood-ratio test at the chi-square quantile
+#: ``chi2_k(P(|z| < UNSEEN_Z))``: 4.0 for one magnitude, 6.2 for two).
+UNSEEN_Z = 2.0
+
+
+def _no_effect(name: str, values: Mapping[str, Value]) -> float:
+    """The value at which an effect parameter adds nothing while switched on: a static friction
+    level at its axis's Coulomb level (the core's off, zero, would not be), any other at the
+    catalog's off value."""
+    coulomb = STATIC_OVER_COULOMB.get(name)
+    if coulomb is not None:
+        return float(values[coulomb])
+    return float(next(q.off for e in effects.CATALOG.values() for q in e.parameters if q.name == name))
+
+
+def at_detection_limit(replay: Replay, rival: Rival, nominal: Sequence[str], gain: float) -> Rival | None:
+    """The rival at the log's detection limit, when the log does not show its effect (its fit's
+    ``gain`` in the log's chi-square over the baseline below :data:`UNSEEN_Z`'s quantile): each magnitude
+    of it at UNSEEN_Z standard errors from no effect, ``SE = 1 / |(I - P) s|``, ``s`` the weighted
+    sensitivity of the whole log's prediction to it at no effect, and ``P`` the projection on
+    that of the refitted ``nominal`` parameters (what their refit absorbs; a Coulomb level moves
+    its static level with it, as discovery fits the excess, :mod:`trms.identify.discovery.excess`).
+    A magnitude the log cannot act on (an axis locked), or whose column the nominal ones absorb
+    (no magnitude ruled out), is left as fitted; None when every one is, or when the log shows the effect."""
+    amplitudes = [p for p in rival.effect if not isinstance(rival.values[p.name], bool)]
+    if not amplitudes:
+        return None
+    at_zero = {**rival.values, **{p.name: _no_effect(p.name, rival.values) for p in amplitudes}}
+    nominal = [n for n in nominal if n not in {p.name for p in amplitudes}]
+    cols = prediction_sensitivities(replay, at_zero, [*(p.name for p in amplitudes), *nominal],
+                                    slice(0, replay.split.n)) / replay.sigma[None, :, None]
+    cols = cols.reshape(-1, cols.shape[-1])
+    own, rest = cols[:, :len(amplitudes)], cols[:, len(amplitudes):].copy()
+    for k, p in enumerate(amplitudes):
+        if STATIC_OVER_COULOMB.get(p.name) in nominal:
+            rest[:, nominal.index(STATIC_OVER_COULOMB[p.name])] += own[:, k]
+    left = own - rest @ np.linalg.lstsq(rest, own, rcond=None)[0] if nominal else own
+    norms = np.linalg.norm(left, axis=0)
+    # locked out, or all absorbed (below the differences' error)
+    observable = [(p, float(n)) for p, n, whole in zip(amplitudes, norms, np.linalg.norm(own, axis=0))
+                  if n > NUMERICAL_FLOOR * whole]
+    noise_only = stats.chi2.ppf(stats.chi2.cdf(UNSEEN_Z ** 2, 1), len(observable)) if observable else 0.0
+    if not observable or gain >= noise_only:
+        return None
+    values = dict(rival.values)
+    for p, norm in observable:
+        limit = at_zero[p.name] + (p.sign or 1.0) * UNSEEN_Z / norm
+        values[p.name] = min(max(limit, p.bounds[0]), p.bounds[1])
+    return replace(rival, values=values)
 
 
 def _fit_effect(replay: Replay, current: Mapping[str, Value], name: str, nominal: Sequence[Param],
