@@ -394,11 +394,14 @@ def test_a_rival_fitted_as_the_baseline_is_nested_and_only_the_other_is_true() -
     assert ctx.criterion(refits) == 0.0
     assert dataclasses.replace(ctx, nested=1).criterion(refits) == 2.5
     assert dataclasses.replace(ctx, nested=0).criterion(refits[::-1]) == 2.5
+    assert dataclasses.replace(ctx, unseen=("A", "B")).criterion(refits) == 2.5  # neither shown: the larger
 
 
 def test_an_effect_the_log_does_not_show_is_designed_for_at_its_detection_limit(tmp_path: Path) -> None:
-    """On a clean log a pitch drag does not show (its fit is the baseline), so ``--between`` takes
-    it at the magnitude the log would have shown at UNSEEN_Z standard errors. Checked against
+    """On a clean log neither a pitch drag nor a Stribeck friction shows (neither fit gains the
+    likelihood-ratio quantile over the baseline), so ``--between`` takes both at the magnitude the
+    log would have shown at UNSEEN_Z standard errors, and the criterion is the larger direction.
+    The drag's is checked against
     its definition, independently of the projection that computed it: the nominal refit (the
     parameters the log determines and the start states, the effect at no excess) of the drag's
     noise-free prediction at its limit leaves a chi-square of UNSEEN_Z^2 on the log. Bounds: a
@@ -414,7 +417,7 @@ def test_an_effect_the_log_does_not_show_is_designed_for_at_its_detection_limit(
     synth.write_log(synth.synthesize(SynthSpec(duration=10.0, sample_rate=100.0, excitation="multisine", seed=0)),
                     path)
     ctx = from_log(path, ["pitch_quadratic_drag", "stribeck_friction"], resolve_inputs())
-    assert "pitch_quadratic_drag" in ctx.unseen and ctx.nested is None
+    assert ctx.unseen == ("pitch_quadratic_drag", "stribeck_friction") and ctx.nested is None
     drag = ctx.rivals[0]
     assert drag.values["c_dpsi"] > 0.0
     replay = make_replay(ctx.log)

@@ -218,14 +218,17 @@ def _finite(value: float | None) -> float | None:
 def _criterion_text(ctx: Context) -> str:
     left = ("the RMS difference, in noise sigmas, left after refitting the other's effect and nominal "
             "parameters to the true one's prediction")
-    unseen = "".join(f"; the log does not show {label}, which is taken at the magnitude the log would have shown "
-                     f"at {UNSEEN_Z:g} standard errors" for label in ctx.unseen)
+    if ctx.unseen:
+        return (f"T-optimal for effects the log does not show: the log shows neither {' nor '.join(ctx.unseen)}, so "
+                f"each is taken at the magnitude the log would have shown at {UNSEEN_Z:g} standard errors; the "
+                f"criterion is the max over A and B true of {left} (a rival no run shows at its limit would make "
+                "the min zero on every input)")
     if ctx.nested is None:
-        return f"T-optimal: min over A and B true of {left}{unseen}"
+        return f"T-optimal: min over A and B true of {left}"
     nested, larger = ctx.rivals[ctx.nested].label, ctx.rivals[1 - ctx.nested].label
     return (f"T-optimal for nested rivals: {nested} fits the log as the baseline does (its effect adds nothing), "
             f"so it is nested in {larger}, which reproduces it by switching its effect off; the criterion is "
-            f"{left}, with {larger} true{unseen}")
+            f"{left}, with {larger} true")
 
 
 def record(d: Design) -> dict[str, object]:

@@ -72,8 +72,8 @@ class Context:
     #: (:func:`nested_rival`), or None. It is nested in the other, which reproduces it exactly
     #: by switching its own effect off, so only the other can be the true one in the criterion.
     nested: int | None = None
-    #: The rivals (labels) whose effect the log does not show, taken at their detection limit
-    #: (:func:`at_detection_limit`).
+    #: The rivals (labels) taken at their detection limit (:func:`at_detection_limit`): both, when
+    #: the log shows neither effect; none otherwise.
     unseen: tuple[str, ...] = ()
 
     @property
@@ -245,21 +245,21 @@ def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -
     gains = [_chi2(replay, replay.measured, baseline.prediction) - _chi2(replay, replay.measured, prediction)
              for _, prediction in fitted]
     limits = [at_detection_limit(replay, rival, [*chosen, *nuisance], gain) for (rival, _), gain in zip(fitted, gains)]
-    rivals = tuple(limit or rival for limit, (rival, _) in zip(limits, fitted))
-    unseen = tuple(r.label for r, limit in zip(rivals, limits) if limit is not None)
-    if unseen:
-        logger.warning("the log does not show %s: the design takes %s at the magnitude the log would have shown "
-                       "at %g standard errors (%s)", " nor ".join(unseen), "them" if len(unseen) > 1 else "it",
-                       UNSEEN_Z, "; ".join(f"{p.name} = {r.values[p.name]:.3g}" for r in rivals if r.label in unseen
-                                           for p in r.effect))
-    seen = [prediction if limit is None else None for limit, (_, prediction) in zip(limits, fitted)]
-    nested = nested_rival(replay, baseline.prediction, seen)
+    if all(limit is not None for limit in limits):
+        rivals = tuple(limit for limit in limits if limit is not None)
+        logger.warning("the log shows neither %s: the design takes both at the magnitude the log would have shown "
+                       "at %g standard errors (%s)", " nor ".join(r.label for r in rivals), UNSEEN_Z,
+                       "; ".join(f"{p.name} = {r.values[p.name]:.3g}" for r in rivals for p in r.effect))
+        return Context(replay.log, rivals, replay.channels, replay.sigma,  # type: ignore[arg-type]
+                       lg.config.multi_turn_yaw, str(path), log_dt, None, tuple(r.label for r in rivals))
+    rivals = tuple(rival for rival, _ in fitted)
+    nested = nested_rival(replay, baseline.prediction, [prediction for _, prediction in fitted])
     if nested is not None:
         logger.warning("%s fits the log as the baseline does (its effect adds nothing): the design separates %s "
                        "from it with %s as the truth", rivals[nested].label, rivals[1 - nested].label,
                        rivals[1 - nested].label)
     return Context(replay.log, rivals, replay.channels, replay.sigma,  # type: ignore[arg-type]
-                   lg.config.multi_turn_yaw, str(path), log_dt, nested, unseen)
+                   lg.config.multi_turn_yaw, str(path), log_dt, nested)
 
 
 #: A rival whose fit to the log differs from the baseline's by less than this in chi-square (the
@@ -273,12 +273,11 @@ def _chi2(replay: Replay, a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sum(np.square((a - b) / replay.sigma)))
 
 
-def nested_rival(replay: Replay, baseline: np.ndarray, predictions: Sequence[np.ndarray | None]) -> int | None:
+def nested_rival(replay: Replay, baseline: np.ndarray, predictions: Sequence[np.ndarray]) -> int | None:
     """Which of the two rivals' log predictions is the ``baseline``'s, within NESTED_CHI2 (its
     effect fitted to no excess: a Stribeck level at the Coulomb level, a drag at zero); None when
-    neither is. A rival taken at its detection limit (prediction None) is not. Both being the
-    baseline is a :class:`DesignError`: there is nothing to separate."""
-    chi2 = [math.inf if p is None else _chi2(replay, p, baseline) for p in predictions]
+    neither is. Both being the baseline is a :class:`DesignError`: there is nothing to separate."""
+    chi2 = [_chi2(replay, p, baseline) for p in predictions]
     at_baseline = [k for k, c in enumerate(chi2) if c < NESTED_CHI2]
     if len(at_baseline) == 2:
         raise NothingToSeparate("neither effect changes the fit of the log (each fits as the baseline does, chi-square "
