@@ -401,12 +401,11 @@ def test_an_effect_the_log_does_not_show_is_designed_for_at_its_detection_limit(
     """On a clean log neither a pitch drag nor a Stribeck friction shows (neither fit gains the
     likelihood-ratio quantile over the baseline), so ``--between`` takes both at the magnitude the
     log would have shown at UNSEEN_Z standard errors, and the criterion is the larger direction.
-    The drag's is checked against
-    its definition, independently of the projection that computed it: the nominal refit (the
-    parameters the log determines and the start states, the effect at no excess) of the drag's
-    noise-free prediction at its limit leaves a chi-square of UNSEEN_Z^2 on the log. Bounds: a
-    nonlinear refit may absorb a little more than the linear projection (second order in a change
-    of 2 sigmas, a few per cent), never more than the linear model's chi-square by more than that."""
+    The drag's limit is checked against its definition, independently of the projection that
+    computed it: the nominal refit (the parameters the log determines and the start states, the
+    effect at no excess) of the drag's noise-free prediction at its limit leaves a chi-square of
+    UNSEEN_Z^2 on the log. Bounds: a nonlinear refit may absorb a little more or less than the
+    linear projection, second order in a change of 2 sigmas (a few per cent)."""
     from trms.identify.discovery.candidates import log_setting, nominal_param, nuisance_names
     from trms.identify.discovery.shooting import fit_params, simulate_log
     from trms.identify.replay import make_replay
