@@ -297,8 +297,8 @@ UNSEEN_Z = 2.0
 
 def _no_effect(name: str, values: Mapping[str, Value]) -> float:
     """The value at which an effect parameter adds nothing while switched on: a static friction
-    level at its axis's Coulomb level (the core's off, zero, would not be), any other at the
-    catalog's off value."""
+    level at its axis's Coulomb level (at the core's off value, zero, the term is switched off,
+    and has no derivative there), any other at the catalog's off value."""
     coulomb = STATIC_OVER_COULOMB.get(name)
     if coulomb is not None:
         return float(values[coulomb])
