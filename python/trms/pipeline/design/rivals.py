@@ -242,16 +242,13 @@ def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -
         fitted = [_fit_effect(replay, baseline.values, name, nominal, chosen) for name in between]
     except (CalibrationError, core.CoreError) as exc:
         raise DesignError(f"the fit of {' and '.join(between)} to the log failed: {exc}") from None
-    gains = [_chi2(replay, replay.measured, baseline.prediction) - _chi2(replay, replay.measured, prediction)
-             for _, prediction in fitted]
-    limits = [at_detection_limit(replay, rival, [*chosen, *nuisance], gain) for (rival, _), gain in zip(fitted, gains)]
-    if all(limit is not None for limit in limits):
-        rivals = tuple(limit for limit in limits if limit is not None)
+    unseen = _both_unseen(replay, baseline.prediction, fitted, [*chosen, *nuisance])
+    if unseen is not None:
         logger.warning("the log shows neither %s: the design takes both at the magnitude the log would have shown "
-                       "at %g standard errors (%s)", " nor ".join(r.label for r in rivals), UNSEEN_Z,
-                       "; ".join(f"{p.name} = {r.values[p.name]:.3g}" for r in rivals for p in r.effect))
-        return Context(replay.log, rivals, replay.channels, replay.sigma,  # type: ignore[arg-type]
-                       lg.config.multi_turn_yaw, str(path), log_dt, None, tuple(r.label for r in rivals))
+                       "at %g standard errors (%s)", " nor ".join(r.label for r in unseen), UNSEEN_Z,
+                       "; ".join(f"{p.name} = {r.values[p.name]:.3g}" for r in unseen for p in r.effect))
+        return Context(replay.log, unseen, replay.channels, replay.sigma, lg.config.multi_turn_yaw, str(path),
+                       log_dt, None, tuple(r.label for r in unseen))
     rivals = tuple(rival for rival, _ in fitted)
     nested = nested_rival(replay, baseline.prediction, [prediction for _, prediction in fitted])
     if nested is not None:
@@ -295,6 +292,20 @@ def nested_rival(replay: Replay, baseline: np.ndarray, predictions: Sequence[np.
 UNSEEN_Z = 2.0
 
 
+def _both_unseen(replay: Replay, baseline: np.ndarray, fitted: Sequence[tuple[Rival, np.ndarray]],
+                 nominal: Sequence[str]) -> tuple[Rival, Rival] | None:
+    """Both rivals at their detection limits (:func:`at_detection_limit`) when the log shows
+    neither effect, else None (the second is not looked at once the first is shown)."""
+    floor = _chi2(replay, replay.measured, baseline)
+    limits: list[Rival] = []
+    for rival, prediction in fitted:
+        limit = at_detection_limit(replay, rival, nominal, floor - _chi2(replay, replay.measured, prediction))
+        if limit is None:
+            return None
+        limits.append(limit)
+    return limits[0], limits[1]
+
+
 def _no_effect(name: str, values: Mapping[str, Value]) -> float:
     """The value at which an effect parameter adds nothing while switched on: a static friction
     level at its axis's Coulomb level (at the core's off value, zero, the term is switched off,
@@ -302,7 +313,13 @@ def _no_effect(name: str, values: Mapping[str, Value]) -> float:
     coulomb = STATIC_OVER_COULOMB.get(name)
     if coulomb is not None:
         return float(values[coulomb])
-    return float(next(q.off for e in effects.CATALOG.values() for q in e.parameters if q.name == name))
+    return float(effects.PARAMETERS[name].off)
+
+
+def _noise_only(k: int) -> float:
+    """The chi-square gain that a fit of ``k`` magnitudes to noise alone stays below with the
+    probability of UNSEEN_Z for one (it grows with ``k``)."""
+    return float(stats.chi2.ppf(stats.chi2.cdf(UNSEEN_Z ** 2, 1), k))
 
 
 def at_detection_limit(replay: Replay, rival: Rival, nominal: Sequence[str], gain: float) -> Rival | None:
@@ -315,7 +332,7 @@ def at_detection_limit(replay: Replay, rival: Rival, nominal: Sequence[str], gai
     A magnitude the log cannot act on (an axis locked), or whose column the nominal ones absorb
     (no magnitude ruled out), is left as fitted; None when every one is, or when the log shows the effect."""
     amplitudes = [p for p in rival.effect if not isinstance(rival.values[p.name], bool)]
-    if not amplitudes:
+    if not amplitudes or gain >= _noise_only(len(amplitudes)):  # shown whichever of them the log can act on
         return None
     at_zero = {**rival.values, **{p.name: _no_effect(p.name, rival.values) for p in amplitudes}}
     nominal = [n for n in nominal if n not in {p.name for p in amplitudes}]
@@ -331,8 +348,7 @@ def at_detection_limit(replay: Replay, rival: Rival, nominal: Sequence[str], gai
     # locked out, or all absorbed (below the differences' error)
     observable = [(p, float(n)) for p, n, whole in zip(amplitudes, norms, np.linalg.norm(own, axis=0))
                   if n > NUMERICAL_FLOOR * whole]
-    noise_only = stats.chi2.ppf(stats.chi2.cdf(UNSEEN_Z ** 2, 1), len(observable)) if observable else 0.0
-    if not observable or gain >= noise_only:
+    if not observable or gain >= _noise_only(len(observable)):
         return None
     values = dict(rival.values)
     for p, norm in observable:
