@@ -428,3 +428,38 @@ def test_an_effect_the_log_does_not_show_is_designed_for_at_its_detection_limit(
                         {p.name: float(base[p.name]) for p in params}, weights=1.0 / replay.sigma, max_nfev=50)
     chi2 = 2.0 * fitted.cost
     assert 0.9 * UNSEEN_Z ** 2 <= chi2 <= 1.1 * UNSEEN_Z ** 2, chi2
+
+
+def test_a_fit_that_gains_only_through_the_nominal_parameters_does_not_show_its_effect(tmp_path: Path) -> None:
+    """The log shows an effect only when both its fit's chi-square gain over the baseline and the
+    Wald statistic of its magnitude pass the quantile (4 for one magnitude). On a clean log, with
+    the drag's detection limit ``L`` (2 standard errors, so the Wald statistic at ``k L`` is
+    ``(2 k)^2``): a drag fitted to zero is not shown whatever the gain (a baseline that stopped
+    short of its optimum lets the nominal parameters alone gain: 15 to 1 269 on the pair family's
+    Stribeck logs), and its limit is then the same ``L``; a drag at ``3 L`` (Wald 36) is shown
+    with a gain above 4 and not with a gain below it (a fit gone astray); one at ``L / 2``
+    (Wald 1) is not shown."""
+    from trms.identify.discovery.candidates import log_setting, nuisance_names
+    from trms.identify.replay import make_replay
+    from trms.model.rigs import resolve_inputs
+    from trms.pipeline.design.rivals import from_log, showing
+
+    path = tmp_path / "clean.csv"
+    synth.write_log(synth.synthesize(SynthSpec(duration=10.0, sample_rate=100.0, excitation="multisine", seed=0)),
+                    path)
+    ctx = from_log(path, ["pitch_quadratic_drag", "stribeck_friction"], resolve_inputs())
+    drag = ctx.rivals[0]
+    limit = float(drag.values["c_dpsi"])
+    replay = make_replay(ctx.log)
+    nominal = [*(p.name for p in drag.nominal), *nuisance_names(log_setting(replay))]
+
+    def at(c_dpsi: float, gain: float) -> float | None:
+        """The drag's limit when the log does not show it at ``c_dpsi`` with ``gain``, else None."""
+        shown = showing(replay, dataclasses.replace(drag, values={**drag.values, "c_dpsi": c_dpsi}), nominal, gain)
+        assert shown.limit is not None
+        return None if shown.shown else float(shown.limit.values["c_dpsi"])
+
+    assert at(0.0, 1e3) == pytest.approx(limit, rel=1e-9)
+    assert at(3.0 * limit, 1e3) is None
+    assert at(3.0 * limit, 3.9) == pytest.approx(limit, rel=1e-9)
+    assert at(0.5 * limit, 1e3) == pytest.approx(limit, rel=1e-9)

@@ -68,11 +68,13 @@ class Context:
     multi_turn_yaw: bool
     source: str
     log_dt: float
-    #: The rival (0 or 1) that fits the log as the baseline does, its effect at no excess
-    #: (:func:`nested_rival`), or None. It is nested in the other, which reproduces it exactly
-    #: by switching its own effect off, so only the other can be the true one in the criterion.
+    #: The rival (0 or 1) whose effect is fitted to no excess: its magnitudes within the
+    #: log's detection limit beside a rival the log shows (:attr:`Showing.at_no_excess`), or its
+    #: prediction the baseline's (:func:`nested_rival`); or None. It is nested in the other,
+    #: which reproduces it by switching its own effect off, so only the other can be the true one
+    #: in the criterion.
     nested: int | None = None
-    #: The rivals (labels) taken at their detection limit (:func:`at_detection_limit`): both, when
+    #: The rivals (labels) taken at their detection limit (:func:`showing`): both, when
     #: the log shows neither effect; none otherwise.
     unseen: tuple[str, ...] = ()
 
@@ -242,19 +244,22 @@ def from_log(path: Path, between: Sequence[str], resolved: ResolvedParameters) -
         fitted = [_fit_effect(replay, baseline.values, name, nominal, chosen) for name in between]
     except (CalibrationError, core.CoreError) as exc:
         raise DesignError(f"the fit of {' and '.join(between)} to the log failed: {exc}") from None
-    unseen = _both_unseen(replay, baseline.prediction, fitted, [*chosen, *nuisance])
-    if unseen is not None:
+    shows = showings(replay, baseline.prediction, fitted, [*chosen, *nuisance])
+    if not shows[0].shown and not shows[1].shown:
+        unseen = (shows[0].limit, shows[1].limit)
         logger.warning("the log shows neither %s: the design takes both at the magnitude the log would have shown "
                        "at %g standard errors (%s)", " nor ".join(r.label for r in unseen), UNSEEN_Z,
                        "; ".join(f"{p.name} = {r.values[p.name]:.3g}" for r in unseen for p in r.effect))
         return Context(replay.log, unseen, replay.channels, replay.sigma, lg.config.multi_turn_yaw, str(path),
                        log_dt, None, tuple(r.label for r in unseen))
     rivals = tuple(rival for rival, _ in fitted)
-    nested = nested_rival(replay, baseline.prediction, [prediction for _, prediction in fitted])
+    nested = next((k for k in (0, 1) if shows[k].at_no_excess and shows[1 - k].shown), None)
+    if nested is None:
+        nested = nested_rival(replay, baseline.prediction, [prediction for _, prediction in fitted])
     if nested is not None:
-        logger.warning("%s fits the log as the baseline does (its effect adds nothing): the design separates %s "
-                       "from it with %s as the truth", rivals[nested].label, rivals[1 - nested].label,
-                       rivals[1 - nested].label)
+        logger.warning("the log does not show %s (its effect adds nothing that the nominal parameters do not): the "
+                       "design separates %s from it with %s as the truth", rivals[nested].label,
+                       rivals[1 - nested].label, rivals[1 - nested].label)
     return Context(replay.log, rivals, replay.channels, replay.sigma,  # type: ignore[arg-type]
                    lg.config.multi_turn_yaw, str(path), log_dt, nested)
 
@@ -285,25 +290,23 @@ def nested_rival(replay: Replay, baseline: np.ndarray, predictions: Sequence[np.
 #: An effect the log does not show may still be there, up to about the magnitude the log would
 #: have shown at UNSEEN_Z standard errors; a design for it as fitted has little or nothing to
 #: separate. The design takes it there: the smallest magnitude the log rules out at about 95 %
-#: (one-sided 97.7 %). The log shows an effect of k magnitudes when its fit lowers the log's
-#: chi-square below the baseline's by more than a fit of k magnitudes to the noise alone does
-#: with the probability of UNSEEN_Z for one (the likelihood-ratio test at the chi-square quantile
-#: ``chi2_k(P(|z| < UNSEEN_Z))``: 4.0 for one magnitude, 6.2 for two).
+#: (one-sided 97.7 %). The log shows an effect of k magnitudes when two statistics both pass the
+#: chi-square quantile ``chi2_k(P(|z| < UNSEEN_Z))`` (4.0 for one magnitude, 6.2 for two): the
+#: likelihood ratio, its fit's chi-square below the baseline's, and the Wald statistic of its
+#: magnitudes, their distance from no effect in standard errors. Either alone misleads: a fit
+#: whose effect went astray to a large magnitude has a large Wald statistic and a worse chi-square,
+#: and a fit can lower the chi-square through the nominal parameters it refits with alone, where
+#: the baseline's refit stopped short of its optimum (quadratic_stribeck, the friction true: the
+#: drag's fit gained 15 to 1 269 in chi-square at 0.05 to 1.2 standard errors of drag).
 UNSEEN_Z = 2.0
 
 
-def _both_unseen(replay: Replay, baseline: np.ndarray, fitted: Sequence[tuple[Rival, np.ndarray]],
-                 nominal: Sequence[str]) -> tuple[Rival, Rival] | None:
-    """Both rivals at their detection limits (:func:`at_detection_limit`) when the log shows
-    neither effect, else None (the second is not looked at once the first is shown)."""
+def showings(replay: Replay, baseline: np.ndarray, fitted: Sequence[tuple[Rival, np.ndarray]],
+             nominal: Sequence[str]) -> list[Showing]:
+    """How far the log shows each rival (:func:`showing`), from the fits' ``(rival, prediction)``."""
     floor = _chi2(replay, replay.measured, baseline)
-    limits: list[Rival] = []
-    for rival, prediction in fitted:
-        limit = at_detection_limit(replay, rival, nominal, floor - _chi2(replay, replay.measured, prediction))
-        if limit is None:
-            return None
-        limits.append(limit)
-    return limits[0], limits[1]
+    return [showing(replay, rival, nominal, floor - _chi2(replay, replay.measured, prediction))
+            for rival, prediction in fitted]
 
 
 def _no_effect(name: str, values: Mapping[str, Value]) -> float:
@@ -322,18 +325,42 @@ def _noise_only(k: int) -> float:
     return float(stats.chi2.ppf(stats.chi2.cdf(UNSEEN_Z ** 2, 1), k))
 
 
-def at_detection_limit(replay: Replay, rival: Rival, nominal: Sequence[str], gain: float) -> Rival | None:
-    """The rival at the log's detection limit, when the log does not show its effect (its fit's
-    ``gain`` in the log's chi-square over the baseline below :data:`UNSEEN_Z`'s quantile): each magnitude
-    of it at UNSEEN_Z standard errors from no effect, ``SE = 1 / |(I - P) s|``, ``s`` the weighted
+@dataclass(frozen=True)
+class Showing:
+    """How far a log shows a rival's effect: the likelihood ratio (``gain``, its fit's chi-square
+    below the baseline's) and the Wald statistic of its magnitudes, against their ``quantile``
+    (:data:`UNSEEN_Z`), and the rival at its detection limit (None where no magnitude of it is
+    determined by the log: it is then taken as fitted)."""
+
+    gain: float
+    wald: float
+    quantile: float
+    limit: Rival | None
+
+    @property
+    def shown(self) -> bool:
+        return self.limit is None or (self.gain >= self.quantile and self.wald >= self.quantile)
+
+    @property
+    def at_no_excess(self) -> bool:
+        """Its effect adds nothing that the nominal parameters do not (a drag fitted to zero): it
+        is nested in a rival the log shows (:attr:`Context.nested`)."""
+        return self.limit is not None and self.wald < self.quantile
+
+
+def showing(replay: Replay, rival: Rival, nominal: Sequence[str], gain: float) -> Showing:
+    """How far the log shows the rival's effect, given its fit's ``gain`` in the log's
+    chi-square over the baseline, and the rival at the log's detection limit: each magnitude of
+    it at UNSEEN_Z standard errors from no effect, ``SE = 1 / |(I - P) s|``, ``s`` the weighted
     sensitivity of the whole log's prediction to it at no effect, and ``P`` the projection on
     that of the refitted ``nominal`` parameters (what their refit absorbs; a Coulomb level moves
     its static level with it, as discovery fits the excess, :mod:`trms.identify.discovery.excess`).
-    A magnitude the log cannot act on (an axis locked), or whose column the nominal ones absorb
-    (no magnitude ruled out), is left as fitted; None when every one is, or when the log shows the effect."""
+    The Wald statistic is ``|(I - P) S d|^2``, ``d`` the fitted magnitudes' distance from no
+    effect. A magnitude the log cannot act on (an axis locked), or whose column the nominal ones
+    absorb (no magnitude ruled out), is left as fitted; with none left there is no limit."""
     amplitudes = [p for p in rival.effect if not isinstance(rival.values[p.name], bool)]
-    if not amplitudes or gain >= _noise_only(len(amplitudes)):  # shown whichever of them the log can act on
-        return None
+    if not amplitudes:
+        return Showing(gain, math.nan, math.nan, None)
     at_zero = {**rival.values, **{p.name: _no_effect(p.name, rival.values) for p in amplitudes}}
     nominal = [n for n in nominal if n not in {p.name for p in amplitudes}]
     cols = prediction_sensitivities(replay, at_zero, [*(p.name for p in amplitudes), *nominal],
@@ -346,15 +373,21 @@ def at_detection_limit(replay: Replay, rival: Rival, nominal: Sequence[str], gai
     left = own - rest @ np.linalg.lstsq(rest, own, rcond=None)[0] if nominal else own
     norms = np.linalg.norm(left, axis=0)
     # locked out, or all absorbed (below the differences' error)
-    observable = [(p, float(n)) for p, n, whole in zip(amplitudes, norms, np.linalg.norm(own, axis=0))
+    observable = [k for k, (n, whole) in enumerate(zip(norms, np.linalg.norm(own, axis=0)))
                   if n > NUMERICAL_FLOOR * whole]
-    if not observable or gain >= _noise_only(len(observable)):
-        return None
+    if not observable:
+        return Showing(gain, math.nan, math.nan, None)
+    distance = np.array([float(rival.values[amplitudes[k].name]) - at_zero[amplitudes[k].name] for k in observable])
+    wald = float(np.sum(np.square(left[:, observable] @ distance)))
     values = dict(rival.values)
-    for p, norm in observable:
-        limit = at_zero[p.name] + (p.sign or 1.0) * UNSEEN_Z / norm
+    for k in observable:
+        p = amplitudes[k]
+        limit = at_zero[p.name] + (p.sign or 1.0) * UNSEEN_Z / float(norms[k])
         values[p.name] = min(max(limit, p.bounds[0]), p.bounds[1])
-    return replace(rival, values=values)
+    shown = Showing(gain, wald, _noise_only(len(observable)), replace(rival, values=values))
+    logger.info("%s on the log: likelihood ratio %.3g, Wald statistic %.3g (the quantile %.3g)", rival.label,
+                gain, wald, shown.quantile)
+    return shown
 
 
 def _fit_effect(replay: Replay, current: Mapping[str, Value], name: str, nominal: Sequence[Param],
