@@ -198,20 +198,48 @@ def test_augmented_fmu_description_says_that_alternatives_exist() -> None:
     assert description.endswith("<x>")  # the XML writer escaped it; parsing gives the text back
 
 
-def test_a_truth_that_does_not_simulate_is_drawn_again() -> None:
-    """The softening cubic pitch spring at its largest magnitude lets the beam escape on seed 1's
-    first nominal draws (the solver runs out of steps): the log comes from a later draw, which
-    its source names, and its truth is that draw's. A case that never simulates is one error."""
-    case = free_sweep.CASES["pitch_cubic_stiffness@3"]
-    log, truth = free_sweep.free_log(case, 1)
-    draw = int(log.source.split(":draw")[1].split(":")[0])
-    assert draw >= 1
-    assert truth["I_psi"] == free_sweep.draw_nominal(1 + free_sweep.REDRAW_STRIDE * draw)["I_psi"]
-    first, _ = free_sweep.free_log(case, 0)
-    assert ":draw" not in first.source
-    hopeless = free_sweep.FreeCase("escape", {"C_psi3": -10.0}, ("pitch_cubic_stiffness",))
+def test_a_truth_that_does_not_simulate_is_drawn_again(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A truth whose simulation fails is drawn again: the log comes from the next draw, which its
+    source names, and its truth is that draw's. A case that never simulates (a softening pitch
+    spring no stop can hold: the yaw rate runs away) is one error."""
+    from trms.runtime import core
+
+    measured = free_sweep._measured
+    calls: list[int] = []
+
+    def first_fails(*args: object) -> object:
+        calls.append(1)
+        if len(calls) == 1:
+            raise core.CoreError("the first draw does not simulate", 1)
+        return measured(*args)  # type: ignore[arg-type]
+
+    case = free_sweep.CASES["clean"]
+    monkeypatch.setattr(free_sweep, "_measured", first_fails)
+    log, truth = free_sweep.free_log(case, 0)
+    assert ":draw1:" in log.source and len(calls) == 2
+    assert truth["I_psi"] == free_sweep.draw_nominal(free_sweep.REDRAW_STRIDE)["I_psi"]
+    monkeypatch.setattr(free_sweep, "_measured", measured)
+    hopeless = free_sweep.FreeCase("escape", {"C_psi3": -1000.0}, ("pitch_cubic_stiffness",))
     with pytest.raises(free_sweep.FreeSweepError, match="no truth of 10 draws simulates"):
         free_sweep.free_log(hopeless, 0)
+
+
+@pytest.mark.parametrize(("case", "seed", "axis"), [("clean", 10, "psi"), ("clean", 1, "phi"),
+                                                    ("pitch_cubic_stiffness@3", 1, "psi")])
+def test_the_family_s_logs_stay_within_the_rig_s_stops(case: str, seed: int, axis: str) -> None:
+    """The family's truths have the rig's end stops, as ``trms synth``'s logs do: without them
+    seed 10's PRBS drove the clean beam over the top (pitch up to 498 rad in 40 s), seed 1's
+    squares turned the yaw past the cable's range, and the strongest softening pitch spring threw
+    the beam over on most draws. Each log stays within its rig's range but for a hit's
+    penetration (STOP_NEAR), and reaches it (these are the logs that did not)."""
+    from trms.model.rigs import STOP_NEAR
+
+    log, _ = free_sweep.free_log(free_sweep.CASES[case], seed)
+    low, high = free_sweep.RIG.pitch_range if axis == "psi" else free_sweep.RIG.yaw_range
+    x = log.channels[axis]
+    assert low - STOP_NEAR <= float(x.min()) and float(x.max()) <= high + STOP_NEAR
+    assert min(float(x.min()) - low, high - float(x.max())) < STOP_NEAR
+    assert ":draw" not in log.source
 
 
 def test_a_sine_of_an_angle_is_fitted_with_its_cosine() -> None:

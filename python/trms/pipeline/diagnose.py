@@ -195,7 +195,7 @@ def decimation_factor(dt: float) -> int:
     return max(1, int(math.floor(rate / MAX_RATE)))
 
 
-def _stops_reached(lg: Log, resolved: ResolvedParameters) -> ResolvedParameters:
+def stops_reached(lg: Log, resolved: ResolvedParameters) -> ResolvedParameters:
     """``resolved`` with the rig's stops on for each free axis whose log reaches them
     (:meth:`trms.model.rigs.ResolvedParameters.with_stops_reached`), with the log's notes."""
     locks = lock_parameters(lg.config.locked)
@@ -355,7 +355,7 @@ def analyse(lg: Log, fit_fraction: float, max_effects: int, emit: Reporter, time
     resolved = resolved or resolve_inputs()
     clock = time.perf_counter()
     lg = decimate(_trim_to_release(lg))
-    resolved = _stops_reached(lg, resolved)
+    resolved = stops_reached(lg, resolved)
     replay = make_replay(lg, parameters=resolved.overrides, fit_fraction=fit_fraction)
     pool = nominal_pool(replay)
     times.replay = time.perf_counter() - clock

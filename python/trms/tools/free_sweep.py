@@ -3,8 +3,9 @@
 Each log: both axes free, every nominal parameter of :data:`trms.identify.discovery.nominal.PRIORS`
 drawn from its prior (normal, clipped at 2 SD), 40 s at 100 Hz, 1.5 mrad white noise on the
 angles and a 4096-count encoder, one of the rig's usual excitations (multisine, squares, PRBS,
-a main command through zero) by seed; discovered as ``trms diagnose`` does (the nominal refit
-of what the log determines, the whole catalog). Cases:
+a main command through zero) by seed, the rig's end stops in the truth; discovered as ``trms
+diagnose`` does (the nominal refit of what the log determines, the rig's stops on in the baseline
+where the log reaches them, the whole catalog). Cases:
 
 * ``clean``; each catalog effect at three magnitudes spanning its plausible range (geometric
   quarter points of the range; of 1 % to 100 % of the largest magnitude for a signed one);
@@ -42,7 +43,9 @@ from trms.identify.discovery.nominal import pool as nominal_pool
 from trms.identify.replay import make_replay, steady_rotor_speed
 from trms.model import effects, scenarios
 from trms.model.description import Value, default_parameters
+from trms.model.rigs import DEFAULT_RIG, resolve_inputs, rig
 from trms.parallel import Engine, map_tasks
+from trms.pipeline.diagnose import stops_reached
 from trms.runtime import core
 
 logger = logging.getLogger(__name__)
@@ -55,12 +58,14 @@ EXCITATIONS = ("multisine", "squares", "prbs", "through_zero")
 #: Quarter points of an effect's plausible range: three magnitudes per effect.
 LEVELS = (0.25, 0.5, 0.75)
 CLEAN = "clean"
+#: The rig of the family's logs: its end stops are in every truth, as in ``trms synth``'s logs (a
+#: PRBS on some nominal draws drove the beam over the top, 80 turns in 40 s, without them), and
+#: its stops are on in the baseline where the log reaches them, as ``trms diagnose`` has them.
+RIG = rig(DEFAULT_RIG)
 #: Effect sizes (held-out excess over the noise, in noise units) of the detection curves' bins.
 SIZE_BINS = (0.0, 1.0, 3.0, 10.0, math.inf)
 #: Draws of a case's truth before its log is given up (:func:`free_log`), and the step between
-#: the nominal draws' seeds, beyond any seed a sweep uses. The softening cubic pitch spring at
-#: its largest magnitude (C_psi3 = -0.063) lets the beam escape over the top on about half the
-#: nominal draws (4 of the first 8 of seed 1), as a rig without stops would.
+#: the nominal draws' seeds, beyond any seed a sweep uses (a truth whose simulation fails).
 REDRAWS = 10
 REDRAW_STRIDE = 100_000
 
@@ -156,7 +161,8 @@ def _inputs(excitation: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _truth(case: FreeCase, seed: int, u0: np.ndarray, draw: int = 0) -> dict[str, Value]:
-    truth: dict[str, Value] = {**draw_nominal(seed + REDRAW_STRIDE * draw), **case.values}
+    truth: dict[str, Value] = {**RIG.values(), **RIG.stops(), **draw_nominal(seed + REDRAW_STRIDE * draw),
+                               **case.values}
     if "f_spsi" in truth:
         truth["f_spsi"] = max(float(truth["f_spsi"]), 1.2 * float(truth["f_cpsi"]))
     if "f_sphi" in truth:
@@ -299,7 +305,7 @@ def run_free(name: str, seed: int) -> FreeOutcome:
     clock = time.perf_counter()
     try:
         log, _ = free_log(case, seed)
-        replay = make_replay(log)
+        replay = make_replay(log, parameters=stops_reached(log, resolve_inputs()).overrides)
         disc = discover(replay, pool=nominal_pool(replay, log_setting(replay)))
     except Exception as exc:  # noqa: BLE001 -- recorded, logged with its traceback and counted
         return failed_outcome(name, seed, clock, exc)
