@@ -315,12 +315,35 @@ def _identifiability(
     return dict(zip(names, map(float, rel)))
 
 
+def structural_groups(sparsity: np.ndarray, columns: Sequence[int]) -> list[list[int]]:
+    """``columns`` of a Jacobian in groups of columns that share no nonzero row (structurally
+    orthogonal, Curtis, Powell and Reid 1974), greedily in order: one residual evaluation
+    differences a whole group, each row taken as the derivative by the one column it belongs to.
+    A multiple-shooting fit's node states act on their own interval only, so all of one state's
+    nodes but neighbours (their continuity rows) fall into two groups."""
+    groups: list[list[int]] = []
+    rows: list[np.ndarray] = []
+    for k in columns:
+        for group, taken in zip(groups, rows):
+            if not np.any(taken & sparsity[:, k]):
+                group.append(k)
+                taken |= sparsity[:, k]
+                break
+        else:
+            groups.append([k])
+            rows.append(sparsity[:, k].copy())
+    return groups
+
+
 def _forward_differences(
     residual: Callable[[np.ndarray], np.ndarray], z: np.ndarray, r0: np.ndarray,
     upper: np.ndarray, step: float, columns: Sequence[int] | None = None, jac: np.ndarray | None = None,
+    sparsity: np.ndarray | None = None,
 ) -> np.ndarray:
     """Jacobian by forward differences with the absolute step ``step`` in z (only the given
-    ``columns`` of ``jac``, when given: the others come from sensitivities).
+    ``columns`` of ``jac``, when given: the others come from sensitivities); with a ``sparsity``
+    pattern (residuals x parameters, True where a residual can depend on a parameter), one
+    residual evaluation per :func:`structural_groups` group, the same numbers as one per column.
 
     The coordinates are normalised, so one absolute step suits all of them.  (scipy's
     ``diff_step`` is relative to ``|z|`` and collapses to 1.5e-8 at ``z = 0``, the start of every
@@ -328,11 +351,15 @@ def _forward_differences(
     a forward one would leave the upper bound.
     """
     jac = np.empty((r0.size, z.size)) if jac is None else jac
-    for k in range(z.size) if columns is None else columns:
-        h = step if z[k] + step <= upper[k] else -step
+    chosen = range(z.size) if columns is None else columns
+    groups = [[k] for k in chosen] if sparsity is None else structural_groups(sparsity, list(chosen))
+    for group in groups:
+        h = np.array([step if z[k] + step <= upper[k] else -step for k in group])
         zk = z.copy()
-        zk[k] += h
-        jac[:, k] = (residual(zk) - r0) / h
+        zk[group] += h
+        d = residual(zk) - r0
+        for k, hk in zip(group, h):
+            jac[:, k] = d / hk if sparsity is None else np.where(sparsity[:, k], d, 0.0) / hk
     return jac
 
 
@@ -370,6 +397,7 @@ def fit(
     correlation_limit: float = CORRELATION_LIMIT,
     sensitivity: SensitivityModel | None = None,
     analytic: Sequence[str] = (),
+    sparsity: np.ndarray | None = None,
 ) -> FitResult:
     """Output-error least squares: find ``x`` minimising ``||w * (simulate(x) - measured)||^2``.
 
@@ -387,6 +415,10 @@ def fit(
     differences. The chain rule takes them to the solver's coordinates: ``dr/dz = w * dy/dx *
     dx/dz``, with ``dx/dz = x`` in log space and ``scale`` otherwise. The prediction of that run
     serves as the residual the differences start from; it counts as one simulation.
+
+    ``sparsity`` (bool, ``measured.size`` x parameters, True where a residual can depend on a
+    parameter) lets one simulation difference several parameters that act on disjoint residuals
+    (:func:`structural_groups`).
     """
     names_t = tuple(names)
     if len(set(names_t)) != len(names_t) or not names_t:
@@ -404,6 +436,8 @@ def fit(
     coords = _coordinates(names_t, start, lo, hi, scale, log_space)
     if y.size <= len(names_t):
         raise CalibrationError(f"{y.size} measurements cannot determine {len(names_t)} parameters")
+    if sparsity is not None and np.shape(sparsity) != (y.size, len(names_t)):
+        raise CalibrationError(f"sparsity pattern of shape {np.shape(sparsity)}, expected {(y.size, len(names_t))}")
 
     def predict(z: np.ndarray) -> np.ndarray:
         values = coords.values(z)
@@ -454,7 +488,7 @@ def fit(
     def jacobian(z: np.ndarray) -> np.ndarray:
         if not covered:
             r0 = last["r"] if "z" in last and np.array_equal(last["z"], z) else residual(z)
-            return _forward_differences(residual, z, r0, zhi, diff_step)
+            return _forward_differences(residual, z, r0, zhi, diff_step, sparsity=sparsity)
         values = coords.values(z)
         try:
             pred, dpred = sensitivity(values)
@@ -473,7 +507,7 @@ def fit(
         for k, n in enumerate(names_t):
             if n in covered:
                 jac[:, k] = (dpred[..., covered[n]] * w).ravel() * dx_dz[k]
-        return _forward_differences(residual, z, r0, zhi, diff_step, by_differences, jac)
+        return _forward_differences(residual, z, r0, zhi, diff_step, by_differences, jac, sparsity)
 
     # The Jacobian is tall and thin (samples x parameters): its SVD gains nothing from BLAS
     # threads, which only contend for the cores, and oversubscribe them when fits run in
@@ -543,7 +577,7 @@ def fit(
                    {n: (float(a), float(b)) for n, a, b in zip(names_t, physical_lo, physical_hi)}, scale,
                    log_space=result.log_space, weights=weights, diff_step=diff_step, max_nfev=max_nfev,
                    rel_se_limit=rel_se_limit, correlation_limit=correlation_limit, sensitivity=sensitivity,
-                   analytic=analytic)
+                   analytic=analytic, sparsity=sparsity)
     return result
 
 

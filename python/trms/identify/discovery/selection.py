@@ -28,12 +28,12 @@ from trms.identify.discovery.candidates import (
     generic_param,
     log_setting,
     nominal_param,
-    nuisance_names,
     phase_partners,
 )
+from trms.identify.discovery.baseline import fit_baseline
 from trms.identify.discovery.cautions import cautions
 from trms.identify.discovery.nominal import (FAR_FROM_PRIOR, PRIOR, NominalChoice, farthest_from_prior,
-                                            held_out_directions, select_nominal)
+                                            held_out_directions)
 from trms.identify.discovery.results import AcceptedEffect, Alternative, CandidateScore, Discovery, DiscoveryError
 from trms.identify.discovery.scoring import (
     ACCEPT_Z,
@@ -537,21 +537,9 @@ def _discover(replay: Replay, nominal: Sequence[str], pool: Sequence[str], candi
 
     names = _check_names(candidates, (*nominal, *pool), replay)
     setting = log_setting(replay)
-    nuisance = nuisance_names(setting)
-    choice = select_nominal(replay, replay.base, [n for n in pool if n not in nominal],
-                            [*nuisance, *(n for n in nominal if n not in nuisance)])
-    nominal = (*nominal, *choice.chosen)
-    if choice.chosen:
-        say(f"baseline: the log determines {', '.join(choice.chosen)}", Stage.BASELINE)
-    nominal = (*nominal, *(n for n in nuisance if n not in nominal))
-    say(f"baseline: refitting {', '.join(nominal) or 'nothing'}", Stage.BASELINE)
-    current: dict[str, Value] = dict(replay.base)
-    nominal_params = [nominal_param(n, float(current[n])) for n in nominal]
-    try:
-        baseline = converged_fit(replay, current, nominal_params)
-    except (CalibrationError, core.CoreError) as exc:
-        raise DiscoveryError(f"the baseline refit of {', '.join(nominal)} failed: {exc}; check the log "
-                             "and the nominal parameter names") from exc
+    fitted = fit_baseline(replay, nominal, pool, lambda message: say(message, Stage.BASELINE))
+    nominal, choice, baseline = fitted.refitted, fitted.choice, fitted.fitted
+    nominal_params = fitted.params(replay.base)
     st = _State(dict(baseline.values), baseline, unrefitted=tuple(n for n in pool if n not in nominal))
     for round_no in range(1, max_effects + 1):
         pick = _round(replay, st, names, setting, nominal, round_no, say, evaluate_all)
@@ -567,7 +555,7 @@ def _discover(replay: Replay, nominal: Sequence[str], pool: Sequence[str], candi
         say(f"round {round_no}: accepted {chosen.candidate.name}; joint refit for the next round")
         _converge(replay, st, nominal_params)
         _prune(replay, st, nominal_params, round_no, say)
-    return _conclude(replay, st, nominal_params, baseline, choice, say)
+    return _conclude(replay, st, nominal_params, baseline, choice, fitted.start, say)
 
 
 def _prune(replay: Replay, st: _State, nominal_params: Sequence[Param], round_no: int, say: Progress) -> None:
@@ -621,7 +609,7 @@ def _converge(replay: Replay, st: _State, nominal_params: Sequence[Param]) -> No
 
 
 def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], baseline: Fitted,
-              choice: NominalChoice, say: Progress) -> Discovery:
+              choice: NominalChoice, start: str, say: Progress) -> Discovery:
     baseline_names = [p.name for p in nominal_params]
     base_consistent, base_reports = st.consistent(replay, baseline, baseline_names)
     decision: dict[str, object] = {
@@ -629,7 +617,8 @@ def _conclude(replay: Replay, st: _State, nominal_params: Sequence[Param], basel
         "baseline_holdout_noise_ratio": _noise_ratios(replay, base_reports),
         "acceptance": {"min_relative_improvement": MIN_RELATIVE_IMPROVEMENT, "z": ACCEPT_Z},
     }
-    nominal_info = {**choice.to_dict(), "baseline_standard_errors": _nominal_se(baseline, baseline_names)}
+    nominal_info = {**choice.to_dict(), "baseline_start": start,
+                    "baseline_standard_errors": _nominal_se(baseline, baseline_names)}
     if not st.accepted:
         name = conclusion.verdict(False, False, base_consistent)
         signature = None if base_consistent else residual_signature(replay, base_reports)

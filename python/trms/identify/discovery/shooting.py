@@ -283,10 +283,49 @@ def _true_state(result: core.CoreResult, state: str, values: Mapping[str, float 
     return result[state] - offset
 
 
+#: Half-width of the local quadratic through the measured angles that anchors a node's angle and
+#: rate (:func:`anchored_nodes`): 50 ms, so a 1 kHz log's window holds as many samples' worth of
+#: time as a 100 Hz one's, and the rate's error from 1.5 mrad of noise is about 0.02 rad/s.
+ANCHOR_HALF_WINDOW = 0.05  # s
+
+
+def _local_quadratic(t: np.ndarray, y: np.ndarray, i: int) -> tuple[float, float]:
+    """Value and slope at ``t[i]`` of the least-squares quadratic through ``y`` within
+    ANCHOR_HALF_WINDOW of it."""
+    near = np.abs(t - t[i]) <= ANCHOR_HALF_WINDOW + 1e-12
+    c = np.polyfit(t[near] - t[i], y[near], 2)
+    return float(c[2]), float(c[1])
+
+
+def anchored_nodes(replay: Replay, values: Mapping[str, float | int | bool], states: Sequence[str],
+                   samples: Sequence[int], simulated: core.CoreResult) -> dict[tuple[int, str], float]:
+    """Each state at each sample index, from the measurements where they show it: an angle and its
+    rate from the local quadratic through the measured angle (less its sensor offset: the states
+    are true angles), a rotor speed from its measured channel; from the ``simulated`` run
+    elsewhere (an unmeasured rotor speed follows its command alone)."""
+    nodes = {}
+    for i in samples:
+        for state in states:
+            angle = state.removesuffix("_dot")
+            if angle in ("psi", "phi") and angle in replay.channels:
+                value, slope = _local_quadratic(replay.t, replay.measured[:, replay.channels.index(angle)], i)
+                nodes[i, state] = slope if state.endswith("_dot") else value - float(values.get(f"{angle}_offset", 0.0))
+            elif state in replay.channels:
+                nodes[i, state] = _local_quadratic(replay.t, replay.measured[:, replay.channels.index(state)], i)[0]
+            else:
+                nodes[i, state] = float(_true_state(simulated, state, values)[i])
+    return nodes
+
+
+def _node_name(j: int, state: str) -> str:
+    """Node j's state: the core's own start parameter at the first node."""
+    return f"{state}_start" if j == 0 else f"node{j}_{state}"
+
+
 def multiple_shooting_fit(replay: Replay, current: Mapping[str, float | int | bool],
                           names: Sequence[str], bounds: Mapping[str, tuple[float, float]] | None = None,
                           scale: Mapping[str, float] | None = None, *, interval: float = SHOOTING_INTERVAL,
-                          max_nfev: int = REFIT_NFEV) -> FitResult:
+                          max_nfev: int = REFIT_NFEV, anchored: bool = False) -> FitResult:
     """Output-error fit of ``names`` on the fit segment by multiple shooting.
 
     The fit segment is cut into intervals of about ``interval`` seconds; each interval starts
@@ -296,8 +335,12 @@ def multiple_shooting_fit(replay: Replay, current: Mapping[str, float | int | bo
     A long open-loop run whose single-shooting sensitivity explodes (a lightly damped yaw over
     minutes) is then fitted interval by interval. The input delay buffer starts empty in each
     interval (the delayed input before ``t_j + T_d`` is the interval's first input): a bias of at
-    most ``T_d`` per interval start. The returned FitResult's ``names`` include the node states
-    (``node{j}_{state}``).
+    most ``T_d`` per interval start. The node states start where the run at ``current`` puts
+    them, or, ``anchored``, where the measurements put them (:func:`anchored_nodes`): then no
+    interval inherits the error of a start far from the log. A node state acts on its own interval
+    and continuity defects only, which the Jacobian's sparsity pattern tells the differences
+    (:func:`trms.identify.fitting.structural_groups`). The returned FitResult's ``names`` include
+    the node states (``node{j}_{state}``, and the first node's ``{state}_start``).
     """
     setting = log_setting(replay)
     states = _state_names(setting)
@@ -305,9 +348,17 @@ def multiple_shooting_fit(replay: Replay, current: Mapping[str, float | int | bo
     k = max(1, int(round(replay.t[n - 1] - replay.t[0]) / interval))
     edges = np.linspace(0, n - 1, k + 1).round().astype(int)
     full_first = core.simulate(replay.t[:n] - replay.t[0], replay.u[:n], with_starts(replay, current))
-    nodes = {f"node{j}_{s}": float(_true_state(full_first, s, current)[edges[j]]) for j in range(k) for s in states}
+    first = {(int(e), st): float(_true_state(full_first, st, current)[e]) for e in edges[:1] for st in states}
+    later = anchored_nodes(replay, current, states, edges[1:k], full_first) if anchored else {
+        (int(e), st): float(_true_state(full_first, st, current)[e]) for e in edges[1:k] for st in states}
+    starts = {**first, **later}
+    node_names = [_node_name(j, st) for j in range(k) for st in states]
+    nodes = {_node_name(j, st): starts[int(edges[j]), st] for j in range(k) for st in states
+             if _node_name(j, st) not in names}
+    fitted = [*names, *nodes]
     sigma = replay.sigma
     y = replay.measured[:n] / sigma
+    channels = len(replay.channels)
 
     def simulate(values: Mapping[str, float]) -> np.ndarray:
         params = with_starts(replay, {**current, **{m: values[m] for m in names}})
@@ -315,23 +366,59 @@ def multiple_shooting_fit(replay: Replay, current: Mapping[str, float | int | bo
         for j in range(k):
             a, b = edges[j], edges[j + 1]
             p = dict(params)
-            p.update({f"{s}_start": values[f"node{j}_{s}"] for s in states})
+            p.update({f"{st}_start": values[_node_name(j, st)] for st in states})
             r = core.simulate(replay.t[a:b + 1] - replay.t[a], replay.u[a:b + 1], p)
             seg = outputs(replay, r) / sigma
             outs.append(seg[:-1] if j < k - 1 else seg)
             if j < k - 1:
-                defects += [CONTINUITY_WEIGHT * (_true_state(r, s, params)[-1] - values[f"node{j + 1}_{s}"])
-                            / _STATE_SCALE[s]
-                            for s in states]
+                defects += [CONTINUITY_WEIGHT * (_true_state(r, st, params)[-1] - values[_node_name(j + 1, st)])
+                            / _STATE_SCALE[st]
+                            for st in states]
         return np.concatenate([np.concatenate(outs).ravel(), np.asarray(defects)])
 
+    sparsity = np.ones((n * channels + (k - 1) * len(states), len(fitted)), dtype=bool)
+    for j in range(k):
+        for i, st in enumerate(states):
+            column = sparsity[:, fitted.index(_node_name(j, st))]
+            column[:] = False
+            end = edges[j + 1] if j < k - 1 else n
+            column[edges[j] * channels:end * channels] = True
+            defects = n * channels + len(states) * np.arange(max(j - 1, 0), min(j + 1, k - 1))
+            for row in defects:
+                column[row:row + len(states)] = True
     measured = np.concatenate([y.ravel(), np.zeros((k - 1) * len(states))])
     x0 = {**{m: float(current[m]) for m in names}, **nodes}
     all_bounds = dict(bounds or {})
-    all_scale = {**(scale or {}), **{m: _STATE_SCALE[m.split("_", 1)[1]] for m in nodes}}
+    all_scale = {**(scale or {}), **{m: _STATE_SCALE[_node_state(m)] for m in node_names if m not in names}}
     log_space = [m for m in names if all_bounds.get(m, (-1.0, 0.0))[0] >= 0.0 and float(current[m]) > 0.0]
-    return fit(simulate, measured, [*names, *nodes], x0, all_bounds, all_scale, log_space=log_space,
-               max_nfev=max_nfev)
+    return fit(simulate, measured, fitted, x0, all_bounds, all_scale, log_space=log_space,
+               max_nfev=max_nfev, sparsity=sparsity)
+
+
+def _node_state(name: str) -> str:
+    return name.removesuffix("_start") if name.endswith("_start") else name.split("_", 1)[1]
+
+
+#: Interval lengths of :func:`anchored_start`'s continuation: short intervals first, over which no
+#: parameter error carries a state far; then longer ones, which show the parameters more of each
+#: interval's dynamics before single shooting takes over.
+ANCHOR_INTERVALS = (2.0, 5.0)  # s
+
+
+def anchored_start(replay: Replay, current: Mapping[str, float | int | bool],
+                   params: Sequence[Param]) -> dict[str, float | int | bool]:
+    """``current`` with ``params`` fitted by anchored multiple shooting
+    (:func:`multiple_shooting_fit`) over ANCHOR_INTERVALS in turn, each from the last: a start for
+    single shooting where that is trapped (:mod:`trms.identify.discovery.baseline`)."""
+    values = dict(current)
+    names = [p.name for p in params]
+    bounds = {p.name: p.bounds for p in params}
+    scale = {p.name: p.scale for p in params if p.scale is not None}
+    for interval in ANCHOR_INTERVALS:
+        x0 = {n: clip_start(p, float(values[n])) for n, p in zip(names, params)}
+        result = multiple_shooting_fit(replay, {**values, **x0}, names, bounds, scale, interval=interval, anchored=True)
+        values.update({n: result.values[n] for n in names})
+    return values
 
 
 def final_refit(replay: Replay, current: Values, params: Sequence[Param]) -> tuple[Fitted, dict[str, object]]:
