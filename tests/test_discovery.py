@@ -18,6 +18,7 @@ import pytest
 from trms.data.logs import load_log
 from trms.identify import discovery
 from trms.identify.discovery import Discovery, discover
+from trms.identify.fitting import CalibrationError, fit, structural_groups
 from trms.identify.replay import make_replay
 from trms.model import scenarios
 from trms.model.effects import CATALOG
@@ -214,3 +215,31 @@ def test_estimation_error_of_the_refitted_parameters_is_not_called_structure(tmp
     plain = discovery.noise_verdicts(discovery.holdout_reports(replay, replay.simulate(disc.baseline)))
     assert not all(plain)
     assert disc.verdict == "no_significant_effect", disc.signature
+
+
+def test_grouped_differences_give_the_column_by_column_fit() -> None:
+    """Structurally orthogonal columns differenced together (fitting.structural_groups) are the
+    same numbers as one column at a time, so the whole fit is the same to the bit, with fewer
+    simulations: four offsets on disjoint blocks and one shared gain."""
+    t = np.linspace(0.0, 1.0, 40)
+    truth = {"g": 1.5, "a0": 0.1, "a1": -0.2, "a2": 0.3, "a3": 0.05}
+
+    def simulate(v: dict[str, float]) -> np.ndarray:
+        blocks = [v["g"] * np.sin(3 * t + j) ** 2 + v[f"a{j}"] * t for j in range(4)]
+        return np.concatenate(blocks)
+
+    y = simulate(truth) + 1e-3 * np.random.default_rng(0).standard_normal(160)
+    names = ["g", "a0", "a1", "a2", "a3"]
+    pattern = np.zeros((160, 5), dtype=bool)
+    pattern[:, 0] = True
+    for j in range(4):
+        pattern[40 * j:40 * (j + 1), j + 1] = True
+    assert structural_groups(pattern, range(5)) == [[0], [1, 2, 3, 4]]
+    x0 = {"g": 1.0, "a0": 0.0, "a1": 0.0, "a2": 0.0, "a3": 0.0}
+    scale = dict.fromkeys(names, 1.0)
+    dense = fit(simulate, y, names, x0, scale=scale, log_space=())
+    grouped = fit(simulate, y, names, x0, scale=scale, log_space=(), sparsity=pattern)
+    assert grouped.values == dense.values
+    assert grouped.n_simulations < dense.n_simulations
+    with pytest.raises(CalibrationError, match="sparsity pattern"):
+        fit(simulate, y, names, x0, scale=scale, sparsity=pattern[:10])

@@ -15,11 +15,13 @@ from trms.data import TRAS_LOGS
 from trms.data.logs import load_log
 from trms.identify.diagnostics import channel_report, is_consistent_with_noise
 from trms.identify.discovery import discover, select_nominal
+from trms.identify.discovery.baseline import reaches_stop
 from trms.identify.discovery.candidates import Param, log_setting, nominal_param, nuisance_names
 from trms.identify.discovery.scoring import set_supports
 from trms.identify.discovery.shooting import Fitted, output_error
 from trms.identify.replay import Replay, make_replay
-from trms.pipeline.diagnose import _trim_to_release, nominal_pool
+from trms.model.rigs import resolve_inputs
+from trms.pipeline.diagnose import _trim_to_release, nominal_pool, stops_reached
 from trms.tools import free_sweep
 
 
@@ -40,6 +42,25 @@ def test_a_free_log_determines_every_nominal_parameter_and_the_refit_finds_them(
     disc = discover(replay, pool=nominal_pool(replay), candidates=())
     chosen = disc.nominal_choice["chosen"]
     assert set(chosen) == {n for n in truth if n in nominal_pool(replay)}
+    errors = disc.nominal_choice["baseline_standard_errors"]
+    off = {n: (disc.baseline[n] - truth[n]) / errors[n] for n in chosen}
+    assert all(abs(z) <= 4.0 for z in off.values()), off
+    assert disc.verdict == "no_significant_effect", disc.statement
+
+
+def test_a_log_that_bangs_the_stops_gets_its_baseline_from_the_anchored_start() -> None:
+    """Seed 10's PRBS throws the beam against both stops. Single shooting from the nominal values
+    is trapped far above the noise (89 x on the fit segment), and the selection at the nominal
+    values leaves I_psi and k_tm out; the anchored multiple-shooting start
+    (identify.discovery.baseline) takes all 16, within 4 standard errors of the truth (as above),
+    and the residual is noise."""
+    log, truth = free_sweep.free_log(free_sweep.CASES[free_sweep.CLEAN], 10)
+    replay = make_replay(log, parameters=stops_reached(log, resolve_inputs()).overrides)
+    assert reaches_stop(replay)
+    disc = discover(replay, pool=nominal_pool(replay), candidates=())
+    assert disc.nominal_choice["baseline_start"] == "anchored multiple shooting"
+    chosen = disc.nominal_choice["chosen"]
+    assert {"I_psi", "k_tm"} <= set(chosen)
     errors = disc.nominal_choice["baseline_standard_errors"]
     off = {n: (disc.baseline[n] - truth[n]) / errors[n] for n in chosen}
     assert all(abs(z) <= 4.0 for z in off.values()), off

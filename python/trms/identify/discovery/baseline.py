@@ -32,7 +32,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from trms.identify.discovery.candidates import Param, log_setting, nominal_param, nuisance_names
 from trms.identify.discovery.nominal import NominalChoice, select_nominal
@@ -54,12 +54,15 @@ STOP_STIFFNESS = ("k_stop_psi", "k_stop_phi")
 
 @dataclass(frozen=True)
 class Baseline:
-    """The baseline fit, its nominal choice, the names it refitted (nuisance last) and its start."""
+    """The baseline fit, its nominal choice, the names it refitted (nuisance last), its start, and
+    whether its first start was trapped (then every candidate's fit gets an anchored start too:
+    :func:`trms.identify.discovery.selection._anchored_candidate`)."""
 
     fitted: Fitted
     choice: NominalChoice
     refitted: tuple[str, ...]
     start: str
+    trapped: bool = False
 
     def params(self, values: Mapping[str, Value]) -> list[Param]:
         return [nominal_param(n, float(values[n])) for n in self.refitted]
@@ -108,17 +111,17 @@ def fit_baseline(replay: Replay, nominal: Sequence[str], pool: Sequence[str],
         point = anchored_start(replay, dict(replay.base), [nominal_param(n, float(replay.base[n])) for n in wide])
     except (CalibrationError, core.CoreError) as exc:
         logger.info("anchored start failed (%s); the baseline from the nominal values stays", exc)
-        return first
+        return replace(first, trapped=True)
     again = select_nominal(replay, point, others, fixed)
     names = _refitted(nominal, again, nuisance)
     start = {**replay.base, **{n: point[n] for n in names}}
     try:
-        second = Baseline(_single(replay, start, names), again, names, "anchored multiple shooting")
+        second = Baseline(_single(replay, start, names), again, names, "anchored multiple shooting", True)
     except DiscoveryError as exc:
         logger.info("refit from the anchored start failed (%s); the baseline from the nominal values stays", exc)
-        return first
+        return replace(first, trapped=True)
     cost = prediction_cost(replay, second.fitted.prediction)
     if cost >= prediction_cost(replay, first.fitted.prediction):
-        return first
+        return replace(first, trapped=True)
     say(f"baseline: {math.sqrt(cost):.3g} x the noise from the anchored start, refitting {', '.join(names)}")
     return second

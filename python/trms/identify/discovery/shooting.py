@@ -325,13 +325,14 @@ def _node_name(j: int, state: str) -> str:
 def multiple_shooting_fit(replay: Replay, current: Mapping[str, float | int | bool],
                           names: Sequence[str], bounds: Mapping[str, tuple[float, float]] | None = None,
                           scale: Mapping[str, float] | None = None, *, interval: float = SHOOTING_INTERVAL,
-                          max_nfev: int = REFIT_NFEV, anchored: bool = False) -> FitResult:
+                          max_nfev: int = REFIT_NFEV, anchored: bool = False,
+                          weight: float = CONTINUITY_WEIGHT) -> FitResult:
     """Output-error fit of ``names`` on the fit segment by multiple shooting.
 
     The fit segment is cut into intervals of about ``interval`` seconds; each interval starts
     from free initial states (the free axes' angle and rate, the driven rotors'
     speed), simulated with the ``*_start`` parameters of the core, and continuity defects
-    ``(x_end(j) - s(j+1)) / scale`` weighted by ``CONTINUITY_WEIGHT`` join the output residuals.
+    ``(x_end(j) - s(j+1)) / scale`` weighted by ``weight`` join the output residuals.
     A long open-loop run whose single-shooting sensitivity explodes (a lightly damped yaw over
     minutes) is then fitted interval by interval. The input delay buffer starts empty in each
     interval (the delayed input before ``t_j + T_d`` is the interval's first input): a bias of at
@@ -371,7 +372,7 @@ def multiple_shooting_fit(replay: Replay, current: Mapping[str, float | int | bo
             seg = outputs(replay, r) / sigma
             outs.append(seg[:-1] if j < k - 1 else seg)
             if j < k - 1:
-                defects += [CONTINUITY_WEIGHT * (_true_state(r, st, params)[-1] - values[_node_name(j + 1, st)])
+                defects += [weight * (_true_state(r, st, params)[-1] - values[_node_name(j + 1, st)])
                             / _STATE_SCALE[st]
                             for st in states]
         return np.concatenate([np.concatenate(outs).ravel(), np.asarray(defects)])
@@ -399,24 +400,34 @@ def _node_state(name: str) -> str:
     return name.removesuffix("_start") if name.endswith("_start") else name.split("_", 1)[1]
 
 
-#: Interval lengths of :func:`anchored_start`'s continuation: short intervals first, over which no
-#: parameter error carries a state far; then longer ones, which show the parameters more of each
-#: interval's dynamics before single shooting takes over.
-ANCHOR_INTERVALS = (2.0, 5.0)  # s
+#: :func:`anchored_start`'s continuation, as (interval length in s, continuity weight) stages,
+#: ANCHOR_NFEV evaluations each. Short intervals first, over which no parameter error carries a
+#: state far, with a weak weight, so the nodes can follow the data while the parameters move.
+#: Then full weight, and then longer intervals, which show the parameters more of each
+#: interval's dynamics before single shooting takes over. On the free family's seed-10 PRBS log
+#: with a dead zone of 0.0707 on both motors, from the nominal values and the dead zone's
+#: smallest grid start (0.02), this schedule ends at 0.0703 and 0.0698, 1.07 x the noise on the
+#: fit segment. Full weight from the start ends at 0.157 and 0.141, 181 x. Starting at 1 s
+#: intervals ends at 0.398, 142 x.
+ANCHOR_SCHEDULE = ((2.0, 10.0), (2.0, CONTINUITY_WEIGHT), (5.0, CONTINUITY_WEIGHT))
+ANCHOR_NFEV = 60
 
 
 def anchored_start(replay: Replay, current: Mapping[str, float | int | bool],
                    params: Sequence[Param]) -> dict[str, float | int | bool]:
     """``current`` with ``params`` fitted by anchored multiple shooting
-    (:func:`multiple_shooting_fit`) over ANCHOR_INTERVALS in turn, each from the last: a start for
-    single shooting where that is trapped (:mod:`trms.identify.discovery.baseline`)."""
+    (:func:`multiple_shooting_fit`) through ANCHOR_SCHEDULE, each stage from the last: a start
+    for single shooting where that is trapped (:mod:`trms.identify.discovery.baseline`)."""
     values = dict(current)
     names = [p.name for p in params]
     bounds = {p.name: p.bounds for p in params}
     scale = {p.name: p.scale for p in params if p.scale is not None}
-    for interval in ANCHOR_INTERVALS:
+    for interval, weight in ANCHOR_SCHEDULE:
         x0 = {n: clip_start(p, float(values[n])) for n, p in zip(names, params)}
-        result = multiple_shooting_fit(replay, {**values, **x0}, names, bounds, scale, interval=interval, anchored=True)
+        result = multiple_shooting_fit(replay, {**values, **x0}, names, bounds, scale, interval=interval,
+                                       max_nfev=ANCHOR_NFEV, anchored=True, weight=weight)
+        logger.info("anchored multiple shooting over %g s intervals, weight %g: %s after %d evaluations, RMS %.3g",
+                    interval, weight, result.message, result.nfev, result.rmse)
         values.update({n: result.values[n] for n in names})
     return values
 
