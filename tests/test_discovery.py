@@ -243,3 +243,28 @@ def test_grouped_differences_give_the_column_by_column_fit() -> None:
     assert grouped.n_simulations < dense.n_simulations
     with pytest.raises(CalibrationError, match="sparsity pattern"):
         fit(simulate, y, names, x0, scale=scale, sparsity=pattern[:10])
+
+
+def test_anchored_nodes_read_the_states_from_the_measured_angles() -> None:
+    """A node's angle and rate come from the local quadratic through ±50 ms of the measured angle
+    (shooting.anchored_nodes). At 100 Hz with 1.5 mrad of noise and the encoder's 1.53 mrad step
+    (1.56 mrad in all) the symmetric window's slope has a standard error of
+    1.56e-3 / sqrt(sum t^2) = 1.56e-3 / sqrt(0.011) = 0.015 rad/s and its value about 0.7 mrad.
+    Over 60 nodes of a free multisine log the RMS errors stay within twice those (the RMS of 60
+    normal errors is within 20 % of its SD at 3 sigma; the rest is the cubic term's bias)."""
+    from trms.identify.discovery.shooting import anchored_nodes
+    from trms.runtime import core
+    from trms.tools import free_sweep
+
+    log, truth = free_sweep.free_log(free_sweep.CASES[free_sweep.CLEAN], 0)
+    replay = make_replay(log)
+    states = ("psi", "psi_dot", "phi", "phi_dot", "omega_m")
+    true = core.simulate(replay.t - replay.t[0], replay.u, truth)
+    samples = list(range(100, replay.split.n - 100, 60))
+    nodes = anchored_nodes(replay, truth, states, samples, true)
+    error = {s: np.array([nodes[i, s] - true[s][i] for i in samples]) for s in states}
+    rms = {s: float(np.sqrt(np.mean(e ** 2))) for s, e in error.items()}
+    assert len(samples) >= 60
+    assert rms["psi"] < 1.4e-3 and rms["phi"] < 1.4e-3, rms
+    assert rms["psi_dot"] < 0.03 and rms["phi_dot"] < 0.03, rms
+    assert rms["omega_m"] == 0.0  # an unmeasured rotor speed is the run's own

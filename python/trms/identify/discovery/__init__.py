@@ -17,7 +17,9 @@ Method:
    determines (:func:`~trms.identify.discovery.nominal.select_nominal`), and the initial states
    of the free axes and driven rotors as nuisance parameters, are refitted by output error on
    the fit segment (:func:`trms.identify.fitting.fit`), so every candidate is compared with a
-   model that had the same chance to absorb the residual.
+   model that had the same chance to absorb the residual. On a log that strikes a stop, a
+   baseline that single shooting leaves far from the noise gets a second start by anchored
+   multiple shooting, and so does every candidate (:mod:`trms.identify.discovery.baseline`).
 2. **Weak form.** For each free degree of freedom the residual generalised torque is projected on
    compactly supported C2 bumps ``phi_k`` (support ``2*half_width``, disjoint supports on
    the fit segment). The inertial terms are moved onto the test functions by parts

@@ -24,7 +24,9 @@ segment gets a second start.
 
 The second baseline replaces the first only where its fit-segment cost is lower. On the seed-10
 clean log it reaches 0.98 x on the fit segment and 1.05 x held out, with every parameter within
-0.3 % of the truth. The report says which start won (``nominal_choice.baseline_start``).
+0.3 % of the truth. The report says which start won (``nominal_choice.baseline_start``). An
+effect the baseline lacks keeps both starts from the noise. So once the first start is trapped,
+:attr:`Baseline.trapped` gives every candidate's fit an anchored start as well.
 """
 
 from __future__ import annotations

@@ -365,7 +365,8 @@ def _record_rejected(st: _State, s: Scored, extra: Sequence[Finding] = ()) -> No
 def _round(replay: Replay, st: _State, names: Sequence[str], setting: LogSetting, nominal: Sequence[str],
            round_no: int, say: Progress, evaluate_all: Mapper) -> Pick | None:
     nominal_params = _joint_params(st, [nominal_param(n, float(st.current[n])) for n in nominal])
-    done = {e.name for e in st.accepted} | set(effects.active(st.current))
+    done = {e.name for e in st.accepted} | {n for n in effects.active(st.current)
+                                            if not effects.CATALOG[n].tested_while_on}
     screen = weak_screen(replay, st.current, setting, nominal,
                          generic_library(setting, nominal) if GENERIC in names else ())
     torque: list[tuple[float, Candidate, dict[str, float]]] = []

@@ -225,7 +225,7 @@ EFFECTS: tuple[Effect, ...] = (
             _p("c_stop", 0.05, 5.0, off=1.0, switch=False, sign=1.0)),
            "mechanical end stops of pitch and yaw: a stiff, damped contact (Hunt-Crossley) past a limit angle",
            ("psi", "phi"),
-           STRUCTURAL, broad_start=True, starts_with_effect=True,
+           STRUCTURAL, broad_start=True, starts_with_effect=True, tested_while_on=True,
            sweep=(SweepCase({"k_stop_psi": STOP_STIFFNESS, "psi_max": 0.1}, locked="yaw",
                                         excitation="square_pitch", nominal=("f_vpsi",)),)),
     Effect("generic_term",

@@ -166,6 +166,10 @@ class Effect:
     #: of its grid: the replay estimated them over the first seconds without it, and an effect
     #: that acts from the first samples (a beam pressed on its stop) biased that estimate.
     starts_with_effect: bool = False
+    #: Discovery tests it even where the values already turn it on. The rig's end stops are on
+    #: wherever a log reaches them, yet the same log can strike a stop elsewhere (a frame at
+    #: 0.1 rad), which only the candidate's fitted positions find.
+    tested_while_on: bool = False
     sweep: tuple[SweepCase, ...] = ()
     pitch_model: tuple[PitchVariant, ...] = ()
 
