@@ -16,7 +16,7 @@ from trms.data.logs import load_log
 from trms.identify.diagnostics import channel_report, is_consistent_with_noise
 from trms.identify.discovery import discover, select_nominal
 from trms.identify.discovery.baseline import reaches_stop
-from trms.identify.discovery.candidates import Param, log_setting, nominal_param, nuisance_names
+from trms.identify.discovery.candidates import CONTACT_BAND, Param, log_setting, nominal_param, nuisance_names
 from trms.identify.discovery.scoring import set_supports
 from trms.identify.discovery.shooting import Fitted, output_error
 from trms.identify.replay import Replay, make_replay
@@ -65,6 +65,22 @@ def test_a_log_that_bangs_the_stops_gets_its_baseline_from_the_anchored_start() 
     off = {n: (disc.baseline[n] - truth[n]) / errors[n] for n in chosen}
     assert all(abs(z) <= 4.0 for z in off.values()), off
     assert disc.verdict == "no_significant_effect", disc.statement
+
+
+def test_a_stop_elsewhere_is_tested_while_the_rig_s_stops_are_on() -> None:
+    """Squares on seed 5 bring the yaw to the rig's stop (-2.967 rad), so the baseline has the
+    rig's stops on, and end_stop is active in it. The beam strikes a frame at 0.1 rad as well,
+    which only the end_stop candidate's fitted positions find (Effect.tested_while_on): before,
+    an active effect was never a candidate, and the verdict was unexplained_residual. The position
+    is asked for within CONTACT_BAND, a stop hit's penetration, not within its standard error: it
+    comes out at 0.0968 +- 0.0002, 15 SE short of the truth, and the verdict is
+    partially_explained (docs/results.md)."""
+    log, truth = free_sweep.free_log(free_sweep.CASES["end_stop"], 5)
+    replay = make_replay(log, parameters=stops_reached(log, resolve_inputs()).overrides)
+    assert replay.base["k_stop_phi"] > 0.0 and truth["psi_max"] == 0.1
+    disc = discover(replay, pool=nominal_pool(replay), candidates=("end_stop",), max_effects=1)
+    assert [e.name for e in disc.effects] == ["end_stop"], disc.statement
+    assert abs(disc.values["psi_max"] - 0.1) <= CONTACT_BAND, disc.values["psi_max"]
 
 
 def test_inertia_is_not_refitted_on_a_free_response_with_the_rotors_off() -> None:

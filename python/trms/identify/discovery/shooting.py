@@ -284,8 +284,8 @@ def _true_state(result: core.CoreResult, state: str, values: Mapping[str, float 
 
 
 #: Half-width of the local quadratic through the measured angles that anchors a node's angle and
-#: rate (:func:`anchored_nodes`): 50 ms, so a 1 kHz log's window holds as many samples' worth of
-#: time as a 100 Hz one's, and the rate's error from 1.5 mrad of noise is about 0.02 rad/s.
+#: rate (:func:`anchored_nodes`): 50 ms at any sample rate. At 100 Hz that is 11 samples, and the
+#: rate's standard error from 1.5 mrad of noise is 0.015 rad/s.
 ANCHOR_HALF_WINDOW = 0.05  # s
 
 
