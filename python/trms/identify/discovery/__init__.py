@@ -19,7 +19,7 @@ Method:
    the fit segment (:func:`trms.identify.fitting.fit`), so every candidate is compared with a
    model that had the same chance to absorb the residual. On a log that strikes a stop, a
    baseline that single shooting leaves far from the noise gets a second start by anchored
-   multiple shooting, and so does every candidate (:mod:`trms.identify.discovery.baseline`).
+   multiple shooting (:mod:`trms.identify.discovery.baseline`).
 2. **Weak form.** For each free degree of freedom the residual generalised torque is projected on
    compactly supported C2 bumps ``phi_k`` (support ``2*half_width``, disjoint supports on
    the fit segment). The inertial terms are moved onto the test functions by parts

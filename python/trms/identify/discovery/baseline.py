@@ -24,9 +24,8 @@ segment gets a second start.
 
 The second baseline replaces the first only where its fit-segment cost is lower. On the seed-10
 clean log it reaches 0.98 x on the fit segment and 1.05 x held out, with every parameter within
-0.3 % of the truth. The report says which start won (``nominal_choice.baseline_start``). An
-effect the baseline lacks keeps both starts from the noise. So once the first start is trapped,
-:attr:`Baseline.trapped` gives every candidate's fit an anchored start as well.
+0.3 % of the truth. The report says which start won (``nominal_choice.baseline_start``).
+Candidates are fitted by single shooting from the baseline that won.
 """
 
 from __future__ import annotations
@@ -34,7 +33,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from trms.identify.discovery.candidates import Param, log_setting, nominal_param, nuisance_names
 from trms.identify.discovery.nominal import NominalChoice, select_nominal
@@ -56,18 +55,19 @@ STOP_STIFFNESS = ("k_stop_psi", "k_stop_phi")
 
 @dataclass(frozen=True)
 class Baseline:
-    """The baseline fit, its nominal choice, the names it refitted (nuisance last), its start, and
-    whether its first start was trapped (then every candidate's fit gets an anchored start too:
-    :func:`trms.identify.discovery.selection._anchored_candidate`)."""
+    """The baseline fit, its nominal choice, the names it refitted (nuisance last) and its start."""
 
     fitted: Fitted
     choice: NominalChoice
     refitted: tuple[str, ...]
     start: str
-    trapped: bool = False
 
     def params(self, values: Mapping[str, Value]) -> list[Param]:
-        return [nominal_param(n, float(values[n])) for n in self.refitted]
+        return _params(self.refitted, values)
+
+
+def _params(names: Sequence[str], values: Mapping[str, Value]) -> list[Param]:
+    return [nominal_param(n, float(values[n])) for n in names]
 
 
 def _refitted(nominal: Sequence[str], choice: NominalChoice, nuisance: Sequence[str]) -> tuple[str, ...]:
@@ -77,7 +77,7 @@ def _refitted(nominal: Sequence[str], choice: NominalChoice, nuisance: Sequence[
 
 def _single(replay: Replay, start: Mapping[str, Value], names: Sequence[str]) -> Fitted:
     try:
-        return converged_fit(replay, dict(start), [nominal_param(n, float(replay.base[n])) for n in names])
+        return converged_fit(replay, dict(start), _params(names, replay.base))
     except (CalibrationError, core.CoreError) as exc:
         raise DiscoveryError(f"the baseline refit of {', '.join(names)} failed: {exc}; check the log "
                              "and the nominal parameter names") from exc
@@ -85,10 +85,6 @@ def _single(replay: Replay, start: Mapping[str, Value], names: Sequence[str]) ->
 
 def reaches_stop(replay: Replay) -> bool:
     return any(float(replay.base.get(k, 0.0)) > 0.0 for k in STOP_STIFFNESS)
-
-
-def trapped(replay: Replay, fitted: Fitted) -> bool:
-    return reaches_stop(replay) and prediction_cost(replay, fitted.prediction) > TRAPPED_RATIO ** 2
 
 
 def fit_baseline(replay: Replay, nominal: Sequence[str], pool: Sequence[str],
@@ -103,27 +99,27 @@ def fit_baseline(replay: Replay, nominal: Sequence[str], pool: Sequence[str],
     names = _refitted(nominal, choice, nuisance)
     say(f"baseline: refitting {', '.join(names) or 'nothing'}")
     first = Baseline(_single(replay, replay.base, names), choice, names, "nominal values")
-    if not trapped(replay, first.fitted):
+    first_cost = prediction_cost(replay, first.fitted.prediction)
+    if not (reaches_stop(replay) and first_cost > TRAPPED_RATIO ** 2):
         return first
-    ratio = math.sqrt(prediction_cost(replay, first.fitted.prediction))
-    say(f"baseline: {ratio:.3g} x the noise on a log that reaches a stop; a second start by multiple "
-        "shooting from the measured states")
+    say(f"baseline: {math.sqrt(first_cost):.3g} x the noise on a log that reaches a stop; a second start by "
+        "multiple shooting from the measured states")
     wide = _refitted([*nominal, *others], NominalChoice((), {}, {}), nuisance)
     try:
-        point = anchored_start(replay, dict(replay.base), [nominal_param(n, float(replay.base[n])) for n in wide])
+        point = anchored_start(replay, dict(replay.base), _params(wide, replay.base))
     except (CalibrationError, core.CoreError) as exc:
         logger.info("anchored start failed (%s); the baseline from the nominal values stays", exc)
-        return replace(first, trapped=True)
+        return first
     again = select_nominal(replay, point, others, fixed)
     names = _refitted(nominal, again, nuisance)
-    start = {**replay.base, **{n: point[n] for n in names}}
     try:
-        second = Baseline(_single(replay, start, names), again, names, "anchored multiple shooting", True)
+        second = Baseline(_single(replay, {**replay.base, **{n: point[n] for n in names}}, names), again, names,
+                          "anchored multiple shooting")
     except DiscoveryError as exc:
         logger.info("refit from the anchored start failed (%s); the baseline from the nominal values stays", exc)
-        return replace(first, trapped=True)
+        return first
     cost = prediction_cost(replay, second.fitted.prediction)
-    if cost >= prediction_cost(replay, first.fitted.prediction):
-        return replace(first, trapped=True)
+    if cost >= first_cost:
+        return first
     say(f"baseline: {math.sqrt(cost):.3g} x the noise from the anchored start, refitting {', '.join(names)}")
     return second

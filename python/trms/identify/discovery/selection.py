@@ -52,7 +52,6 @@ from trms.identify.discovery.scoring import (
 from trms.identify.discovery.shooting import (
     CANDIDATE_NFEV,
     Fitted,
-    anchored_start,
     clip_start,
     converged_fit,
     final_refit,
@@ -123,8 +122,6 @@ class _State:
     #: tests allow for their prior spread (:func:`_consistent`). Empty when the caller named
     #: the parameters to refit and the pool was empty: the others are then known.
     unrefitted: tuple[str, ...] = ()
-    #: The baseline's first start was trapped (:class:`~trms.identify.discovery.baseline.Baseline`).
-    trapped: bool = False
 
     def note(self, text: str) -> None:
         if text not in self.notes:
@@ -235,33 +232,8 @@ def _evaluate(replay: Replay, st: _State, cand: Candidate, nominal_params: Seque
     except (CalibrationError, core.CoreError) as exc:
         return CandidateScore(cand.name, cand.kind, {}, _unscored(round_no, weak_t),
                               False, f"output-error fit failed: {exc}", "its fit failed to converge from the start")
-    if st.trapped:
-        fitted = _anchored_candidate(replay, st, cand, nominal_params, hint, fitted)
     cand, fitted = switch_off_unsupported(replay, cand, fitted)
     return score(replay, st.baseline, cand, fitted, [p.name for p in st.accepted_params], weak_t, round_no)
-
-
-def _anchored_candidate(replay: Replay, st: _State, cand: Candidate, nominal_params: Sequence[Param],
-                        hint: Mapping[str, float], fitted: Fitted) -> Fitted:
-    """On a log whose baseline was trapped, the candidate fitted again from an anchored start
-    (:func:`~trms.identify.discovery.shooting.anchored_start`) of the nominal and candidate
-    parameters, from where the baseline's second start began: the nominal values, with the
-    candidate's start values. Then a single-shooting fit from that point. The fit with the lower
-    fit-segment cost is kept, so the candidate meets a baseline that had the same chance."""
-    params = [*nominal_params, *cand.params]
-    current = {**st.current, **cand.fixed, **{p.name: replay.base[p.name] for p in nominal_params}}
-    starts = start_values(replay, current, cand.params, cand.fixed, hint)
-    try:
-        point = anchored_start(replay, {**current, **{p.name: clip_start(p, starts[p.name]) for p in cand.params}},
-                               params)
-        again = output_error(replay, point, params, cand.fixed, {p.name: float(point[p.name]) for p in params},
-                             CANDIDATE_NFEV, essential=[p.name for p in cand.params])
-    except (CalibrationError, core.CoreError) as exc:
-        logger.info("anchored start of %s failed (%s); its first fit stays", cand.name, exc)
-        return fitted
-    if prediction_cost(replay, again.prediction) < prediction_cost(replay, fitted.prediction):
-        return again
-    return fitted
 
 
 def _evaluate_task(task: tuple) -> Scored | CandidateScore:
@@ -569,8 +541,7 @@ def _discover(replay: Replay, nominal: Sequence[str], pool: Sequence[str], candi
     fitted = fit_baseline(replay, nominal, pool, lambda message: say(message, Stage.BASELINE))
     nominal, choice, baseline = fitted.refitted, fitted.choice, fitted.fitted
     nominal_params = fitted.params(replay.base)
-    st = _State(dict(baseline.values), baseline, unrefitted=tuple(n for n in pool if n not in nominal),
-                trapped=fitted.trapped)
+    st = _State(dict(baseline.values), baseline, unrefitted=tuple(n for n in pool if n not in nominal))
     for round_no in range(1, max_effects + 1):
         pick = _round(replay, st, names, setting, nominal, round_no, say, evaluate_all)
         if pick is None:

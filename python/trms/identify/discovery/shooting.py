@@ -349,13 +349,11 @@ def multiple_shooting_fit(replay: Replay, current: Mapping[str, float | int | bo
     k = max(1, int(round(replay.t[n - 1] - replay.t[0]) / interval))
     edges = np.linspace(0, n - 1, k + 1).round().astype(int)
     full_first = core.simulate(replay.t[:n] - replay.t[0], replay.u[:n], with_starts(replay, current))
-    first = {(int(e), st): float(_true_state(full_first, st, current)[e]) for e in edges[:1] for st in states}
-    later = anchored_nodes(replay, current, states, edges[1:k], full_first) if anchored else {
-        (int(e), st): float(_true_state(full_first, st, current)[e]) for e in edges[1:k] for st in states}
-    starts = {**first, **later}
-    node_names = [_node_name(j, st) for j in range(k) for st in states]
-    nodes = {_node_name(j, st): starts[int(edges[j]), st] for j in range(k) for st in states
-             if _node_name(j, st) not in names}
+    starts = {(int(e), st): float(_true_state(full_first, st, current)[e]) for e in edges[:k] for st in states}
+    if anchored:
+        starts.update(anchored_nodes(replay, current, states, edges[1:k], full_first))
+    free = [(name, j, st) for j in range(k) for st in states if (name := _node_name(j, st)) not in names]
+    nodes = {name: starts[int(edges[j]), st] for name, j, st in free}
     fitted = [*names, *nodes]
     sigma = replay.sigma
     y = replay.measured[:n] / sigma
@@ -390,14 +388,10 @@ def multiple_shooting_fit(replay: Replay, current: Mapping[str, float | int | bo
     measured = np.concatenate([y.ravel(), np.zeros((k - 1) * len(states))])
     x0 = {**{m: float(current[m]) for m in names}, **nodes}
     all_bounds = dict(bounds or {})
-    all_scale = {**(scale or {}), **{m: _STATE_SCALE[_node_state(m)] for m in node_names if m not in names}}
+    all_scale = {**(scale or {}), **{name: _STATE_SCALE[st] for name, _, st in free}}
     log_space = [m for m in names if all_bounds.get(m, (-1.0, 0.0))[0] >= 0.0 and float(current[m]) > 0.0]
     return fit(simulate, measured, fitted, x0, all_bounds, all_scale, log_space=log_space,
                max_nfev=max_nfev, sparsity=sparsity)
-
-
-def _node_state(name: str) -> str:
-    return name.removesuffix("_start") if name.endswith("_start") else name.split("_", 1)[1]
 
 
 #: :func:`anchored_start`'s continuation, as (interval length in s, continuity weight) stages,
